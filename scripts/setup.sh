@@ -1,0 +1,91 @@
+#!/usr/bin/env bash
+# Idempotent bootstrap: .venv with the pinned lock, the CMake include-path fix-up, colcon build.
+# A second run with nothing changed only hashes the sources and exits.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+VENV="$ROOT/.venv"
+say() { printf '[setup] %s\n' "$*"; }
+die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
+
+# --- what the machine must have -------------------------------------------------------------
+pick_python() {
+  local c
+  for c in ${PYTHON:-} python3.12 python3.11 python3.13 python3.10 python3; do
+    if command -v "$c" >/dev/null 2>&1 &&
+       "$c" -c 'import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 13) else 1)' 2>/dev/null &&
+       "$c" -c 'import venv, ensurepip' 2>/dev/null; then
+      command -v "$c"; return 0
+    fi
+  done
+  return 1
+}
+command -v cmake >/dev/null 2>&1 || die "cmake not found: install it (Debian: apt-get install cmake)"
+command -v cc >/dev/null 2>&1 || command -v gcc >/dev/null 2>&1 ||
+  die "no C compiler found: install one (Debian: apt-get install build-essential)"
+command -v c++ >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 ||
+  die "no C++ compiler found: install one (Debian: apt-get install g++)"
+
+# --- venv and pinned requirements ------------------------------------------------------------
+if [[ ! -x "$VENV/bin/python" ]]; then
+  PY="$(pick_python)" || die "no usable Python: need CPython 3.10 to 3.13 with venv and ensurepip (Debian: apt-get install python3 python3-venv), or set PYTHON=/path/to/python3.X"
+  say "creating $VENV with $PY ($("$PY" --version 2>&1))"
+  "$PY" -m venv "$VENV"
+fi
+REQ_HASH="$(sha256sum requirements.txt | cut -d' ' -f1)"
+if [[ "$(cat "$VENV/.requirements.sha256" 2>/dev/null || true)" != "$REQ_HASH" ]]; then
+  say "installing pinned requirements (requirements.txt)"
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip==23.2.1 >/dev/null 2>&1 || true
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+  echo "$REQ_HASH" > "$VENV/.requirements.sha256"
+fi
+
+# --- CMake fix-up: the wheels name the include dirs of the machine they were built on ----------
+"$VENV/bin/python" - "$VENV" <<'PY'
+import glob, re, sys, sysconfig
+import numpy
+venv = sys.argv[1]
+py_inc = sysconfig.get_paths()['include']
+np_inc = numpy.get_include()
+pat_py = re.compile(r'/opt/python/[^;"]*?/include/python3\.\d+')
+pat_np = re.compile(r'/opt/python/[^;"]*?/numpy/_core/include')
+fixed = 0
+for path in glob.glob(f'{venv}/share/*/cmake/*rosidl_generator_pyExport.cmake'):
+    text = open(path).read()
+    new = pat_np.sub(np_inc, pat_py.sub(py_inc, text))
+    if new != text:
+        open(path, 'w').write(new)
+        fixed += 1
+if fixed:
+    print(f'[setup] fixed include paths in {fixed} CMake export files')
+PY
+
+# --- colcon build, only the packages whose sources changed --------------------------------------
+export CMAKE_PREFIX_PATH="$VENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
+export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+export PATH="$VENV/bin:$PATH"
+STAMPS="$ROOT/build/.source-hashes"
+mkdir -p "$STAMPS"
+changed=()
+for pkgxml in src/*/package.xml; do
+  pkg="$(basename "$(dirname "$pkgxml")")"
+  h="$(find "src/$pkg" -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 | sort -z |
+       xargs -0 sha256sum | sha256sum | cut -d' ' -f1)"
+  if [[ "$(cat "$STAMPS/$pkg" 2>/dev/null || true)" != "$h" || ! -d "install/$pkg" ]]; then
+    changed+=("$pkg")
+  fi
+  echo "$h" > "$STAMPS/$pkg.new"
+done
+if ((${#changed[@]})); then
+  say "colcon build: ${changed[*]}"
+  if ! colcon --log-base build/log build --symlink-install --base-paths src \
+      --packages-select "${changed[@]}" \
+      --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
+      --event-handlers console_cohesion- status- summary+ > build/colcon.log 2>&1; then
+    tail -40 build/colcon.log >&2
+    die "colcon build failed (full log: build/colcon.log)"
+  fi
+  for pkg in "${changed[@]}"; do mv "$STAMPS/$pkg.new" "$STAMPS/$pkg"; done
+fi
+rm -f "$STAMPS"/*.new
+say "ready ($(ls -d install/*/ 2>/dev/null | wc -l) packages in install/)"

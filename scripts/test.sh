@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Every test of the project; non-zero on any failure or when no test ran. Extra args go to pytest.
+set -euo pipefail
+# shellcheck source=scripts/_env.sh
+source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
+bash "$SPILL_ROOT/scripts/setup.sh"
+cd "$SPILL_ROOT"
+set +e
+python -m pytest test -p no:cacheprovider -q -rfEs "$@"
+rc=$?
+set -e
+if ((rc == 5)); then echo "test.sh: no test ran" >&2; exit 1; fi
+exit $rc

@@ -1,0 +1,21 @@
+cmake_minimum_required(VERSION 3.8)
+project(coverage_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(nav_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/DensityField.msg"
+  "msg/SpillSlick.msg"
+  "msg/SpillState.msg"
+  "msg/AgentState.msg"
+  "msg/AgentStatus.msg"
+  "msg/CoverageMetrics.msg"
+  DEPENDENCIES std_msgs geometry_msgs nav_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

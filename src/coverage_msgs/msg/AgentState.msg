@@ -1,0 +1,16 @@
+# The radio beacon an agent broadcasts on /swarm/states.
+
+# stamp = sim time of the odometry it reports [s]; frame_id = map
+std_msgs/Header header
+# 0-based agent id, namespace /uav_<id>
+uint32 agent_id
+# position p_i [m, map]
+geometry_msgs/Point position
+# velocity v_i [m/s, map]
+geometry_msgs/Vector3 velocity
+# |e_i| = |p_i - C_Vi| of eq. 8 [m]
+float64 tracking_error
+# |e_i| has stayed below the tolerance for the hold time
+bool converged
+# the agent is spraying dispersant
+bool spraying

@@ -1,0 +1,36 @@
+# Full diagnostic state of one agent's controller at one step.
+
+# stamp = sim time of the step [s]; frame_id = map
+std_msgs/Header header
+# 0-based agent id
+uint32 agent_id
+# controller name: smc, lloyd, tvd
+string controller
+# position p_i [m, map]
+geometry_msgs/Point position
+# Voronoi cell V_i, counter-clockwise vertices [m, map]
+geometry_msgs/Polygon cell
+# ids of the agents whose bisectors bound the cell
+uint32[] neighbours
+# integral of the density over the cell [field unit * m^2]
+float64 cell_mass
+# raw centroid C_Vi of eq. 7 [m, map]
+geometry_msgs/Point centroid
+# filtered centroid C^a of eq. 17 [m, map]
+geometry_msgs/Point centroid_filtered
+# filtered centroid velocity dC^a of eq. 17 [m/s, map]
+geometry_msgs/Vector3 centroid_velocity
+# filtered centroid acceleration ddC^a of eq. 17 [m/s^2, map]
+geometry_msgs/Vector3 centroid_acceleration
+# tracking error e_i = p_i - C_Vi of eq. 8 [m, map]
+geometry_msgs/Vector3 error
+# sliding surface sigma_i of eq. 10, per axis [m/s]
+geometry_msgs/Vector3 sliding_surface
+# control input u_i [m/s^2, map]
+geometry_msgs/Vector3 control
+# cell cost H_i of eq. 6 with k = squared distance [field unit * m^4]
+float64 cell_cost
+# |e_i| has stayed below the tolerance for the hold time
+bool converged
+# the agent is spraying dispersant
+bool spraying

@@ -1,0 +1,24 @@
+# Swarm-level metrics computed by the world at one step.
+
+# stamp = sim time of the step [s]; frame_id = map
+std_msgs/Header header
+# control step index k
+uint64 step
+# agents the world still waits for
+uint32 agents_alive
+# coverage cost H of eq. 6 with k = squared distance [field unit * m^4]
+float64 coverage_cost
+# largest |e_i| over live agents [m]
+float64 max_tracking_error
+# mean |e_i| over live agents [m]
+float64 mean_tracking_error
+# the swarm is spraying
+bool spraying
+# dispersant sprayed so far [m^3, cumulative]
+float64 dispersant_sprayed
+# dispersant landed where the oil is thicker than the threshold [m^3, cumulative]
+float64 dispersant_on_oil
+# dispersant that treats oil at the dispersant-to-oil ratio [m^3, cumulative]
+float64 dispersant_useful
+# sim time advanced per wall time [1]
+float64 real_time_factor

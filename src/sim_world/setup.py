@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'sim_world'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/scenarios', glob('scenarios/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='spill-swarm developers',
+    maintainer_email='dev@spill-swarm.org',
+    description='spill-swarm: sim_world',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'sim_world = sim_world.world_node:main',
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""spill-swarm sim_world package."""

@@ -1,0 +1,1 @@
+"""spill-swarm spill_model package."""

@@ -1,0 +1,1 @@
+"""Shared plumbing of spill-swarm nodes: parameters, QoS, message conversion, node main."""

@@ -1,0 +1,98 @@
+"""Parameter specifications and their validation, shared by nodes and the reference simulator.
+
+Pure (no rclpy): the reference simulator validates a scenario file with the same specs the nodes
+declare, so a value a node would refuse is refused in-process too, with the same message.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Sequence
+
+from swarm_common.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: name, default (its type is the parameter's type), description, range."""
+
+    name: str
+    default: Any
+    description: str
+    lo: float | None = None  # inclusive lower bound (numbers, and each element of a number list)
+    hi: float | None = None  # inclusive upper bound
+    choices: tuple[str, ...] | None = None  # allowed values of a string parameter
+
+    def range_text(self) -> str:
+        """Human-readable allowed range."""
+        if self.choices is not None:
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+        lo = '-inf' if self.lo is None else repr(self.lo)
+        hi = 'inf' if self.hi is None else repr(self.hi)
+        return f'[{lo}, {hi}]'
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return 'bool'
+    if isinstance(value, int):
+        return 'integer'
+    if isinstance(value, float):
+        return 'double'
+    if isinstance(value, str):
+        return 'string'
+    if isinstance(value, (list, tuple)):
+        if value and all(isinstance(v, str) for v in value):
+            return 'string array'
+        if value and all(isinstance(v, bool) for v in value):
+            return 'bool array'
+        if value and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            return 'integer array'
+        return 'double array'
+    return type(value).__name__
+
+
+def coerce(spec: Param, value: Any) -> Any:
+    """Convert value to spec's type (an integer is a valid double); ConfigError if impossible."""
+    want = _kind(spec.default)
+    got = _kind(value)
+    if want == 'double' and got == 'integer':
+        value = float(value)
+    elif want == 'double array' and got in ('integer array', 'double array'):
+        value = [float(v) for v in value]
+    elif want != got and not (want.endswith('array') and isinstance(value, (list, tuple))
+                              and len(value) == 0):
+        raise ConfigError(f"parameter '{spec.name}' = {value!r} has type {got}, expected {want}")
+    return value
+
+
+def validate(spec: Param, value: Any) -> Any:
+    """Return value coerced to spec's type if within range, else raise ConfigError naming it."""
+    value = coerce(spec, value)
+    if spec.choices is not None and value not in spec.choices:
+        raise ConfigError(f"parameter '{spec.name}' = {value!r} is not allowed: expected "
+                          f'{spec.range_text()}')
+    numbers: Iterable[Any]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        numbers = [value]
+    elif isinstance(value, (list, tuple)) and _kind(value) in ('double array', 'integer array'):
+        numbers = value
+    else:
+        numbers = []
+    for v in numbers:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ConfigError(f"parameter '{spec.name}' = {value!r} is not finite")
+        if (spec.lo is not None and v < spec.lo) or (spec.hi is not None and v > spec.hi):
+            raise ConfigError(f"parameter '{spec.name}' = {value!r} is outside the allowed range "
+                              f'{spec.range_text()}')
+    return value
+
+
+def resolve(specs: Sequence[Param], given: Mapping[str, Any], section: str) -> dict[str, Any]:
+    """Defaults overridden by given, each validated; unknown names are refused."""
+    names = {s.name for s in specs}
+    unknown = sorted(set(given) - names)
+    if unknown:
+        raise ConfigError(f"section '{section}': unknown parameter(s) {', '.join(unknown)}; "
+                          f"known: {', '.join(sorted(names))}")
+    return {s.name: validate(s, given.get(s.name, s.default)) for s in specs}

@@ -1,0 +1,20 @@
+"""QoS profiles of the contract topics (DESIGN.md, Topics), chosen per topic."""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Fields and spill state are latched: a late subscriber (a tool, a restarted agent) gets the
+# current field at once instead of waiting for the next update period.
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# Per-step streams (odom, cmd_accel, status, metrics): reliable, because a lockstep step waits for
+# each of them by stamp and a dropped one would cost a timeout.
+STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+
+# The radio: every agent's beacon reaches every agent; depth covers a burst of one beacon per
+# agent per radio step for a few steps, so no beacon is overwritten before it is read.
+RADIO = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                   reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.VOLATILE)

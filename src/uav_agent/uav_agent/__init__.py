@@ -1,0 +1,1 @@
+"""spill-swarm uav_agent package."""

@@ -1,0 +1,46 @@
+"""Workspace foundation: nodes start on the graph and stop on SIGINT; messages round-trip."""
+import importlib
+import sys
+
+import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from msgfill import fill
+from rosproc import ROOT
+
+NODES = [
+    ('spill_model', 'spill_model', '/', ()),
+    ('uav_agent', 'uav_agent', '/uav_0', ('-r', '__ns:=/uav_0', '-p', 'agent_id:=0')),
+    ('sim_world', 'sim_world', '/', ()),
+]
+MSG_TYPES = ['DensityField', 'SpillSlick', 'SpillState', 'AgentState', 'AgentStatus',
+             'CoverageMetrics']
+
+
+@pytest.mark.parametrize('package,executable,namespace,args', NODES,
+                         ids=[n[0] for n in NODES])
+def test_node_starts_on_graph_and_stops_on_sigint(procs, ros, package, executable, namespace,
+                                                  args):
+    proc = procs.node(package, executable, *args)
+    ros.wait_for_node(executable, namespace, timeout=30.0)
+    clean, gone = proc.stop()
+    assert clean and gone, proc.output()
+    assert proc.popen.returncode == 0, proc.output()
+
+
+@pytest.mark.parametrize('name', MSG_TYPES)
+def test_message_round_trips_between_processes(procs, ros, name):
+    msg_type = getattr(importlib.import_module('coverage_msgs.msg'), name)
+    echo = procs.spawn([sys.executable, str(ROOT / 'test' / 'echo_node.py'),
+                        f'coverage_msgs/{name}'], name='echo')
+    echo.wait_for_line('echo ready', 30.0)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    sent = fill(msg_type())
+    assert sent != msg_type(), 'the filler must change every message'
+    got = ros.collect(msg_type, '/echo/out', qos)
+    pub = ros.node.create_publisher(msg_type, '/echo/in', qos)
+    ros.wait(lambda: pub.get_subscription_count() > 0 and
+             ros.node.count_publishers('/echo/out') > 0, 20.0, 'echo to match')
+    # Publish until the echo answers: discovery of the return path may lag the forward path.
+    ros.wait(lambda: got or pub.publish(sent), 20.0, f'{name} echoed back')
+    assert got[0] == sent
