@@ -6,7 +6,9 @@ source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh"
 cd "$SPILL_ROOT"
 set +e
-python -m pytest test -p no:cacheprovider -q -rfEs "$@"
+targets=(test)
+for a in "$@"; do [[ $a != -* ]] && targets=(); done
+python -m pytest "${targets[@]}" -p no:cacheprovider -q -rfEs "$@"
 rc=$?
 set -e
 if ((rc == 5)); then echo "test.sh: no test ran" >&2; exit 1; fi

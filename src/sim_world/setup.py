@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_world = sim_world.world_node:main',
+            'reference_sim = sim_world.reference_cli:main',
         ],
     },
 )

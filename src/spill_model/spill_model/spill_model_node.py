@@ -1,17 +1,71 @@
-"""spill_model node (placeholder until the spill model lands)."""
-from rclpy.node import Node
+"""spill_model node: publishes /spill/density and /spill/state at every update boundary of /clock.
 
+The field valid at sim time t is the one stamped boundary(t) = floor(t / period) * period; it is
+published as soon as /clock reaches the boundary (and boundary 0 at start), latched, so that a
+lockstep agent waiting for the field of step k never waits longer than one /clock delivery.
+"""
+from __future__ import annotations
+
+from coverage_msgs.msg import DensityField, SpillSlick, SpillState
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from spill_model.model import SPECS, SpillModel, boundary_ns, period_ns
+from spill_model.thickness import Slick
+from swarm_common.mission import mission_specs
+from swarm_common.convert import NS, field_to_msg, stamp_ns, time_msg
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
-from swarm_common.paramspec import Param
+from swarm_common.qos import LATCHED, STREAM
 
-SPECS = [Param('update_period', 1.0, 'period of field updates [s]', 1e-3, 3600.0)]
+
+def slick_to_msg(s: Slick) -> SpillSlick:
+    msg = SpillSlick()
+    msg.center.x, msg.center.y = s.center_x, s.center_y
+    msg.heading = s.heading
+    msg.major_axis, msg.minor_axis = s.major_axis, s.minor_axis
+    msg.sigma_major, msg.sigma_minor = s.sigma_major, s.sigma_minor
+    msg.volume, msg.area = s.volume, s.area
+    msg.drift.x, msg.drift.y = s.drift_x, s.drift_y
+    return msg
 
 
 class SpillModelNode(Node):
     def __init__(self) -> None:
-        super().__init__('spill_model')
-        self.params = declare_parameters(self, SPECS)
+        super().__init__('spill_model',
+                         parameter_overrides=[Parameter('use_sim_time', value=True)])
+        params = declare_parameters(self, SPECS + mission_specs('density_period'))
+        self.model = SpillModel.from_params(params)
+        self.period_s = params['density_period']
+        self.period_ns = period_ns(self.period_s)
+        self.last_boundary: int | None = None
+        self.density_pub = self.create_publisher(DensityField, 'spill/density', LATCHED)
+        self.state_pub = self.create_publisher(SpillState, 'spill/state', LATCHED)
+        self.create_subscription(Clock, '/clock', self.on_clock, STREAM)
+        self.publish_boundary(0)
+        g = self.model.grid
+        self.get_logger().info(
+            f'spill_model ready: preset {self.model.preset.name}, {len(self.model.volumes)} '
+            f'source(s), grid {g.width}x{g.height} at {g.resolution} m, update period '
+            f'{self.period_s} s')
+
+    def on_clock(self, msg: Clock) -> None:
+        b = boundary_ns(stamp_ns(msg.clock), self.period_ns)
+        if self.last_boundary is None or b > self.last_boundary:
+            self.publish_boundary(b)
+
+    def publish_boundary(self, b_ns: int) -> None:
+        t = b_ns / NS
+        field = self.model.field_at(t)
+        state = SpillState()
+        state.header.stamp = time_msg(b_ns)
+        state.header.frame_id = 'map'
+        state.age = self.model.age(t)
+        state.slicks = [slick_to_msg(s) for s in self.model.slicks_at(t)]
+        self.density_pub.publish(field_to_msg(field, b_ns))
+        self.state_pub.publish(state)
+        self.last_boundary = b_ns
 
 
 def main(args=None) -> None:

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Run a scenario in the in-process reference simulator (no ROS traffic); writes a run folder.
+# Options as mission.sh: --scenario NAME|FILE --agents N --controller C --duration S --seed N --out DIR
+set -euo pipefail
+# shellcheck source=scripts/_env.sh
+source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
+bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
+exec "$SPILL_ROOT/install/sim_world/lib/sim_world/reference_sim" "$@"

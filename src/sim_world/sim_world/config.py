@@ -1,0 +1,21 @@
+"""Parameters of the world (the `sim_world` section of a scenario). Pure."""
+from swarm_common.paramspec import Param
+
+WORLD_SPECS = [
+    Param('mode', 'lockstep', 'lockstep (deterministic) or realtime (wall-clock timer)',
+          choices=('lockstep', 'realtime')),
+    Param('seed', 0, 'seed of initial positions and disturbance phases', 0, 2 ** 31 - 1),
+    Param('initial_box', [10.0, 10.0, 18.0, 18.0],
+          'box the agents start in, uniform random [xmin, ymin, xmax, ymax] [m, map]',
+          -1e7, 1e7),
+    Param('disturbance_alpha', 0.5, 'amplitude alpha of eq. 19 [m/s^2]', 0.0, 1e3),
+    Param('disturbance_omega', 2.0, 'angular frequency omega of eq. 19 [rad/s]', 0.0, 1e4),
+    Param('disturbance_random_phase', False, 'a random phase per agent instead of 0'),
+    Param('substeps', 4, 'exact integration pieces per control step', 1, 1000),
+    Param('max_speed', 0.0, 'speed bound, 0 = none [m/s]', 0.0, 1e4),
+    Param('duration', 312.0, 'mission length in sim time [s]', 0.0, 1e7),
+    Param('metrics_rate', 10.0, 'coverage metrics per second of sim time [Hz]', 0.01, 1e4),
+    Param('start_timeout', 120.0, 'wall time to wait for every agent at start [s]', 0.1, 1e5),
+    Param('step_timeout', 10.0, 'wall time to wait for an agent command before declaring it '
+          'lost [s]', 0.01, 1e5),
+]

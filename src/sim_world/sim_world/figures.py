@@ -1,0 +1,113 @@
+"""The paper's figures 3-7 from a run's arrays, with matplotlib (Agg). Pure."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from swarm_common.grid import Field  # noqa: E402
+
+
+def _density(ax, field: Field, workspace: np.ndarray) -> None:
+    xmin, ymin, xmax, ymax = field.grid.bounds()
+    ax.imshow(field.data, origin='lower', extent=(xmin, xmax, ymin, ymax), cmap='inferno',
+              interpolation='nearest')
+    ws = np.vstack([workspace, workspace[:1]])
+    ax.plot(ws[:, 0], ws[:, 1], 'w-', lw=0.8)
+    ax.set_aspect('equal')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+
+
+def fig3_snapshots(snaps: Sequence, workspace: np.ndarray, path: Path) -> None:
+    """Fig. 3: configuration at four instants: spill, cells, agents (stars), centroids."""
+    cols = len(snaps)
+    fig, axes = plt.subplots(1, cols, figsize=(4.2 * cols, 4.4))
+    for ax, s in zip(np.atleast_1d(axes), snaps):
+        _density(ax, s.field, workspace)
+        for cell in s.cells:
+            if len(cell) >= 3:
+                c = np.vstack([cell, cell[:1]])
+                ax.plot(c[:, 0], c[:, 1], 'c-', lw=0.7)
+        ax.plot(s.positions[:, 0], s.positions[:, 1], 'w*', ms=9, label='UAV')
+        ax.plot(s.centroids[:, 0], s.centroids[:, 1], 'g.', ms=6, label='centroid')
+        ax.set_title(f't = {s.t:.0f} s')
+    np.atleast_1d(axes)[0].legend(loc='upper right', fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig4_centroids(times: np.ndarray, centroids: np.ndarray, path: Path) -> None:
+    """Fig. 4: x and y of every cell centroid versus time."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for i in range(centroids.shape[1]):
+        axes[0].plot(times, centroids[:, i, 0], lw=0.9, label=f'{i}')
+        axes[1].plot(times, centroids[:, i, 1], lw=0.9)
+    axes[0].set_ylabel('C_x [m]')
+    axes[1].set_ylabel('C_y [m]')
+    axes[1].set_xlabel('t [s]')
+    axes[0].legend(ncol=5, fontsize=7)
+    fig.suptitle('Centroids of the Voronoi cells (Fig. 4)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig5_errors(times: np.ndarray, errors: np.ndarray, tolerance: float, path: Path) -> None:
+    """Fig. 5: tracking error |e_i| of each agent versus time, log scale, with the tolerance."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i in range(errors.shape[1]):
+        ax.semilogy(times, np.maximum(errors[:, i], 1e-6), lw=0.9, label=f'{i}')
+    ax.axhline(tolerance, color='k', ls='--', lw=0.8, label='tolerance')
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('|e_i| [m]')
+    ax.legend(ncol=6, fontsize=7)
+    ax.set_title('Tracking errors (Fig. 5)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig6_cost(times: np.ndarray, cost: np.ndarray, path: Path) -> None:
+    """Fig. 6: coverage cost H of eq. 6 versus time."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.semilogy(times, np.maximum(cost, 1e-12))
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('H [m * m^4]')
+    ax.set_title('Coverage cost (Fig. 6)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig7_actuation(snap, workspace: np.ndarray, radius: float, path: Path) -> None:
+    """Fig. 7: every agent's actuation circle S_i of radius h tan(angle/2) over the spill."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    _density(ax, snap.field, workspace)
+    for p in snap.positions:
+        ax.add_patch(plt.Circle(p, radius, fill=False, color='c', lw=1.0))
+    ax.plot(snap.positions[:, 0], snap.positions[:, 1], 'w*', ms=6)
+    # Zoom on the slick: the circles are small next to the workspace.
+    d = snap.field.data
+    if d.max() > 0:
+        ys, xs = np.nonzero(d > 0.01 * d.max())
+        g = snap.field.grid
+        pad = 2 * radius + 1.0
+        ax.set_xlim(g.origin_x + g.resolution * xs.min() - pad, g.origin_x + g.resolution * xs.max() + pad)
+        ax.set_ylim(g.origin_y + g.resolution * ys.min() - pad, g.origin_y + g.resolution * ys.max() + pad)
+    ax.set_title(f'Actuation regions at t = {snap.t:.0f} s (Fig. 7)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def spray_radius(height: float, angle_deg: float) -> float:
+    """Actuation radius r = h tan(angle / 2) [m] (angle = full cone)."""
+    return height * math.tan(math.radians(angle_deg) / 2.0)

@@ -1,0 +1,131 @@
+"""The in-process reference simulator: a whole mission in one process, in lockstep order. Pure.
+
+It calls the same functions as the nodes in the same order (DESIGN.md, lockstep protocol):
+world publishes (p, v) at t_k; at a radio step every agent rebuilds its cell from the beacon
+positions of t_k; every agent computes its control from the field valid at t_k (the field goes
+through the DensityField message and back, as in the nodes); the world integrates to t_{k+1}.
+A lockstep run of the nodes must match it to the last bit.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from spill_model.model import SpillModel, boundary_ns, period_ns
+from swarm_common.convert import field_from_msg, field_to_msg
+from swarm_common.grid import Field
+from swarm_common.mission import radio_divider
+from sim_world.scenario import Scenario
+from sim_world.world_core import NS, MetricsRow, WorldCore
+from uav_agent.core import AgentCore, AgentStep
+
+
+@dataclass
+class Snapshot:
+    t: float
+    positions: np.ndarray
+    centroids: np.ndarray
+    cells: list[np.ndarray]
+    field: Field
+
+
+@dataclass
+class RunRecord:
+    """Everything a reference run produced, per control step."""
+
+    scenario: str
+    agents: int
+    controller: str
+    seed: int
+    times: list[float] = field(default_factory=list)
+    positions: list[np.ndarray] = field(default_factory=list)  # (N, 2) at t_k
+    velocities: list[np.ndarray] = field(default_factory=list)
+    centroids: list[np.ndarray] = field(default_factory=list)
+    errors: list[np.ndarray] = field(default_factory=list)  # (N,) |e_i|
+    controls: list[np.ndarray] = field(default_factory=list)
+    converged: list[np.ndarray] = field(default_factory=list)  # (N,) bool
+    metrics: list[MetricsRow] = field(default_factory=list)
+    snapshots: list[Snapshot] = field(default_factory=list)
+    wall_time: float = 0.0
+    final_positions: np.ndarray | None = None
+
+
+class FieldSource:
+    """The field valid at t: computed once per update boundary, passed through the message."""
+
+    def __init__(self, model: SpillModel, period_s: float) -> None:
+        self.model = model
+        self.period_ns = period_ns(period_s)
+        self.boundary: int | None = None
+        self.field: Field | None = None
+
+    def at(self, t_ns: int) -> Field:
+        b = boundary_ns(t_ns, self.period_ns)
+        if b != self.boundary:
+            msg = field_to_msg(self.model.field_at(b / NS), b)
+            self.field = field_from_msg(msg)
+            self.boundary = b
+        assert self.field is not None
+        return self.field
+
+
+def snapshot_times(duration: float) -> list[float]:
+    """The paper's Fig. 3 instants 0, 156, 228, 312 s, scaled to the mission length [s]."""
+    return [duration * f for f in (0.0, 156.0 / 312.0, 228.0 / 312.0, 1.0)]
+
+
+def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | None = None
+                  ) -> RunRecord:
+    """Run the scenario to its duration and return the record."""
+    n = sc.mission['agents']
+    world = WorldCore(n, sc.world, sc.mission)
+    fields = FieldSource(SpillModel.from_params(sc.spill), sc.mission['density_period'])
+    cores = [AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission) for i in range(n)]
+    divider = radio_divider(sc.mission['control_rate'], sc.mission['radio_rate'])
+    rec = RunRecord(sc.name, n, sc.agent['controller'], sc.world['seed'])
+    snaps = [min(round(t * NS / world.dt_ns), world.steps_total - 1)
+             for t in snapshot_times(sc.world['duration'])]
+    start = time.perf_counter()
+    while True:
+        f = fields.at(world.t_ns)
+        if world.is_metrics_step():
+            rec.metrics.append(world.metrics(f))
+        if world.done:
+            break
+        t = world.t_ns / NS
+        if world.k % divider == 0:
+            beacons = {i: world.p[i].copy() for i in sorted(world.alive)}
+            for i in sorted(world.alive):
+                cores[i].update_cell(beacons[i], beacons)
+        steps: dict[int, AgentStep] = {}
+        for i in sorted(world.alive):
+            cores[i].set_field(f)
+            steps[i] = cores[i].step(t, world.p[i].copy(), world.v[i].copy())
+        _record(rec, world, steps, t)
+        if world.k in snaps:
+            rec.snapshots.append(Snapshot(t, world.p.copy(),
+                                          np.array([steps[i].centroid for i in range(n)]),
+                                          [steps[i].cell.vertices.copy() for i in range(n)], f))
+        world.apply({i: s.u for i, s in steps.items()})
+        if progress is not None and world.k % 250 == 0:
+            progress(world.k, world.steps_total, time.perf_counter() - start)
+    rec.wall_time = time.perf_counter() - start
+    rec.final_positions = world.p.copy()
+    return rec
+
+
+def _record(rec: RunRecord, world: WorldCore, steps: dict[int, AgentStep], t: float) -> None:
+    n = world.n
+    rec.times.append(t)
+    rec.positions.append(world.p.copy())
+    rec.velocities.append(world.v.copy())
+    rec.centroids.append(np.array([steps[i].centroid if i in steps else [np.nan] * 2
+                                   for i in range(n)]))
+    rec.errors.append(np.array([np.hypot(*steps[i].error) if i in steps else np.nan
+                                for i in range(n)]))
+    rec.controls.append(np.array([steps[i].u if i in steps else [0.0, 0.0] for i in range(n)]))
+    rec.converged.append(np.array([steps[i].converged if i in steps else False
+                                   for i in range(n)]))

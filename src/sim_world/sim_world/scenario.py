@@ -1,0 +1,133 @@
+"""Scenario files: one ROS 2 params YAML configures every node of a run. Pure.
+
+Sections: `/**` (mission-wide: agents, rates, workspace, spray geometry), `spill_model`,
+`sim_world` and `/**/uav_agent` (every agent; agent_id is set per process). The reference
+simulator resolves them with the very specs the nodes declare, so both refuse the same values.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from spill_model.model import SPECS as SPILL_SPECS
+from swarm_common.errors import ConfigError
+from swarm_common.mission import MISSION_SPECS
+from swarm_common.paramspec import resolve
+from sim_world.config import WORLD_SPECS
+from uav_agent.config import AGENT_SPECS
+from uav_agent.voronoi import ccw_polygon
+
+MISSION_KEY = '/**'
+SPILL_KEY = 'spill_model'
+WORLD_KEY = 'sim_world'
+AGENT_KEY = '/**/uav_agent'
+KNOWN_KEYS = (MISSION_KEY, SPILL_KEY, WORLD_KEY, AGENT_KEY)
+
+
+def scenario_dirs() -> list[Path]:
+    """Where scenario names are looked up: the installed share, then the source tree."""
+    dirs = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        dirs.append(Path(get_package_share_directory('sim_world')) / 'scenarios')
+    except Exception:  # noqa: BLE001 - not installed: fall back to the source tree
+        pass
+    dirs.append(Path(__file__).resolve().parents[1] / 'scenarios')
+    return dirs
+
+
+def scenario_names() -> list[str]:
+    names: set[str] = set()
+    for d in scenario_dirs():
+        if d.is_dir():
+            names.update(p.stem for p in d.glob('*.yaml'))
+    return sorted(names)
+
+
+def find_scenario(name_or_path: str) -> Path:
+    """Path of a scenario given by file path or by name; ConfigError listing the known names."""
+    p = Path(name_or_path)
+    if p.suffix in ('.yaml', '.yml') or os.sep in name_or_path:
+        if p.is_file():
+            return p.resolve()
+        raise ConfigError(f"scenario file '{name_or_path}' does not exist")
+    for d in scenario_dirs():
+        cand = d / f'{name_or_path}.yaml'
+        if cand.is_file():
+            return cand.resolve()
+    raise ConfigError(f"unknown scenario '{name_or_path}'; known: {', '.join(scenario_names())}")
+
+
+@dataclass
+class Scenario:
+    """A resolved scenario: validated parameter values per section."""
+
+    name: str
+    path: Path
+    mission: dict[str, Any]
+    spill: dict[str, Any]
+    world: dict[str, Any]
+    agent: dict[str, Any]
+    raw: dict[str, Any] = field(repr=False, default_factory=dict)
+
+    def max_agents(self) -> int:
+        """Agents the workspace can hold: one spray disc of radius h tan(angle/2) each."""
+        ws = ccw_polygon(self.mission['workspace'])
+        x, y = ws[:, 0], ws[:, 1]
+        area = 0.5 * abs(sum(x[i] * y[(i + 1) % len(x)] - x[(i + 1) % len(x)] * y[i]
+                             for i in range(len(x))))
+        r = self.mission['spray_height'] * math.tan(math.radians(self.mission['spray_angle']) / 2)
+        return max(1, int(area / (math.pi * r * r)))
+
+
+def _section(doc: dict, key: str, path: Path) -> dict[str, Any]:
+    sec = doc.get(key) or {}
+    if not isinstance(sec, dict) or not isinstance(sec.get('ros__parameters', {}), dict):
+        raise ConfigError(f"{path}: section '{key}' must be a mapping with 'ros__parameters'")
+    return dict(sec.get('ros__parameters') or {})
+
+
+def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None
+                  ) -> Scenario:
+    """Read, check and resolve a scenario; overrides = {section key: {param: value}}."""
+    path = find_scenario(name_or_path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{path}: not valid YAML: {exc}') from None
+    if not isinstance(doc, dict):
+        raise ConfigError(f'{path}: expected a mapping of node sections, got {type(doc).__name__}')
+    unknown = sorted(set(doc) - set(KNOWN_KEYS))
+    if unknown:
+        raise ConfigError(f"{path}: unknown section(s) {', '.join(unknown)}; known: "
+                          f"{', '.join(KNOWN_KEYS)}")
+    sections = {k: _section(doc, k, path) for k in KNOWN_KEYS}
+    for key, vals in (overrides or {}).items():
+        sections[key].update(vals)
+    try:
+        sc = Scenario(path.stem, path,
+                      resolve(MISSION_SPECS, sections[MISSION_KEY], MISSION_KEY),
+                      resolve(SPILL_SPECS, sections[SPILL_KEY], SPILL_KEY),
+                      resolve(WORLD_SPECS, sections[WORLD_KEY], WORLD_KEY),
+                      resolve(AGENT_SPECS, sections[AGENT_KEY], AGENT_KEY), doc)
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+    try:
+        ccw_polygon(sc.mission['workspace'])
+    except ValueError as exc:
+        raise ConfigError(f"{path}: parameter 'workspace': {exc}") from None
+    if len(sc.world['initial_box']) != 4:
+        raise ConfigError(f"{path}: parameter 'initial_box' needs 4 values [xmin, ymin, xmax, ymax]")
+    ratio = sc.mission['control_rate'] / sc.mission['radio_rate']
+    if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
+        raise ConfigError(f"{path}: 'radio_rate' = {sc.mission['radio_rate']} must divide "
+                          f"'control_rate' = {sc.mission['control_rate']}")
+    if sc.mission['agents'] > sc.max_agents():
+        raise ConfigError(f"{path}: 'agents' = {sc.mission['agents']} exceeds the "
+                          f'{sc.max_agents()} the workspace holds (one spray disc each)')
+    return sc

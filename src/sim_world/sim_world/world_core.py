@@ -1,0 +1,80 @@
+"""The world's ground truth and step, shared by the world node and the reference simulator. Pure.
+
+Holds every agent's (p, v), integrates eq. 19 under the commanded inputs (zero for a lost agent),
+and computes the swarm metrics from the truth. Times are integer nanoseconds so that every node
+of a run derives the same stamps.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from swarm_common.grid import Field
+from sim_world.dynamics import Disturbance, disturbance_phases, initial_positions, integrate
+from sim_world.metrics import error_stats, swarm_coverage
+from uav_agent.voronoi import ccw_polygon
+
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class MetricsRow:
+    step: int
+    t: float  # [s]
+    agents_alive: int
+    coverage_cost: float
+    max_tracking_error: float  # [m]
+    mean_tracking_error: float  # [m]
+    spraying: bool = False
+    dispersant_sprayed: float = 0.0  # [m^3]
+    dispersant_on_oil: float = 0.0  # [m^3]
+    dispersant_useful: float = 0.0  # [m^3]
+    real_time_factor: float = 0.0
+
+
+class WorldCore:
+    def __init__(self, n: int, world: Mapping[str, Any], mission: Mapping[str, Any]) -> None:
+        self.n = n
+        self.dt_ns = int(round(NS / mission['control_rate']))
+        self.dt = self.dt_ns / NS
+        self.steps_total = int(round(world['duration'] * NS / self.dt_ns))
+        self.p = initial_positions(n, world['initial_box'], world['seed'])
+        self.v = np.zeros((n, 2))
+        self.phase = disturbance_phases(n, world['seed'], world['disturbance_random_phase'])
+        self.dist = Disturbance(world['disturbance_alpha'], world['disturbance_omega'])
+        self.substeps = world['substeps']
+        self.max_speed = world['max_speed']
+        self.workspace = ccw_polygon(mission['workspace'])
+        self.k = 0
+        self.alive = set(range(n))
+        self.metrics_every = max(1, int(round(mission['control_rate'] / world['metrics_rate'])))
+
+    @property
+    def t_ns(self) -> int:
+        return self.k * self.dt_ns
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.steps_total
+
+    def is_metrics_step(self) -> bool:
+        return self.k % self.metrics_every == 0 or self.k == self.steps_total
+
+    def apply(self, commands: Mapping[int, np.ndarray]) -> None:
+        """Integrate from t_k to t_{k+1}; agents without a command (lost) get u = 0."""
+        u = np.zeros((self.n, 2))
+        for i, ui in commands.items():
+            if i in self.alive:
+                u[i] = ui
+        self.p, self.v = integrate(self.p, self.v, u, self.t_ns / NS, self.dt, self.dist,
+                                   self.phase, self.substeps, self.max_speed)
+        self.k += 1
+
+    def metrics(self, field: Field) -> MetricsRow:
+        """Coverage cost and tracking errors of the live agents, from the truth at t_k."""
+        live = sorted(self.alive)
+        cov = swarm_coverage({i: self.p[i] for i in live}, field, self.workspace)
+        mx, mean = error_stats(cov.errors)
+        return MetricsRow(self.k, self.t_ns / NS, len(live), cov.cost, mx, mean)

@@ -1,0 +1,113 @@
+"""The spill model's configuration and state over time: slicks and thickness field. Pure."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from spill_model.spreading import (PRESETS, SpreadingPreset, drift_heading, drift_velocity,
+                                   lehr_axes, slick_area)
+from spill_model.thickness import Slick, gaussian_sigmas, rasterise
+from swarm_common.errors import ConfigError
+from swarm_common.grid import Field, Grid
+from swarm_common.paramspec import Param
+
+MAX_GRID_CELLS = 4_000_000  # 32 MB of float64 per field message; above this, refuse
+
+SPECS = [
+    Param('preset', 'seed', 'spreading formula of eq. 2', choices=tuple(PRESETS)),
+    Param('source_x', [5.0], 'x of each source at mission start [m, map]', -1e7, 1e7),
+    Param('source_y', [5.0], 'y of each source at mission start [m, map]', -1e7, 1e7),
+    Param('source_volumes', [100.0 * 0.158987294928], 'oil volume of each source [m^3]',
+          0.0, 1e9),
+    Param('rho_oil', 850.0, 'oil density [kg/m^3]', 1.0, 5000.0),
+    Param('rho_water', 1030.0, 'water density [kg/m^3]', 1.0, 5000.0),
+    Param('current', [0.0, 0.38 / 60.0], 'surface current U_current [m/s, map]', -100.0, 100.0),
+    Param('wind', [-6.43 / 60.0 / math.sqrt(2.0), 6.43 / 60.0 / math.sqrt(2.0)],
+          'wind U_wind at 10 m [m/s, map]', -200.0, 200.0),
+    Param('spill_age_at_start', 60.0, 'spill age at sim time 0 [s]', 0.0, 1e8),
+    Param('grid_origin', [0.0, 0.0], 'lower-left corner of the grid [m, map]', -1e7, 1e7),
+    Param('grid_width', 200, 'grid columns [cells]', 1, 100000),
+    Param('grid_height', 200, 'grid rows [cells]', 1, 100000),
+    Param('grid_resolution', 0.1, 'grid cell size [m/cell]', 1e-6, 1e5),
+    Param('sigma_floor', 0.01, 'smallest Gaussian sigma, keeps age 0 finite [m]', 1e-6, 1e4),
+]
+
+
+@dataclass(frozen=True)
+class SpillModel:
+    """K sources spreading by eq. 2 and drifting by eq. 3 from their mission-start positions."""
+
+    preset: SpreadingPreset
+    sources: np.ndarray  # (K, 2) centres at sim time 0 [m, map]
+    volumes: np.ndarray  # (K,) [m^3]
+    rho_oil: float  # [kg/m^3]
+    rho_water: float  # [kg/m^3]
+    current: np.ndarray  # (2,) [m/s]
+    wind: np.ndarray  # (2,) [m/s]
+    age_at_start: float  # [s]
+    grid: Grid
+    sigma_floor: float  # [m]
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> 'SpillModel':
+        """Build from validated parameter values; ConfigError names an inconsistent one."""
+        k = len(p['source_volumes'])
+        if k == 0:
+            raise ConfigError("parameter 'source_volumes' is empty: need at least one source")
+        for name in ('source_x', 'source_y'):
+            if len(p[name]) != k:
+                raise ConfigError(f"parameter '{name}' has {len(p[name])} entries but "
+                                  f"'source_volumes' has {k}: give one per source")
+        for name in ('current', 'wind', 'grid_origin'):
+            if len(p[name]) != 2:
+                raise ConfigError(f"parameter '{name}' = {p[name]!r} must have 2 entries [x, y]")
+        if not p['rho_oil'] < p['rho_water']:
+            raise ConfigError(f"parameter 'rho_oil' = {p['rho_oil']!r} must be below "
+                              f"'rho_water' = {p['rho_water']!r}: oil denser than water sinks")
+        cells = p['grid_width'] * p['grid_height']
+        if cells > MAX_GRID_CELLS:
+            raise ConfigError(f"parameters 'grid_width' x 'grid_height' = {cells} cells exceed "
+                              f'the limit of {MAX_GRID_CELLS} cells')
+        grid = Grid(float(p['grid_origin'][0]), float(p['grid_origin'][1]),
+                    float(p['grid_resolution']), int(p['grid_width']), int(p['grid_height']))
+        return cls(PRESETS[p['preset']], np.column_stack([p['source_x'], p['source_y']]),
+                   np.asarray(p['source_volumes'], float), float(p['rho_oil']),
+                   float(p['rho_water']), np.asarray(p['current'], float),
+                   np.asarray(p['wind'], float), float(p['spill_age_at_start']), grid,
+                   float(p['sigma_floor']))
+
+    def age(self, t: float) -> float:
+        """Spill age at sim time t [s]."""
+        return self.age_at_start + t
+
+    def slicks_at(self, t: float) -> list[Slick]:
+        """Every source's slick at sim time t [s]: axes eq. 2, area eq. 1, drift eq. 3."""
+        drift = drift_velocity(self.current, self.wind)
+        heading = drift_heading(drift, self.wind)
+        wind_speed = float(np.hypot(*self.wind))
+        out = []
+        for (x0, y0), vol in zip(self.sources, self.volumes):
+            q, r = lehr_axes(self.preset, float(vol), self.rho_water, self.rho_oil, wind_speed,
+                             self.age(t))
+            s_major, s_minor = gaussian_sigmas(q, r, self.sigma_floor)
+            out.append(Slick(float(x0 + drift[0] * t), float(y0 + drift[1] * t), heading, r, q,
+                             s_major, s_minor, float(vol), slick_area(q, r),
+                             float(drift[0]), float(drift[1])))
+        return out
+
+    def field_at(self, t: float) -> Field:
+        """Thickness field on the grid at sim time t [s], cell averages [m]."""
+        return Field(self.grid, rasterise(self.slicks_at(t), self.grid), t, 'oil_thickness', 'm')
+
+
+def boundary_ns(t_ns: int, period_ns: int) -> int:
+    """Latest update boundary at or before t_ns [ns]: the stamp of the field valid at t."""
+    return (t_ns // period_ns) * period_ns
+
+
+def period_ns(period_s: float) -> int:
+    """A period in whole nanoseconds, so boundaries are exact integers shared by every node."""
+    return max(1, int(round(period_s * 1e9)))

@@ -1,0 +1,69 @@
+"""Conversions between coverage_msgs messages and the pure types. No rclpy, only message classes."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from coverage_msgs.msg import DensityField
+
+from swarm_common.errors import BadMessage
+from swarm_common.grid import Field, Grid
+
+NS = 1_000_000_000
+
+
+def time_msg(t_ns: int) -> Time:
+    """builtin_interfaces/Time from integer nanoseconds."""
+    return Time(sec=int(t_ns // NS), nanosec=int(t_ns % NS))
+
+
+def stamp_ns(stamp: Time) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+def field_to_msg(field: Field, stamp_nanos: int, frame_id: str = 'map') -> DensityField:
+    """DensityField of a Field, row-major float64, integral = sum * cell area."""
+    g = field.grid
+    msg = DensityField()
+    msg.header.stamp = time_msg(stamp_nanos)
+    msg.header.frame_id = frame_id
+    msg.info.map_load_time = msg.header.stamp
+    msg.info.resolution = float(g.resolution)
+    msg.info.width = g.width
+    msg.info.height = g.height
+    msg.info.origin.position.x = g.origin_x
+    msg.info.origin.position.y = g.origin_y
+    msg.quantity = field.quantity
+    msg.unit = field.unit
+    data = np.ascontiguousarray(field.data, dtype=np.float64).ravel()
+    msg.data = data  # rclpy accepts a float64 ndarray for float64[] without a copy to list
+    msg.integral = float(data.sum() * g.cell_area)
+    return msg
+
+
+def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
+    """Field of a DensityField; BadMessage naming the field if the grid or data are unusable."""
+    info = msg.info
+    res = float(info.resolution)
+    if not (math.isfinite(res) and res > 0.0):
+        raise BadMessage(f'{source}: info.resolution = {res!r} must be finite and > 0')
+    w, h = int(info.width), int(info.height)
+    if w < 1 or h < 1:
+        raise BadMessage(f'{source}: info.width x info.height = {w}x{h} has no cells')
+    ox, oy = float(info.origin.position.x), float(info.origin.position.y)
+    if not (math.isfinite(ox) and math.isfinite(oy)):
+        raise BadMessage(f'{source}: info.origin = ({ox!r}, {oy!r}) is not finite')
+    data = np.asarray(msg.data, dtype=np.float64)
+    if data.size != w * h:
+        raise BadMessage(f'{source}: data has {data.size} values but info.width x info.height '
+                         f'= {w}x{h} = {w * h}')
+    if not np.all(np.isfinite(data)):
+        bad = int(np.flatnonzero(~np.isfinite(data))[0])
+        raise BadMessage(f'{source}: data[{bad}] = {data[bad]!r} is not finite')
+    if np.any(data < 0.0):
+        bad = int(np.flatnonzero(data < 0.0)[0])
+        raise BadMessage(f'{source}: data[{bad}] = {data[bad]!r} is negative')
+    return Field(Grid(ox, oy, res, w, h), data.reshape(h, w), stamp_ns(msg.header.stamp) / NS,
+                 msg.quantity, msg.unit)

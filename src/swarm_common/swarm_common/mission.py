@@ -1,0 +1,28 @@
+"""Mission-wide parameters every node of a run shares (the `/**` section of a scenario). Pure."""
+from __future__ import annotations
+
+from swarm_common.paramspec import Param
+
+MISSION_SPECS = [
+    Param('agents', 10, 'number of agents in the run; ids 0..agents-1', 1, 1000),
+    Param('control_rate', 50.0, 'control steps per second; <= M/eps keeps eq. 18 stable [Hz]',
+          0.1, 10000.0),
+    Param('radio_rate', 10.0, 'beacons per second on /swarm/states; divides control_rate [Hz]',
+          0.01, 10000.0),
+    Param('density_period', 1.0, 'period of density-field updates [s]', 1e-3, 3600.0),
+    Param('workspace', [0.0, 0.0, 20.0, 0.0, 20.0, 20.0, 0.0, 20.0],
+          'convex workspace polygon G, flat [x0, y0, x1, y1, ...] [m, map]', -1e7, 1e7),
+    Param('spray_height', 1.0, 'flight height h [m]', 0.01, 1000.0),
+    Param('spray_angle', 30.0, 'full cone angle of the spray nozzle [deg]', 0.1, 179.0),
+]
+
+
+def radio_divider(control_rate: float, radio_rate: float) -> int:
+    """Control steps per radio step, >= 1 (the radio rate is rounded to a divisor)."""
+    return max(1, int(round(control_rate / radio_rate)))
+
+
+def mission_specs(*names: str) -> list[Param]:
+    """The mission-wide specs with these names (a node declares only those it uses)."""
+    by_name = {s.name: s for s in MISSION_SPECS}
+    return [by_name[n] for n in names]

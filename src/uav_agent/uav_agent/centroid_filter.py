@@ -1,0 +1,60 @@
+"""Second-order centroid filter of eq. 17, discretised exactly for a held input. Pure.
+
+ddC^a + 2 xi theta dC^a + theta^2 (C^a - C) = 0 per axis: a critically damped (xi = 1) tracker
+of the raw centroid C whose states give dC and ddC without differentiating C numerically. With C
+held over one control period T the update x+ = Phi x + Gamma C is exact (matrix exponential).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+
+@dataclass
+class FilterState:
+    """C^a [m], dC^a [m/s] per axis; both (2,)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+def filter_matrices(xi: float, theta: float, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gamma) of the exact ZOH discretisation of eq. 17 over period [s]."""
+    a = np.array([[0.0, 1.0], [-theta * theta, -2.0 * xi * theta]])
+    b = np.array([0.0, theta * theta])
+    aug = np.zeros((3, 3))
+    aug[:2, :2] = a * period
+    aug[:2, 2] = b * period
+    e = expm(aug)
+    return e[:2, :2], e[:2, 2]
+
+
+def filter_acceleration(state: FilterState, raw: np.ndarray, xi: float, theta: float) -> np.ndarray:
+    """ddC^a = -2 xi theta dC^a - theta^2 (C^a - C) [m/s^2], eq. 17."""
+    return -2.0 * xi * theta * state.velocity - theta * theta * (state.position - raw)
+
+
+class CentroidFilter:
+    """Eq. 17 on both axes; starts at rest on the first raw centroid it sees."""
+
+    def __init__(self, xi: float, theta: float, period: float) -> None:
+        self.xi, self.theta = xi, theta
+        self.phi, self.gamma = filter_matrices(xi, theta, period)
+        self.state: FilterState | None = None
+
+    def estimate(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(C^a, dC^a, ddC^a) at this step given the raw centroid C of this step."""
+        raw = np.asarray(raw, float)
+        if self.state is None:
+            self.state = FilterState(raw.copy(), np.zeros(2))
+        acc = filter_acceleration(self.state, raw, self.xi, self.theta)
+        return self.state.position.copy(), self.state.velocity.copy(), acc
+
+    def advance(self, raw: np.ndarray) -> None:
+        """Propagate the state one period with raw held (call after estimate)."""
+        assert self.state is not None
+        x = np.stack([self.state.position, self.state.velocity])  # (2 states, 2 axes)
+        x_next = self.phi @ x + np.outer(self.gamma, np.asarray(raw, float))
+        self.state = FilterState(x_next[0], x_next[1])

@@ -1,0 +1,103 @@
+"""One agent's whole computation per step, shared by the agent node and the reference simulator.
+
+Order (DESIGN.md, lockstep): at a radio step the cell is rebuilt from the beacon positions of
+that step; at every step the centroid of the current cell in the current field feeds the eq. 17
+filter and the controller. Moments are cached per (cell, field) so that steps between radio and
+field updates cost only the filter and the control law. Pure: no rclpy.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from swarm_common.grid import Field
+from uav_agent.centroid_filter import CentroidFilter
+from uav_agent.controllers import Controller, LloydController, Observation, SlidingModeController
+from uav_agent.convergence import ConvergenceMonitor
+from uav_agent.integrals import CellMoments, cell_moments
+from uav_agent.sliding_mode import SmcGains
+from uav_agent.voronoi import Cell, ccw_polygon, closest_point_in_polygon, voronoi_cell
+
+
+def make_controller(p: Mapping[str, Any]) -> Controller:
+    """The controller named by p['controller'] with its gains from p."""
+    if p['controller'] == 'lloyd':
+        return LloydController(p['lloyd_kp'], p['lloyd_kd'], p['accel_max'])
+    return SlidingModeController(SmcGains(p['beta'], p['m_gain'], p['eps'], p['delta'],
+                                          p['lambda_margin'], p['accel_max']))
+
+
+@dataclass(frozen=True)
+class AgentStep:
+    """Everything an agent computed at one step (the content of AgentStatus)."""
+
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    cell: Cell
+    moments: CellMoments
+    centroid: np.ndarray
+    centroid_filtered: np.ndarray
+    centroid_velocity: np.ndarray
+    centroid_acceleration: np.ndarray
+    error: np.ndarray
+    sliding_surface: np.ndarray
+    u: np.ndarray
+    cell_cost: float
+    converged: bool
+    spraying: bool
+
+
+class AgentCore:
+    def __init__(self, agent_id: int, params: Mapping[str, Any],
+                 mission: Mapping[str, Any]) -> None:
+        self.agent_id = agent_id
+        self.workspace = ccw_polygon(mission['workspace'])
+        self.period = 1.0 / mission['control_rate']
+        self.filter = CentroidFilter(params['xi'], params['theta'], self.period)
+        self.controller = make_controller(params)
+        self.monitor = ConvergenceMonitor(params['tolerance'], params['hold_time'])
+        self.cell: Cell | None = None
+        self.field: Field | None = None
+        self._moments: CellMoments | None = None
+        self.converged = False
+        self.spraying = False
+        self.last_error_norm = float('inf')
+
+    def update_cell(self, position: np.ndarray, neighbours: Mapping[int, np.ndarray]) -> Cell:
+        """Rebuild V_i from this radio step's beacon positions (own beacon included)."""
+        self.cell = voronoi_cell(self.agent_id, position, neighbours, self.workspace)
+        self._moments = None
+        return self.cell
+
+    def set_field(self, field: Field) -> None:
+        if self.field is not field:
+            self.field = field
+            self._moments = None
+
+    def moments(self) -> CellMoments:
+        assert self.cell is not None and self.field is not None
+        if self._moments is None:
+            self._moments = cell_moments(self.cell.vertices, self.field)
+        return self._moments
+
+    def step(self, t: float, position: np.ndarray, velocity: np.ndarray) -> AgentStep:
+        """Centroid, filter, control law and convergence flag for this control step."""
+        p = np.asarray(position, float)
+        v = np.asarray(velocity, float)
+        mom = self.moments()
+        if self.cell is not None and self.cell.empty:
+            # Outside the workspace with no cell left: head for the nearest workspace point.
+            c = closest_point_in_polygon(p, self.workspace)
+        else:
+            c = mom.centroid()
+        cf, dcf, ddcf = self.filter.estimate(c)
+        out = self.controller.control(Observation(t, p, v, c, cf, dcf, ddcf))
+        self.filter.advance(c)
+        err = float(np.hypot(out.error[0], out.error[1]))
+        self.last_error_norm = err
+        self.converged = self.monitor.update(t, err)
+        return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, out.error,
+                         out.sliding_surface, out.u, mom.cost(p), self.converged, self.spraying)

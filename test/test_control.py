@@ -1,0 +1,154 @@
+"""Sliding-mode control (eqs. 10-11, 18), the eq. 17 filter, convergence flag and eq. 19 dynamics.
+
+Expected values come from the equations' closed forms, not from earlier runs of the code.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from sim_world.dynamics import Disturbance, integrate, propagate_exact
+from uav_agent.centroid_filter import CentroidFilter
+from uav_agent.controllers import Observation, SlidingModeController
+from uav_agent.convergence import ConvergenceMonitor
+from uav_agent.sliding_mode import SmcGains, regularised_rate_term, saturation, sliding_surface
+
+T = 0.02  # 50 Hz
+
+
+def simulate(e0, v0, seconds, alpha=0.0, omega=2.0, gains=SmcGains()):
+    """One agent tracking a static centroid at the origin; returns times and |e|."""
+    ctrl = SlidingModeController(gains)
+    filt = CentroidFilter(1.0, 5.0, T)
+    p, v = np.array([e0], float), np.array([v0], float)
+    c = np.zeros(2)
+    times, errs = [], []
+    for k in range(int(round(seconds / T))):
+        cf, dcf, ddcf = filt.estimate(c)
+        out = ctrl.control(Observation(k * T, p[0], v[0], c, cf, dcf, ddcf))
+        filt.advance(c)
+        times.append(k * T)
+        errs.append(float(np.hypot(*p[0])))
+        p, v = integrate(p, v, out.u[None, :], k * T, T, Disturbance(alpha, omega), np.zeros(1), 4)
+    return np.array(times), np.array(errs)
+
+
+def test_saturation_is_linear_inside_the_layer_and_sign_outside():
+    np.testing.assert_allclose(saturation([0.05, -0.2, 0.3], 0.1), [0.5, -1.0, 1.0])
+
+
+def test_sliding_surface_and_regularised_term_are_finite_at_zero_error():
+    g = SmcGains()
+    z1, z2 = np.zeros(2), np.array([0.3, -0.3])
+    assert np.all(np.isfinite(regularised_rate_term(z1, z2, g)))
+    assert np.all(np.abs(regularised_rate_term(z1, z2, g)) <= g.beta + g.lambda_margin)
+    np.testing.assert_allclose(sliding_surface(np.array([4.0, -1.0]), np.zeros(2), 2.0), [4.0, -2.0])
+
+
+def test_nominal_smc_converges_within_the_finite_time_bound_of_eqs_14_to_16():
+    e0 = np.array([1.0, -0.5])
+    g = SmcGains()
+    # Reaching (eq. 14): t_r <= |sigma_0| / M; sliding (eqs. 15-16): t_s <= 2 sqrt(|z_0|) / beta.
+    sigma0 = np.max(np.abs(sliding_surface(e0, np.zeros(2), g.beta)))
+    bound = sigma0 / g.m_gain + 2.0 * math.sqrt(np.max(np.abs(e0))) / g.beta  # 1.4 s
+    times, errs = simulate(e0, [0.0, 0.0], 4.0)
+    band = 0.01  # [m]
+    t_in = times[np.argmax(errs < band)]
+    assert errs[-1] < 1e-3
+    # The boundary layer (time constant eps / M = 20 ms) and the band add a little to the bound.
+    assert t_in <= bound + 10 * g.eps / g.m_gain
+    # And it cannot beat the sliding dynamics: from |z| = 1 at rate beta sqrt|z| takes >= 0.5 s.
+    assert t_in >= 2 * (math.sqrt(1.0) - math.sqrt(band)) / (g.beta + g.lambda_margin)
+    assert np.all(errs[times >= t_in + 0.5] < band)
+
+
+def test_with_the_eq_19_disturbance_the_error_stays_within_the_boundary_layer_bound():
+    g = SmcGains()
+    times, errs = simulate([2.0, 1.0], [0.5, 0.0], 30.0, alpha=0.5, omega=2.0)
+    # Inside the layer |sigma| < eps, so on it |z1| <= (eps / beta)^2 = 2.5 mm.
+    bound = (g.eps / g.beta) ** 2
+    assert np.max(errs[times > 5.0]) < bound
+
+
+def test_filter_tracks_a_ramp_with_the_type_one_lag():
+    a, xi, theta = 0.3, 1.0, 5.0
+    f = CentroidFilter(xi, theta, T)
+    for k in range(1000):
+        c = np.array([a * k * T, -a * k * T])
+        cf, dcf, ddcf = f.estimate(c)
+        f.advance(c)
+    # Steady state of eq. 17 for C = a t: C - C^a = 2 xi a / theta, dC^a = a, ddC^a = 0; the
+    # input held over each period lags the ramp by half a period, a T / 2 more.
+    lag = 2 * xi * a / theta + a * T / 2
+    np.testing.assert_allclose(c - cf, [lag, -lag], rtol=1e-6)
+    # The staircase input makes dC^a and ddC^a ripple within a period, by about theta^2 a T^2
+    # and theta^2 a T (= 0.1 %/ 4 % of a).
+    np.testing.assert_allclose(dcf, [a, -a], rtol=2e-3)
+    np.testing.assert_allclose(ddcf, [0, 0], atol=theta ** 2 * a * T)
+
+
+def test_filter_follows_a_sinusoid_with_the_transfer_function_gain_and_phase():
+    xi, theta, w = 1.0, 5.0, 1.0
+    # H(jw) = theta^2 / (theta^2 - w^2 + 2j xi theta w) = 25 / (24 + 10j): |H| = 25/26.
+    gain = theta ** 2 / math.hypot(theta ** 2 - w ** 2, 2 * xi * theta * w)
+    phase = -math.atan2(2 * xi * theta * w, theta ** 2 - w ** 2)
+    f = CentroidFilter(xi, theta, 0.001)
+    out, ts = [], []
+    for k in range(40000):
+        t = k * 0.001
+        c = np.array([math.sin(w * t), 0.0])
+        cf, _, _ = f.estimate(c)
+        f.advance(c)
+        if t > 20:
+            out.append(cf[0])
+            ts.append(t)
+    ts, out = np.array(ts), np.array(out)
+    # Least-squares fit of A sin(w t + phi) to the filtered output.
+    m = np.column_stack([np.sin(w * ts), np.cos(w * ts)])
+    (s, c), *_ = np.linalg.lstsq(m, out, rcond=None)
+    assert math.hypot(s, c) == pytest.approx(gain, rel=1e-3)
+    # The held input adds half a sample (0.5 ms) of delay.
+    assert math.atan2(c, s) == pytest.approx(phase - 0.0005 * w, abs=1e-3)
+
+
+def test_convergence_flag_needs_the_hold_time_and_resets_on_an_excursion():
+    m = ConvergenceMonitor(0.1, 2.0)
+    assert not m.update(0.0, 0.05)
+    assert not m.update(1.9, 0.05)
+    assert m.update(2.0, 0.05)
+    assert not m.update(2.1, 0.2)
+    assert not m.update(3.0, 0.01)
+    assert m.update(5.0, 0.01)
+
+
+def test_dynamics_match_the_closed_form_for_constant_input():
+    p0, v0, u = np.array([[1.0, 2.0]]), np.array([[0.5, -1.0]]), np.array([[0.2, 0.3]])
+    p, v = integrate(p0, v0, u, 0.0, 3.0, Disturbance(0.0, 2.0), np.zeros(1), 7)
+    np.testing.assert_allclose(p, p0 + v0 * 3 + 0.5 * u * 9, rtol=1e-12)
+    np.testing.assert_allclose(v, v0 + u * 3, rtol=1e-12)
+
+
+def test_dynamics_with_disturbance_match_a_fine_rk4_integration():
+    dist = Disturbance(0.5, 2.0)
+    p0, v0, u = np.array([[0.0, 0.0]]), np.array([[1.0, 0.0]]), np.array([[0.1, -0.2]])
+    t0, tau = 0.7, 1.3
+    p, v = propagate_exact(p0, v0, u, t0, tau, dist, np.array([0.4]))
+
+    def f(t, y):
+        g = 0.5 * math.sin(2.0 * t + 0.4)
+        return np.array([y[2], y[3], u[0, 0] + g, u[0, 1] + g])
+    y, t, h = np.array([0.0, 0.0, 1.0, 0.0]), t0, tau / 2000
+    for _ in range(2000):
+        k1 = f(t, y)
+        k2 = f(t + h / 2, y + h / 2 * k1)
+        k3 = f(t + h / 2, y + h / 2 * k2)
+        k4 = f(t + h, y + h * k3)
+        y, t = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), t + h
+    np.testing.assert_allclose(p[0], y[:2], atol=1e-12)
+    np.testing.assert_allclose(v[0], y[2:], atol=1e-12)
+
+
+def test_speed_bound_caps_the_speed():
+    p, v = integrate(np.zeros((1, 2)), np.zeros((1, 2)), np.array([[10.0, 0.0]]), 0.0, 1.0,
+                     Disturbance(0.0, 1.0), np.zeros(1), 10, v_max=2.0)
+    assert np.hypot(*v[0]) == pytest.approx(2.0)
