@@ -46,7 +46,10 @@ def field_to_msg(field: Field, stamp_nanos: int, frame_id: str = 'map') -> Densi
 def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
     """Field of a DensityField; BadMessage naming the field if the grid or data are unusable."""
     info = msg.info
-    res = float(info.resolution)
+    # MapMetaData.resolution is float32 on the wire (0.1 arrives as 0.10000000149); the shortest
+    # decimal that round-trips through float32 restores the value the publisher meant, the same
+    # whether the message crossed DDS or not.
+    res = float(str(np.float32(info.resolution)))
     if not (math.isfinite(res) and res > 0.0):
         raise BadMessage(f'{source}: info.resolution = {res!r} must be finite and > 0')
     w, h = int(info.width), int(info.height)

@@ -1,0 +1,61 @@
+# A spill at real scale: Lehr et al. (1984) spreading in its own units (V in bbl, U in knots,
+# t in minutes), a 2 km x 2 km sea, 10 UAVs flying at 30 m with a 90 deg spray cone (30 m
+# radius), bounded speed and acceleration. 100 bbl, 10 min old at mission start, 5 m/s wind
+# toward north-east, 0.2 m/s current toward north.
+/**:
+  ros__parameters:
+    agents: 10
+    control_rate: 10.0        # [Hz]; eps / M = 0.1 s
+    radio_rate: 2.0           # [Hz]
+    density_period: 5.0       # [s]
+    workspace: [0.0, 0.0, 2000.0, 0.0, 2000.0, 2000.0, 0.0, 2000.0]   # [m]
+    spray_height: 30.0        # [m]
+    spray_angle: 90.0         # [deg]
+
+spill_model:
+  ros__parameters:
+    preset: lehr1984
+    source_x: [600.0]
+    source_y: [500.0]
+    source_volumes: [15.8987294928]   # 100 bbl [m^3]
+    rho_oil: 850.0
+    rho_water: 1025.0
+    current: [0.0, 0.2]               # [m/s]
+    wind: [3.5355339059, 3.5355339059]  # 5 m/s toward north-east [m/s]
+    spill_age_at_start: 600.0         # [s]
+    grid_origin: [0.0, 0.0]
+    grid_width: 200
+    grid_height: 200
+    grid_resolution: 10.0             # [m/cell]
+    sigma_floor: 1.0
+
+sim_world:
+  ros__parameters:
+    mode: lockstep
+    seed: 3
+    initial_box: [1000.0, 200.0, 1600.0, 800.0]
+    disturbance_alpha: 0.5
+    disturbance_omega: 2.0
+    disturbance_random_phase: true
+    substeps: 4
+    max_speed: 15.0                   # [m/s]
+    duration: 900.0                   # [s]
+    metrics_rate: 2.0
+    start_timeout: 120.0
+    step_timeout: 10.0
+
+/**/uav_agent:
+  ros__parameters:
+    controller: smc
+    beta: 0.5
+    m_gain: 5.0
+    eps: 0.5
+    delta: 0.01
+    lambda_margin: 1.0
+    accel_max: 5.0                    # [m/s^2]
+    xi: 1.0
+    theta: 2.0
+    tolerance: 5.0                    # [m]
+    hold_time: 5.0
+    lloyd_kp: 0.05
+    lloyd_kd: 0.5

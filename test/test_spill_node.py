@@ -1,0 +1,70 @@
+"""spill_model node over DDS: the published field and state equal the pure module's; bad
+parameters stop the node with a non-zero exit naming the parameter."""
+import numpy as np
+import pytest
+from coverage_msgs.msg import DensityField, SpillState
+from rosgraph_msgs.msg import Clock
+
+from spill_model.model import SPECS, SpillModel
+from swarm_common.convert import field_from_msg, stamp_ns, time_msg
+from swarm_common.paramspec import resolve
+from swarm_common.qos import LATCHED, STREAM
+
+ARGS = ('-p', 'grid_width:=120', '-p', 'grid_height:=100', '-p', 'grid_resolution:=0.2',
+        '-p', 'density_period:=0.5', '-p', 'source_x:=[7.0, 15.0]', '-p', 'source_y:=[5.0, 12.0]',
+        '-p', 'source_volumes:=[2.0, 1.0]')
+
+
+def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, ros):
+    proc = procs.node('spill_model', 'spill_model', *ARGS)
+    proc.wait_for_line('spill_model ready', 30.0)
+    fields = ros.collect(DensityField, '/spill/density', LATCHED)
+    states = ros.collect(SpillState, '/spill/state', LATCHED)
+    # Latched: boundary 0 arrives without any /clock.
+    ros.wait(lambda: fields and states, 20.0, 'the latched field of boundary 0')
+    assert stamp_ns(fields[0].header.stamp) == 0
+    clock = ros.node.create_publisher(Clock, '/clock', STREAM)
+    ros.wait(lambda: clock.get_subscription_count() > 0, 20.0, 'spill_model on /clock')
+    clock.publish(Clock(clock=time_msg(1_700_000_000)))  # t = 1.7 s -> boundary 1.5 s
+    ros.wait(lambda: any(stamp_ns(f.header.stamp) == 1_500_000_000 for f in fields), 20.0,
+             'the field of boundary 1.5 s')
+    ros.wait(lambda: any(stamp_ns(s.header.stamp) == 1_500_000_000 for s in states), 20.0,
+             'the state of boundary 1.5 s')
+    over = {'grid_width': 120, 'grid_height': 100, 'grid_resolution': 0.2,
+            'source_x': [7.0, 15.0], 'source_y': [5.0, 12.0], 'source_volumes': [2.0, 1.0]}
+    model = SpillModel.from_params(resolve(SPECS, over, 'spill_model'))
+    msg = next(f for f in fields if stamp_ns(f.header.stamp) == 1_500_000_000)
+    got = field_from_msg(msg)
+    want = model.field_at(1.5)
+    np.testing.assert_array_equal(got.data, want.data)  # float64 end to end: bit-equal
+    assert msg.integral == pytest.approx(3.0, rel=5e-3)
+    assert (msg.info.width, msg.info.height) == (120, 100)
+    assert msg.info.resolution == pytest.approx(0.2, rel=1e-7)  # float32 on the wire
+    assert got.grid.resolution == 0.2  # restored exactly
+    assert msg.header.frame_id == 'map' and msg.unit == 'm'
+    st = next(s for s in states if stamp_ns(s.header.stamp) == 1_500_000_000)
+    slicks = model.slicks_at(1.5)
+    assert st.age == pytest.approx(60.0 + 1.5)
+    assert len(st.slicks) == 2
+    for m, s in zip(st.slicks, slicks):
+        assert (m.center.x, m.center.y) == (s.center_x, s.center_y)
+        assert (m.major_axis, m.minor_axis, m.volume) == (s.major_axis, s.minor_axis, s.volume)
+    # A late subscriber gets the current field at once (transient local).
+    late = ros.collect(DensityField, '/spill/density', LATCHED)
+    ros.wait(lambda: late, 20.0, 'the latched field for a late subscriber')
+    assert stamp_ns(late[-1].header.stamp) == 1_500_000_000
+
+
+@pytest.mark.parametrize('arg,name', [
+    ('source_volumes:=[-1.0]', 'source_volumes'),
+    ('rho_oil:=1200.0', 'rho_oil'),
+    ('grid_resolution:=0.0', 'grid_resolution'),
+    ('preset:=nope', 'preset'),
+    ('grid_width:=5000', 'grid_width'),
+])
+def test_bad_parameter_exits_non_zero_naming_it(procs, arg, name):
+    extra = ('-p', 'grid_height:=5000') if name == 'grid_width' else ()
+    proc = procs.node('spill_model', 'spill_model', '-p', arg, *extra)
+    code = proc.wait_exit(30.0)
+    assert code != 0
+    assert name in proc.output()
