@@ -23,6 +23,9 @@ setup(
         'console_scripts': [
             'sim_world = sim_world.world_node:main',
             'reference_sim = sim_world.reference_cli:main',
+            'recorder = sim_world.recorder:main',
+            'mission = sim_world.mission_cli:main',
+            'report = sim_world.report_cli:main',
         ],
     },
 )

@@ -22,3 +22,5 @@ float64 dispersant_on_oil
 float64 dispersant_useful
 # sim time advanced per wall time [1]
 float64 real_time_factor
+# ids of the agents the world has declared lost and no longer waits for (extension, 0.2.0)
+uint32[] lost_agents

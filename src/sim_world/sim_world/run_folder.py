@@ -19,13 +19,20 @@ def write_metrics_csv(rows: Iterable[MetricsRow], path: Path) -> None:
         w = csv.DictWriter(fh, fieldnames=METRICS_COLUMNS)
         w.writeheader()
         for r in rows:
-            w.writerow(asdict(r))
+            row = asdict(r)
+            row['lost_agents'] = ';'.join(str(i) for i in r.lost_agents)
+            w.writerow(row)
 
 
-def read_metrics_csv(path: Path) -> list[dict[str, float]]:
+def read_metrics_csv(path: Path) -> list[dict[str, Any]]:
+    def value(k: str, v: str) -> Any:
+        if k == 'lost_agents':
+            return [int(x) for x in v.split(';') if x]
+        if v in ('True', 'False'):
+            return v == 'True'
+        return float(v)
     with open(path, newline='') as fh:
-        return [{k: float(v) if v not in ('True', 'False') else v == 'True'
-                 for k, v in row.items()} for row in csv.DictReader(fh)]
+        return [{k: value(k, v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
 def first_all_converged(times: list[float], converged: list[Any]) -> float | None:

@@ -32,6 +32,7 @@ class MetricsRow:
     dispersant_on_oil: float = 0.0  # [m^3]
     dispersant_useful: float = 0.0  # [m^3]
     real_time_factor: float = 0.0
+    lost_agents: tuple[int, ...] = ()
 
 
 class WorldCore:
@@ -77,4 +78,6 @@ class WorldCore:
         live = sorted(self.alive)
         cov = swarm_coverage({i: self.p[i] for i in live}, field, self.workspace)
         mx, mean = error_stats(cov.errors)
-        return MetricsRow(self.k, self.t_ns / NS, len(live), cov.cost, mx, mean)
+        lost = tuple(sorted(set(range(self.n)) - self.alive))
+        return MetricsRow(self.k, self.t_ns / NS, len(live), cov.cost, mx, mean,
+                          lost_agents=lost)

@@ -1,17 +1,225 @@
-"""sim_world node (placeholder until the distributed runtime lands)."""
-from rclpy.node import Node
+"""sim_world node: owns /clock and the ground truth, integrates eq. 19, publishes metrics.
 
+lockstep: publish /clock and every odom at t_k, wait for every live agent's cmd_accel stamped
+t_k (an agent silent for step_timeout is declared lost and held at zero input), integrate to
+t_{k+1}. realtime: a wall-clock timer integrates with the latest commands (zero-order hold).
+The world never computes a control input; the math is in WorldCore.
+"""
+from __future__ import annotations
+
+import math
+import time
+from functools import partial
+
+import numpy as np
+import rclpy
+from coverage_msgs.msg import CoverageMetrics, DensityField
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from spill_model.model import boundary_ns, period_ns
+from swarm_common.convert import NS, field_from_msg, stamp_ns, time_msg
+from swarm_common.errors import BadMessage
+from swarm_common.grid import Field
+from swarm_common.mission import mission_specs
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
+from swarm_common.qos import LATCHED, STREAM
+from sim_world.config import WORLD_SPECS
+from sim_world.world_core import MetricsRow, WorldCore
 
-SPECS = [Param('agents', 10, 'number of agents', 1, 1000)]
+RUNTIME_SPECS = [
+    Param('exit_when_done', True, 'exit once the mission duration is reached'),
+]
 
 
 class WorldNode(Node):
     def __init__(self) -> None:
         super().__init__('sim_world')
-        self.params = declare_parameters(self, SPECS)
+        p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + mission_specs(
+            'agents', 'control_rate', 'density_period', 'workspace'))
+        self.p = p
+        self.n = p['agents']
+        self.core = WorldCore(self.n, p, p)
+        self.field_period_ns = period_ns(p['density_period'])
+        self.fields: dict[int, Field] = {}
+        self.cmds: dict[int, tuple[int, np.ndarray]] = {}  # id -> (stamp, u)
+        self.last_cmd_wall: dict[int, float] = {}
+        self.clock_pub = self.create_publisher(Clock, '/clock', STREAM)
+        self.metrics_pub = self.create_publisher(CoverageMetrics, '/world/metrics', STREAM)
+        self.odom_pubs = [self.create_publisher(Odometry, f'/uav_{i}/odom', STREAM)
+                          for i in range(self.n)]
+        self.cmd_subs = [self.create_subscription(AccelStamped, f'/uav_{i}/cmd_accel',
+                                                  partial(self.on_cmd, i), STREAM)
+                         for i in range(self.n)]
+        self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.wall_start = 0.0
+
+    # --- inputs ------------------------------------------------------------------------------
+    def on_cmd(self, i: int, msg: AccelStamped) -> None:
+        ux, uy = msg.accel.linear.x, msg.accel.linear.y
+        if not (math.isfinite(ux) and math.isfinite(uy)):
+            self.get_logger().error(f'/uav_{i}/cmd_accel: dropped a command with non-finite '
+                                    f'accel.linear ({ux}, {uy})')
+            return
+        self.cmds[i] = (stamp_ns(msg.header.stamp), np.array([ux, uy]))
+        self.last_cmd_wall[i] = time.monotonic()
+        if i not in self.core.alive and self.p['mode'] == 'lockstep':
+            self.get_logger().info(f'agent {i} is back: commanding again')
+            self.core.alive.add(i)
+
+    def on_density(self, msg: DensityField) -> None:
+        try:
+            self.fields[stamp_ns(msg.header.stamp)] = field_from_msg(msg)
+        except BadMessage as exc:
+            self.get_logger().error(f'dropped a density field: {exc}')
+            return
+        for s in sorted(self.fields)[:-2]:
+            del self.fields[s]
+
+    # --- loop helpers ------------------------------------------------------------------------
+    def spin_until(self, cond, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not cond():
+            left = deadline - time.monotonic()
+            if left <= 0 or not rclpy.ok():
+                return cond()
+            self.executor_.spin_once(timeout_sec=min(left, 0.05))
+        return True
+
+    def publish_state(self) -> None:
+        t_ns = self.core.t_ns
+        stamp = time_msg(t_ns)
+        self.clock_pub.publish(Clock(clock=stamp))
+        for i in range(self.n):
+            m = Odometry()
+            m.header.stamp = stamp
+            m.header.frame_id = 'map'
+            m.child_frame_id = f'uav_{i}/base_link'
+            m.pose.pose.position.x, m.pose.pose.position.y = map(float, self.core.p[i])
+            m.twist.twist.linear.x, m.twist.twist.linear.y = map(float, self.core.v[i])
+            self.odom_pubs[i].publish(m)
+
+    def field_now(self, wait: float) -> Field | None:
+        b = boundary_ns(self.core.t_ns, self.field_period_ns)
+        self.spin_until(lambda: b in self.fields, wait)
+        return self.fields.get(b) or (self.fields[max(self.fields)] if self.fields else None)
+
+    def publish_metrics(self) -> None:
+        f = self.field_now(self.p['step_timeout'])
+        if f is None:
+            return
+        row = self.core.metrics(f)
+        wall = time.monotonic() - self.wall_start
+        m = CoverageMetrics()
+        m.header.stamp = time_msg(self.core.t_ns)
+        m.header.frame_id = 'map'
+        m.step = row.step
+        m.agents_alive = row.agents_alive
+        m.coverage_cost = row.coverage_cost
+        m.max_tracking_error = row.max_tracking_error
+        m.mean_tracking_error = row.mean_tracking_error
+        m.spraying = row.spraying
+        m.real_time_factor = (self.core.t_ns / NS) / wall if wall > 0 else 0.0
+        m.lost_agents = list(row.lost_agents)
+        self.metrics_pub.publish(m)
+
+    def declare_lost(self, ids: set[int], why: str) -> None:
+        for i in sorted(ids):
+            self.core.alive.discard(i)
+            self.get_logger().warning(f'LOST agent {i} at t = {self.core.t_ns / NS:.3f} s: {why}; '
+                                      f'holding it at zero input')
+
+    # --- start-up ----------------------------------------------------------------------------
+    def wait_for_agents(self) -> bool:
+        def ready() -> set[int]:
+            return {i for i in range(self.n) if self.cmd_subs[i].get_publisher_count() > 0 and
+                    self.odom_pubs[i].get_subscription_count() > 0}
+        deadline = time.monotonic() + self.p['start_timeout']
+        next_note = time.monotonic() + 5.0
+        while rclpy.ok():
+            have = ready()
+            if len(have) == self.n and self.fields:
+                break
+            if time.monotonic() > deadline:
+                missing = set(range(self.n)) - have
+                if not have:
+                    self.get_logger().error(f'no agent ready within {self.p["start_timeout"]} s '
+                                            f'(expected ids 0..{self.n - 1}); giving up')
+                    return False
+                self.declare_lost(missing, f'not ready within {self.p["start_timeout"]} s')
+                break
+            if time.monotonic() > next_note:
+                self.get_logger().info(f'waiting for agents {sorted(set(range(self.n)) - have)}'
+                                       f'{"" if self.fields else " and the spill field"}')
+                next_note += 5.0
+            self.executor_.spin_once(timeout_sec=0.05)
+        self.get_logger().info(f'world: {len(self.core.alive)} agents ready, starting '
+                               f'{self.p["mode"]} run of {self.core.steps_total} steps')
+        return rclpy.ok()
+
+    # --- the run -----------------------------------------------------------------------------
+    def run(self) -> None:
+        if not self.wait_for_agents():
+            return
+        self.wall_start = time.monotonic()
+        if self.p['mode'] == 'lockstep':
+            self.run_lockstep()
+        else:
+            self.run_realtime()
+        if rclpy.ok():
+            self.publish_state()
+            self.publish_metrics()
+            wall = time.monotonic() - self.wall_start
+            sim = self.core.t_ns / NS
+            self.get_logger().info(
+                f'mission complete: {self.core.k} steps, sim {sim:.1f} s in {wall:.1f} s wall '
+                f'(real-time factor {sim / max(wall, 1e-9):.2f}), lost '
+                f'{sorted(set(range(self.n)) - self.core.alive)}')
+            # Let subscribers take the last messages before the process exits.
+            self.spin_until(lambda: False, 0.3)
+        if not self.p['exit_when_done']:
+            while rclpy.ok():
+                self.executor_.spin_once(timeout_sec=0.1)
+
+    def run_lockstep(self) -> None:
+        core = self.core
+        while not core.done and rclpy.ok():
+            t_ns = core.t_ns
+            self.publish_state()
+
+            def have_all() -> bool:
+                return all(self.cmds.get(i, (-1,))[0] == t_ns for i in core.alive)
+            if not self.spin_until(have_all, self.p['step_timeout']) and rclpy.ok():
+                late = {i for i in core.alive if self.cmds.get(i, (-1,))[0] != t_ns}
+                self.declare_lost(late, f'no cmd_accel within {self.p["step_timeout"]} s')
+            if core.is_metrics_step():
+                self.publish_metrics()
+            core.apply({i: u for i, (s, u) in self.cmds.items() if s == t_ns})
+
+    def run_realtime(self) -> None:
+        core = self.core
+        period = core.dt
+        next_tick = time.monotonic()
+        while not core.done and rclpy.ok():
+            self.publish_state()
+            if core.is_metrics_step():
+                self.publish_metrics()
+            now = time.monotonic()
+            stale = {i for i in core.alive
+                     if now - self.last_cmd_wall.get(i, self.wall_start) > self.p['step_timeout']}
+            if stale:
+                self.declare_lost(stale, f'no cmd_accel within {self.p["step_timeout"]} s')
+            next_tick += period
+            self.spin_until(lambda: time.monotonic() >= next_tick,
+                            max(0.0, next_tick - time.monotonic()))
+            core.apply({i: u for i, (s, u) in self.cmds.items()})
 
 
 def main(args=None) -> None:

@@ -1,17 +1,261 @@
-"""uav_agent node (placeholder until the distributed runtime lands)."""
-from rclpy.node import Node
+"""uav_agent node: one UAV's distributed coverage controller (DESIGN.md, lockstep protocol).
 
+It hears only its own odometry, the other agents' beacons on /swarm/states and the spill field;
+it never reads another agent's odometry or the world's truth. The math is in AgentCore.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from coverage_msgs.msg import AgentState, AgentStatus, DensityField
+from geometry_msgs.msg import AccelStamped, Point32
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from spill_model.model import boundary_ns, period_ns
+from swarm_common.convert import NS, field_from_msg, stamp_ns, time_msg
+from swarm_common.errors import BadMessage, ConfigError
+from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
+from swarm_common.qos import LATCHED, RADIO, STREAM
+from uav_agent.config import AGENT_SPECS
+from uav_agent.core import AgentCore, AgentStep
+from uav_agent.lockstep import Beacon, LockstepBook
 
-SPECS = [Param('agent_id', 0, 'this agent\'s 0-based id; namespace /uav_<id>', 0, 10000)]
+RUNTIME_SPECS = [
+    Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
+          choices=('lockstep', 'realtime')),
+    Param('peer_timeout', 5.0, 'wall time to wait for a peer beacon before dropping it [s]',
+          0.01, 1e5),
+    Param('ready_timeout', 30.0, 'wall time to wait for every peer at start before going on '
+          'with those heard [s]', 0.1, 1e5),
+    Param('stale_timeout', 1.0, 'realtime: sim age after which a beacon is ignored [s]',
+          0.01, 1e5),
+    Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
+]
+
+
+def _finite(*vals: float) -> bool:
+    return all(math.isfinite(v) for v in vals)
 
 
 class AgentNode(Node):
     def __init__(self) -> None:
-        super().__init__('uav_agent')
-        self.params = declare_parameters(self, SPECS)
+        super().__init__('uav_agent', parameter_overrides=[Parameter('use_sim_time', value=True)])
+        p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + mission_specs(
+            'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace'))
+        self.id = p['agent_id']
+        self.n = p['agents']
+        if self.id >= self.n:
+            raise ConfigError(f"parameter 'agent_id' = {self.id} is outside [0, {self.n - 1}] "
+                              f"for 'agents' = {self.n}")
+        self.p = p
+        self.core = AgentCore(self.id, p, p)
+        self.dt_ns = int(round(NS / p['control_rate']))
+        self.divider = radio_divider(p['control_rate'], p['radio_rate'])
+        self.status_every = max(1, int(round(p['control_rate'] / p['status_rate'])))
+        self.field_period_ns = period_ns(p['density_period'])
+        self.lockstep = p['mode'] == 'lockstep'
+        self.book = LockstepBook(self.id, set(range(self.n)))
+        self.pending: Odometry | None = None
+        self.pending_k = -1
+        self.waiting_since: float | None = None
+        self.broadcast_k = -1
+        self.last: AgentStep | None = None
+        self.compute_s = 0.0
+        self.steps = 0
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', RADIO)
+        self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM)
+        self.create_subscription(AgentState, '/swarm/states', self.on_beacon, RADIO)
+        self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
+        self.create_subscription(Odometry, 'odom', self.on_odom, STREAM)
+        self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
+        self.started = self.wall.now()
+        self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall)
+        self.timeout_timer = self.create_timer(0.1, self.check_timeouts, clock=self.wall)
+
+    # --- start-up --------------------------------------------------------------------------
+    def check_ready(self) -> None:
+        heard_all = (self.beacon_pub.get_subscription_count() >= self.n and
+                     self.count_publishers('/swarm/states') >= self.n)
+        waited = (self.wall.now() - self.started).nanoseconds / NS
+        if not self.book.fields or not (heard_all or waited > self.p['ready_timeout']):
+            return
+        self.ready_timer.cancel()
+        self.cmd_pub = self.create_publisher(AccelStamped, 'cmd_accel', STREAM)
+        self.get_logger().info(
+            f'agent {self.id} ready ({self.p["controller"]}, {self.p["mode"]}); '
+            f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard')
+
+    # --- inputs ----------------------------------------------------------------------------
+    def on_density(self, msg: DensityField) -> None:
+        try:
+            f = field_from_msg(msg)
+        except BadMessage as exc:
+            self.get_logger().error(f'dropped a density field: {exc}')
+            return
+        self.book.add_field(stamp_ns(msg.header.stamp), f)
+        self.try_step()
+
+    def on_beacon(self, msg: AgentState) -> None:
+        pos, vel = msg.position, msg.velocity
+        if msg.agent_id >= self.n:
+            self.get_logger().error(f'/swarm/states: dropped a beacon from agent_id '
+                                    f'{msg.agent_id}, not in this run (0..{self.n - 1})')
+            return
+        if not _finite(pos.x, pos.y, vel.x, vel.y, msg.tracking_error):
+            self.get_logger().error(f'/swarm/states: dropped a beacon of agent {msg.agent_id}: '
+                                    f'position/velocity/tracking_error not finite')
+            return
+        self.book.add_beacon(Beacon(msg.agent_id, stamp_ns(msg.header.stamp),
+                                    np.array([pos.x, pos.y]), np.array([vel.x, vel.y]),
+                                    msg.tracking_error, msg.converged, msg.spraying))
+        self.try_step()
+
+    def on_odom(self, msg: Odometry) -> None:
+        pos, vel = msg.pose.pose.position, msg.twist.twist.linear
+        if not _finite(pos.x, pos.y, vel.x, vel.y):
+            self.get_logger().error(f'odom: dropped a message with a non-finite '
+                                    f'pose.position or twist.linear ({pos.x}, {pos.y}, '
+                                    f'{vel.x}, {vel.y})')
+            return
+        t = stamp_ns(msg.header.stamp)
+        if t % self.dt_ns != 0:
+            self.get_logger().error(f'odom: dropped a message stamped {t} ns, not a multiple '
+                                    f'of the control period {self.dt_ns} ns')
+            return
+        self.pending, self.pending_k = msg, t // self.dt_ns
+        self.waiting_since = None
+        self.try_step()
+
+    # --- the step ----------------------------------------------------------------------------
+    def try_step(self) -> None:
+        if self.pending is None or self.cmd_pub is None:
+            return
+        k, t_ns = self.pending_k, self.pending_k * self.dt_ns
+        pos, vel = self.pending.pose.pose.position, self.pending.twist.twist.linear
+        p, v = np.array([pos.x, pos.y]), np.array([vel.x, vel.y])
+        radio = k % self.divider == 0
+        if radio and self.broadcast_k != k:
+            self.broadcast(t_ns, p, v)
+            self.broadcast_k = k
+        if self.waiting_since is None:
+            self.waiting_since = self.wall.now().nanoseconds / NS
+        if self.lockstep:
+            if radio and self.book.missing_beacons(t_ns):
+                return
+            f = self.book.field_at(boundary_ns(t_ns, self.field_period_ns))
+            if f is None:
+                return
+            self.compute_started = self.wall.now()
+            if radio:
+                self.core.update_cell(p, self.book.beacon_positions(t_ns))
+        else:
+            f = self.book.newest_field()
+            if f is None:
+                return
+            self.compute_started = self.wall.now()
+            if radio or self.core.cell is None:
+                self.core.update_cell(p, self.fresh_positions(t_ns, p))
+        self.run_step(k, t_ns, p, v, f)
+
+    def fresh_positions(self, t_ns: int, own: np.ndarray) -> dict[int, np.ndarray]:
+        horizon = int(self.p['stale_timeout'] * NS)
+        out = {i: b.position for i, b in self.book.latest.items()
+               if t_ns - b.stamp_ns <= horizon}
+        out[self.id] = own
+        return out
+
+    def run_step(self, k: int, t_ns: int, p: np.ndarray, v: np.ndarray, f) -> None:
+        self.core.set_field(f)
+        step = self.core.step(t_ns / NS, p, v)
+        self.compute_s += (self.wall.now() - self.compute_started).nanoseconds / NS
+        self.steps += 1
+        cmd = AccelStamped()
+        cmd.header.stamp = time_msg(t_ns)
+        cmd.header.frame_id = 'map'
+        cmd.accel.linear.x, cmd.accel.linear.y = float(step.u[0]), float(step.u[1])
+        self.cmd_pub.publish(cmd)
+        self.last = step
+        self.pending = None
+        self.waiting_since = None
+        if k % self.status_every == 0:
+            self.status_pub.publish(self.status_msg(step, t_ns))
+        self.book.prune(t_ns)
+
+    def broadcast(self, t_ns: int, p: np.ndarray, v: np.ndarray) -> None:
+        msg = AgentState()
+        msg.header.stamp = time_msg(t_ns)
+        msg.header.frame_id = 'map'
+        msg.agent_id = self.id
+        msg.position.x, msg.position.y = float(p[0]), float(p[1])
+        msg.velocity.x, msg.velocity.y = float(v[0]), float(v[1])
+        err = self.core.last_error_norm
+        msg.tracking_error = err if math.isfinite(err) else 1e9
+        msg.converged = self.core.converged
+        msg.spraying = self.core.spraying
+        # Own beacon goes into the book directly as well: the cell must not wait on loopback.
+        self.book.add_beacon(Beacon(self.id, t_ns, p.copy(), v.copy(), msg.tracking_error,
+                                    msg.converged, msg.spraying))
+        self.beacon_pub.publish(msg)
+
+    def check_timeouts(self) -> None:
+        if self.pending is None or self.waiting_since is None or not self.lockstep:
+            return
+        waited = self.wall.now().nanoseconds / NS - self.waiting_since
+        if waited < self.p['peer_timeout']:
+            return
+        t_ns = self.pending_k * self.dt_ns
+        missing = self.book.missing_beacons(t_ns) if self.pending_k % self.divider == 0 else set()
+        if missing:
+            self.get_logger().warning(f'agent {self.id}: no beacon of t = {t_ns / NS:.3f} s from '
+                                      f'agent(s) {sorted(missing)} within {waited:.1f} s: '
+                                      f'dropping them from my cell')
+            self.book.drop(missing)
+        if self.book.field_at(boundary_ns(t_ns, self.field_period_ns)) is None:
+            newest = self.book.newest_field()
+            if newest is not None:
+                self.get_logger().warning(f'agent {self.id}: no field of t = {t_ns / NS:.3f} s '
+                                          f'within {waited:.1f} s: using the newest one')
+                b = boundary_ns(t_ns, self.field_period_ns)
+                self.book.add_field(b, newest)
+        self.waiting_since = None
+        self.try_step()
+
+    def status_msg(self, s: AgentStep, t_ns: int) -> AgentStatus:
+        m = AgentStatus()
+        m.header.stamp = time_msg(t_ns)
+        m.header.frame_id = 'map'
+        m.agent_id = self.id
+        m.controller = self.p['controller']
+        m.position.x, m.position.y = float(s.position[0]), float(s.position[1])
+        m.cell.points = [Point32(x=float(x), y=float(y)) for x, y in s.cell.vertices]
+        m.neighbours = [int(j) for j in s.cell.neighbours]
+        m.cell_mass = float(s.moments.mass)
+        m.centroid.x, m.centroid.y = float(s.centroid[0]), float(s.centroid[1])
+        m.centroid_filtered.x, m.centroid_filtered.y = map(float, s.centroid_filtered)
+        m.centroid_velocity.x, m.centroid_velocity.y = map(float, s.centroid_velocity)
+        m.centroid_acceleration.x, m.centroid_acceleration.y = map(float, s.centroid_acceleration)
+        m.error.x, m.error.y = map(float, s.error)
+        m.sliding_surface.x, m.sliding_surface.y = map(float, s.sliding_surface)
+        m.control.x, m.control.y = map(float, s.u)
+        m.cell_cost = float(s.cell_cost)
+        m.converged = bool(s.converged)
+        m.spraying = bool(s.spraying)
+        return m
+
+    def destroy_node(self) -> None:
+        if self.steps:
+            self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
+                                   f'{1e3 * self.compute_s / self.steps:.3f} ms/step')
+        super().destroy_node()
 
 
 def main(args=None) -> None:

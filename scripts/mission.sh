@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The distributed mission: spill_model, sim_world, N agents and the recorder, each its own
+# process; writes runs/<scenario>-<UTC timestamp>/ (or --out DIR). See README.md.
+# [--scenario NAME|FILE] [--agents N] [--controller smc|lloyd] [--mode lockstep|realtime]
+# [--duration S] [--seed N] [--out DIR] [--rerun save|spawn|off]
+set -euo pipefail
+# shellcheck source=scripts/_env.sh
+source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
+bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
+export SPILL_ROOT
+exec "$SPILL_ROOT/install/sim_world/lib/sim_world/mission" "$@"

@@ -1,0 +1,99 @@
+"""Read a run's bag back with rosbags alone (definitions from the bag, no rclpy). Pure."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+
+from swarm_common.grid import Field, Grid
+from sim_world.bag_types import AGENT_TOPIC_RE, typestore
+
+NS = 1_000_000_000
+
+
+def stamp_s(header: Any) -> float:
+    return header.stamp.sec + header.stamp.nanosec / NS
+
+
+def iter_messages(bag: Path, topics: list[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+    """(topic, receive time [ns], decoded message) in bag order."""
+    store = typestore()
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, ts, raw in reader.messages(connections=conns):
+            yield conn.topic, ts, store.deserialize_cdr(raw, conn.msgtype)
+
+
+def field_of(msg: Any) -> Field:
+    info = msg.info
+    res = float(str(np.float32(info.resolution)))
+    g = Grid(float(info.origin.position.x), float(info.origin.position.y), res,
+             int(info.width), int(info.height))
+    return Field(g, np.asarray(msg.data, float).reshape(g.height, g.width), stamp_s(msg.header),
+                 msg.quantity, msg.unit)
+
+
+@dataclass
+class AgentSeries:
+    times: list[float] = field(default_factory=list)
+    positions: list[tuple[float, float]] = field(default_factory=list)
+    centroids: list[tuple[float, float]] = field(default_factory=list)
+    errors: list[float] = field(default_factory=list)
+    controls: list[tuple[float, float]] = field(default_factory=list)
+    cells: list[np.ndarray] = field(default_factory=list)
+    converged: list[bool] = field(default_factory=list)
+    spraying: list[bool] = field(default_factory=list)
+    controller: str = ''
+
+
+@dataclass
+class BagContent:
+    metrics: list[Any] = field(default_factory=list)
+    agents: dict[int, AgentSeries] = field(default_factory=dict)
+    fields: dict[float, Field] = field(default_factory=dict)  # stamp [s] -> field
+    doses: dict[float, Field] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    odom: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
+    first_clock_ns: int | None = None
+    last_clock_ns: int | None = None
+    last_clock_s: float = 0.0
+
+
+def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagContent:
+    """Metrics, per-agent status series, density fields and per-topic counts of a run's bag."""
+    out = BagContent()
+    for topic, ts, msg in iter_messages(bag):
+        out.counts[topic] = out.counts.get(topic, 0) + 1
+        if topic == '/clock':
+            out.first_clock_ns = ts if out.first_clock_ns is None else out.first_clock_ns
+            out.last_clock_ns = ts
+            out.last_clock_s = msg.clock.sec + msg.clock.nanosec / NS
+        elif topic == '/world/metrics':
+            out.metrics.append(msg)
+        elif topic == '/spill/density' and keep_fields:
+            out.fields[stamp_s(msg.header)] = field_of(msg)
+        elif topic == '/world/dose' and keep_fields:
+            out.doses[stamp_s(msg.header)] = field_of(msg)
+        else:
+            m = AGENT_TOPIC_RE.match(topic)
+            if not m:
+                continue
+            i, kind = int(m.group(1)), m.group(2)
+            if kind == 'status':
+                s = out.agents.setdefault(i, AgentSeries())
+                s.controller = msg.controller
+                s.times.append(stamp_s(msg.header))
+                s.positions.append((msg.position.x, msg.position.y))
+                s.centroids.append((msg.centroid.x, msg.centroid.y))
+                s.errors.append(float(np.hypot(msg.error.x, msg.error.y)))
+                s.controls.append((msg.control.x, msg.control.y))
+                s.cells.append(np.array([[p.x, p.y] for p in msg.cell.points], float))
+                s.converged.append(bool(msg.converged))
+                s.spraying.append(bool(msg.spraying))
+            elif kind == 'odom' and odom:
+                p = msg.pose.pose.position
+                out.odom.setdefault(i, []).append((stamp_s(msg.header), p.x, p.y))
+    return out

@@ -1,0 +1,55 @@
+"""rosbags typestore with the project's message definitions registered from their .msg text.
+
+Pure (no rclpy): the recorder embeds these definitions in the bag, so a reader without the
+project's Python message packages (Foxglove, rosbags) can decode every topic.
+"""
+from __future__ import annotations
+
+import re
+from functools import lru_cache
+from pathlib import Path
+
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose')
+AGENT_TOPICS = {'odom': 'nav_msgs/msg/Odometry', 'cmd_accel': 'geometry_msgs/msg/AccelStamped',
+                'status': 'coverage_msgs/msg/AgentStatus'}
+GLOBAL_TOPICS = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/spill/density': 'coverage_msgs/msg/DensityField',
+    '/spill/state': 'coverage_msgs/msg/SpillState',
+    '/swarm/states': 'coverage_msgs/msg/AgentState',
+    '/world/metrics': 'coverage_msgs/msg/CoverageMetrics',
+    '/world/dose': 'coverage_msgs/msg/DensityField',
+}
+AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|status)$')
+
+
+def contract_topics(agents: int) -> dict[str, str]:
+    """Every contract topic of a run with agents UAVs -> its type name."""
+    out = dict(GLOBAL_TOPICS)
+    for i in range(agents):
+        for name, typ in AGENT_TOPICS.items():
+            out[f'/uav_{i}/{name}'] = typ
+    return out
+
+
+def msg_dir() -> Path:
+    """share/coverage_msgs/msg of the installed workspace (or the source tree)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('coverage_msgs')) / 'msg'
+    except Exception:  # noqa: BLE001 - not installed: the source tree has the same files
+        return Path(__file__).resolve().parents[2] / 'coverage_msgs' / 'msg'
+
+
+@lru_cache(maxsize=1)
+def typestore() -> Typestore:
+    """Jazzy's standard types plus coverage_msgs."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for path in sorted(msg_dir().glob('*.msg')):
+        types.update(get_types_from_msg(path.read_text(), f'coverage_msgs/msg/{path.stem}'))
+    store.register(types)
+    return store

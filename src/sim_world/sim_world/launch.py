@@ -1,0 +1,78 @@
+"""Start node processes in their own process groups and stop them cleanly (no ros2 launch here)."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Sequence
+
+
+class Process:
+    """One child in its own process group; its output goes to a log file and is kept by line."""
+
+    def __init__(self, name: str, argv: Sequence[str], log_dir: Path,
+                 env: dict[str, str] | None = None) -> None:
+        self.name = name
+        self.log_path = log_dir / f'{name}.log'
+        self.lines: list[str] = []
+        self._lock = threading.Lock()
+        self.popen = subprocess.Popen(list(argv), env=env, stdin=subprocess.DEVNULL,
+                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                      start_new_session=True, text=True, bufsize=1)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        with open(self.log_path, 'w') as log:
+            for line in self.popen.stdout:
+                log.write(line)
+                log.flush()
+                with self._lock:
+                    self.lines.append(line.rstrip('\n'))
+
+    def has_line(self, text: str) -> bool:
+        with self._lock:
+            return any(text in line for line in self.lines)
+
+    def tail(self, n: int = 15) -> str:
+        with self._lock:
+            return '\n'.join(self.lines[-n:])
+
+    @property
+    def running(self) -> bool:
+        return self.popen.poll() is None
+
+    def signal(self, sig: int) -> None:
+        try:
+            os.killpg(self.popen.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def stop(self, grace: float) -> int | None:
+        """SIGINT the group; SIGKILL after grace [s]; return the exit code."""
+        if self.running:
+            self.signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                self.signal(signal.SIGKILL)
+                self.popen.wait(timeout=10.0)
+        else:
+            self.signal(signal.SIGKILL)  # stray children of an exited leader
+        self._reader.join(timeout=2.0)
+        return self.popen.returncode
+
+
+def wait_for(cond, timeout: float, poll: float = 0.05) -> bool:
+    """True once cond() holds, False after timeout [s]; polls with an Event wait, not a sleep."""
+    deadline = time.monotonic() + timeout
+    ev = threading.Event()
+    while not cond():
+        if time.monotonic() > deadline:
+            return False
+        ev.wait(poll)
+    return True

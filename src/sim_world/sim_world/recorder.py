@@ -1,0 +1,124 @@
+"""recorder node: every contract topic (and any other it is told of) into a rosbag2 MCAP bag.
+
+Subscribes raw (CDR bytes, no decode) with QoS matching each publisher, writes with rosbags
+(metadata.yaml + .mcap, message definitions embedded), timestamps = receive time [ns, system
+clock]; the sim time is in every header and in /clock. SIGINT/SIGTERM close the bag properly.
+"""
+from __future__ import annotations
+
+import importlib
+import re
+import time
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                               QosTime)
+
+from swarm_common.errors import ConfigError
+from swarm_common.node_main import exit_with, run_node
+from swarm_common.params import declare_parameters
+from swarm_common.paramspec import Param
+from sim_world.bag_types import CONTRACT_LATCHED, contract_topics, typestore
+
+SPECS = [
+    Param('out', '', 'bag directory to create (must not exist)'),
+    Param('agents', 0, 'subscribe to the contract topics of this many agents at once', 0, 1000),
+    Param('topics', [''], 'extra topics, or regular expressions, to record; [""] = contract only'),
+    Param('discover_period', 0.2, 'wall period of topic discovery [s]', 0.01, 60.0),
+]
+
+
+def _msg_class(type_name: str):
+    pkg, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def _qos_for(topic: str, offered) -> QoSProfile:
+    """Reliable / transient local where every publisher offers it, else the weaker policy."""
+    reliable = all(o.qos_profile.reliability == ReliabilityPolicy.RELIABLE for o in offered) \
+        if offered else True
+    latched = (all(o.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offered)
+               if offered else topic in CONTRACT_LATCHED)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+def _bag_qos(q: QoSProfile) -> Qos:
+    """The rosbags form of a QoS profile, for the bag's offered_qos_profiles."""
+    zero = QosTime(sec=0, nsec=0)
+    return Qos(history=QosHistory.KEEP_LAST, depth=q.depth,
+               reliability=QosReliability.RELIABLE if q.reliability == ReliabilityPolicy.RELIABLE
+               else QosReliability.BEST_EFFORT,
+               durability=QosDurability.TRANSIENT_LOCAL
+               if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else QosDurability.VOLATILE,
+               deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
+               liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        p = declare_parameters(self, SPECS)
+        if not p['out']:
+            raise ConfigError("parameter 'out' is empty: give the bag directory to create")
+        out = Path(p['out'])
+        if out.exists():
+            raise ConfigError(f"parameter 'out' = '{out}' already exists: choose a new directory")
+        self.store = typestore()
+        self.writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.out = out
+        self.conns: dict[str, object] = {}
+        self.subs = []
+        self.counts: dict[str, int] = {}
+        self.wanted = contract_topics(p['agents']) if p['agents'] else {}
+        self.patterns = [re.compile(t) for t in p['topics'] if t]
+        self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|world/\w+|'
+                                      r'uav_\d+/(odom|cmd_accel|status))$')
+        for topic, typ in self.wanted.items():
+            self.subscribe(topic, typ)
+        self.create_timer(p['discover_period'], self.discover)
+        self.get_logger().info(f'recorder ready: writing {out} ({len(self.subs)} topics so far)')
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.conns or not types:
+                continue
+            if self.contract_re.match(topic) or any(rx.fullmatch(topic) for rx in self.patterns):
+                self.subscribe(topic, types[0])
+
+    def subscribe(self, topic: str, type_name: str) -> None:
+        try:
+            cls = _msg_class(type_name)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f'cannot record {topic}: unknown type {type_name}')
+            self.conns[topic] = None
+            return
+        qos = _qos_for(topic, self.get_publishers_info_by_topic(topic))
+        self.conns[topic] = self.writer.add_connection(
+            topic, type_name, typestore=self.store, serialization_format='cdr',
+            offered_qos_profiles=[_bag_qos(qos)])
+        self.counts[topic] = 0
+        self.subs.append(self.create_subscription(
+            cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True))
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        self.writer.write(self.conns[topic], time.time_ns(), data)
+        self.counts[topic] += 1
+
+    def destroy_node(self) -> None:
+        self.writer.close()
+        total = sum(self.counts.values())
+        lines = ', '.join(f'{t}: {c}' for t, c in sorted(self.counts.items()) if c)
+        print(f'[recorder] closed {self.out}: {total} messages ({lines})', flush=True)
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    exit_with(run_node('recorder', RecorderNode, args))
