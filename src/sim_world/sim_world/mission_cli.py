@@ -109,6 +109,22 @@ class Progress:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
+def cpu_report(procs: list[Process]) -> dict[str, dict[str, float]]:
+    """CPU seconds and peak RSS [MB] of each process (its whole group), read before stopping."""
+    import psutil
+    out = {}
+    for p in procs:
+        try:
+            ps = psutil.Process(p.popen.pid)
+            group = [ps] + ps.children(recursive=True)
+            t = sum(x.cpu_times().user + x.cpu_times().system for x in group)
+            rss = max(x.memory_info().rss for x in group) / 1e6
+            out[p.name] = {'cpu_s': round(t, 2), 'rss_mb': round(rss, 1)}
+        except psutil.Error:
+            continue
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog='mission.sh', description=__doc__)
     add_mission_options(ap)
@@ -187,6 +203,7 @@ def main(argv: list[str] | None = None) -> None:
     except RuntimeError as exc:
         print(f'\n[mission] ERROR: {exc}', file=sys.stderr, flush=True)
     finally:
+        cpu = cpu_report(procs)
         if progress is not None:
             progress.close()
         for p in procs:
@@ -204,6 +221,7 @@ def main(argv: list[str] | None = None) -> None:
         print('[mission] no bag was written', file=sys.stderr)
         sys.exit(1)
     data = build_report(out / 'bag', out, info, wall_time_s=wall)
+    (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
     if args.rerun != 'off':
         try:
             from sim_world.rerun_export import export_rrd

@@ -16,16 +16,17 @@ import rclpy
 from coverage_msgs.msg import CoverageMetrics, DensityField
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 
 from spill_model.model import boundary_ns, period_ns
+from swarm_common.cdr import OdometryWriter, accel_stamped_fields
 from swarm_common.convert import NS, field_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field
 from swarm_common.mission import mission_specs
-from swarm_common.node_main import exit_with, run_node
+from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM
@@ -53,22 +54,40 @@ class WorldNode(Node):
         self.metrics_pub = self.create_publisher(CoverageMetrics, '/world/metrics', STREAM)
         self.odom_pubs = [self.create_publisher(Odometry, f'/uav_{i}/odom', STREAM)
                           for i in range(self.n)]
+        # Raw both ways: odom bytes are patched templates, commands are read in place.
+        self.odom_writers = [OdometryWriter(serialize_message(self.odom_template(i)))
+                             for i in range(self.n)]
         self.cmd_subs = [self.create_subscription(AccelStamped, f'/uav_{i}/cmd_accel',
-                                                  partial(self.on_cmd, i), STREAM)
+                                                  partial(self.on_cmd, i), STREAM, raw=True)
                          for i in range(self.n)]
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
-        self.executor_ = SingleThreadedExecutor()
-        self.executor_.add_node(self)
+        self.executor_ = make_executor(self)
         self.wall_start = 0.0
 
     # --- inputs ------------------------------------------------------------------------------
-    def on_cmd(self, i: int, msg: AccelStamped) -> None:
-        ux, uy = msg.accel.linear.x, msg.accel.linear.y
+    @staticmethod
+    def odom_template(i: int) -> Odometry:
+        m = Odometry()
+        m.header.frame_id = 'map'
+        m.child_frame_id = f'uav_{i}/base_link'
+        return m
+
+    def on_cmd(self, i: int, data: bytes) -> None:
+        try:
+            fields = accel_stamped_fields(data)
+            if fields is None:
+                m = deserialize_message(data, AccelStamped)
+                fields = (m.header.stamp.sec, m.header.stamp.nanosec, m.accel.linear.x,
+                          m.accel.linear.y)
+        except Exception as exc:  # noqa: BLE001 - a corrupt command must not stop the world
+            self.get_logger().error(f'/uav_{i}/cmd_accel: dropped an undecodable message ({exc})')
+            return
+        sec, nanosec, ux, uy = fields
         if not (math.isfinite(ux) and math.isfinite(uy)):
             self.get_logger().error(f'/uav_{i}/cmd_accel: dropped a command with non-finite '
                                     f'accel.linear ({ux}, {uy})')
             return
-        self.cmds[i] = (stamp_ns(msg.header.stamp), np.array([ux, uy]))
+        self.cmds[i] = (sec * NS + nanosec, np.array([ux, uy]))
         self.last_cmd_wall[i] = time.monotonic()
         if i not in self.core.alive and self.p['mode'] == 'lockstep':
             self.get_logger().info(f'agent {i} is back: commanding again')
@@ -97,14 +116,11 @@ class WorldNode(Node):
         t_ns = self.core.t_ns
         stamp = time_msg(t_ns)
         self.clock_pub.publish(Clock(clock=stamp))
+        sec, nanosec = stamp.sec, stamp.nanosec
+        p, v = self.core.p, self.core.v
         for i in range(self.n):
-            m = Odometry()
-            m.header.stamp = stamp
-            m.header.frame_id = 'map'
-            m.child_frame_id = f'uav_{i}/base_link'
-            m.pose.pose.position.x, m.pose.pose.position.y = map(float, self.core.p[i])
-            m.twist.twist.linear.x, m.twist.twist.linear.y = map(float, self.core.v[i])
-            self.odom_pubs[i].publish(m)
+            self.odom_pubs[i].publish(self.odom_writers[i].bytes_for(
+                sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
 
     def field_now(self, wait: float) -> Field | None:
         b = boundary_ns(self.core.t_ns, self.field_period_ns)
@@ -193,13 +209,19 @@ class WorldNode(Node):
         while not core.done and rclpy.ok():
             t_ns = core.t_ns
             self.publish_state()
+            # Metrics of t_k are computed while the agents work on step k, when the field of
+            # t_k is already here (it changes only at density boundaries).
+            metrics_due = core.is_metrics_step()
+            if metrics_due and boundary_ns(t_ns, self.field_period_ns) in self.fields:
+                self.publish_metrics()
+                metrics_due = False
 
             def have_all() -> bool:
                 return all(self.cmds.get(i, (-1,))[0] == t_ns for i in core.alive)
             if not self.spin_until(have_all, self.p['step_timeout']) and rclpy.ok():
                 late = {i for i in core.alive if self.cmds.get(i, (-1,))[0] != t_ns}
                 self.declare_lost(late, f'no cmd_accel within {self.p["step_timeout"]} s')
-            if core.is_metrics_step():
+            if metrics_due:
                 self.publish_metrics()
             core.apply({i: u for i, (s, u) in self.cmds.items() if s == t_ns})
 

@@ -1,6 +1,7 @@
 """The Jazzy node main: init, spin, clean shutdown on SIGINT/SIGTERM, refuse bad configuration."""
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
 
@@ -11,6 +12,16 @@ from rclpy.node import Node
 from swarm_common.errors import ConfigError
 
 
+def make_executor(node: Node):
+    """The executor a node spins: SPILL_EXECUTOR=lean (default) or single (rclpy's)."""
+    if os.environ.get('SPILL_EXECUTOR', 'lean') == 'single':
+        ex = SingleThreadedExecutor(context=node.context)
+        ex.add_node(node)
+        return ex
+    from swarm_common.lean_executor import LeanExecutor
+    return LeanExecutor(node)
+
+
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Build the node with factory and spin it (or call its run() loop); return the exit code.
 
@@ -19,13 +30,19 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     """
     rclpy.init(args=args)
     node = None
+    profile_dir = os.environ.get('SPILL_PROFILE_DIR')
+    profiler = None
+    if profile_dir:  # benchmarking aid: one cProfile dump per process
+        import cProfile
+        import time
+        profiler = cProfile.Profile(time.process_time)  # CPU, not wall: nodes share 2 cores
+        profiler.enable()
     try:
         node = factory()
         if hasattr(node, 'run'):
             node.run()
         else:
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
+            executor = make_executor(node)
             executor.spin()
     except ConfigError as exc:
         print(f'[{name}] configuration error: {exc}', file=sys.stderr, flush=True)
@@ -33,6 +50,9 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(os.path.join(profile_dir, f'{name}-{os.getpid()}.prof'))
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -6,6 +6,7 @@ it never reads another agent's odometry or the world's truth. The math is in Age
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from coverage_msgs.msg import AgentState, AgentStatus, DensityField
@@ -14,8 +15,10 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
 from spill_model.model import boundary_ns, period_ns
+from swarm_common.cdr import odometry_fields
 from swarm_common.convert import NS, field_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.mission import mission_specs, radio_divider
@@ -62,7 +65,7 @@ class AgentNode(Node):
         self.field_period_ns = period_ns(p['density_period'])
         self.lockstep = p['mode'] == 'lockstep'
         self.book = LockstepBook(self.id, set(range(self.n)))
-        self.pending: Odometry | None = None
+        self.pending: tuple[np.ndarray, np.ndarray] | None = None  # (p, v) of step pending_k
         self.pending_k = -1
         self.waiting_since: float | None = None
         self.broadcast_k = -1
@@ -75,7 +78,8 @@ class AgentNode(Node):
         self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM)
         self.create_subscription(AgentState, '/swarm/states', self.on_beacon, RADIO)
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
-        self.create_subscription(Odometry, 'odom', self.on_odom, STREAM)
+        # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
+        self.create_subscription(Odometry, 'odom', self.on_odom, STREAM, raw=True)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         self.started = self.wall.now()
         self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall)
@@ -119,19 +123,29 @@ class AgentNode(Node):
                                     msg.tracking_error, msg.converged, msg.spraying))
         self.try_step()
 
-    def on_odom(self, msg: Odometry) -> None:
-        pos, vel = msg.pose.pose.position, msg.twist.twist.linear
-        if not _finite(pos.x, pos.y, vel.x, vel.y):
-            self.get_logger().error(f'odom: dropped a message with a non-finite '
-                                    f'pose.position or twist.linear ({pos.x}, {pos.y}, '
-                                    f'{vel.x}, {vel.y})')
+    def on_odom(self, data: bytes) -> None:
+        try:
+            fields = odometry_fields(data)
+            if fields is None:
+                m = deserialize_message(data, Odometry)
+                pos, vel = m.pose.pose.position, m.twist.twist.linear
+                fields = (m.header.stamp.sec, m.header.stamp.nanosec, pos.x, pos.y, vel.x, vel.y)
+        except Exception as exc:  # noqa: BLE001 - a corrupt message must not stop the agent
+            self.get_logger().error(f'odom: dropped an undecodable message ({exc})')
             return
-        t = stamp_ns(msg.header.stamp)
+        sec, nanosec, px, py, vx, vy = fields
+        if not _finite(px, py, vx, vy):
+            self.get_logger().error(f'odom: dropped a message with a non-finite '
+                                    f'pose.pose.position or twist.twist.linear '
+                                    f'({px}, {py}, {vx}, {vy})')
+            return
+        t = sec * NS + nanosec
         if t % self.dt_ns != 0:
             self.get_logger().error(f'odom: dropped a message stamped {t} ns, not a multiple '
                                     f'of the control period {self.dt_ns} ns')
             return
-        self.pending, self.pending_k = msg, t // self.dt_ns
+        self.pending = (np.array([px, py]), np.array([vx, vy]))
+        self.pending_k = t // self.dt_ns
         self.waiting_since = None
         self.try_step()
 
@@ -140,8 +154,7 @@ class AgentNode(Node):
         if self.pending is None or self.cmd_pub is None:
             return
         k, t_ns = self.pending_k, self.pending_k * self.dt_ns
-        pos, vel = self.pending.pose.pose.position, self.pending.twist.twist.linear
-        p, v = np.array([pos.x, pos.y]), np.array([vel.x, vel.y])
+        p, v = self.pending
         radio = k % self.divider == 0
         if radio and self.broadcast_k != k:
             self.broadcast(t_ns, p, v)
@@ -154,14 +167,18 @@ class AgentNode(Node):
             f = self.book.field_at(boundary_ns(t_ns, self.field_period_ns))
             if f is None:
                 return
-            self.compute_started = self.wall.now()
+            self.compute_started = time.thread_time()
+            if self.core.cell is None and not radio:
+                self.get_logger().warning(f'agent {self.id}: first step k = {k} is not a radio '
+                                          f'step; building the cell from the beacons heard')
+                self.core.update_cell(p, self.fresh_positions(t_ns, p))
             if radio:
                 self.core.update_cell(p, self.book.beacon_positions(t_ns))
         else:
             f = self.book.newest_field()
             if f is None:
                 return
-            self.compute_started = self.wall.now()
+            self.compute_started = time.thread_time()
             if radio or self.core.cell is None:
                 self.core.update_cell(p, self.fresh_positions(t_ns, p))
         self.run_step(k, t_ns, p, v, f)
@@ -176,7 +193,7 @@ class AgentNode(Node):
     def run_step(self, k: int, t_ns: int, p: np.ndarray, v: np.ndarray, f) -> None:
         self.core.set_field(f)
         step = self.core.step(t_ns / NS, p, v)
-        self.compute_s += (self.wall.now() - self.compute_started).nanoseconds / NS
+        self.compute_s += time.thread_time() - self.compute_started  # CPU time, not wall
         self.steps += 1
         cmd = AccelStamped()
         cmd.header.stamp = time_msg(t_ns)

@@ -1,0 +1,87 @@
+"""Read the few fields an agent needs straight from an Odometry's CDR bytes. Pure.
+
+Deserialising a whole nav_msgs/Odometry into Python (two 36-double covariances) costs about
+100 us per message, the largest single cost of an agent's step; the agent needs only the stamp,
+the position and the velocity, which sit at offsets fixed by the two frame-id strings. Any
+encoding other than plain little-endian CDR is refused (the caller then deserialises normally).
+"""
+from __future__ import annotations
+
+import struct
+
+_CDR_LE = b'\x00\x01'
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+_XYZ = struct.Struct('<3d')
+_POSE_SKIP = 7 * 8 + 36 * 8  # position, orientation, pose covariance [bytes]
+
+
+def _align(offset: int, n: int) -> int:
+    return (offset + n - 1) // n * n
+
+
+def odometry_fields(data: bytes) -> tuple[int, int, float, float, float, float] | None:
+    """(sec, nanosec, px, py, vx, vy) of a CDR little-endian Odometry; None if not that encoding."""
+    if len(data) < 4 or data[:2] != _CDR_LE:
+        return None
+    body = memoryview(data)[4:]
+    sec, nanosec = _STAMP.unpack_from(body, 0)
+    off = 8
+    for _ in range(2):  # header.frame_id, child_frame_id
+        off = _align(off, 4)
+        (n,) = _U32.unpack_from(body, off)
+        off += 4 + n
+    off = _align(off, 8)
+    px, py, _ = _XYZ.unpack_from(body, off)
+    off += _POSE_SKIP
+    vx, vy, _ = _XYZ.unpack_from(body, off)
+    return sec, nanosec, px, py, vx, vy
+
+
+def _odometry_offsets(data: bytes) -> tuple[int, int]:
+    """Byte offsets (in the whole buffer) of pose.pose.position and twist.twist.linear."""
+    body = memoryview(data)[4:]
+    off = 8
+    for _ in range(2):
+        off = _align(off, 4)
+        (n,) = _U32.unpack_from(body, off)
+        off += 4 + n
+    off = _align(off, 8)
+    return 4 + off, 4 + off + _POSE_SKIP
+
+
+class OdometryWriter:
+    """Serialised Odometry for one agent: a template with its frame ids, patched per step.
+
+    Building a nav_msgs/Odometry in Python costs about 230 us (two 36-double covariances);
+    patching stamp, position and velocity into template bytes costs a few microseconds, and
+    the bytes are what publish() sends anyway.
+    """
+
+    def __init__(self, template: bytes) -> None:
+        if template[:2] != _CDR_LE:
+            raise ValueError('template must be little-endian CDR')
+        self.buf = bytearray(template)
+        self.pos_off, self.vel_off = _odometry_offsets(template)
+
+    def bytes_for(self, sec: int, nanosec: int, px: float, py: float, vx: float,
+                  vy: float) -> bytes:
+        _STAMP.pack_into(self.buf, 4, sec, nanosec)
+        struct.pack_into('<2d', self.buf, self.pos_off, px, py)
+        struct.pack_into('<2d', self.buf, self.vel_off, vx, vy)
+        return bytes(self.buf)
+
+
+_ACCEL = struct.Struct('<3d')
+
+
+def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
+    """(sec, nanosec, ax, ay) of a CDR little-endian AccelStamped; None if not that encoding."""
+    if len(data) < 4 or data[:2] != _CDR_LE:
+        return None
+    body = memoryview(data)[4:]
+    sec, nanosec = _STAMP.unpack_from(body, 0)
+    (n,) = _U32.unpack_from(body, 8)
+    off = _align(12 + n, 8)
+    ax, ay, _ = _ACCEL.unpack_from(body, off)
+    return sec, nanosec, ax, ay

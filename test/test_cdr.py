@@ -1,0 +1,67 @@
+"""Direct CDR reading of Odometry equals rclpy's own deserialisation."""
+import math
+import random
+
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+
+from swarm_common.cdr import odometry_fields
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_odometry_fields_match_rclpy_for_any_frame_ids(seed):
+    rng = random.Random(seed)
+    m = Odometry()
+    m.header.stamp.sec = rng.randrange(0, 2 ** 31)
+    m.header.stamp.nanosec = rng.randrange(0, 10 ** 9)
+    m.header.frame_id = 'm' * rng.randrange(0, 13)
+    m.child_frame_id = 'uav_%d/base_link' % rng.randrange(0, 1000) + 'x' * rng.randrange(0, 5)
+    m.pose.pose.position.x, m.pose.pose.position.y = rng.uniform(-1e6, 1e6), rng.uniform(-1, 1)
+    m.pose.pose.position.z = 3.0
+    m.pose.covariance[0] = 7.0
+    m.twist.twist.linear.x, m.twist.twist.linear.y = rng.uniform(-50, 50), -rng.random()
+    got = odometry_fields(serialize_message(m))
+    assert got == (m.header.stamp.sec, m.header.stamp.nanosec, m.pose.pose.position.x,
+                   m.pose.pose.position.y, m.twist.twist.linear.x, m.twist.twist.linear.y)
+
+
+def test_non_finite_values_come_through_for_the_caller_to_refuse():
+    m = Odometry()
+    m.pose.pose.position.x = math.nan
+    assert math.isnan(odometry_fields(serialize_message(m))[2])
+
+
+def test_other_encodings_are_refused():
+    assert odometry_fields(b'\x00\x00\x00\x00' + bytes(400)) is None
+    assert odometry_fields(b'') is None
+
+
+@pytest.mark.parametrize('child', ['', 'uav_0/base_link', 'uav_123/base_link'])
+def test_odometry_writer_bytes_decode_to_the_same_message(child):
+    from swarm_common.cdr import OdometryWriter
+    tmpl = Odometry()
+    tmpl.header.frame_id = 'map'
+    tmpl.child_frame_id = child
+    w = OdometryWriter(serialize_message(tmpl))
+    m = Odometry()
+    m.header.frame_id, m.child_frame_id = 'map', child
+    m.header.stamp.sec, m.header.stamp.nanosec = 312, 20_000_000
+    m.pose.pose.position.x, m.pose.pose.position.y = 1.5, -2.25e-7
+    m.twist.twist.linear.x, m.twist.twist.linear.y = 0.125, 1e300
+    # Padding bytes of CDR are unspecified, so compare what the bytes decode to.
+    from rclpy.serialization import deserialize_message
+    got = deserialize_message(w.bytes_for(312, 20_000_000, 1.5, -2.25e-7, 0.125, 1e300), Odometry)
+    assert got == m
+
+
+@pytest.mark.parametrize('frame', ['', 'map', 'abcdefg'])
+def test_accel_stamped_fields_match_rclpy(frame):
+    from geometry_msgs.msg import AccelStamped
+
+    from swarm_common.cdr import accel_stamped_fields
+    m = AccelStamped()
+    m.header.frame_id = frame
+    m.header.stamp.sec, m.header.stamp.nanosec = 7, 999
+    m.accel.linear.x, m.accel.linear.y, m.accel.linear.z = -3.5, 4.25, 9.0
+    assert accel_stamped_fields(serialize_message(m)) == (7, 999, -3.5, 4.25)
