@@ -35,6 +35,16 @@ def contract_topics(agents: int) -> dict[str, str]:
     return out
 
 
+def expected_publishers(agents: int) -> dict[str, int]:
+    """Publishers each contract topic has once a run of agents UAVs is ready to start."""
+    out = {'/clock': 1, '/spill/density': 1, '/spill/state': 1, '/swarm/states': agents,
+           '/world/metrics': 1}
+    for i in range(agents):
+        for name in AGENT_TOPICS:
+            out[f'/uav_{i}/{name}'] = 1
+    return out
+
+
 def msg_dir() -> Path:
     """share/coverage_msgs/msg of the installed workspace (or the source tree)."""
     try:

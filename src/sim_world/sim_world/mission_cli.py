@@ -181,7 +181,8 @@ def main(argv: list[str] | None = None) -> None:
             procs.append(Process(f'uav_{i}', [exe('uav_agent', 'uav_agent'), '--ros-args', *pf,
                                               '-r', f'__ns:=/uav_{i}', '-p', f'agent_id:={i}'],
                                  logs, env))
-        world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf], logs, env)
+        world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf,
+                                      '-p', 'wait_for_recorder:=true'], logs, env)
         procs.append(world)
         progress = Progress(sc)
         while world.running and not interrupted:

@@ -21,7 +21,9 @@ from swarm_common.errors import ConfigError
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from sim_world.bag_types import CONTRACT_LATCHED, contract_topics, typestore
+from std_msgs.msg import Empty
+
+from sim_world.bag_types import CONTRACT_LATCHED, contract_topics, expected_publishers, typestore
 
 SPECS = [
     Param('out', '', 'bag directory to create (must not exist)'),
@@ -81,12 +83,24 @@ class RecorderNode(Node):
         self.patterns = [re.compile(t) for t in p['topics'] if t]
         self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|world/\w+|'
                                       r'uav_\d+/(odom|cmd_accel|status))$')
+        self.expected = expected_publishers(p['agents']) if p['agents'] else {}
+        self.by_topic = {}
         for topic, typ in self.wanted.items():
             self.subscribe(topic, typ)
+        self.ready_pub = None
         self.create_timer(p['discover_period'], self.discover)
         self.get_logger().info(f'recorder ready: writing {out} ({len(self.subs)} topics so far)')
 
+    def check_matched(self) -> None:
+        """Announce /recorder/ready once every expected publisher is matched (the world waits)."""
+        if self.ready_pub is not None or not self.expected:
+            return
+        if all(self.by_topic[t].get_publisher_count() >= n for t, n in self.expected.items()):
+            self.ready_pub = self.create_publisher(Empty, '/recorder/ready', 1)
+            self.get_logger().info('recorder matched every contract publisher: run may start')
+
     def discover(self) -> None:
+        self.check_matched()
         for topic, types in self.get_topic_names_and_types():
             if topic in self.conns or not types:
                 continue
@@ -105,8 +119,10 @@ class RecorderNode(Node):
             topic, type_name, typestore=self.store, serialization_format='cdr',
             offered_qos_profiles=[_bag_qos(qos)])
         self.counts[topic] = 0
-        self.subs.append(self.create_subscription(
-            cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True))
+        sub = self.create_subscription(
+            cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+        self.subs.append(sub)
+        self.by_topic[topic] = sub
 
     def on_message(self, topic: str, data: bytes) -> None:
         self.writer.write(self.conns[topic], time.time_ns(), data)

@@ -35,6 +35,8 @@ from sim_world.world_core import MetricsRow, WorldCore
 
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
+    Param('wait_for_recorder', False, 'start only once /recorder/ready exists, so the bag holds '
+          'every message of the run'),
 ]
 
 
@@ -161,7 +163,9 @@ class WorldNode(Node):
         next_note = time.monotonic() + 5.0
         while rclpy.ok():
             have = ready()
-            if len(have) == self.n and self.fields:
+            recorder_ok = (not self.p['wait_for_recorder'] or
+                           self.count_publishers('/recorder/ready') > 0)
+            if len(have) == self.n and self.fields and recorder_ok:
                 break
             if time.monotonic() > deadline:
                 missing = set(range(self.n)) - have
@@ -173,7 +177,8 @@ class WorldNode(Node):
                 break
             if time.monotonic() > next_note:
                 self.get_logger().info(f'waiting for agents {sorted(set(range(self.n)) - have)}'
-                                       f'{"" if self.fields else " and the spill field"}')
+                                       f'{"" if self.fields else " and the spill field"}'
+                                       f'{"" if recorder_ok else " and the recorder"}')
                 next_note += 5.0
             self.executor_.spin_once(timeout_sec=0.05)
         self.get_logger().info(f'world: {len(self.core.alive)} agents ready, starting '

@@ -40,6 +40,9 @@ RUNTIME_SPECS = [
     Param('stale_timeout', 1.0, 'realtime: sim age after which a beacon is ignored [s]',
           0.01, 1e5),
     Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
+    Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
+    Param('radio_drop_fraction', 0.0, 'fault injection: drop this fraction of received beacons '
+          '(seeded by agent_id)', 0.0, 1.0),
 ]
 
 
@@ -73,6 +76,7 @@ class AgentNode(Node):
         self.compute_s = 0.0
         self.steps = 0
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.drop_rng = np.random.default_rng(1000 + self.id)
 
         self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', RADIO)
         self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM)
@@ -109,6 +113,9 @@ class AgentNode(Node):
         self.try_step()
 
     def on_beacon(self, msg: AgentState) -> None:
+        if self.p['radio_drop_fraction'] > 0.0 and msg.agent_id != self.id and \
+                self.drop_rng.random() < self.p['radio_drop_fraction']:
+            return
         pos, vel = msg.position, msg.velocity
         if msg.agent_id >= self.n:
             self.get_logger().error(f'/swarm/states: dropped a beacon from agent_id '
@@ -221,7 +228,8 @@ class AgentNode(Node):
         # Own beacon goes into the book directly as well: the cell must not wait on loopback.
         self.book.add_beacon(Beacon(self.id, t_ns, p.copy(), v.copy(), msg.tracking_error,
                                     msg.converged, msg.spraying))
-        self.beacon_pub.publish(msg)
+        if not self.p['radio_mute']:
+            self.beacon_pub.publish(msg)
 
     def check_timeouts(self) -> None:
         if self.pending is None or self.waiting_since is None or not self.lockstep:

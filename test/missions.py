@@ -1,0 +1,24 @@
+"""Helpers for tests that run whole missions through scripts/mission.sh on the test's domain."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from rosproc import ROOT, ProcessSet
+from sim_world.bag_reader import read_bag
+
+
+def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0):
+    """Run mission.sh with args into out; return the Proc after it exited with code 0."""
+    proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out), *args],
+                       name=f'mission-{out.name}')
+    code = proc.wait_exit(timeout)
+    assert code == 0, proc.output()[-4000:]
+    return proc
+
+
+def odom_trajectories(bag: Path) -> dict[int, np.ndarray]:
+    """Per agent, rows (t, x, y) of every odom message in the bag, sorted by t."""
+    c = read_bag(bag, keep_fields=False, odom=True)
+    return {i: np.array(sorted(rows)) for i, rows in c.odom.items()}

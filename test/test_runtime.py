@@ -1,0 +1,122 @@
+"""The distributed runtime: real node processes over DDS, against the in-process reference."""
+import json
+
+import numpy as np
+import pytest
+from coverage_msgs.msg import AgentStatus
+
+from missions import odom_trajectories, run_mission
+from sim_world.bag_reader import read_bag
+from sim_world.mission_cli import write_params
+from sim_world.reference import run_reference
+from sim_world.scenario import load_scenario
+from swarm_common.qos import STREAM
+from uav_agent.voronoi import ccw_polygon
+
+
+def reference_positions(sc):
+    rec = run_reference(sc)
+    return np.array(rec.positions), rec
+
+
+def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
+    """N = 4, 200 steps: every odom position equals the reference's; a second run is identical."""
+    args = ('--agents', '4', '--duration', '4.0', '--seed', '7')
+    run_mission(procs, tmp_path / 'a', *args)
+    run_mission(procs, tmp_path / 'b', *args)
+    sc = load_scenario('paper_table1', {'/**': {'agents': 4}, 'sim_world': {'duration': 4.0,
+                                                                             'seed': 7}})
+    ref, rec = reference_positions(sc)
+    a = odom_trajectories(tmp_path / 'a' / 'bag')
+    b = odom_trajectories(tmp_path / 'b' / 'bag')
+    worst = 0.0
+    for i in range(4):
+        assert len(a[i]) == 201  # steps 0..200, the last published at the end time
+        k = np.rint(a[i][:200, 0] * 50).astype(int)
+        np.testing.assert_array_equal(k, np.arange(200))
+        worst = max(worst, float(np.max(np.abs(a[i][:200, 1:] - ref[:, i, :]))))
+        np.testing.assert_array_equal(a[i], b[i])  # determinism: bit-identical
+    assert worst <= 1e-9
+    assert worst == 0.0, f'not bit-exact: {worst}'  # what we observe; the contract is 1e-9
+    # Metrics: the same coverage cost and errors at every metrics step.
+    m = read_bag(tmp_path / 'a' / 'bag', keep_fields=False).metrics
+    assert len(m) == len(rec.metrics)
+    for got, want in zip(m, rec.metrics):
+        assert got.step == want.step
+        assert got.coverage_cost == want.coverage_cost
+        assert got.max_tracking_error == want.max_tracking_error
+    summary = json.loads((tmp_path / 'a' / 'summary.json').read_text())
+    assert summary['steps'] == 200 and summary['agents'] == 4 and summary['agents_lost'] == []
+
+
+def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(procs, ros,
+                                                                            tmp_path):
+    """Agent 2 never broadcasts: agents 0 and 1 drop it and their cells tile the workspace."""
+    sc = load_scenario('paper_table1', {'/**': {'agents': 3}, 'sim_world': {'duration': 2.0}})
+    params = tmp_path / 'params.yaml'
+    write_params(sc, params)
+    statuses = {i: [] for i in range(3)}
+    subs = [ros.node.create_subscription(AgentStatus, f'/uav_{i}/status', statuses[i].append,
+                                         STREAM) for i in range(3)]
+    pf = ('--params-file', str(params))
+    procs.node('spill_model', 'spill_model', *pf)
+    for i in range(3):
+        extra = ('-p', 'radio_mute:=true') if i == 2 else ()
+        procs.node('uav_agent', 'uav_agent', *pf, '-r', f'__ns:=/uav_{i}', '-p',
+                   f'agent_id:={i}', '-p', 'peer_timeout:=0.5', *extra, name=f'uav_{i}')
+    # Start the world only once this test hears every agent, so no status is missed.
+    ros.wait(lambda: all(s.get_publisher_count() >= 1 for s in subs), 60.0, 'status publishers')
+    world = procs.node('sim_world', 'sim_world', *pf)
+    assert world.wait_exit(120.0) == 0, world.output()
+    ros.wait(lambda: all(len(statuses[i]) >= 20 for i in range(3)), 20.0, 'statuses')
+    ws_area = 400.0
+    for a, b in zip(statuses[0][1:], statuses[1][1:]):
+        assert 2 not in a.neighbours and 2 not in b.neighbours
+        area = sum(_area(s.cell.points) for s in (a, b))
+        assert area == pytest.approx(ws_area, rel=1e-5)  # float32 polygon points
+    # With everyone heard (the reference), agent 0's cell is smaller than without agent 2.
+    rec = run_reference(sc)
+    ref_cells = rec.snapshots[0].cells
+    assert _area_np(ref_cells[0]) + _area_np(ref_cells[1]) < ws_area - 1.0
+    # And the muted agent still hears the others: its own cell excludes theirs.
+    assert set(statuses[2][-1].neighbours) <= {0, 1}
+
+
+def _area(points) -> float:
+    return _area_np(np.array([[p.x, p.y] for p in points]))
+
+
+def _area_np(v) -> float:
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)))
+
+
+def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
+    out = tmp_path / 'rt'
+    run_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration', '20')
+    c = read_bag(out / 'bag', keep_fields=False)
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['mode'] == 'realtime'
+    # 20 s of sim time at 50 Hz took about 20 s of wall time: the world held its rate.
+    wall = (c.last_clock_ns - c.first_clock_ns) / 1e9
+    assert c.counts['/clock'] == pytest.approx(1001, abs=2)
+    assert wall == pytest.approx(20.0, rel=0.1)
+    assert summary['final_max_tracking_error_m'] < 0.1
+    assert summary['converged_at_s'] is not None
+
+
+def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance(procs,
+                                                                               tmp_path):
+    out = tmp_path / 'paper'
+    run_mission(procs, out, timeout=1500.0)
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['agents'] == 10 and summary['steps'] == 15600
+    assert summary['agents_lost'] == []
+    c = read_bag(out / 'bag', keep_fields=False)
+    last = {i: s.errors[-1] for i, s in c.agents.items()}
+    assert len(last) == 10 and all(e < 0.1 for e in last.values()), last
+    assert summary['final_max_tracking_error_m'] < 0.1
+    for name in ('fig3_snapshots', 'fig4_centroids', 'fig5_tracking_errors',
+                 'fig6_coverage_cost', 'fig7_actuation'):
+        assert (out / 'figures' / f'{name}.png').stat().st_size > 10_000
+    assert ccw_polygon(json.loads((out / 'run_info.json').read_text())['workspace']).shape == (4, 2)
