@@ -26,6 +26,7 @@ setup(
             'recorder = sim_world.recorder:main',
             'mission = sim_world.mission_cli:main',
             'report = sim_world.report_cli:main',
+            'bench = sim_world.bench:main',
         ],
     },
 )

@@ -200,7 +200,7 @@ class WorldNode(Node):
             wall = time.monotonic() - self.wall_start
             sim = self.core.t_ns / NS
             self.get_logger().info(
-                f'mission complete: {self.core.k} steps, sim {sim:.1f} s in {wall:.1f} s wall '
+                f'mission complete: {self.core.k} steps, sim {sim:.1f} s in {wall:.3f} s wall '
                 f'(real-time factor {sim / max(wall, 1e-9):.2f}), lost '
                 f'{sorted(set(range(self.n)) - self.core.alive)}')
             # Let subscribers take the last messages before the process exits.

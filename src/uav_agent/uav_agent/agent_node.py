@@ -40,6 +40,7 @@ RUNTIME_SPECS = [
     Param('stale_timeout', 1.0, 'realtime: sim age after which a beacon is ignored [s]',
           0.01, 1e5),
     Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
+    Param('null_agent', False, 'benchmark: follow the protocol but compute nothing (u = 0)'),
     Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
     Param('radio_drop_fraction', 0.0, 'fault injection: drop this fraction of received beacons '
           '(seeded by agent_id)', 0.0, 1.0),
@@ -175,6 +176,9 @@ class AgentNode(Node):
             if f is None:
                 return
             self.compute_started = time.thread_time()
+            if self.p['null_agent']:
+                self.run_step(k, t_ns, p, v, f)
+                return
             if self.core.cell is None and not radio:
                 self.get_logger().warning(f'agent {self.id}: first step k = {k} is not a radio '
                                           f'step; building the cell from the beacons heard')
@@ -198,21 +202,29 @@ class AgentNode(Node):
         return out
 
     def run_step(self, k: int, t_ns: int, p: np.ndarray, v: np.ndarray, f) -> None:
+        if self.p['null_agent']:
+            self.publish_cmd(t_ns, 0.0, 0.0)
+            self.pending = None
+            self.book.prune(t_ns)
+            return
         self.core.set_field(f)
         step = self.core.step(t_ns / NS, p, v)
         self.compute_s += time.thread_time() - self.compute_started  # CPU time, not wall
         self.steps += 1
-        cmd = AccelStamped()
-        cmd.header.stamp = time_msg(t_ns)
-        cmd.header.frame_id = 'map'
-        cmd.accel.linear.x, cmd.accel.linear.y = float(step.u[0]), float(step.u[1])
-        self.cmd_pub.publish(cmd)
+        self.publish_cmd(t_ns, float(step.u[0]), float(step.u[1]))
         self.last = step
         self.pending = None
         self.waiting_since = None
         if k % self.status_every == 0:
             self.status_pub.publish(self.status_msg(step, t_ns))
         self.book.prune(t_ns)
+
+    def publish_cmd(self, t_ns: int, ux: float, uy: float) -> None:
+        cmd = AccelStamped()
+        cmd.header.stamp = time_msg(t_ns)
+        cmd.header.frame_id = 'map'
+        cmd.accel.linear.x, cmd.accel.linear.y = ux, uy
+        self.cmd_pub.publish(cmd)
 
     def broadcast(self, t_ns: int, p: np.ndarray, v: np.ndarray) -> None:
         msg = AgentState()

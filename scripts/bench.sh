@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Benchmarks (not tests): step time of the distributed runtime vs null agents and the
+# in-process reference, paper-mission real-time factor, agent compute and RSS, core call time.
+# Options: --sim S (sim seconds per step-time run, default 6) --no-paper --work DIR
+set -euo pipefail
+# shellcheck source=scripts/_env.sh
+source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
+bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
+export SPILL_ROOT
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+exec "$SPILL_ROOT/install/sim_world/lib/sim_world/bench" "$@"

@@ -1,0 +1,147 @@
+"""bench: step time of the distributed lockstep runtime against its floors, printed as ratios.
+
+Every figure comes from runs made in this invocation, on this machine: real agents against
+null agents (same protocol, no computation: the DDS floor) and against the in-process reference,
+at the default radio rate and with radio rate = control rate; the paper mission's real-time
+factor; agent compute per step (CPU time); peak RSS per agent process; and the coverage core's
+time per call (cell + mass + centroid + cost).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sim_world.launch import Process, wait_for
+from sim_world.mission_cli import cpu_report, exe, write_params
+from sim_world.reference import run_reference
+from sim_world.scenario import load_scenario
+
+
+def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
+                     domain: int) -> dict:
+    """One lockstep run without the recorder; wall time per step from the world's log."""
+    sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
+                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0}})
+    tag = f'n{n}-r{radio:g}-{"null" if null else "real"}'
+    d = work / tag
+    (d / 'logs').mkdir(parents=True, exist_ok=True)
+    params = d / 'params.yaml'
+    write_params(sc, params)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    pf = ['--params-file', str(params)]
+    procs = [Process('spill_model', [exe('spill_model', 'spill_model'), '--ros-args', *pf],
+                     d / 'logs', env)]
+    for i in range(n):
+        procs.append(Process(f'uav_{i}', [exe('uav_agent', 'uav_agent'), '--ros-args', *pf,
+                                          '-r', f'__ns:=/uav_{i}', '-p', f'agent_id:={i}',
+                                          '-p', f'null_agent:={"true" if null else "false"}'],
+                             d / 'logs', env))
+    world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf], d / 'logs',
+                    env)
+    procs.append(world)
+    try:
+        wait_for(lambda: not world.running, 1800.0, 0.2)
+        cpu = cpu_report([p for p in procs if p is not world])
+    finally:
+        for p in procs:
+            p.stop(10.0)
+    m = re.search(r'mission complete: (\d+) steps, sim ([\d.]+) s in ([\d.]+) s wall',
+                  world.tail(50))
+    if not m:
+        raise RuntimeError(f'{tag}: world did not complete:\n{world.tail()}')
+    steps, wall = int(m.group(1)), float(m.group(3))
+    comp = [float(x) for p in procs if p.name.startswith('uav_')
+            for x in re.findall(r'compute ([\d.]+) ms/step', p.tail(5))]
+    rss = [v['rss_mb'] for k, v in cpu.items() if k.startswith('uav_')]
+    return {'run': tag, 'agents': n, 'radio_hz': radio, 'null': null, 'steps': steps,
+            'wall_s': wall, 'step_ms': 1e3 * wall / steps,
+            'agent_compute_ms': float(np.mean(comp)) if comp else None,
+            'agent_rss_mb': max(rss) if rss else None}
+
+
+def reference_step(n: int, radio: float, sim_s: float) -> float:
+    sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
+                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0}})
+    rec = run_reference(sc)
+    return 1e3 * rec.wall_time / len(rec.times)
+
+
+def core_call_us(repeat: int = 2000) -> float:
+    """Cell + mass + centroid + cost for one agent, N = 10, 20 m workspace, 0.1 m grid [us]."""
+    from spill_model.model import SPECS, SpillModel
+    from swarm_common.paramspec import resolve
+    from uav_agent.integrals import cell_moments
+    from uav_agent.voronoi import ccw_polygon, voronoi_cell
+    f = SpillModel.from_params(resolve(SPECS, {}, 'spill_model')).field_at(0.0)
+    ws = ccw_polygon([0, 0, 20, 0, 20, 20, 0, 20])
+    pts = {i: p for i, p in enumerate(np.random.default_rng(0).uniform(0, 20, (10, 2)))}
+    t = time.perf_counter()
+    for k in range(repeat):
+        i = k % 10
+        m = cell_moments(voronoi_cell(i, pts[i], pts, ws).vertices, f)
+        m.centroid()
+        m.cost(pts[i])
+    return 1e6 * (time.perf_counter() - t) / repeat
+
+
+def paper_mission(work: Path, domain: int) -> dict:
+    out = work / 'paper'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    t = time.monotonic()
+    subprocess.run([exe('sim_world', 'mission'), '--out', str(out)], env=env, check=True,
+                   stdout=subprocess.DEVNULL)
+    total = time.monotonic() - t
+    s = json.loads((out / 'summary.json').read_text())
+    m = re.search(r'sim ([\d.]+) s in ([\d.]+) s wall', (out / 'logs' / 'sim_world.log').read_text())
+    run_wall = float(m.group(2))
+    return {'sim_s': s['sim_time_s'], 'run_wall_s': run_wall, 'rtf_run': s['sim_time_s'] / run_wall,
+            'total_wall_s': total, 'rtf_total': s['sim_time_s'] / total,
+            'final_max_error_m': s['final_max_tracking_error_m']}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog='bench.sh', description=__doc__)
+    ap.add_argument('--sim', type=float, default=6.0, help='sim seconds per step-time run')
+    ap.add_argument('--no-paper', action='store_true', help='skip the 312 s paper mission')
+    ap.add_argument('--work', default='/tmp/spill-swarm-bench')
+    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
+    args = ap.parse_args(argv)
+    work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
+    work.mkdir(parents=True)
+    print(f'coverage core: {core_call_us():.0f} us per call (cell + mass + centroid + cost, '
+          f'N = 10); issue target 150 us', flush=True)
+    rows = []
+    for n in (10, 20):
+        for radio in (10.0, 50.0):
+            real = distributed_step(n, radio, False, args.sim, work, args.domain)
+            null = distributed_step(n, radio, True, args.sim, work, args.domain)
+            ref = reference_step(n, radio, args.sim)
+            rows.append((n, radio, real, null, ref))
+            print(f'N={n:2d} radio {radio:4.0f} Hz: real {real["step_ms"]:6.2f} ms/step, null '
+                  f'{null["step_ms"]:6.2f}, reference {ref:6.2f}; real/null '
+                  f'{real["step_ms"] / null["step_ms"]:.2f}x, real/reference '
+                  f'{real["step_ms"] / ref:.2f}x; agent compute {real["agent_compute_ms"]:.3f} '
+                  f'ms/step (CPU), agent RSS {real["agent_rss_mb"]:.0f} MB', flush=True)
+    print('\n| N | radio [Hz] | real [ms/step] | null floor [ms/step] | reference [ms/step] | '
+          'real / null | real / reference | agent compute [ms/step] | agent RSS [MB] |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for n, radio, real, null, ref in rows:
+        print(f'| {n} | {radio:g} | {real["step_ms"]:.2f} | {null["step_ms"]:.2f} | {ref:.2f} | '
+              f'{real["step_ms"] / null["step_ms"]:.2f} | {real["step_ms"] / ref:.2f} | '
+              f'{real["agent_compute_ms"]:.3f} | {real["agent_rss_mb"]:.0f} |')
+    if not args.no_paper:
+        p = paper_mission(work, args.domain)
+        print(f'\npaper mission (10 agents, 312 s at 50 Hz, radio 10 Hz, recorder on): real-time '
+              f'factor {p["rtf_run"]:.2f}x over the run ({p["run_wall_s"]:.0f} s wall), '
+              f'{p["rtf_total"]:.2f}x including start-up and report ({p["total_wall_s"]:.0f} s); '
+              f'target 3x; final max error {p["final_max_error_m"]:.4f} m')
+    print(f'\nlogs: {work}')
