@@ -63,37 +63,58 @@ class BagContent:
 
 
 def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagContent:
-    """Metrics, per-agent status series, density fields and per-topic counts of a run's bag."""
+    """Metrics, per-agent status series, density fields and per-topic counts of a run's bag.
+
+    Only the topics asked for are decoded (a paper run holds ~400 000 odom, command and beacon
+    messages that a report does not need); counts come from the bag's index.
+    """
     out = BagContent()
-    for topic, ts, msg in iter_messages(bag):
-        out.counts[topic] = out.counts.get(topic, 0) + 1
-        if topic == '/clock':
+    store = typestore()
+    wanted = {'/world/metrics'}
+    if keep_fields:
+        wanted |= {'/spill/density', '/world/dose'}
+    with Reader(bag) as reader:
+        for c in reader.connections:
+            out.counts[c.topic] = out.counts.get(c.topic, 0) + c.msgcount
+        clock = [c for c in reader.connections if c.topic == '/clock']
+        last_raw = None
+        for _, ts, raw in reader.messages(connections=clock):
             out.first_clock_ns = ts if out.first_clock_ns is None else out.first_clock_ns
             out.last_clock_ns = ts
-            out.last_clock_s = msg.clock.sec + msg.clock.nanosec / NS
-        elif topic == '/world/metrics':
-            out.metrics.append(msg)
-        elif topic == '/spill/density' and keep_fields:
-            out.fields[stamp_s(msg.header)] = field_of(msg)
-        elif topic == '/world/dose' and keep_fields:
-            out.doses[stamp_s(msg.header)] = field_of(msg)
-        else:
-            m = AGENT_TOPIC_RE.match(topic)
-            if not m:
-                continue
-            i, kind = int(m.group(1)), m.group(2)
-            if kind == 'status':
-                s = out.agents.setdefault(i, AgentSeries())
-                s.controller = msg.controller
-                s.times.append(stamp_s(msg.header))
-                s.positions.append((msg.position.x, msg.position.y))
-                s.centroids.append((msg.centroid.x, msg.centroid.y))
-                s.errors.append(float(np.hypot(msg.error.x, msg.error.y)))
-                s.controls.append((msg.control.x, msg.control.y))
-                s.cells.append(np.array([[p.x, p.y] for p in msg.cell.points], float))
-                s.converged.append(bool(msg.converged))
-                s.spraying.append(bool(msg.spraying))
-            elif kind == 'odom' and odom:
-                p = msg.pose.pose.position
-                out.odom.setdefault(i, []).append((stamp_s(msg.header), p.x, p.y))
+            last_raw = raw
+        if last_raw is not None:
+            m = store.deserialize_cdr(last_raw, 'rosgraph_msgs/msg/Clock')
+            out.last_clock_s = m.clock.sec + m.clock.nanosec / NS
+        conns = []
+        for c in reader.connections:
+            a = AGENT_TOPIC_RE.match(c.topic)
+            if c.topic in wanted or (a and (a.group(2) == 'status' or
+                                            (odom and a.group(2) == 'odom'))):
+                conns.append(c)
+        for conn, ts, raw in reader.messages(connections=conns):
+            topic = conn.topic
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            if topic == '/world/metrics':
+                out.metrics.append(msg)
+            elif topic == '/spill/density':
+                out.fields[stamp_s(msg.header)] = field_of(msg)
+            elif topic == '/world/dose':
+                out.doses[stamp_s(msg.header)] = field_of(msg)
+            else:
+                m = AGENT_TOPIC_RE.match(topic)
+                i, kind = int(m.group(1)), m.group(2)
+                if kind == 'status':
+                    s = out.agents.setdefault(i, AgentSeries())
+                    s.controller = msg.controller
+                    s.times.append(stamp_s(msg.header))
+                    s.positions.append((msg.position.x, msg.position.y))
+                    s.centroids.append((msg.centroid.x, msg.centroid.y))
+                    s.errors.append(float(np.hypot(msg.error.x, msg.error.y)))
+                    s.controls.append((msg.control.x, msg.control.y))
+                    s.cells.append(np.array([[p.x, p.y] for p in msg.cell.points], float))
+                    s.converged.append(bool(msg.converged))
+                    s.spraying.append(bool(msg.spraying))
+                else:
+                    p = msg.pose.pose.position
+                    out.odom.setdefault(i, []).append((stamp_s(msg.header), p.x, p.y))
     return out

@@ -128,8 +128,9 @@ def cpu_report(procs: list[Process]) -> dict[str, dict[str, float]]:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog='mission.sh', description=__doc__)
     add_mission_options(ap)
-    ap.add_argument('--rerun', default='off', choices=('save', 'spawn', 'off'),
-                    help='Rerun recording of the run (mission.rrd)')
+    ap.add_argument('--rerun', default='save', choices=('save', 'spawn', 'off'),
+                    help='Rerun recording of the run: save mission.rrd (default), also spawn '
+                    'a viewer, or off')
     args = ap.parse_args(argv)
     try:
         sc = scenario_from_args(args)
@@ -224,11 +225,8 @@ def main(argv: list[str] | None = None) -> None:
     data = build_report(out / 'bag', out, info, wall_time_s=wall)
     (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
     if args.rerun != 'off':
-        try:
-            from sim_world.rerun_export import export_rrd
-            export_rrd(out / 'bag', out / 'mission.rrd', info, spawn=args.rerun == 'spawn')
-        except ImportError:
-            print('[mission] rerun export not available yet', file=sys.stderr)
+        from sim_world.rerun_export import export_rrd
+        export_rrd(out / 'bag', out / 'mission.rrd', info, spawn=args.rerun == 'spawn')
     print(f'[mission] run folder: {out}')
     for key in ('scenario', 'agents', 'controller', 'mode', 'sim_time_s', 'wall_time_s',
                 'real_time_factor', 'steps', 'converged_at_s', 'final_coverage_cost',
