@@ -1,5 +1,8 @@
 """The distributed runtime: real node processes over DDS, against the in-process reference."""
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,6 +50,22 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
         assert got.max_tracking_error == want.max_tracking_error
     summary = json.loads((tmp_path / 'a' / 'summary.json').read_text())
     assert summary['steps'] == 200 and summary['agents'] == 4 and summary['agents_lost'] == []
+    # The bag holds exactly the messages of the run: 201 odom per agent (steps 0..200).
+    assert summary['messages']['/uav_0/odom'] == 201
+    assert summary['messages']['/uav_0/cmd_accel'] == 200
+    assert summary['messages']['/swarm/states'] == 4 * 40  # radio 10 Hz over 4 s, 4 agents
+    # The Rerun recording exists and loads.
+    rrd = tmp_path / 'a' / 'mission.rrd'
+    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'verify', str(rrd)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    # report.sh rebuilds the same summary from the bag alone.
+    from sim_world.report import build_report, load_run_info
+    again = build_report(tmp_path / 'a' / 'bag', tmp_path / 'again',
+                         load_run_info(tmp_path / 'a'))
+    for key in ('steps', 'converged_at_s', 'final_coverage_cost', 'final_max_tracking_error_m',
+                'agents_lost', 'messages'):
+        assert again[key] == summary[key]
 
 
 def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(procs, ros,

@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 
 from spill_model.model import SPECS as SPILL_SPECS
+from spill_model.model import SpillModel
 from swarm_common.errors import ConfigError
 from swarm_common.mission import MISSION_SPECS
 from swarm_common.paramspec import resolve
@@ -115,6 +116,10 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
                       resolve(SPILL_SPECS, sections[SPILL_KEY], SPILL_KEY),
                       resolve(WORLD_SPECS, sections[WORLD_KEY], WORLD_KEY),
                       resolve(AGENT_SPECS, sections[AGENT_KEY], AGENT_KEY), doc)
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+    try:
+        SpillModel.from_params(sc.spill)  # cross-parameter checks of the spill node
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     try:

@@ -1,0 +1,51 @@
+"""mission.sh refuses bad arguments before starting anything, naming what was wrong."""
+import subprocess
+
+import pytest
+
+from rosproc import ROOT
+
+
+@pytest.mark.parametrize('args,needle', [
+    (['--scenario', 'no_such_scenario'], "unknown scenario 'no_such_scenario'"),
+    (['--agents', '0'], '--agents 0'),
+    (['--agents', '5000'], "'agents' = 5000 is outside the allowed range"),
+    (['--controller', 'pid'], "--controller 'pid'"),
+    (['--mode', 'fast'], "--mode 'fast'"),
+    (['--duration', '-3'], '--duration -3'),
+    (['--scenario', '/nonexistent/file.yaml'], 'does not exist'),
+])
+def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle):
+    out = tmp_path / 'run'
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out), *args],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert needle in r.stderr
+    assert not out.exists()  # nothing was started or written
+
+
+def test_malformed_scenario_file_is_refused_naming_the_parameter(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text((ROOT / 'src/sim_world/scenarios/paper_table1.yaml').read_text()
+                   .replace('rho_oil: 850.0', 'rho_oil: 1200.0'))
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario', str(bad),
+                        '--out', str(tmp_path / 'run')], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2 and 'rho_oil' in r.stderr
+    bad.write_text('sim_world: [1, 2\n')
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario', str(bad),
+                        '--out', str(tmp_path / 'run')], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2 and 'not valid YAML' in r.stderr
+
+
+def test_more_agents_than_the_workspace_holds_are_refused(tmp_path):
+    small = tmp_path / 'small.yaml'
+    small.write_text((ROOT / 'src/sim_world/scenarios/paper_table1.yaml').read_text().replace(
+        'workspace: [0.0, 0.0, 20.0, 0.0, 20.0, 20.0, 0.0, 20.0]',
+        'workspace: [0.0, 0.0, 2.0, 0.0, 2.0, 2.0, 0.0, 2.0]'))
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario', str(small),
+                        '--agents', '20', '--out', str(tmp_path / 'run')], capture_output=True,
+                       text=True, timeout=120)
+    # 4 m^2 / (pi 0.268^2) = 17 spray discs.
+    assert r.returncode == 2 and "'agents' = 20 exceeds the 17" in r.stderr, r.stderr
