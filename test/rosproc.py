@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 from typing import Callable, Sequence
 
+from sim_world.launch import Process
+
 ROOT = Path(__file__).resolve().parents[1]
 NODE_SH = ROOT / 'scripts' / 'node.sh'
 
@@ -41,32 +43,14 @@ def wait_until(condition: Callable[[], object], timeout: float, what: str,
             idle.wait(min(0.02, left))
 
 
-class Proc:
-    """One spawned process in its own process group, with its merged output captured by line."""
+class Proc(Process):
+    """A spawned process (own process group, output kept by line) with waits for tests."""
 
     def __init__(self, argv: Sequence[str], env: dict[str, str], name: str,
                  log_dir: Path) -> None:
-        self.name = name
+        super().__init__(name, argv, log_dir, env)
         self.argv = list(argv)
-        self.log_path = log_dir / f'{name}.log'
-        self.lines: list[str] = []
-        self._cond = threading.Condition()
-        self.popen = subprocess.Popen(
-            self.argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT, start_new_session=True, text=True, bufsize=1)
         self.pgid = self.popen.pid  # start_new_session: the child leads a new group
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.popen.stdout is not None
-        with open(self.log_path, 'w') as log:
-            for line in self.popen.stdout:
-                log.write(line)
-                log.flush()
-                with self._cond:
-                    self.lines.append(line.rstrip('\n'))
-                    self._cond.notify_all()
 
     def output(self) -> str:
         """Everything the process printed so far."""
@@ -111,10 +95,7 @@ class Proc:
         return True
 
     def signal_group(self, sig: int) -> None:
-        try:
-            os.killpg(self.pgid, sig)
-        except ProcessLookupError:
-            pass
+        self.signal(sig)
 
     def stop(self, grace: float = 10.0) -> tuple[bool, bool]:
         """SIGINT the group, then SIGKILL after grace [s]; return (stopped_by_sigint, gone)."""

@@ -51,3 +51,19 @@ def run_dir(args: argparse.Namespace, sc: Scenario, root: Path) -> Path:
         return Path(args.out).resolve()
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
     return root / 'runs' / f'{sc.name}-{stamp}'
+
+
+def parse_mission_args(prog: str, description: str, argv: list[str] | None,
+                       extra=None) -> tuple[argparse.Namespace, Scenario]:
+    """Parse the mission options (plus extra(ap)) and resolve the scenario; exit 2 if bad."""
+    import sys
+    ap = argparse.ArgumentParser(prog=prog, description=description)
+    add_mission_options(ap)
+    if extra is not None:
+        extra(ap)
+    args = ap.parse_args(argv)
+    try:
+        return args, scenario_from_args(args)
+    except ConfigError as exc:
+        print(f'{prog}: {exc}', file=sys.stderr)
+        sys.exit(2)

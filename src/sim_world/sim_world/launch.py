@@ -18,7 +18,7 @@ class Process:
         self.name = name
         self.log_path = log_dir / f'{name}.log'
         self.lines: list[str] = []
-        self._lock = threading.Lock()
+        self._cond = threading.Condition()
         self.popen = subprocess.Popen(list(argv), env=env, stdin=subprocess.DEVNULL,
                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                       start_new_session=True, text=True, bufsize=1)
@@ -31,15 +31,16 @@ class Process:
             for line in self.popen.stdout:
                 log.write(line)
                 log.flush()
-                with self._lock:
+                with self._cond:
                     self.lines.append(line.rstrip('\n'))
+                    self._cond.notify_all()
 
     def has_line(self, text: str) -> bool:
-        with self._lock:
+        with self._cond:
             return any(text in line for line in self.lines)
 
     def tail(self, n: int = 15) -> str:
-        with self._lock:
+        with self._cond:
             return '\n'.join(self.lines[-n:])
 
     @property

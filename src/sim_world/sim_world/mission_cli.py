@@ -6,7 +6,6 @@ bag is closed and the run folder (DESIGN.md) is built from the bag.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -17,8 +16,7 @@ from pathlib import Path
 
 import yaml
 
-from swarm_common.errors import ConfigError
-from sim_world.cli_args import add_mission_options, run_dir, scenario_from_args
+from sim_world.cli_args import parse_mission_args, run_dir
 from sim_world.launch import Process, wait_for
 from sim_world.report import build_report
 from sim_world.scenario import AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario
@@ -126,17 +124,11 @@ def cpu_report(procs: list[Process]) -> dict[str, dict[str, float]]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog='mission.sh', description=__doc__)
-    add_mission_options(ap)
-    ap.add_argument('--rerun', default='save', choices=('save', 'spawn', 'off'),
-                    help='Rerun recording of the run: save mission.rrd (default), also spawn '
-                    'a viewer, or off')
-    args = ap.parse_args(argv)
-    try:
-        sc = scenario_from_args(args)
-    except ConfigError as exc:
-        print(f'mission.sh: {exc}', file=sys.stderr)
-        sys.exit(2)
+    def rerun_option(ap) -> None:
+        ap.add_argument('--rerun', default='save', choices=('save', 'spawn', 'off'),
+                        help='Rerun recording of the run: save mission.rrd (default), also '
+                        'spawn a viewer, or off')
+    args, sc = parse_mission_args('mission.sh', __doc__, argv, rerun_option)
     root = Path(os.environ.get('SPILL_ROOT', os.getcwd()))
     out = run_dir(args, sc, root)
     if out.exists() and any(out.iterdir()):

@@ -1,16 +1,14 @@
 """reference_sim: run a scenario in one process and write the run folder (no ROS traffic)."""
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from swarm_common.errors import ConfigError
 from sim_world import figures
-from sim_world.cli_args import add_mission_options, run_dir, scenario_from_args
+from sim_world.cli_args import parse_mission_args, run_dir
 from sim_world.reference import RunRecord, run_reference
 from sim_world.run_folder import first_all_converged, summary, write_metrics_csv, write_summary
 from sim_world.scenario import Scenario
@@ -46,14 +44,7 @@ def write_outputs(rec: RunRecord, sc: Scenario, out: Path, mode: str = 'referenc
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog='reference_sim', description=__doc__)
-    add_mission_options(ap)
-    args = ap.parse_args(argv)
-    try:
-        sc = scenario_from_args(args)
-    except ConfigError as exc:
-        print(f'reference_sim: {exc}', file=sys.stderr)
-        sys.exit(2)
+    args, sc = parse_mission_args('reference_sim', __doc__, argv)
     out = run_dir(args, sc, Path(os.environ.get('SPILL_ROOT', os.getcwd())))
 
     def progress(k: int, total: int, wall: float) -> None:

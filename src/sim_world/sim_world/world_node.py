@@ -31,7 +31,7 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM
 from sim_world.config import WORLD_SPECS
-from sim_world.world_core import MetricsRow, WorldCore
+from sim_world.world_core import WorldCore
 
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
