@@ -59,6 +59,12 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'verify', str(rrd)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
+    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print', str(rrd)],
+                       capture_output=True, text=True, timeout=120)
+    for entity in ('/map/density', '/map/agents', '/map/cells', '/map/centroids',
+                   '/map/centroids_filtered', '/map/spray', '/map/trails', '/plots/coverage_cost',
+                   '/plots/tracking_error/uav_3', '/plots/control/uav_0/x'):
+        assert entity in r.stdout, entity
     # report.sh rebuilds the same summary from the bag alone.
     from sim_world.report import build_report, load_run_info
     again = build_report(tmp_path / 'a' / 'bag', tmp_path / 'again',

@@ -27,6 +27,8 @@ setup(
             'mission = sim_world.mission_cli:main',
             'report = sim_world.report_cli:main',
             'bench = sim_world.bench:main',
+            'player = sim_world.player:main',
+            'rerun_bridge = sim_world.rerun_bridge:main',
         ],
     },
 )

@@ -1,4 +1,5 @@
-"""Read a run's bag back with rosbags alone (definitions from the bag, no rclpy). Pure."""
+"""Read a run's bag back with rosbags alone: types come from the definitions embedded in the
+bag (an empty typestore), so neither rclpy nor the project's message packages are needed. Pure."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -6,10 +7,11 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
-from rosbags.rosbag2 import Reader
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
 from swarm_common.grid import Field, Grid
-from sim_world.bag_types import AGENT_TOPIC_RE, typestore
+from sim_world.bag_types import AGENT_TOPIC_RE
 
 NS = 1_000_000_000
 
@@ -20,11 +22,15 @@ def stamp_s(header: Any) -> float:
 
 def iter_messages(bag: Path, topics: list[str] | None = None) -> Iterator[tuple[str, int, Any]]:
     """(topic, receive time [ns], decoded message) in bag order."""
-    store = typestore()
-    with Reader(bag) as reader:
+    with open_bag(bag) as reader:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         for conn, ts, raw in reader.messages(connections=conns):
-            yield conn.topic, ts, store.deserialize_cdr(raw, conn.msgtype)
+            yield conn.topic, ts, reader.deserialize(raw, conn.msgtype)
+
+
+def open_bag(bag: Path) -> AnyReader:
+    """A reader whose types are the bag's own embedded definitions."""
+    return AnyReader([Path(bag)], default_typestore=get_typestore(Stores.EMPTY))
 
 
 def field_of(msg: Any) -> Field:
@@ -69,11 +75,10 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
     messages that a report does not need); counts come from the bag's index.
     """
     out = BagContent()
-    store = typestore()
     wanted = {'/world/metrics'}
     if keep_fields:
         wanted |= {'/spill/density', '/world/dose'}
-    with Reader(bag) as reader:
+    with open_bag(bag) as reader:
         for c in reader.connections:
             out.counts[c.topic] = out.counts.get(c.topic, 0) + c.msgcount
         clock = [c for c in reader.connections if c.topic == '/clock']
@@ -83,7 +88,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
             out.last_clock_ns = ts
             last_raw = raw
         if last_raw is not None:
-            m = store.deserialize_cdr(last_raw, 'rosgraph_msgs/msg/Clock')
+            m = reader.deserialize(last_raw, 'rosgraph_msgs/msg/Clock')
             out.last_clock_s = m.clock.sec + m.clock.nanosec / NS
         conns = []
         for c in reader.connections:
@@ -93,7 +98,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
                 conns.append(c)
         for conn, ts, raw in reader.messages(connections=conns):
             topic = conn.topic
-            msg = store.deserialize_cdr(raw, conn.msgtype)
+            msg = reader.deserialize(raw, conn.msgtype)
             if topic == '/world/metrics':
                 out.metrics.append(msg)
             elif topic == '/spill/density':

@@ -30,39 +30,66 @@ def _colour(i: int) -> tuple[int, int, int]:
     return int(255 * r), int(255 * g), int(255 * b)
 
 
-def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
-               spawn: bool = False) -> Path:
-    """Write out (an .rrd file) from the bag; also stream to a spawned viewer when spawn."""
-    info = info or {}
-    radius = float(info.get('spray_radius', 0.27))
-    rec = rr.RecordingStream('spill_swarm', recording_id=str(bag.resolve()))
-    rec.save(str(out))
-    if spawn:
-        try:
-            rec.spawn(connect=True)
-        except Exception as exc:  # noqa: BLE001 - no viewer on a headless machine: keep the file
-            print(f'[rerun] cannot spawn a viewer ({exc}); saved {out}')
-    cmap = matplotlib.colormaps['inferno']
-    trails: dict[int, deque] = {}
-    series: dict[str, tuple[list[float], list[Any]]] = {}
-    pending: dict[int, Any] = {}  # agent id -> status of the stamp being collected
-    pending_t = [None]
-    placed = False
+class RerunLogger:
+    """Logs density, metrics and agent statuses (rclpy or rosbags messages alike) to Rerun."""
 
-    def sample(path: str, t: float, value: Any) -> None:
-        ts, vs = series.setdefault(path, ([], []))
+    def __init__(self, rec: rr.RecordingStream, spray_radius: float) -> None:
+        self.rec = rec
+        self.radius = spray_radius
+        self.cmap = matplotlib.colormaps['inferno']
+        self.trails: dict[int, deque] = {}
+        self.series: dict[str, tuple[list[float], list[Any]]] = {}
+        self.pending: dict[int, Any] = {}  # agent id -> status of the stamp being collected
+        self.pending_t: float | None = None
+        self.placed = False
+        self.live = False  # live: log plots as they come instead of in columns at the end
+
+    def sample(self, path: str, t: float, value: Any) -> None:
+        if self.live:
+            self.rec.set_time('sim_time', duration=t)
+            self.rec.log(path, rr.Scalars(value))
+            return
+        ts, vs = self.series.setdefault(path, ([], []))
         ts.append(t)
         vs.append(value)
 
-    def flush_statuses() -> None:
+    def on_density(self, msg: Any) -> None:
+        f = field_of(msg)
+        self.rec.set_time('sim_time', duration=stamp_s(msg.header))
+        d = f.data
+        top = d.max() if d.size and d.max() > 0 else 1.0
+        rgb = (self.cmap(d[::-1] / top)[:, :, :3] * 255).astype(np.uint8)
+        if not self.placed:
+            g = f.grid
+            self.rec.log('map/density', rr.Transform3D(
+                translation=[g.origin_x, g.origin_y + g.height * g.resolution, 0.0],
+                scale=[g.resolution, -g.resolution, 1.0]), static=True)
+            self.placed = True
+        self.rec.log('map/density', rr.Image(rgb, draw_order=-10.0))
+
+    def on_metrics(self, msg: Any) -> None:
+        t = stamp_s(msg.header)
+        self.sample('plots/coverage_cost', t, msg.coverage_cost)
+        self.sample('plots/max_tracking_error', t, msg.max_tracking_error)
+
+    def on_status(self, msg: Any) -> None:
+        t = stamp_s(msg.header)
+        if self.pending_t is not None and t != self.pending_t:
+            self.flush_statuses()
+        self.pending_t = t
+        self.pending[int(msg.agent_id)] = msg
+
+    def flush_statuses(self) -> None:
         """One batched log per entity for all agents of one status stamp."""
-        if not pending:
+        if not self.pending:
             return
-        ids = sorted(pending)
-        msgs = [pending[i] for i in ids]
+        rec = self.rec
+        ids = sorted(self.pending)
+        msgs = [self.pending[i] for i in ids]
         cols = [_colour(i) for i in ids]
         pos = [(m.position.x, m.position.y) for m in msgs]
-        rec.set_time('sim_time', duration=pending_t[0])
+        t = self.pending_t
+        rec.set_time('sim_time', duration=t)
         rec.log('map/agents', rr.Points2D(pos, radii=0.08, colors=cols,
                                           labels=[str(i) for i in ids]))
         strips = [[[q.x, q.y] for q in m.cell.points] for m in msgs]
@@ -74,51 +101,54 @@ def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
             [(m.centroid_filtered.x, m.centroid_filtered.y) for m in msgs], radii=0.04,
             colors=[(0, 160, 255)]))
         rec.log('map/spray', rr.LineStrips2D(
-            [_circle(p, radius) for p in pos],
+            [_circle(p, self.radius) for p in pos],
             colors=[(255, 255, 255) if m.spraying else c for m, c in zip(msgs, cols)],
             radii=0.01))
         for i, p in zip(ids, pos):
-            trails.setdefault(i, deque(maxlen=TRAIL)).append(p)
-        rec.log('map/trails', rr.LineStrips2D([list(trails[i]) for i in ids], colors=cols,
+            self.trails.setdefault(i, deque(maxlen=TRAIL)).append(p)
+        rec.log('map/trails', rr.LineStrips2D([list(self.trails[i]) for i in ids], colors=cols,
                                               radii=0.01))
         for i, m in zip(ids, msgs):
-            sample(f'plots/tracking_error/uav_{i}', pending_t[0],
-                   float(np.hypot(m.error.x, m.error.y)))
-            sample(f'plots/control/uav_{i}/x', pending_t[0], m.control.x)
-            sample(f'plots/control/uav_{i}/y', pending_t[0], m.control.y)
-        pending.clear()
+            self.sample(f'plots/tracking_error/uav_{i}', t,
+                        float(np.hypot(m.error.x, m.error.y)))
+            self.sample(f'plots/control/uav_{i}/x', t, m.control.x)
+            self.sample(f'plots/control/uav_{i}/y', t, m.control.y)
+        self.pending.clear()
 
+    def finish(self) -> None:
+        self.flush_statuses()
+        for path, (ts, vs) in self.series.items():
+            self.rec.send_columns(path, indexes=[rr.TimeColumn('sim_time', duration=ts)],
+                                  columns=rr.Scalars.columns(scalars=vs))
+        self.series.clear()
+        self.rec.flush()
+
+
+def open_recording(out: Path | None, spawn: bool, recording_id: str) -> rr.RecordingStream:
+    rec = rr.RecordingStream('spill_swarm', recording_id=recording_id)
+    if out is not None:
+        rec.save(str(out))
+    if spawn:
+        try:
+            rec.spawn(connect=out is None)
+        except Exception as exc:  # noqa: BLE001 - no viewer on a headless machine: keep the file
+            print(f'[rerun] cannot spawn a viewer ({exc})')
+    return rec
+
+
+def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
+               spawn: bool = False) -> Path:
+    """Write out (an .rrd file) from the bag; also stream to a spawned viewer when spawn."""
+    info = info or {}
+    log = RerunLogger(open_recording(out, spawn, str(bag.resolve())),
+                      float(info.get('spray_radius', 0.27)))
     topics = ['/spill/density', '/world/metrics'] + [f'/uav_{i}/status' for i in range(1000)]
     for topic, _, msg in iter_messages(bag, topics):
         if topic == '/spill/density':
-            f = field_of(msg)
-            rec.set_time('sim_time', duration=stamp_s(msg.header))
-            d = f.data
-            top = d.max() if d.size and d.max() > 0 else 1.0
-            rgb = (cmap(d[::-1] / top)[:, :, :3] * 255).astype(np.uint8)
-            if not placed:
-                g = f.grid
-                rec.log('map/density', rr.Transform3D(
-                    translation=[g.origin_x, g.origin_y + g.height * g.resolution, 0.0],
-                    scale=[g.resolution, -g.resolution, 1.0]), static=True)
-                placed = True
-            rec.log('map/density', rr.Image(rgb, draw_order=-10.0))
+            log.on_density(msg)
         elif topic == '/world/metrics':
-            t = stamp_s(msg.header)
-            sample('plots/coverage_cost', t, msg.coverage_cost)
-            sample('plots/max_tracking_error', t, msg.max_tracking_error)
-        else:
-            m = AGENT_TOPIC_RE.match(topic)
-            if not m or m.group(2) != 'status':
-                continue
-            t = stamp_s(msg.header)
-            if pending_t[0] is not None and t != pending_t[0]:
-                flush_statuses()
-            pending_t[0] = t
-            pending[int(m.group(1))] = msg
-    flush_statuses()
-    for path, (ts, vs) in series.items():
-        rec.send_columns(path, indexes=[rr.TimeColumn('sim_time', duration=ts)],
-                         columns=rr.Scalars.columns(scalars=vs))
-    rec.flush()
+            log.on_metrics(msg)
+        elif AGENT_TOPIC_RE.match(topic):
+            log.on_status(msg)
+    log.finish()
     return out

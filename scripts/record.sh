@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Record every contract topic (plus TOPIC... given as names or regular expressions) into a
+# rosbag2 MCAP bag at OUT_BAG; Ctrl-C / SIGTERM closes the bag. Set AGENTS=N to subscribe to
+# the N agents' topics at once instead of on discovery.
+# usage: scripts/record.sh OUT_BAG [TOPIC...]
+set -euo pipefail
+(($# >= 1)) || { echo "usage: scripts/record.sh OUT_BAG [TOPIC...]" >&2; exit 2; }
+out=$1; shift
+[[ -e "$out" ]] && { echo "record.sh: '$out' already exists: choose a new directory" >&2; exit 2; }
+args=(-p "out:=$(cd "$(dirname "$out")" && pwd)/$(basename "$out")" -p "agents:=${AGENTS:-0}")
+if (($#)); then
+  t=(); for x in "$@"; do t+=("\"$x\""); done
+  args+=(-p "topics:=[$(IFS=,; echo "${t[*]}")]")
+fi
+# shellcheck source=scripts/_env.sh
+source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
+bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
+exec "$SPILL_ROOT/install/sim_world/lib/sim_world/recorder" --ros-args "${args[@]}"

@@ -1,0 +1,67 @@
+"""rerun_bridge node: a live run (or a replay from play.sh) into Rerun, on the sim-time timeline.
+
+Subscribes to /spill/density, /world/metrics and every /uav_<i>/status it discovers, and logs
+them with the same RerunLogger as the offline export; saves to `out` and/or spawns a viewer.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from coverage_msgs.msg import AgentStatus, CoverageMetrics, DensityField
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from swarm_common.errors import ConfigError
+from swarm_common.node_main import exit_with, run_node
+from swarm_common.params import declare_parameters
+from swarm_common.paramspec import Param
+from swarm_common.qos import LATCHED, STREAM
+from sim_world.rerun_export import RerunLogger, open_recording
+
+SPECS = [
+    Param('out', '', '.rrd file to write; "" = none'),
+    Param('spawn', False, 'also stream to a spawned Rerun viewer'),
+    Param('spray_radius', 0.268, 'actuation circle radius h tan(angle / 2) [m]', 0.0, 1e4),
+    Param('agents', 0, 'subscribe to the status of this many agents at once (others are '
+          'discovered)', 0, 1000),
+]
+STATUS_RE = re.compile(r'^/uav_(\d+)/status$')
+
+
+class RerunBridge(Node):
+    def __init__(self) -> None:
+        super().__init__('rerun_bridge', parameter_overrides=[Parameter('use_sim_time',
+                                                                        value=True)])
+        p = declare_parameters(self, SPECS)
+        if not p['out'] and not p['spawn']:
+            raise ConfigError("parameters 'out' and 'spawn': give a file, a viewer or both")
+        out = Path(p['out']) if p['out'] else None
+        self.log = RerunLogger(open_recording(out, p['spawn'], 'rerun_bridge'),
+                               p['spray_radius'])
+        self.log.live = True
+        self.create_subscription(DensityField, '/spill/density', self.log.on_density, LATCHED)
+        self.create_subscription(CoverageMetrics, '/world/metrics', self.log.on_metrics, STREAM)
+        self.seen: set[str] = set()
+        for i in range(p['agents']):
+            self.subscribe_status(f'/uav_{i}/status')
+        self.discover()
+        self.create_timer(0.5, self.discover)
+        self.get_logger().info(f'rerun_bridge ready ({out or "viewer only"})')
+
+    def discover(self) -> None:
+        for topic, _ in self.get_topic_names_and_types():
+            if topic not in self.seen and STATUS_RE.match(topic):
+                self.subscribe_status(topic)
+
+    def subscribe_status(self, topic: str) -> None:
+        self.seen.add(topic)
+        self.create_subscription(AgentStatus, topic, self.log.on_status, STREAM)
+
+    def destroy_node(self) -> None:
+        self.log.finish()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    exit_with(run_node('rerun_bridge', RerunBridge, args))

@@ -1,0 +1,96 @@
+"""Recorder and player: a bag is self-describing, replays faithfully, survives SIGTERM."""
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from coverage_msgs.msg import AgentState
+from rosbags.rosbag2 import Reader
+
+from missions import run_mission
+from rosproc import ROOT
+from swarm_common.qos import RADIO
+
+
+def raw_by_topic(bag: Path) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = {}
+    with Reader(bag) as r:
+        for c, _, raw in r.messages():
+            out.setdefault(c.topic, []).append(bytes(raw))
+    return out
+
+
+def test_record_play_record_gives_the_same_messages_in_the_same_order(procs, ros, tmp_path):
+    run_mission(procs, tmp_path / 'live', '--agents', '2', '--duration', '3.0', '--rerun', 'off')
+    first = raw_by_topic(tmp_path / 'live' / 'bag')
+    rec = procs.spawn(['bash', str(ROOT / 'scripts' / 'record.sh'), str(tmp_path / 'again')],
+                      name='recorder2', env={'AGENTS': '2'})
+    rec.wait_for_line('recorder ready', 60.0)
+    rrd = tmp_path / 'replay.rrd'
+    bridge = procs.node('sim_world', 'rerun_bridge', '-p', f'out:={rrd}', '-p', 'agents:=2',
+                        name='bridge')
+    bridge.wait_for_line('rerun_bridge ready', 60.0)
+    ros.wait(lambda: ros.node.count_subscribers('/uav_1/status') >= 2, 30.0,
+             'recorder and bridge on the status topics')
+    play = procs.spawn(['bash', str(ROOT / 'scripts' / 'play.sh'), str(tmp_path / 'live' / 'bag'),
+                        '--rate', '1', '--wait'], name='player')
+    assert play.wait_exit(120.0) == 0, play.output()
+    clean, gone = rec.stop()
+    assert clean and gone and rec.popen.returncode == 0, rec.output()
+    clean, gone = bridge.stop()
+    assert clean and gone, bridge.output()
+    # The Rerun bridge reacted to the replay as to a live run.
+    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print', str(rrd)],
+                       capture_output=True, text=True, timeout=120)
+    for entity in ('/map/density', '/plots/coverage_cost', '/map/agents', '/map/cells'):
+        assert entity in r.stdout, (entity, r.stdout[-2000:], bridge.output())
+    second = raw_by_topic(tmp_path / 'again')
+    assert set(second) == set(first)
+    for topic, msgs in first.items():
+        assert second[topic] == msgs, topic  # same bytes (so same stamps), same order
+    assert len(first['/clock']) == 151 and len(first['/uav_1/odom']) == 151
+
+
+def test_bag_is_read_back_without_the_project_message_packages(procs, tmp_path):
+    run_mission(procs, tmp_path / 'live', '--agents', '2', '--duration', '0.5', '--rerun', 'off')
+    code = (
+        "import sys\n"
+        "try:\n"
+        "    import coverage_msgs\n"
+        "    sys.exit('coverage_msgs is importable: the check would prove nothing')\n"
+        "except ImportError:\n"
+        "    pass\n"
+        "from pathlib import Path\n"
+        "from rosbags.highlevel import AnyReader\n"
+        "from rosbags.typesys import Stores, get_typestore\n"
+        "n = 0\n"
+        "with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.EMPTY)) as r:\n"
+        "    for c, _, raw in r.messages():\n"
+        "        m = r.deserialize(raw, c.msgtype)\n"
+        "        if c.msgtype == 'coverage_msgs/msg/AgentStatus':\n"
+        "            assert m.controller == 'smc' and len(m.cell.points) >= 3\n"
+        "            n += 1\n"
+        "print('statuses', n)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ('PYTHONPATH', 'AMENT_PREFIX_PATH')}
+    r = subprocess.run([sys.executable, '-c', code, str(tmp_path / 'live' / 'bag')], env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'statuses 12' in r.stdout  # 2 agents at 10 Hz over 0.5 s, t = 0 .. 0.5
+
+
+def test_recorder_killed_with_sigterm_leaves_a_readable_bag(procs, ros, tmp_path):
+    bag = tmp_path / 'bag'
+    rec = procs.spawn(['bash', str(ROOT / 'scripts' / 'record.sh'), str(bag)], name='recorder')
+    rec.wait_for_line('recorder ready', 60.0)
+    pub = ros.node.create_publisher(AgentState, '/swarm/states', RADIO)
+    ros.wait(lambda: pub.get_subscription_count() > 0, 30.0, 'the recorder to subscribe')
+    for k in range(300):
+        pub.publish(AgentState(agent_id=k % 7))
+        ros.spin_for(0.002)
+    rec.signal_group(signal.SIGTERM)
+    assert rec.wait_exit(30.0) == 0, rec.output()
+    with Reader(bag) as r:
+        n = sum(1 for c, _, _ in r.messages() if c.topic == '/swarm/states')
+    assert 0 < n <= 300
+    assert f'/swarm/states: {n}' in rec.output()
