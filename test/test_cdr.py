@@ -65,3 +65,20 @@ def test_accel_stamped_fields_match_rclpy(frame):
     m.header.stamp.sec, m.header.stamp.nanosec = 7, 999
     m.accel.linear.x, m.accel.linear.y, m.accel.linear.z = -3.5, 4.25, 9.0
     assert accel_stamped_fields(serialize_message(m)) == (7, 999, -3.5, 4.25)
+
+
+@pytest.mark.parametrize('frame,aid', [('', 0), ('map', 7), ('abcdefgh', 4_000_000_000)])
+def test_agent_state_fields_match_rclpy(frame, aid):
+    from coverage_msgs.msg import AgentState
+
+    from swarm_common.cdr import agent_state_fields
+    m = AgentState()
+    m.header.frame_id = frame
+    m.header.stamp.sec, m.header.stamp.nanosec = 12, 340_000_000
+    m.agent_id = aid
+    m.position.x, m.position.y, m.position.z = 1.25, -3.5, 9.0
+    m.velocity.x, m.velocity.y = 0.5, -0.25
+    m.tracking_error = 0.0625
+    m.converged, m.spraying = True, False
+    assert agent_state_fields(serialize_message(m)) == (12, 340_000_000, aid, 1.25, -3.5, 0.5,
+                                                        -0.25, 0.0625, True, False)

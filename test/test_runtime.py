@@ -52,7 +52,9 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     assert summary['steps'] == 200 and summary['agents'] == 4 and summary['agents_lost'] == []
     # The bag holds exactly the messages of the run: 201 odom per agent (steps 0..200).
     assert summary['messages']['/uav_0/odom'] == 201
-    assert summary['messages']['/uav_0/cmd_accel'] == 200
+    # 200 commands drive the run; an agent may also answer the final state (t = 4 s) before
+    # the recorder stops, which the world no longer reads.
+    assert summary['messages']['/uav_0/cmd_accel'] in (200, 201)
     assert summary['messages']['/swarm/states'] == 4 * 40  # radio 10 Hz over 4 s, 4 agents
     # The Rerun recording exists and loads.
     rrd = tmp_path / 'a' / 'mission.rrd'

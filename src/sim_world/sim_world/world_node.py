@@ -214,19 +214,13 @@ class WorldNode(Node):
         while not core.done and rclpy.ok():
             t_ns = core.t_ns
             self.publish_state()
-            # Metrics of t_k are computed while the agents work on step k, when the field of
-            # t_k is already here (it changes only at density boundaries).
-            metrics_due = core.is_metrics_step()
-            if metrics_due and boundary_ns(t_ns, self.field_period_ns) in self.fields:
-                self.publish_metrics()
-                metrics_due = False
 
             def have_all() -> bool:
                 return all(self.cmds.get(i, (-1,))[0] == t_ns for i in core.alive)
             if not self.spin_until(have_all, self.p['step_timeout']) and rclpy.ok():
                 late = {i for i in core.alive if self.cmds.get(i, (-1,))[0] != t_ns}
                 self.declare_lost(late, f'no cmd_accel within {self.p["step_timeout"]} s')
-            if metrics_due:
+            if core.is_metrics_step():
                 self.publish_metrics()
             core.apply({i: u for i, (s, u) in self.cmds.items() if s == t_ns})
 

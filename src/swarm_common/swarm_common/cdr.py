@@ -85,3 +85,25 @@ def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
     off = _align(12 + n, 8)
     ax, ay, _ = _ACCEL.unpack_from(body, off)
     return sec, nanosec, ax, ay
+
+
+_BEACON = struct.Struct('<7d??')  # position xyz, velocity xyz, tracking_error, converged, spraying
+
+
+def agent_state_fields(data: bytes) -> tuple | None:
+    """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying) of a
+    CDR little-endian coverage_msgs/AgentState; None if not that encoding.
+
+    A lockstep agent hears N beacons per radio step; building each as a Python message (nested
+    Header, Point, Vector3) cost more than the rest of its step.
+    """
+    if len(data) < 4 or data[:2] != _CDR_LE:
+        return None
+    body = memoryview(data)[4:]
+    sec, nanosec = _STAMP.unpack_from(body, 0)
+    (n,) = _U32.unpack_from(body, 8)
+    off = _align(12 + n, 4)
+    (agent_id,) = _U32.unpack_from(body, off)
+    off = _align(off + 4, 8)
+    px, py, _, vx, vy, _, err, conv, spray = _BEACON.unpack_from(body, off)
+    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray

@@ -18,7 +18,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
 from spill_model.model import boundary_ns, period_ns
-from swarm_common.cdr import odometry_fields
+from swarm_common.cdr import agent_state_fields, odometry_fields
 from swarm_common.convert import NS, field_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.mission import mission_specs, radio_divider
@@ -81,7 +81,7 @@ class AgentNode(Node):
 
         self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', RADIO)
         self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM)
-        self.create_subscription(AgentState, '/swarm/states', self.on_beacon, RADIO)
+        self.create_subscription(AgentState, '/swarm/states', self.on_beacon, RADIO, raw=True)
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
         self.create_subscription(Odometry, 'odom', self.on_odom, STREAM, raw=True)
@@ -113,22 +113,31 @@ class AgentNode(Node):
         self.book.add_field(stamp_ns(msg.header.stamp), f)
         self.try_step()
 
-    def on_beacon(self, msg: AgentState) -> None:
-        if self.p['radio_drop_fraction'] > 0.0 and msg.agent_id != self.id and \
+    def on_beacon(self, data: bytes) -> None:
+        try:
+            f = agent_state_fields(data)
+            if f is None:
+                m = deserialize_message(data, AgentState)
+                f = (m.header.stamp.sec, m.header.stamp.nanosec, m.agent_id, m.position.x,
+                     m.position.y, m.velocity.x, m.velocity.y, m.tracking_error, m.converged,
+                     m.spraying)
+        except Exception as exc:  # noqa: BLE001 - a corrupt beacon must not stop the agent
+            self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
+            return
+        sec, nanosec, aid, px, py, vx, vy, err, conv, spray = f
+        if self.p['radio_drop_fraction'] > 0.0 and aid != self.id and \
                 self.drop_rng.random() < self.p['radio_drop_fraction']:
             return
-        pos, vel = msg.position, msg.velocity
-        if msg.agent_id >= self.n:
+        if aid >= self.n:
             self.get_logger().error(f'/swarm/states: dropped a beacon from agent_id '
-                                    f'{msg.agent_id}, not in this run (0..{self.n - 1})')
+                                    f'{aid}, not in this run (0..{self.n - 1})')
             return
-        if not _finite(pos.x, pos.y, vel.x, vel.y, msg.tracking_error):
-            self.get_logger().error(f'/swarm/states: dropped a beacon of agent {msg.agent_id}: '
+        if not _finite(px, py, vx, vy, err):
+            self.get_logger().error(f'/swarm/states: dropped a beacon of agent {aid}: '
                                     f'position/velocity/tracking_error not finite')
             return
-        self.book.add_beacon(Beacon(msg.agent_id, stamp_ns(msg.header.stamp),
-                                    np.array([pos.x, pos.y]), np.array([vel.x, vel.y]),
-                                    msg.tracking_error, msg.converged, msg.spraying))
+        self.book.add_beacon(Beacon(aid, sec * NS + nanosec, np.array([px, py]),
+                                    np.array([vx, vy]), err, bool(conv), bool(spray)))
         self.try_step()
 
     def on_odom(self, data: bytes) -> None:
