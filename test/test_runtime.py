@@ -50,12 +50,20 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
         assert got.max_tracking_error == want.max_tracking_error
     summary = json.loads((tmp_path / 'a' / 'summary.json').read_text())
     assert summary['steps'] == 200 and summary['agents'] == 4 and summary['agents_lost'] == []
-    # The bag holds exactly the messages of the run: 201 odom per agent (steps 0..200).
-    assert summary['messages']['/uav_0/odom'] == 201
-    # 200 commands drive the run; an agent may also answer the final state (t = 4 s) before
-    # the recorder stops, which the world no longer reads.
-    assert summary['messages']['/uav_0/cmd_accel'] in (200, 201)
-    assert summary['messages']['/swarm/states'] == 4 * 40  # radio 10 Hz over 4 s, 4 agents
+    # The bag holds exactly the messages the publishers say they sent (counted in the nodes).
+    counts = summary['messages']
+    logs = tmp_path / 'a' / 'logs'
+    world = _published(logs / 'sim_world.log')
+    assert counts['/clock'] == world['clock'] == 201  # steps 0..200
+    assert sum(counts[f'/uav_{i}/odom'] for i in range(4)) == world['odom'] == 4 * 201
+    assert counts['/world/metrics'] == world['world/metrics']
+    beacons = 0
+    for i in range(4):
+        sent = _published(logs / f'uav_{i}.log')
+        assert counts[f'/uav_{i}/cmd_accel'] == sent['cmd_accel'] >= 200
+        assert counts[f'/uav_{i}/status'] == sent['status']
+        beacons += sent['swarm/states']
+    assert counts['/swarm/states'] == beacons >= 4 * 40
     # The Rerun recording exists and loads.
     rrd = tmp_path / 'a' / 'mission.rrd'
     r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'verify', str(rrd)],
@@ -107,6 +115,12 @@ def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(p
     assert _area_np(ref_cells[0]) + _area_np(ref_cells[1]) < ws_area - 1.0
     # And the muted agent still hears the others: its own cell excludes theirs.
     assert set(statuses[2][-1].neighbours) <= {0, 1}
+
+
+def _published(log: Path) -> dict[str, int]:
+    line = next(x for x in log.read_text().splitlines() if ': published ' in x)
+    return {t: int(n) for t, n in (p.rsplit(' ', 1) for p in line.split(': published ')[1]
+                                   .split(', '))}
 
 
 def _area(points) -> float:

@@ -65,6 +65,7 @@ class WorldNode(Node):
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
+        self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0}  # published, by topic
 
     # --- inputs ------------------------------------------------------------------------------
     @staticmethod
@@ -118,6 +119,8 @@ class WorldNode(Node):
         t_ns = self.core.t_ns
         stamp = time_msg(t_ns)
         self.clock_pub.publish(Clock(clock=stamp))
+        self.sent['clock'] += 1
+        self.sent['odom'] += self.n
         sec, nanosec = stamp.sec, stamp.nanosec
         p, v = self.core.p, self.core.v
         for i in range(self.n):
@@ -147,6 +150,7 @@ class WorldNode(Node):
         m.real_time_factor = (self.core.t_ns / NS) / wall if wall > 0 else 0.0
         m.lost_agents = list(row.lost_agents)
         self.metrics_pub.publish(m)
+        self.sent['world/metrics'] += 1
 
     def declare_lost(self, ids: set[int], why: str) -> None:
         for i in sorted(ids):
@@ -203,6 +207,8 @@ class WorldNode(Node):
                 f'mission complete: {self.core.k} steps, sim {sim:.1f} s in {wall:.3f} s wall '
                 f'(real-time factor {sim / max(wall, 1e-9):.2f}), lost '
                 f'{sorted(set(range(self.n)) - self.core.alive)}')
+            self.get_logger().info('world: published ' + ', '.join(
+                f'{t} {n}' for t, n in self.sent.items()))
             # Let subscribers take the last messages before the process exits.
             self.spin_until(lambda: False, 0.3)
         if not self.p['exit_when_done']:

@@ -76,6 +76,7 @@ class AgentNode(Node):
         self.last: AgentStep | None = None
         self.compute_s = 0.0
         self.steps = 0
+        self.sent = {'cmd_accel': 0, 'swarm/states': 0, 'status': 0}  # published, by topic
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.drop_rng = np.random.default_rng(1000 + self.id)
 
@@ -226,6 +227,7 @@ class AgentNode(Node):
         self.waiting_since = None
         if k % self.status_every == 0:
             self.status_pub.publish(self.status_msg(step, t_ns))
+            self.sent['status'] += 1
         self.book.prune(t_ns)
 
     def publish_cmd(self, t_ns: int, ux: float, uy: float) -> None:
@@ -234,6 +236,7 @@ class AgentNode(Node):
         cmd.header.frame_id = 'map'
         cmd.accel.linear.x, cmd.accel.linear.y = ux, uy
         self.cmd_pub.publish(cmd)
+        self.sent['cmd_accel'] += 1
 
     def broadcast(self, t_ns: int, p: np.ndarray, v: np.ndarray) -> None:
         msg = AgentState()
@@ -251,6 +254,7 @@ class AgentNode(Node):
                                     msg.converged, msg.spraying))
         if not self.p['radio_mute']:
             self.beacon_pub.publish(msg)
+            self.sent['swarm/states'] += 1
 
     def check_timeouts(self) -> None:
         if self.pending is None or self.waiting_since is None or not self.lockstep:
@@ -298,6 +302,8 @@ class AgentNode(Node):
         return m
 
     def destroy_node(self) -> None:
+        self.get_logger().info(f'agent {self.id}: published ' + ', '.join(
+            f'{t} {n}' for t, n in self.sent.items()))
         if self.steps:
             self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
                                    f'{1e3 * self.compute_s / self.steps:.3f} ms/step')
