@@ -111,3 +111,24 @@ def fig7_actuation(snap, workspace: np.ndarray, radius: float, path: Path) -> No
 def spray_radius(height: float, angle_deg: float) -> float:
     """Actuation radius r = h tan(angle / 2) [m] (angle = full cone)."""
     return height * math.tan(math.radians(angle_deg) / 2.0)
+
+
+def fig_dose(dose: Field, oil: Field, workspace: np.ndarray, path: Path) -> None:
+    """The accumulated dispersant dose map, with the final slick's outline (1 % of peak)."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    xmin, ymin, xmax, ymax = dose.grid.bounds()
+    im = ax.imshow(dose.data, origin='lower', extent=(xmin, xmax, ymin, ymax), cmap='viridis',
+                   interpolation='nearest')
+    fig.colorbar(im, ax=ax, label=f'dose [{dose.unit}]')
+    if oil.data.max() > 0:
+        gx, gy = oil.grid.x_centres(), oil.grid.y_centres()
+        ax.contour(gx, gy, oil.data, levels=[0.01 * oil.data.max()], colors='w', linewidths=0.8)
+    ws = np.vstack([workspace, workspace[:1]])
+    ax.plot(ws[:, 0], ws[:, 1], 'k-', lw=0.8)
+    ax.set_aspect('equal')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title(f'Dispersant dose at t = {dose.stamp:.0f} s over the slick')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -91,6 +91,9 @@ def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
         figures.fig4_centroids(times, cents, fig / 'fig4_centroids.png')
         figures.fig5_errors(times, errs, float(info.get('tolerance', 0.1)),
                             fig / 'fig5_tracking_errors.png')
+    if content.doses and content.fields:  # /world/dose exists once the dispersant phase does
+        dose = content.doses[max(content.doses)]
+        figures.fig_dose(dose, content.fields[max(content.fields)], ws, fig / 'dose_map.png')
     if rows:
         figures.fig6_cost(np.array([r.t for r in rows]), np.array([r.coverage_cost for r in rows]),
                           fig / 'fig6_coverage_cost.png')
