@@ -76,7 +76,13 @@ def test_bag_is_read_back_without_the_project_message_packages(procs, tmp_path):
     r = subprocess.run([sys.executable, '-c', code, str(tmp_path / 'live' / 'bag')], env=env,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert 'statuses 12' in r.stdout  # 2 agents at 10 Hz over 0.5 s, t = 0 .. 0.5
+    sent = 0
+    for i in range(2):
+        line = next(x for x in (tmp_path / 'live' / 'logs' / f'uav_{i}.log').read_text()
+                    .splitlines() if ': published ' in x)
+        sent += int(line.split('status ')[1].split(',')[0])
+    assert sent >= 10  # 2 agents at 10 Hz over 0.5 s
+    assert f'statuses {sent}' in r.stdout  # every status the agents sent, decoded
 
 
 def test_recorder_killed_with_sigterm_leaves_a_readable_bag(procs, ros, tmp_path):
