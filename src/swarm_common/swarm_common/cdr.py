@@ -20,18 +20,25 @@ def _align(offset: int, n: int) -> int:
     return (offset + n - 1) // n * n
 
 
-def odometry_fields(data: bytes) -> tuple[int, int, float, float, float, float] | None:
-    """(sec, nanosec, px, py, vx, vy) of a CDR little-endian Odometry; None if not that encoding."""
+def _header(data: bytes) -> tuple[memoryview, int, int, int] | None:
+    """(body, sec, nanosec, offset just past header.frame_id) of little-endian CDR, else None."""
     if len(data) < 4 or data[:2] != _CDR_LE:
         return None
     body = memoryview(data)[4:]
     sec, nanosec = _STAMP.unpack_from(body, 0)
-    off = 8
-    for _ in range(2):  # header.frame_id, child_frame_id
-        off = _align(off, 4)
-        (n,) = _U32.unpack_from(body, off)
-        off += 4 + n
-    off = _align(off, 8)
+    (n,) = _U32.unpack_from(body, 8)
+    return body, sec, nanosec, 12 + n
+
+
+def odometry_fields(data: bytes) -> tuple[int, int, float, float, float, float] | None:
+    """(sec, nanosec, px, py, vx, vy) of a CDR little-endian Odometry; None if not that encoding."""
+    h = _header(data)
+    if h is None:
+        return None
+    body, sec, nanosec, off = h
+    off = _align(off, 4)  # child_frame_id
+    (n,) = _U32.unpack_from(body, off)
+    off = _align(off + 4 + n, 8)
     px, py, _ = _XYZ.unpack_from(body, off)
     off += _POSE_SKIP
     vx, vy, _ = _XYZ.unpack_from(body, off)
@@ -77,13 +84,11 @@ _ACCEL = struct.Struct('<3d')
 
 def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
     """(sec, nanosec, ax, ay) of a CDR little-endian AccelStamped; None if not that encoding."""
-    if len(data) < 4 or data[:2] != _CDR_LE:
+    h = _header(data)
+    if h is None:
         return None
-    body = memoryview(data)[4:]
-    sec, nanosec = _STAMP.unpack_from(body, 0)
-    (n,) = _U32.unpack_from(body, 8)
-    off = _align(12 + n, 8)
-    ax, ay, _ = _ACCEL.unpack_from(body, off)
+    body, sec, nanosec, off = h
+    ax, ay, _ = _ACCEL.unpack_from(body, _align(off, 8))
     return sec, nanosec, ax, ay
 
 
@@ -97,12 +102,11 @@ def agent_state_fields(data: bytes) -> tuple | None:
     A lockstep agent hears N beacons per radio step; building each as a Python message (nested
     Header, Point, Vector3) cost more than the rest of its step.
     """
-    if len(data) < 4 or data[:2] != _CDR_LE:
+    h = _header(data)
+    if h is None:
         return None
-    body = memoryview(data)[4:]
-    sec, nanosec = _STAMP.unpack_from(body, 0)
-    (n,) = _U32.unpack_from(body, 8)
-    off = _align(12 + n, 4)
+    body, sec, nanosec, off = h
+    off = _align(off, 4)
     (agent_id,) = _U32.unpack_from(body, off)
     off = _align(off + 4, 8)
     px, py, _, vx, vy, _, err, conv, spray = _BEACON.unpack_from(body, off)
