@@ -10,7 +10,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from swarm_common.grid import Field, Grid
+from swarm_common.convert import field_from_msg
+from swarm_common.grid import Field
 from sim_world.bag_types import AGENT_TOPIC_RE
 
 NS = 1_000_000_000
@@ -34,12 +35,8 @@ def open_bag(bag: Path) -> AnyReader:
 
 
 def field_of(msg: Any) -> Field:
-    info = msg.info
-    res = float(str(np.float32(info.resolution)))
-    g = Grid(float(info.origin.position.x), float(info.origin.position.y), res,
-             int(info.width), int(info.height))
-    return Field(g, np.asarray(msg.data, float).reshape(g.height, g.width), stamp_s(msg.header),
-                 msg.quantity, msg.unit)
+    """Field of a decoded DensityField (rosbags' classes have rclpy's field names)."""
+    return field_from_msg(msg, 'bag /spill/density')
 
 
 @dataclass

@@ -21,7 +21,7 @@ from swarm_common.mission import MISSION_SPECS
 from swarm_common.paramspec import resolve
 from sim_world.config import WORLD_SPECS
 from uav_agent.config import AGENT_SPECS
-from uav_agent.voronoi import ccw_polygon
+from uav_agent.voronoi import Cell, ccw_polygon
 
 MISSION_KEY = '/**'
 SPILL_KEY = 'spill_model'
@@ -78,10 +78,7 @@ class Scenario:
 
     def max_agents(self) -> int:
         """Agents the workspace can hold: one spray disc of radius h tan(angle/2) each."""
-        ws = ccw_polygon(self.mission['workspace'])
-        x, y = ws[:, 0], ws[:, 1]
-        area = 0.5 * abs(sum(x[i] * y[(i + 1) % len(x)] - x[(i + 1) % len(x)] * y[i]
-                             for i in range(len(x))))
+        area = Cell(ccw_polygon(self.mission['workspace'])).area()
         r = self.mission['spray_height'] * math.tan(math.radians(self.mission['spray_angle']) / 2)
         return max(1, int(area / (math.pi * r * r)))
 

@@ -32,28 +32,23 @@ def _header(data: bytes) -> tuple[memoryview, int, int, int] | None:
 
 def odometry_fields(data: bytes) -> tuple[int, int, float, float, float, float] | None:
     """(sec, nanosec, px, py, vx, vy) of a CDR little-endian Odometry; None if not that encoding."""
-    h = _header(data)
-    if h is None:
+    if len(data) < 4 or data[:2] != _CDR_LE:
         return None
-    body, sec, nanosec, off = h
-    off = _align(off, 4)  # child_frame_id
-    (n,) = _U32.unpack_from(body, off)
-    off = _align(off + 4 + n, 8)
-    px, py, _ = _XYZ.unpack_from(body, off)
-    off += _POSE_SKIP
-    vx, vy, _ = _XYZ.unpack_from(body, off)
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    pos_off, vel_off = _odometry_offsets(data)
+    px, py, _ = _XYZ.unpack_from(data, pos_off)
+    vx, vy, _ = _XYZ.unpack_from(data, vel_off)
     return sec, nanosec, px, py, vx, vy
 
 
 def _odometry_offsets(data: bytes) -> tuple[int, int]:
     """Byte offsets (in the whole buffer) of pose.pose.position and twist.twist.linear."""
-    body = memoryview(data)[4:]
-    off = 8
-    for _ in range(2):
-        off = _align(off, 4)
-        (n,) = _U32.unpack_from(body, off)
-        off += 4 + n
-    off = _align(off, 8)
+    h = _header(data)
+    assert h is not None
+    body, _, _, off = h
+    off = _align(off, 4)  # child_frame_id
+    (n,) = _U32.unpack_from(body, off)
+    off = _align(off + 4 + n, 8)
     return 4 + off, 4 + off + _POSE_SKIP
 
 

@@ -53,9 +53,3 @@ class LeanExecutor:
     def spin(self) -> None:
         while self.spin_once(0.1):
             pass
-
-    def add_node(self, node: Node) -> None:  # executor-compatible signature
-        assert node is self.node
-
-    def shutdown(self) -> None:
-        pass

@@ -73,7 +73,6 @@ class AgentNode(Node):
         self.pending_k = -1
         self.waiting_since: float | None = None
         self.broadcast_k = -1
-        self.last: AgentStep | None = None
         self.compute_s = 0.0
         self.steps = 0
         self.sent = {'cmd_accel': 0, 'swarm/states': 0, 'status': 0}  # published, by topic
@@ -222,7 +221,6 @@ class AgentNode(Node):
         self.compute_s += time.thread_time() - self.compute_started  # CPU time, not wall
         self.steps += 1
         self.publish_cmd(t_ns, float(step.u[0]), float(step.u[1]))
-        self.last = step
         self.pending = None
         self.waiting_since = None
         if k % self.status_every == 0:
