@@ -23,12 +23,17 @@ def reference_positions(sc):
 
 
 def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
-    """N = 4, 200 steps: every odom position equals the reference's; a second run is identical."""
-    args = ('--agents', '4', '--duration', '4.0', '--seed', '7')
+    """N = 4, 200 steps: every odom position equals the reference's; a second run is identical.
+
+    The spray deadline (2 s) starts the dispersant phase mid-run, so deposition and the spray
+    agreement are part of the comparison.
+    """
+    args = ('--agents', '4', '--duration', '4.0', '--seed', '7', '--set', 'spray_deadline=2.0')
     run_mission(procs, tmp_path / 'a', *args)
     run_mission(procs, tmp_path / 'b', *args)
     sc = load_scenario('paper_table1', {'/**': {'agents': 4}, 'sim_world': {'duration': 4.0,
-                                                                             'seed': 7}})
+                                                                             'seed': 7},
+                                        '/**/uav_agent': {'spray_deadline': 2.0}})
     ref, rec = reference_positions(sc)
     a = odom_trajectories(tmp_path / 'a' / 'bag')
     b = odom_trajectories(tmp_path / 'b' / 'bag')
@@ -48,7 +53,19 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
         assert got.step == want.step
         assert got.coverage_cost == want.coverage_cost
         assert got.max_tracking_error == want.max_tracking_error
+        assert got.spraying == want.spraying
+        assert (got.dispersant_sprayed, got.dispersant_on_oil, got.dispersant_useful) == (
+            want.dispersant_sprayed, want.dispersant_on_oil, want.dispersant_useful)
     summary = json.loads((tmp_path / 'a' / 'summary.json').read_text())
+    # Every agent opened its nozzle at the same step, the one the reference did.
+    assert rec.spray_started_at == 2.0
+    assert summary['spray_started_by_agent_s'] == {str(i): 2.0 for i in range(4)}
+    assert summary['spray_started_at_s'] == 2.0
+    # 2 s of 4 agents at the flow rate, all of it in the dose map (the disc stays on the grid).
+    want_v = sc.mission['spray_flow_rate'] * 2.0 * 4
+    assert summary['dispersant']['sprayed_m3'] == pytest.approx(want_v, rel=1e-9)
+    dose = read_bag(tmp_path / 'a' / 'bag').doses
+    assert dose[max(dose)].integral() == pytest.approx(want_v, rel=1e-9)
     assert summary['steps'] == 200 and summary['agents'] == 4 and summary['agents_lost'] == []
     # The bag holds exactly the messages the publishers say they sent (counted in the nodes).
     counts = summary['messages']
@@ -57,11 +74,13 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     assert counts['/clock'] == world['clock'] == 201  # steps 0..200
     assert sum(counts[f'/uav_{i}/odom'] for i in range(4)) == world['odom'] == 4 * 201
     assert counts['/world/metrics'] == world['world/metrics']
+    assert counts['/world/dose'] == world['world/dose'] >= 1
     beacons = 0
     for i in range(4):
         sent = _published(logs / f'uav_{i}.log')
         assert counts[f'/uav_{i}/cmd_accel'] == sent['cmd_accel'] >= 200
         assert counts[f'/uav_{i}/status'] == sent['status']
+        assert counts[f'/uav_{i}/cmd_spray'] == sent['cmd_spray'] == 41  # radio steps 0..200
         beacons += sent['swarm/states']
     assert counts['/swarm/states'] == beacons >= 4 * 40
     # The Rerun recording exists and loads.
@@ -72,7 +91,8 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print', str(rrd)],
                        capture_output=True, text=True, timeout=120)
     for entity in ('/map/density', '/map/agents', '/map/cells', '/map/centroids',
-                   '/map/centroids_filtered', '/map/spray', '/map/trails', '/plots/coverage_cost',
+                   '/map/centroids_filtered', '/map/spray', '/map/trails', '/map/dose',
+                   '/plots/dispersant/on_oil', '/plots/coverage_cost',
                    '/plots/tracking_error/uav_3', '/plots/control/uav_0/x'):
         assert entity in r.stdout, entity
     # report.sh rebuilds the same summary from the bag alone.
@@ -80,7 +100,8 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     again = build_report(tmp_path / 'a' / 'bag', tmp_path / 'again',
                          load_run_info(tmp_path / 'a'))
     for key in ('steps', 'converged_at_s', 'final_coverage_cost', 'final_max_tracking_error_m',
-                'agents_lost', 'messages'):
+                'agents_lost', 'messages', 'dispersant', 'aircraft_baseline',
+                'spray_started_at_s'):
         assert again[key] == summary[key]
 
 
@@ -157,7 +178,18 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     last = {i: s.errors[-1] for i, s in c.agents.items()}
     assert len(last) == 10 and all(e < 0.1 for e in last.values()), last
     assert summary['final_max_tracking_error_m'] < 0.1
+    # The dispersant phase: every agent started at the same step, once all had converged, and
+    # the swarm put less of it on clean water than the aircraft baseline would have.
+    starts = summary['spray_started_by_agent_s']
+    assert len(starts) == 10 and len(set(starts.values())) == 1
+    assert summary['converged_at_s'] is not None
+    assert starts['0'] == summary['spray_started_at_s'] < 30.0
+    swarm, air = summary['dispersant'], summary['aircraft_baseline']
+    print(f"wasted fraction: swarm {swarm['wasted_fraction']:.4f}, "
+          f"aircraft {air['wasted_fraction']:.4f}")
+    assert swarm['wasted_fraction'] < air['wasted_fraction']
+    assert swarm['on_oil_m3'] + swarm['off_oil_m3'] == pytest.approx(swarm['sprayed_m3'])
     for name in ('fig3_snapshots', 'fig4_centroids', 'fig5_tracking_errors',
-                 'fig6_coverage_cost', 'fig7_actuation'):
+                 'fig6_coverage_cost', 'fig7_actuation', 'dose_map'):
         assert (out / 'figures' / f'{name}.png').stat().st_size > 10_000
     assert ccw_polygon(json.loads((out / 'run_info.json').read_text())['workspace']).shape == (4, 2)

@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AgentState.msg"
   "msg/AgentStatus.msg"
   "msg/CoverageMetrics.msg"
+  "msg/SprayCommand.msg"
   DEPENDENCIES std_msgs geometry_msgs nav_msgs
 )
 

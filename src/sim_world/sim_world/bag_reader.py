@@ -60,6 +60,7 @@ class BagContent:
     doses: dict[float, Field] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
     odom: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
+    spray_starts: dict[int, float | None] = field(default_factory=dict)  # id -> first open [s]
     first_clock_ns: int | None = None
     last_clock_ns: int | None = None
     last_clock_s: float = 0.0
@@ -90,7 +91,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
         conns = []
         for c in reader.connections:
             a = AGENT_TOPIC_RE.match(c.topic)
-            if c.topic in wanted or (a and (a.group(2) == 'status' or
+            if c.topic in wanted or (a and (a.group(2) in ('status', 'cmd_spray') or
                                             (odom and a.group(2) == 'odom'))):
                 conns.append(c)
         for conn, ts, raw in reader.messages(connections=conns):
@@ -105,7 +106,11 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
             else:
                 m = AGENT_TOPIC_RE.match(topic)
                 i, kind = int(m.group(1)), m.group(2)
-                if kind == 'status':
+                if kind == 'cmd_spray':
+                    was = out.spray_starts.setdefault(i, None)
+                    if msg.spraying and was is None:
+                        out.spray_starts[i] = stamp_s(msg.header)
+                elif kind == 'status':
                     s = out.agents.setdefault(i, AgentSeries())
                     s.controller = msg.controller
                     s.times.append(stamp_s(msg.header))

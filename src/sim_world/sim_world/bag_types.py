@@ -14,7 +14,8 @@ from rosbags.typesys.store import Typestore
 
 CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose')
 AGENT_TOPICS = {'odom': 'nav_msgs/msg/Odometry', 'cmd_accel': 'geometry_msgs/msg/AccelStamped',
-                'status': 'coverage_msgs/msg/AgentStatus'}
+                'status': 'coverage_msgs/msg/AgentStatus',
+                'cmd_spray': 'coverage_msgs/msg/SprayCommand'}
 GLOBAL_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/spill/density': 'coverage_msgs/msg/DensityField',
@@ -23,7 +24,7 @@ GLOBAL_TOPICS = {
     '/world/metrics': 'coverage_msgs/msg/CoverageMetrics',
     '/world/dose': 'coverage_msgs/msg/DensityField',
 }
-AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|status)$')
+AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_spray|status)$')
 
 
 def contract_topics(agents: int) -> dict[str, str]:
@@ -38,7 +39,7 @@ def contract_topics(agents: int) -> dict[str, str]:
 def expected_publishers(agents: int) -> dict[str, int]:
     """Publishers each contract topic has once a run of agents UAVs is ready to start."""
     out = {'/clock': 1, '/spill/density': 1, '/spill/state': 1, '/swarm/states': agents,
-           '/world/metrics': 1}
+           '/world/metrics': 1, '/world/dose': 1}
     for i in range(agents):
         for name in AGENT_TOPICS:
             out[f'/uav_{i}/{name}'] = 1

@@ -3,12 +3,22 @@ from __future__ import annotations
 
 import argparse
 import datetime
+
+import yaml
 from pathlib import Path
 from typing import Any
 
 from swarm_common.errors import ConfigError
-from sim_world.scenario import AGENT_KEY, MISSION_KEY, WORLD_KEY, Scenario, load_scenario
-from uav_agent.config import CONTROLLERS
+from spill_model.model import SPECS as SPILL_SPECS
+from swarm_common.mission import MISSION_SPECS
+from sim_world.config import WORLD_SPECS
+from sim_world.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
+                                load_scenario)
+from uav_agent.config import AGENT_SPECS, CONTROLLERS
+
+SECTION_OF = {s.name: key for key, specs in ((MISSION_KEY, MISSION_SPECS), (SPILL_KEY, SPILL_SPECS),
+                                             (WORLD_KEY, WORLD_SPECS), (AGENT_KEY, AGENT_SPECS))
+              for s in specs}
 
 
 def add_mission_options(ap: argparse.ArgumentParser) -> None:
@@ -19,6 +29,28 @@ def add_mission_options(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--duration', type=float, help='sim time to run [s]')
     ap.add_argument('--seed', type=int, help='seed of initial positions')
     ap.add_argument('--out', help='run folder (default runs/<scenario>-<UTC timestamp>)')
+    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    help='override one scenario parameter (YAML value), e.g. tolerance=0.2; '
+                         'repeatable; applied before the other options')
+
+
+def parse_sets(items: list[str]) -> dict[str, dict[str, Any]]:
+    """--set NAME=VALUE items -> {section key: {name: value}}; ConfigError names a bad one."""
+    over: dict[str, dict[str, Any]] = {}
+    for item in items:
+        name, eq, text = item.partition('=')
+        name = name.strip()
+        if not eq or not name:
+            raise ConfigError(f'--set {item!r}: expected NAME=VALUE')
+        if name not in SECTION_OF:
+            raise ConfigError(f'--set {item!r}: unknown parameter {name!r}; known: '
+                              f"{', '.join(sorted(SECTION_OF))}")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f'--set {item!r}: value is not valid YAML ({exc})') from None
+        over.setdefault(SECTION_OF[name], {})[name] = value
+    return over
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
@@ -32,7 +64,10 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         raise ConfigError(f"--mode {args.mode!r}: expected lockstep or realtime")
     if args.duration is not None and not args.duration > 0:
         raise ConfigError(f'--duration {args.duration}: must be > 0 [s]')
-    over: dict[str, dict[str, Any]] = {MISSION_KEY: {}, WORLD_KEY: {}, AGENT_KEY: {}}
+    over: dict[str, dict[str, Any]] = {MISSION_KEY: {}, SPILL_KEY: {}, WORLD_KEY: {},
+                                       AGENT_KEY: {}}
+    for key, vals in parse_sets(getattr(args, 'set', [])).items():
+        over[key].update(vals)
     if args.agents is not None:
         over[MISSION_KEY]['agents'] = args.agents
     if args.controller is not None:

@@ -16,6 +16,14 @@ WORLD_SPECS = [
     Param('duration', 312.0, 'mission length in sim time [s]', 0.0, 1e7),
     Param('metrics_rate', 10.0, 'coverage metrics per second of sim time [Hz]', 0.01, 1e4),
     Param('start_timeout', 120.0, 'wall time to wait for every agent at start [s]', 0.1, 1e5),
+    Param('oil_threshold', 1e-6, 'oil thickness above which dispersant counts as on oil [m]',
+          0.0, 1e3),
+    Param('dor', 20.0, 'dispersant-to-oil ratio 1 : DOR; a cell uses thickness / DOR [1]',
+          1e-3, 1e6),
+    Param('aircraft_swath_width', 1.0, 'baseline aircraft: width of one spray swath [m]',
+          1e-6, 1e6),
+    Param('dose_period', 10.0, 'sim time between /world/dose maps (and one at the end) [s]',
+          1e-3, 1e7),
     Param('step_timeout', 10.0, 'wall time to wait for an agent command before declaring it '
           'lost [s]', 0.01, 1e5),
 ]

@@ -1,7 +1,6 @@
 """The paper's figures 3-7 from a run's arrays, with matplotlib (Agg). Pure."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Sequence
 
@@ -106,11 +105,6 @@ def fig7_actuation(snap, workspace: np.ndarray, radius: float, path: Path) -> No
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def spray_radius(height: float, angle_deg: float) -> float:
-    """Actuation radius r = h tan(angle / 2) [m] (angle = full cone)."""
-    return height * math.tan(math.radians(angle_deg) / 2.0)
 
 
 def fig_dose(dose: Field, oil: Field, workspace: np.ndarray, path: Path) -> None:

@@ -7,7 +7,6 @@ bag is closed and the run folder (DESIGN.md) is built from the bag.
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import sys
@@ -43,12 +42,15 @@ def write_params(sc: Scenario, path: Path) -> None:
 
 
 def run_info(sc: Scenario) -> dict:
-    r = sc.mission['spray_height'] * math.tan(math.radians(sc.mission['spray_angle']) / 2)
+    r = sc.spray_radius()
     return {'scenario': sc.name, 'agents': sc.mission['agents'],
             'controller': sc.agent['controller'], 'mode': sc.world['mode'],
             'seed': sc.world['seed'], 'duration': sc.world['duration'],
             'workspace': sc.mission['workspace'], 'tolerance': sc.agent['tolerance'],
-            'spray_radius': r, 'scenario_file': str(sc.path)}
+            'spray_radius': r, 'spray_flow_rate': sc.mission['spray_flow_rate'],
+            'oil_threshold': sc.world['oil_threshold'], 'dor': sc.world['dor'],
+            'aircraft_swath_width': sc.world['aircraft_swath_width'],
+            'scenario_file': str(sc.path)}
 
 
 class Progress:
@@ -222,6 +224,11 @@ def main(argv: list[str] | None = None) -> None:
     print(f'[mission] run folder: {out}')
     for key in ('scenario', 'agents', 'controller', 'mode', 'sim_time_s', 'wall_time_s',
                 'real_time_factor', 'steps', 'converged_at_s', 'final_coverage_cost',
-                'final_max_tracking_error_m', 'agents_lost'):
+                'final_max_tracking_error_m', 'agents_lost', 'spray_started_at_s'):
         print(f'  {key}: {data.get(key)}')
+    for who, d in (('swarm', data.get('dispersant')), ('aircraft', data.get('aircraft_baseline'))):
+        if d and d.get('wasted_fraction') is not None:
+            print(f"  dispersant ({who}): sprayed {d['sprayed_m3']:.4g} m^3, on oil "
+                  f"{d['on_oil_m3']:.4g}, useful {d['useful_m3']:.4g}, wasted "
+                  f"{100 * d['wasted_fraction']:.1f} %")
     sys.exit(0 if ok else 1)

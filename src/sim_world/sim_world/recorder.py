@@ -82,7 +82,7 @@ class RecorderNode(Node):
         self.wanted = contract_topics(p['agents']) if p['agents'] else {}
         self.patterns = [re.compile(t) for t in p['topics'] if t]
         self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|world/\w+|'
-                                      r'uav_\d+/(odom|cmd_accel|status))$')
+                                      r'uav_\d+/(odom|cmd_accel|cmd_spray|status))$')
         self.expected = expected_publishers(p['agents']) if p['agents'] else {}
         self.by_topic = {}
         for topic, typ in self.wanted.items():

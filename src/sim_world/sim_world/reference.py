@@ -21,6 +21,7 @@ from swarm_common.mission import radio_divider
 from sim_world.scenario import Scenario
 from sim_world.world_core import NS, MetricsRow, WorldCore
 from uav_agent.core import AgentCore, AgentStep
+from uav_agent.spray_agreement import BeaconFlags
 
 
 @dataclass
@@ -51,6 +52,9 @@ class RunRecord:
     snapshots: list[Snapshot] = field(default_factory=list)
     wall_time: float = 0.0
     final_positions: np.ndarray | None = None
+    spray_started_at: float | None = None  # first sim time any agent sprayed [s]
+    spray_start_field: Field | None = None  # the field then (the aircraft baseline's slick)
+    dose: Field | None = None  # the accumulated dose map at the end
 
 
 class FieldSource:
@@ -98,8 +102,14 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
         t = world.t_ns / NS
         if world.k % divider == 0:
             beacons = {i: world.p[i].copy() for i in sorted(world.alive)}
+            flags = {i: BeaconFlags(cores[i].converged, cores[i].spraying)
+                     for i in sorted(world.alive)}
             for i in sorted(world.alive):
                 cores[i].update_cell(beacons[i], beacons)
+                cores[i].update_spraying(t, flags)
+            world.set_spraying({i for i in world.alive if cores[i].spraying})
+            if world.spraying and rec.spray_started_at is None:
+                rec.spray_started_at, rec.spray_start_field = t, f
         steps: dict[int, AgentStep] = {}
         for i in sorted(world.alive):
             cores[i].set_field(f)
@@ -109,11 +119,13 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
             rec.snapshots.append(Snapshot(t, world.p.copy(),
                                           np.array([steps[i].centroid for i in range(n)]),
                                           [steps[i].cell.vertices.copy() for i in range(n)], f))
+        world.deposit(f)
         world.apply({i: s.u for i, s in steps.items()})
         if progress is not None and world.k % 250 == 0:
             progress(world.k, world.steps_total, time.perf_counter() - start)
     rec.wall_time = time.perf_counter() - start
     rec.final_positions = world.p.copy()
+    rec.dose = world.ledger.field(world.t_ns / NS) if world.ledger is not None else None
     return rec
 
 

@@ -10,7 +10,8 @@ import numpy as np
 from sim_world import figures
 from sim_world.cli_args import parse_mission_args, run_dir
 from sim_world.reference import RunRecord, run_reference
-from sim_world.run_folder import first_all_converged, summary, write_metrics_csv, write_summary
+from sim_world.run_folder import (aircraft_baseline, first_all_converged, summary,
+                                  write_metrics_csv, write_summary)
 from sim_world.scenario import Scenario
 from uav_agent.voronoi import ccw_polygon
 
@@ -24,8 +25,12 @@ def write_outputs(rec: RunRecord, sc: Scenario, out: Path, mode: str = 'referenc
     conv_at = first_all_converged(rec.times, rec.converged)
     data = summary(scenario=sc.name, agents=rec.agents, controller=rec.controller, mode=mode,
                    seed=rec.seed, sim_time_s=sc.world['duration'], wall_time_s=rec.wall_time,
-                   steps=len(rec.times), converged_at_s=conv_at, spray_started_at_s=None,
+                   steps=len(rec.times), converged_at_s=conv_at,
+                   spray_started_at_s=rec.spray_started_at,
                    final=rec.metrics[-1] if rec.metrics else None, agents_lost=[],
+                   aircraft=aircraft_baseline(rec.spray_start_field,
+                                              rec.metrics[-1].dispersant_sprayed, sc.world,
+                                              rec.spray_started_at) if rec.metrics else None,
                    final_agent_errors_m=[float(e) for e in rec.errors[-1]])
     write_summary(data, out / 'summary.json')
     ws = ccw_polygon(sc.mission['workspace'])
@@ -37,9 +42,9 @@ def write_outputs(rec: RunRecord, sc: Scenario, out: Path, mode: str = 'referenc
     figures.fig6_cost(np.array([m.t for m in rec.metrics]),
                       np.array([m.coverage_cost for m in rec.metrics]), fig / 'fig6_coverage_cost.png')
     figures.fig7_actuation(rec.snapshots[-1], ws,
-                           figures.spray_radius(sc.mission['spray_height'],
-                                                sc.mission['spray_angle']),
-                           fig / 'fig7_actuation.png')
+                           sc.spray_radius(), fig / 'fig7_actuation.png')
+    if rec.dose is not None:
+        figures.fig_dose(rec.dose, rec.snapshots[-1].field, ws, fig / 'dose_map.png')
     return data
 
 

@@ -10,7 +10,8 @@ import numpy as np
 from sim_world import figures
 from sim_world.bag_reader import BagContent, read_bag, stamp_s
 from sim_world.reference import Snapshot, snapshot_times
-from sim_world.run_folder import first_all_converged, summary, write_metrics_csv, write_summary
+from sim_world.run_folder import (aircraft_baseline, first_all_converged, summary,
+                                  write_metrics_csv, write_summary)
 from sim_world.world_core import MetricsRow
 from uav_agent.voronoi import ccw_polygon
 
@@ -50,6 +51,14 @@ def snapshots(content: BagContent, times: np.ndarray, ids: list[int],
     return out
 
 
+def field_at(content: BagContent, t: float | None):
+    """The density field valid at sim time t [s] (the newest stamped at or before it)."""
+    if t is None or not content.fields:
+        return None
+    stamps = [s for s in sorted(content.fields) if s <= t + 1e-9]
+    return content.fields[stamps[-1] if stamps else min(content.fields)]
+
+
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
                  wall_time_s: float | None = None) -> dict[str, Any]:
     """Write metrics.csv, summary.json and figures/ into out from the bag; return the summary."""
@@ -64,16 +73,19 @@ def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
         wall_time_s = (content.last_clock_ns - content.first_clock_ns) / 1e9
     final = rows[-1] if rows else None
     controller = info.get('controller') or (content.agents[ids[0]].controller if ids else '')
-    spray_t = next((r.t for r in rows if r.spraying), None)
+    starts = [t for t in content.spray_starts.values() if t is not None]
+    spray_t = min(starts) if starts else next((r.t for r in rows if r.spraying), None)
+    aircraft = aircraft_baseline(field_at(content, spray_t), final.dispersant_sprayed, info,
+                                 spray_t) if final and spray_t is not None else None
     data = summary(
         scenario=info.get('scenario', bag.parent.name), agents=info.get('agents', len(ids)),
         controller=controller, mode=info.get('mode', 'unknown'), seed=info.get('seed'),
         sim_time_s=content.last_clock_s, wall_time_s=wall_time_s or 0.0,
         steps=final.step if final else 0, converged_at_s=first_all_converged(list(times), conv),
         spray_started_at_s=spray_t, final=final,
-        agents_lost=list(final.lost_agents) if final else [],
-        dispersant={'sprayed_m3': final.dispersant_sprayed, 'on_oil_m3': final.dispersant_on_oil,
-                    'useful_m3': final.dispersant_useful} if final else None,
+        agents_lost=list(final.lost_agents) if final else [], aircraft=aircraft,
+        spray_started_by_agent_s={str(i): content.spray_starts[i]
+                                  for i in sorted(content.spray_starts)},
         messages=content.counts)
     write_summary(data, out / 'summary.json')
     fig = out / 'figures'

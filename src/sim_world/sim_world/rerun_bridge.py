@@ -41,6 +41,7 @@ class RerunBridge(Node):
                                p['spray_radius'])
         self.log.live = True
         self.create_subscription(DensityField, '/spill/density', self.log.on_density, LATCHED)
+        self.create_subscription(DensityField, '/world/dose', self.log.on_dose, LATCHED)
         self.create_subscription(CoverageMetrics, '/world/metrics', self.log.on_metrics, STREAM)
         self.seen: set[str] = set()
         for i in range(p['agents']):

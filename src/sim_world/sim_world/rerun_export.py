@@ -1,8 +1,9 @@
 """A run's bag as a Rerun recording (mission.rrd) on the sim-time timeline. Pure (no rclpy).
 
-map/density: the oil thickness as an image placed in map coordinates; map/agents, map/cells,
+map/density: the oil thickness as an image placed in map coordinates; map/dose: the dispersant
+dose map over it (transparent where none landed); map/agents, map/cells,
 map/centroids, map/centroids_filtered, map/spray (actuation circles S_i), map/trails; plots/ of
-the coverage cost, each agent's tracking error and control. The 2-D view shows map coordinates
+the coverage cost, the dispersant totals, each agent's tracking error and control. The 2-D view shows map coordinates
 with y growing downward (Rerun's image convention); the image is placed accordingly.
 """
 from __future__ import annotations
@@ -41,7 +42,8 @@ class RerunLogger:
         self.series: dict[str, tuple[list[float], list[Any]]] = {}
         self.pending: dict[int, Any] = {}  # agent id -> status of the stamp being collected
         self.pending_t: float | None = None
-        self.placed = False
+        self.dose_cmap = matplotlib.colormaps['viridis']
+        self.placed: set[str] = set()
         self.live = False  # live: log plots as they come instead of in columns at the end
 
     def sample(self, path: str, t: float, value: Any) -> None:
@@ -53,24 +55,36 @@ class RerunLogger:
         ts.append(t)
         vs.append(value)
 
-    def on_density(self, msg: Any) -> None:
+    def _image(self, entity: str, msg: Any, cmap, draw_order: float, clear_zero: bool) -> None:
+        """A DensityField as an image placed on its grid in map coordinates."""
         f = field_of(msg)
         self.rec.set_time('sim_time', duration=stamp_s(msg.header))
-        d = f.data
+        d = f.data[::-1]
         top = d.max() if d.size and d.max() > 0 else 1.0
-        rgb = (self.cmap(d[::-1] / top)[:, :, :3] * 255).astype(np.uint8)
-        if not self.placed:
+        rgba = (cmap(d / top) * 255).astype(np.uint8)
+        if clear_zero:
+            rgba[:, :, 3] = np.where(d > 0, 255, 0)
+        if entity not in self.placed:
             g = f.grid
-            self.rec.log('map/density', rr.Transform3D(
+            self.rec.log(entity, rr.Transform3D(
                 translation=[g.origin_x, g.origin_y + g.height * g.resolution, 0.0],
                 scale=[g.resolution, -g.resolution, 1.0]), static=True)
-            self.placed = True
-        self.rec.log('map/density', rr.Image(rgb, draw_order=-10.0))
+            self.placed.add(entity)
+        self.rec.log(entity, rr.Image(rgba if clear_zero else rgba[:, :, :3],
+                                      draw_order=draw_order))
+
+    def on_density(self, msg: Any) -> None:
+        self._image('map/density', msg, self.cmap, -10.0, clear_zero=False)
+
+    def on_dose(self, msg: Any) -> None:
+        self._image('map/dose', msg, self.dose_cmap, -5.0, clear_zero=True)
 
     def on_metrics(self, msg: Any) -> None:
         t = stamp_s(msg.header)
         self.sample('plots/coverage_cost', t, msg.coverage_cost)
         self.sample('plots/max_tracking_error', t, msg.max_tracking_error)
+        for name in ('sprayed', 'on_oil', 'useful'):
+            self.sample(f'plots/dispersant/{name}', t, getattr(msg, f'dispersant_{name}'))
 
     def on_status(self, msg: Any) -> None:
         t = stamp_s(msg.header)
@@ -142,10 +156,13 @@ def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
     info = info or {}
     log = RerunLogger(open_recording(out, spawn, str(bag.resolve())),
                       float(info.get('spray_radius', 0.27)))
-    topics = ['/spill/density', '/world/metrics'] + [f'/uav_{i}/status' for i in range(1000)]
+    topics = ['/spill/density', '/world/dose', '/world/metrics'] + [
+        f'/uav_{i}/status' for i in range(1000)]
     for topic, _, msg in iter_messages(bag, topics):
         if topic == '/spill/density':
             log.on_density(msg)
+        elif topic == '/world/dose':
+            log.on_dose(msg)
         elif topic == '/world/metrics':
             log.on_metrics(msg)
         elif AGENT_TOPIC_RE.match(topic):

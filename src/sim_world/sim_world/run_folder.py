@@ -8,7 +8,12 @@ from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any, Iterable
 
+from swarm_common.grid import Field
+from sim_world.config import WORLD_SPECS
+from sim_world.dispersant import DoseTotals, aircraft_pass
 from sim_world.world_core import MetricsRow
+
+WORLD_DEFAULTS = {s.name: s.default for s in WORLD_SPECS}
 
 METRICS_COLUMNS = [f.name for f in fields(MetricsRow)]
 
@@ -46,13 +51,11 @@ def first_all_converged(times: list[float], converged: list[Any]) -> float | Non
 def summary(*, scenario: str, agents: int, controller: str, mode: str, seed: int,
             sim_time_s: float, wall_time_s: float, steps: int, converged_at_s: float | None,
             spray_started_at_s: float | None, final: MetricsRow | None,
-            agents_lost: list[int], dispersant: dict[str, float] | None = None,
+            agents_lost: list[int], aircraft: dict[str, Any] | None = None,
             **extra: Any) -> dict[str, Any]:
     """summary.json content with every field DESIGN.md requires."""
-    d = dispersant or {'sprayed_m3': 0.0, 'on_oil_m3': 0.0, 'useful_m3': 0.0}
-    sprayed = d.get('sprayed_m3', 0.0)
-    d = {**d, 'wasted_fraction': (1.0 - d.get('on_oil_m3', 0.0) / sprayed) if sprayed > 0
-         else None}
+    d = DoseTotals(final.dispersant_sprayed, final.dispersant_on_oil,
+                   final.dispersant_useful) if final else DoseTotals()
     out = {
         'scenario': scenario, 'agents': agents, 'controller': controller, 'mode': mode,
         'seed': seed, 'sim_time_s': sim_time_s, 'wall_time_s': wall_time_s,
@@ -61,10 +64,27 @@ def summary(*, scenario: str, agents: int, controller: str, mode: str, seed: int
         'spray_started_at_s': spray_started_at_s,
         'final_coverage_cost': final.coverage_cost if final else None,
         'final_max_tracking_error_m': final.max_tracking_error if final else None,
-        'dispersant': d, 'agents_lost': sorted(agents_lost),
+        'dispersant': d.as_dict(), 'aircraft_baseline': aircraft,
+        'agents_lost': sorted(agents_lost),
     }
     out.update(extra)
     return out
+
+
+def aircraft_baseline(spray_start_field: Field | None, sprayed: float,
+                      params: dict[str, Any], at_s: float | None) -> dict[str, Any] | None:
+    """The aircraft pass of the swarm's total volume over the slick at the swarm's spray start.
+
+    params may hold oil_threshold, dor and aircraft_swath_width (else the world defaults).
+    """
+    if spray_start_field is None or sprayed <= 0.0:
+        return None
+    p = {k: params.get(k, WORLD_DEFAULTS[k]) for k in ('oil_threshold', 'dor',
+                                                        'aircraft_swath_width')}
+    totals, _ = aircraft_pass(spray_start_field, sprayed, p['oil_threshold'], p['dor'],
+                              p['aircraft_swath_width'])
+    return {**totals.as_dict(), 'at_s': at_s,
+            'swath_width_m': p['aircraft_swath_width']}
 
 
 def write_summary(data: dict[str, Any], path: Path) -> None:

@@ -17,7 +17,7 @@ import yaml
 from spill_model.model import SPECS as SPILL_SPECS
 from spill_model.model import SpillModel
 from swarm_common.errors import ConfigError
-from swarm_common.mission import MISSION_SPECS
+from swarm_common.mission import MISSION_SPECS, spray_radius
 from swarm_common.paramspec import resolve
 from sim_world.config import WORLD_SPECS
 from uav_agent.config import AGENT_SPECS
@@ -79,8 +79,12 @@ class Scenario:
     def max_agents(self) -> int:
         """Agents the workspace can hold: one spray disc of radius h tan(angle/2) each."""
         area = Cell(ccw_polygon(self.mission['workspace'])).area()
-        r = self.mission['spray_height'] * math.tan(math.radians(self.mission['spray_angle']) / 2)
+        r = self.spray_radius()
         return max(1, int(area / (math.pi * r * r)))
+
+    def spray_radius(self) -> float:
+        """Actuation radius h tan(angle / 2) [m]."""
+        return spray_radius(self.mission['spray_height'], self.mission['spray_angle'])
 
 
 def _section(doc: dict, key: str, path: Path) -> dict[str, Any]:

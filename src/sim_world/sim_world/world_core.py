@@ -12,6 +12,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarm_common.grid import Field
+from swarm_common.mission import spray_radius
+from sim_world.dispersant import DoseLedger, DoseTotals
 from sim_world.dynamics import Disturbance, disturbance_phases, initial_positions, integrate
 from sim_world.metrics import error_stats, swarm_coverage
 from uav_agent.voronoi import ccw_polygon
@@ -51,6 +53,11 @@ class WorldCore:
         self.k = 0
         self.alive = set(range(n))
         self.metrics_every = max(1, int(round(mission['control_rate'] / world['metrics_rate'])))
+        self.spray_radius = spray_radius(mission['spray_height'], mission['spray_angle'])
+        self.flow_rate = mission['spray_flow_rate']
+        self.oil_threshold, self.dor = world['oil_threshold'], world['dor']
+        self.spraying: set[int] = set()  # agents whose nozzle is open from t_k on (held)
+        self.ledger: DoseLedger | None = None  # created on the first field (its grid)
 
     @property
     def t_ns(self) -> int:
@@ -62,6 +69,21 @@ class WorldCore:
 
     def is_metrics_step(self) -> bool:
         return self.k % self.metrics_every == 0 or self.k == self.steps_total
+
+    def set_spraying(self, ids: set[int]) -> None:
+        """Nozzle states from the agents' cmd_spray, held until the next change."""
+        self.spraying = set(ids)
+
+    def deposit(self, oil: Field) -> None:
+        """Every live spraying agent sprays flow * dt over its circle at p(t_k), in id order."""
+        if self.ledger is None:
+            self.ledger = DoseLedger(oil.grid, self.oil_threshold, self.dor)
+        volume = self.flow_rate * self.dt
+        for i in sorted(self.spraying & self.alive):
+            self.ledger.deposit(self.p[i], self.spray_radius, volume, oil)
+
+    def dose_totals(self) -> DoseTotals:
+        return self.ledger.totals() if self.ledger is not None else DoseTotals()
 
     def apply(self, commands: Mapping[int, np.ndarray]) -> None:
         """Integrate from t_k to t_{k+1}; agents without a command (lost) get u = 0."""
@@ -79,5 +101,7 @@ class WorldCore:
         cov = swarm_coverage({i: self.p[i] for i in live}, field, self.workspace)
         mx, mean = error_stats(cov.errors)
         lost = tuple(sorted(set(range(self.n)) - self.alive))
+        d = self.dose_totals()
         return MetricsRow(self.k, self.t_ns / NS, len(live), cov.cost, mx, mean,
+                          bool(self.spraying & self.alive), d.sprayed, d.on_oil, d.useful,
                           lost_agents=lost)

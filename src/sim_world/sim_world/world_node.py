@@ -13,7 +13,7 @@ from functools import partial
 
 import numpy as np
 import rclpy
-from coverage_msgs.msg import CoverageMetrics, DensityField
+from coverage_msgs.msg import CoverageMetrics, DensityField, SprayCommand
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -22,10 +22,10 @@ from rosgraph_msgs.msg import Clock
 
 from spill_model.model import boundary_ns, period_ns
 from swarm_common.cdr import OdometryWriter, accel_stamped_fields
-from swarm_common.convert import NS, field_from_msg, stamp_ns, time_msg
+from swarm_common.convert import NS, field_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field
-from swarm_common.mission import mission_specs
+from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -44,16 +44,22 @@ class WorldNode(Node):
     def __init__(self) -> None:
         super().__init__('sim_world')
         p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + mission_specs(
-            'agents', 'control_rate', 'density_period', 'workspace'))
+            'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
+            'spray_angle', 'spray_flow_rate'))
         self.p = p
+        self.divider = radio_divider(p['control_rate'], p['radio_rate'])
+        self.dose_every = max(1, int(round(p['dose_period'] * p['control_rate'])))
         self.n = p['agents']
         self.core = WorldCore(self.n, p, p)
         self.field_period_ns = period_ns(p['density_period'])
         self.fields: dict[int, Field] = {}
         self.cmds: dict[int, tuple[int, np.ndarray]] = {}  # id -> (stamp, u)
         self.last_cmd_wall: dict[int, float] = {}
+        self.sprays: dict[int, tuple[int, bool]] = {}  # id -> (stamp, nozzle open)
+        self.dose_stamp = -1
         self.clock_pub = self.create_publisher(Clock, '/clock', STREAM)
         self.metrics_pub = self.create_publisher(CoverageMetrics, '/world/metrics', STREAM)
+        self.dose_pub = self.create_publisher(DensityField, '/world/dose', LATCHED)
         self.odom_pubs = [self.create_publisher(Odometry, f'/uav_{i}/odom', STREAM)
                           for i in range(self.n)]
         # Raw both ways: odom bytes are patched templates, commands are read in place.
@@ -62,10 +68,13 @@ class WorldNode(Node):
         self.cmd_subs = [self.create_subscription(AccelStamped, f'/uav_{i}/cmd_accel',
                                                   partial(self.on_cmd, i), STREAM, raw=True)
                          for i in range(self.n)]
+        self.spray_subs = [self.create_subscription(SprayCommand, f'/uav_{i}/cmd_spray',
+                                                    partial(self.on_spray, i), STREAM)
+                           for i in range(self.n)]
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
-        self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0}  # published, by topic
+        self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0}
 
     # --- inputs ------------------------------------------------------------------------------
     @staticmethod
@@ -95,6 +104,13 @@ class WorldNode(Node):
         if i not in self.core.alive and self.p['mode'] == 'lockstep':
             self.get_logger().info(f'agent {i} is back: commanding again')
             self.core.alive.add(i)
+
+    def on_spray(self, i: int, msg: SprayCommand) -> None:
+        if msg.agent_id != i:
+            self.get_logger().error(f'/uav_{i}/cmd_spray: dropped a command with agent_id '
+                                    f'{msg.agent_id} on agent {i}\'s topic')
+            return
+        self.sprays[i] = (stamp_ns(msg.header.stamp), bool(msg.spraying))
 
     def on_density(self, msg: DensityField) -> None:
         try:
@@ -147,10 +163,31 @@ class WorldNode(Node):
         m.max_tracking_error = row.max_tracking_error
         m.mean_tracking_error = row.mean_tracking_error
         m.spraying = row.spraying
+        m.dispersant_sprayed = row.dispersant_sprayed
+        m.dispersant_on_oil = row.dispersant_on_oil
+        m.dispersant_useful = row.dispersant_useful
         m.real_time_factor = (self.core.t_ns / NS) / wall if wall > 0 else 0.0
         m.lost_agents = list(row.lost_agents)
         self.metrics_pub.publish(m)
         self.sent['world/metrics'] += 1
+
+    def publish_dose(self) -> None:
+        """The dose map accumulated up to t_k (latched), once per stamp."""
+        if self.core.ledger is None or self.dose_stamp == self.core.t_ns:
+            return
+        self.dose_stamp = self.core.t_ns
+        self.dose_pub.publish(field_to_msg(self.core.ledger.field(self.core.t_ns / NS),
+                                           self.core.t_ns))
+        self.sent['world/dose'] += 1
+
+    def spray_and_apply(self, commands: dict[int, np.ndarray]) -> None:
+        """Deposit under every open nozzle at p(t_k), then integrate to t_{k+1}."""
+        f = self.field_now(self.p['step_timeout'])
+        if f is not None:
+            self.core.deposit(f)
+        self.core.apply(commands)
+        if self.core.k % self.dose_every == 0:
+            self.publish_dose()
 
     def declare_lost(self, ids: set[int], why: str) -> None:
         for i in sorted(ids):
@@ -162,6 +199,7 @@ class WorldNode(Node):
     def wait_for_agents(self) -> bool:
         def ready() -> set[int]:
             return {i for i in range(self.n) if self.cmd_subs[i].get_publisher_count() > 0 and
+                    self.spray_subs[i].get_publisher_count() > 0 and
                     self.odom_pubs[i].get_subscription_count() > 0}
         deadline = time.monotonic() + self.p['start_timeout']
         next_note = time.monotonic() + 5.0
@@ -201,6 +239,7 @@ class WorldNode(Node):
         if rclpy.ok():
             self.publish_state()
             self.publish_metrics()
+            self.publish_dose()
             wall = time.monotonic() - self.wall_start
             sim = self.core.t_ns / NS
             self.get_logger().info(
@@ -221,14 +260,23 @@ class WorldNode(Node):
             t_ns = core.t_ns
             self.publish_state()
 
+            radio = core.k % self.divider == 0
+
+            def answered(i: int) -> bool:
+                return self.cmds.get(i, (-1,))[0] == t_ns and (
+                    not radio or self.sprays.get(i, (-1,))[0] == t_ns)
+
             def have_all() -> bool:
-                return all(self.cmds.get(i, (-1,))[0] == t_ns for i in core.alive)
+                return all(answered(i) for i in core.alive)
             if not self.spin_until(have_all, self.p['step_timeout']) and rclpy.ok():
-                late = {i for i in core.alive if self.cmds.get(i, (-1,))[0] != t_ns}
-                self.declare_lost(late, f'no cmd_accel within {self.p["step_timeout"]} s')
-            if core.is_metrics_step():
+                late = {i for i in core.alive if not answered(i)}
+                self.declare_lost(late, f'no cmd_accel{"/cmd_spray" if radio else ""} within '
+                                        f'{self.p["step_timeout"]} s')
+            if core.is_metrics_step():  # the state up to t_k, before this step's commands
                 self.publish_metrics()
-            core.apply({i: u for i, (s, u) in self.cmds.items() if s == t_ns})
+            if radio:
+                core.set_spraying({i for i, (s, on) in self.sprays.items() if s == t_ns and on})
+            self.spray_and_apply({i: u for i, (s, u) in self.cmds.items() if s == t_ns})
 
     def run_realtime(self) -> None:
         core = self.core
@@ -246,7 +294,8 @@ class WorldNode(Node):
             next_tick += period
             self.spin_until(lambda: time.monotonic() >= next_tick,
                             max(0.0, next_tick - time.monotonic()))
-            core.apply({i: u for i, (s, u) in self.cmds.items()})
+            core.set_spraying({i for i, (s, on) in self.sprays.items() if on})
+            self.spray_and_apply({i: u for i, (s, u) in self.cmds.items()})
 
 
 def main(args=None) -> None:

@@ -1,6 +1,8 @@
 """Mission-wide parameters every node of a run shares (the `/**` section of a scenario). Pure."""
 from __future__ import annotations
 
+import math
+
 from swarm_common.paramspec import Param
 
 MISSION_SPECS = [
@@ -14,7 +16,13 @@ MISSION_SPECS = [
           'convex workspace polygon G, flat [x0, y0, x1, y1, ...] [m, map]', -1e7, 1e7),
     Param('spray_height', 1.0, 'flight height h [m]', 0.01, 1000.0),
     Param('spray_angle', 30.0, 'full cone angle of the spray nozzle [deg]', 0.1, 179.0),
+    Param('spray_flow_rate', 1e-4, 'dispersant flow of one spraying UAV [m^3/s]', 0.0, 1e3),
 ]
+
+
+def spray_radius(height: float, angle_deg: float) -> float:
+    """Actuation radius r = h tan(angle / 2) of the circle S_i [m] (angle = full cone [deg])."""
+    return height * math.tan(math.radians(angle_deg) / 2.0)
 
 
 def radio_divider(control_rate: float, radio_rate: float) -> int:

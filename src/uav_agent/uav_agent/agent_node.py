@@ -9,7 +9,7 @@ import math
 import time
 
 import numpy as np
-from coverage_msgs.msg import AgentState, AgentStatus, DensityField
+from coverage_msgs.msg import AgentState, AgentStatus, DensityField, SprayCommand
 from geometry_msgs.msg import AccelStamped, Point32
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -29,6 +29,7 @@ from swarm_common.qos import LATCHED, RADIO, STREAM
 from uav_agent.config import AGENT_SPECS
 from uav_agent.core import AgentCore, AgentStep
 from uav_agent.lockstep import Beacon, LockstepBook
+from uav_agent.spray_agreement import BeaconFlags
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -75,12 +76,14 @@ class AgentNode(Node):
         self.broadcast_k = -1
         self.compute_s = 0.0
         self.steps = 0
-        self.sent = {'cmd_accel': 0, 'swarm/states': 0, 'status': 0}  # published, by topic
+        self.sent = {'cmd_accel': 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.drop_rng = np.random.default_rng(1000 + self.id)
 
         self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', RADIO)
         self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM)
+        # Early, so that the world has matched it before the first radio step's command.
+        self.spray_pub = self.create_publisher(SprayCommand, 'cmd_spray', STREAM)
         self.create_subscription(AgentState, '/swarm/states', self.on_beacon, RADIO, raw=True)
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
@@ -194,6 +197,7 @@ class AgentNode(Node):
                 self.core.update_cell(p, self.fresh_positions(t_ns, p))
             if radio:
                 self.core.update_cell(p, self.book.beacon_positions(t_ns))
+                self.core.update_spraying(t_ns / NS, self.book.flags(t_ns))
         else:
             f = self.book.newest_field()
             if f is None:
@@ -201,6 +205,7 @@ class AgentNode(Node):
             self.compute_started = time.thread_time()
             if radio or self.core.cell is None:
                 self.core.update_cell(p, self.fresh_positions(t_ns, p))
+                self.core.update_spraying(t_ns / NS, self.fresh_flags(t_ns))
         self.run_step(k, t_ns, p, v, f)
 
     def fresh_positions(self, t_ns: int, own: np.ndarray) -> dict[int, np.ndarray]:
@@ -210,7 +215,16 @@ class AgentNode(Node):
         out[self.id] = own
         return out
 
+    def fresh_flags(self, t_ns: int) -> dict[int, BeaconFlags]:
+        horizon = int(self.p['stale_timeout'] * NS)
+        out = {i: BeaconFlags(b.converged, b.spraying) for i, b in self.book.latest.items()
+               if t_ns - b.stamp_ns <= horizon}
+        out[self.id] = BeaconFlags(self.core.converged, self.core.spraying)
+        return out
+
     def run_step(self, k: int, t_ns: int, p: np.ndarray, v: np.ndarray, f) -> None:
+        if k % self.divider == 0:
+            self.publish_spray(t_ns)
         if self.p['null_agent']:
             self.publish_cmd(t_ns, 0.0, 0.0)
             self.pending = None
@@ -235,6 +249,15 @@ class AgentNode(Node):
         cmd.accel.linear.x, cmd.accel.linear.y = ux, uy
         self.cmd_pub.publish(cmd)
         self.sent['cmd_accel'] += 1
+
+    def publish_spray(self, t_ns: int) -> None:
+        cmd = SprayCommand()
+        cmd.header.stamp = time_msg(t_ns)
+        cmd.header.frame_id = 'map'
+        cmd.agent_id = self.id
+        cmd.spraying = bool(self.core.spraying)
+        self.spray_pub.publish(cmd)
+        self.sent['cmd_spray'] += 1
 
     def broadcast(self, t_ns: int, p: np.ndarray, v: np.ndarray) -> None:
         msg = AgentState()

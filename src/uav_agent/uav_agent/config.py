@@ -20,4 +20,7 @@ AGENT_SPECS = [
     Param('hold_time', 2.0, 'time the error must stay below tolerance [s]', 0.0, 1e6),
     Param('lloyd_kp', 1.0, 'lloyd: proportional gain [1/s^2]', 0.0, 1e4),
     Param('lloyd_kd', 2.0, 'lloyd: derivative gain [1/s]', 0.0, 1e4),
+    Param('spray', True, 'take part in the dispersant phase (false: never spray)'),
+    Param('spray_deadline', 120.0, 'sim time at which the swarm sprays even if some live agent '
+          'has not converged [s]', 0.0, 1e7),
 ]

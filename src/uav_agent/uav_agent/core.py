@@ -17,6 +17,7 @@ from uav_agent.centroid_filter import CentroidFilter
 from uav_agent.controllers import Controller, LloydController, Observation, SlidingModeController
 from uav_agent.convergence import ConvergenceMonitor
 from uav_agent.integrals import CellMoments, cell_moments
+from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying
 from uav_agent.sliding_mode import SmcGains
 from uav_agent.voronoi import Cell, ccw_polygon, closest_point_in_polygon, voronoi_cell
 
@@ -64,6 +65,8 @@ class AgentCore:
         self._moments: CellMoments | None = None
         self.converged = False
         self.spraying = False
+        self.spray_enabled = bool(params['spray'])
+        self.spray_deadline = float(params['spray_deadline'])
         self.last_error_norm = float('inf')
 
     def update_cell(self, position: np.ndarray, neighbours: Mapping[int, np.ndarray]) -> Cell:
@@ -71,6 +74,12 @@ class AgentCore:
         self.cell = voronoi_cell(self.agent_id, position, neighbours, self.workspace)
         self._moments = None
         return self.cell
+
+    def update_spraying(self, t: float, flags: Mapping[int, BeaconFlags]) -> bool:
+        """Apply the spray agreement to this radio step's beacons (own included); latched."""
+        if not self.spraying and self.spray_enabled:
+            self.spraying = swarm_starts_spraying(flags, t, self.spray_deadline)
+        return self.spraying
 
     def set_field(self, field: Field) -> None:
         if self.field is not field:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm_common.grid import Field
+from uav_agent.spray_agreement import BeaconFlags
 
 
 @dataclass
@@ -52,6 +53,11 @@ class LockstepBook:
         got = self.beacons.get(stamp_ns, {})
         self.peers |= set(got)
         return {i: b.position for i, b in got.items()}
+
+    def flags(self, stamp_ns: int) -> dict[int, BeaconFlags]:
+        """Converged / spraying flags of every beacon of this stamp (the spray agreement's input)."""
+        return {i: BeaconFlags(b.converged, b.spraying)
+                for i, b in self.beacons.get(stamp_ns, {}).items()}
 
     def drop(self, ids: set[int]) -> None:
         self.peers -= ids - {self.agent_id}
