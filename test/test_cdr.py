@@ -80,5 +80,6 @@ def test_agent_state_fields_match_rclpy(frame, aid):
     m.velocity.x, m.velocity.y = 0.5, -0.25
     m.tracking_error = 0.0625
     m.converged, m.spraying = True, False
+    m.tvd_b.x, m.tvd_b.y, m.tvd_b.z = -0.75, 2.5, 1.0
     assert agent_state_fields(serialize_message(m)) == (12, 340_000_000, aid, 1.25, -3.5, 0.5,
-                                                        -0.25, 0.0625, True, False)
+                                                        -0.25, 0.0625, True, False, -0.75, 2.5)

@@ -14,3 +14,6 @@ float64 tracking_error
 bool converged
 # the agent is spraying dispersant
 bool spraying
+# what the controller shares with its Voronoi neighbours [m/s, map]: for tvd the TVD-D1 term
+# b_i = kappa (C_i - p_i) + dC_i/dt; zeros for smc and lloyd
+geometry_msgs/Vector3 tvd_b

@@ -81,12 +81,23 @@ def snapshot_times(duration: float) -> list[float]:
     return [duration * f for f in (0.0, 156.0 / 312.0, 228.0 / 312.0, 1.0)]
 
 
-def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | None = None
-                  ) -> RunRecord:
-    """Run the scenario to its duration and return the record."""
+class StaticField:
+    """One field for the whole run (a static density: the baselines' textbook case)."""
+
+    def __init__(self, f: Field) -> None:
+        self.field = f
+
+    def at(self, t_ns: int) -> Field:
+        return self.field
+
+
+def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | None = None,
+                  fields: FieldSource | StaticField | None = None) -> RunRecord:
+    """Run the scenario to its duration (with the spill model's fields unless given)."""
     n = sc.mission['agents']
     world = WorldCore(n, sc.world, sc.mission)
-    fields = FieldSource(SpillModel.from_params(sc.spill), sc.mission['density_period'])
+    if fields is None:
+        fields = FieldSource(SpillModel.from_params(sc.spill), sc.mission['density_period'])
     cores = [AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission) for i in range(n)]
     divider = radio_divider(sc.mission['control_rate'], sc.mission['radio_rate'])
     rec = RunRecord(sc.name, n, sc.agent['controller'], sc.world['seed'])
@@ -104,9 +115,11 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
             beacons = {i: world.p[i].copy() for i in sorted(world.alive)}
             flags = {i: BeaconFlags(cores[i].converged, cores[i].spraying)
                      for i in sorted(world.alive)}
+            shared = {i: cores[i].last_shared.copy() for i in sorted(world.alive)}
             for i in sorted(world.alive):
                 cores[i].update_cell(beacons[i], beacons)
                 cores[i].update_spraying(t, flags)
+                cores[i].set_neighbour_b(shared)
             world.set_spraying({i for i in world.alive if cores[i].spraying})
             if world.spraying and rec.spray_started_at is None:
                 rec.spray_started_at, rec.spray_start_field = t, f

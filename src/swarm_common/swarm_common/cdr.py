@@ -88,11 +88,12 @@ def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
 
 
 _BEACON = struct.Struct('<7d??')  # position xyz, velocity xyz, tracking_error, converged, spraying
+_BEACON_B = struct.Struct('<6x3d')  # tvd_b xyz, after the two bools padded to 8
 
 
 def agent_state_fields(data: bytes) -> tuple | None:
-    """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying) of a
-    CDR little-endian coverage_msgs/AgentState; None if not that encoding.
+    """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by) of
+    a CDR little-endian coverage_msgs/AgentState; None if not that encoding.
 
     A lockstep agent hears N beacons per radio step; building each as a Python message (nested
     Header, Point, Vector3) cost more than the rest of its step.
@@ -105,4 +106,5 @@ def agent_state_fields(data: bytes) -> tuple | None:
     (agent_id,) = _U32.unpack_from(body, off)
     off = _align(off + 4, 8)
     px, py, _, vx, vy, _, err, conv, spray = _BEACON.unpack_from(body, off)
-    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray
+    bx, by, _ = _BEACON_B.unpack_from(body, off + _BEACON.size)
+    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by

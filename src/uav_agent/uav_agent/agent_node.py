@@ -123,11 +123,11 @@ class AgentNode(Node):
                 m = deserialize_message(data, AgentState)
                 f = (m.header.stamp.sec, m.header.stamp.nanosec, m.agent_id, m.position.x,
                      m.position.y, m.velocity.x, m.velocity.y, m.tracking_error, m.converged,
-                     m.spraying)
+                     m.spraying, m.tvd_b.x, m.tvd_b.y)
         except Exception as exc:  # noqa: BLE001 - a corrupt beacon must not stop the agent
             self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
             return
-        sec, nanosec, aid, px, py, vx, vy, err, conv, spray = f
+        sec, nanosec, aid, px, py, vx, vy, err, conv, spray, bx, by = f
         if self.p['radio_drop_fraction'] > 0.0 and aid != self.id and \
                 self.drop_rng.random() < self.p['radio_drop_fraction']:
             return
@@ -135,12 +135,13 @@ class AgentNode(Node):
             self.get_logger().error(f'/swarm/states: dropped a beacon from agent_id '
                                     f'{aid}, not in this run (0..{self.n - 1})')
             return
-        if not _finite(px, py, vx, vy, err):
+        if not _finite(px, py, vx, vy, err, bx, by):
             self.get_logger().error(f'/swarm/states: dropped a beacon of agent {aid}: '
-                                    f'position/velocity/tracking_error not finite')
+                                    f'position/velocity/tracking_error/tvd_b not finite')
             return
         self.book.add_beacon(Beacon(aid, sec * NS + nanosec, np.array([px, py]),
-                                    np.array([vx, vy]), err, bool(conv), bool(spray)))
+                                    np.array([vx, vy]), err, bool(conv), bool(spray),
+                                    np.array([bx, by])))
         self.try_step()
 
     def on_odom(self, data: bytes) -> None:
@@ -198,6 +199,7 @@ class AgentNode(Node):
             if radio:
                 self.core.update_cell(p, self.book.beacon_positions(t_ns))
                 self.core.update_spraying(t_ns / NS, self.book.flags(t_ns))
+                self.core.set_neighbour_b(self.book.shared(t_ns))
         else:
             f = self.book.newest_field()
             if f is None:
@@ -206,6 +208,7 @@ class AgentNode(Node):
             if radio or self.core.cell is None:
                 self.core.update_cell(p, self.fresh_positions(t_ns, p))
                 self.core.update_spraying(t_ns / NS, self.fresh_flags(t_ns))
+                self.core.set_neighbour_b(self.fresh_shared(t_ns))
         self.run_step(k, t_ns, p, v, f)
 
     def fresh_positions(self, t_ns: int, own: np.ndarray) -> dict[int, np.ndarray]:
@@ -221,6 +224,10 @@ class AgentNode(Node):
                if t_ns - b.stamp_ns <= horizon}
         out[self.id] = BeaconFlags(self.core.converged, self.core.spraying)
         return out
+
+    def fresh_shared(self, t_ns: int) -> dict[int, np.ndarray]:
+        horizon = int(self.p['stale_timeout'] * NS)
+        return {i: b.shared for i, b in self.book.latest.items() if t_ns - b.stamp_ns <= horizon}
 
     def run_step(self, k: int, t_ns: int, p: np.ndarray, v: np.ndarray, f) -> None:
         if k % self.divider == 0:
@@ -270,9 +277,11 @@ class AgentNode(Node):
         msg.tracking_error = err if math.isfinite(err) else 1e9
         msg.converged = self.core.converged
         msg.spraying = self.core.spraying
+        b = self.core.last_shared
+        msg.tvd_b.x, msg.tvd_b.y = float(b[0]), float(b[1])
         # Own beacon goes into the book directly as well: the cell must not wait on loopback.
         self.book.add_beacon(Beacon(self.id, t_ns, p.copy(), v.copy(), msg.tracking_error,
-                                    msg.converged, msg.spraying))
+                                    msg.converged, msg.spraying, b.copy()))
         if not self.p['radio_mute']:
             self.beacon_pub.publish(msg)
             self.sent['swarm/states'] += 1

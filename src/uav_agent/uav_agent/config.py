@@ -1,7 +1,7 @@
 """Parameters of one agent (the `/**/uav_agent` section of a scenario). Pure."""
 from swarm_common.paramspec import Param
 
-CONTROLLERS = ('smc', 'lloyd')
+CONTROLLERS = ('smc', 'lloyd', 'tvd')
 
 AGENT_SPECS = [
     Param('agent_id', 0, "this agent's 0-based id; its namespace is /uav_<id>", 0, 999),
@@ -20,6 +20,8 @@ AGENT_SPECS = [
     Param('hold_time', 2.0, 'time the error must stay below tolerance [s]', 0.0, 1e6),
     Param('lloyd_kp', 1.0, 'lloyd: proportional gain [1/s^2]', 0.0, 1e4),
     Param('lloyd_kd', 2.0, 'lloyd: derivative gain [1/s]', 0.0, 1e4),
+    Param('tvd_kappa', 1.0, 'tvd: gain kappa toward the centroid [1/s]', 0.0, 1e4),
+    Param('tvd_kv', 5.0, 'tvd: inner velocity-loop gain [1/s]', 0.0, 1e4),
     Param('spray', True, 'take part in the dispersant phase (false: never spray)'),
     Param('spray_deadline', 120.0, 'sim time at which the swarm sprays even if some live agent '
           'has not converged [s]', 0.0, 1e7),

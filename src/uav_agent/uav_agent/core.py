@@ -14,10 +14,12 @@ import numpy as np
 
 from swarm_common.grid import Field
 from uav_agent.centroid_filter import CentroidFilter
-from uav_agent.controllers import Controller, LloydController, Observation, SlidingModeController
+from uav_agent.controllers import (Controller, LloydController, NeighbourTerms, Observation,
+                                   SlidingModeController, TvdController)
 from uav_agent.convergence import ConvergenceMonitor
 from uav_agent.integrals import CellMoments, cell_moments
 from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying
+from uav_agent.tvd import centroid_jacobians, centroid_rate
 from uav_agent.sliding_mode import SmcGains
 from uav_agent.voronoi import Cell, ccw_polygon, closest_point_in_polygon, voronoi_cell
 
@@ -26,6 +28,8 @@ def make_controller(p: Mapping[str, Any]) -> Controller:
     """The controller named by p['controller'] with its gains from p."""
     if p['controller'] == 'lloyd':
         return LloydController(p['lloyd_kp'], p['lloyd_kd'], p['accel_max'])
+    if p['controller'] == 'tvd':
+        return TvdController(p['tvd_kappa'], p['tvd_kv'], p['accel_max'])
     return SlidingModeController(SmcGains(p['beta'], p['m_gain'], p['eps'], p['delta'],
                                           p['lambda_margin'], p['accel_max']))
 
@@ -49,6 +53,7 @@ class AgentStep:
     cell_cost: float
     converged: bool
     spraying: bool
+    shared: np.ndarray  # what the controller shares with its neighbours (TVD b_i) [m/s]
 
 
 class AgentCore:
@@ -62,7 +67,13 @@ class AgentCore:
         self.monitor = ConvergenceMonitor(params['tolerance'], params['hold_time'])
         self.cell: Cell | None = None
         self.field: Field | None = None
+        self.previous_field: Field | None = None  # the field before self.field (dphi/dt)
         self._moments: CellMoments | None = None
+        self._terms: tuple[dict[int, np.ndarray], np.ndarray] | None = None
+        self.generators: dict[int, np.ndarray] = {}  # beacon positions the cell was built from
+        self.own_generator = np.zeros(2)
+        self.neighbour_b: dict[int, np.ndarray] = {}
+        self.last_shared = np.zeros(2)
         self.converged = False
         self.spraying = False
         self.spray_enabled = bool(params['spray'])
@@ -72,8 +83,15 @@ class AgentCore:
     def update_cell(self, position: np.ndarray, neighbours: Mapping[int, np.ndarray]) -> Cell:
         """Rebuild V_i from this radio step's beacon positions (own beacon included)."""
         self.cell = voronoi_cell(self.agent_id, position, neighbours, self.workspace)
+        self.generators = {j: np.asarray(q, float) for j, q in neighbours.items()}
+        self.own_generator = np.asarray(position, float)
         self._moments = None
+        self._terms = None
         return self.cell
+
+    def set_neighbour_b(self, b: Mapping[int, np.ndarray]) -> None:
+        """The b_j this radio step's beacons carry (TVD-D1); others' b are forgotten."""
+        self.neighbour_b = {j: np.asarray(v, float) for j, v in b.items() if j != self.agent_id}
 
     def update_spraying(self, t: float, flags: Mapping[int, BeaconFlags]) -> bool:
         """Apply the spray agreement to this radio step's beacons (own included); latched."""
@@ -83,14 +101,31 @@ class AgentCore:
 
     def set_field(self, field: Field) -> None:
         if self.field is not field:
+            self.previous_field = self.field
             self.field = field
             self._moments = None
+            self._terms = None
 
     def moments(self) -> CellMoments:
         assert self.cell is not None and self.field is not None
         if self._moments is None:
             self._moments = cell_moments(self.cell.vertices, self.field)
         return self._moments
+
+    def neighbour_terms(self) -> NeighbourTerms:
+        """Centroid Jacobians and dC/dt of the current cell and field, cached like the moments."""
+        if self._terms is None:
+            mom = self.moments()
+            jac = centroid_jacobians(self.cell, self.own_generator, self.generators, self.field,
+                                     mom, self.agent_id)
+            rate = np.zeros(2)
+            prev = self.previous_field
+            if prev is not None and prev.grid == self.field.grid:
+                rate = centroid_rate(mom, cell_moments(self.cell.vertices, prev),
+                                     self.field.stamp - prev.stamp)
+            self._terms = (jac, rate)
+        jac, rate = self._terms
+        return NeighbourTerms(jac, rate, self.neighbour_b, self.agent_id)
 
     def step(self, t: float, position: np.ndarray, velocity: np.ndarray) -> AgentStep:
         """Centroid, filter, control law and convergence flag for this control step."""
@@ -103,10 +138,13 @@ class AgentCore:
         else:
             c = mom.centroid()
         cf, dcf, ddcf = self.filter.estimate(c)
-        out = self.controller.control(Observation(t, p, v, c, cf, dcf, ddcf))
+        terms = self.neighbour_terms() if self.controller.needs_terms else None
+        out = self.controller.control(Observation(t, p, v, c, cf, dcf, ddcf, terms))
+        self.last_shared = out.shared
         self.filter.advance(c)
         err = float(np.hypot(out.error[0], out.error[1]))
         self.last_error_norm = err
         self.converged = self.monitor.update(t, err)
         return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, out.error,
-                         out.sliding_surface, out.u, mom.cost(p), self.converged, self.spraying)
+                         out.sliding_surface, out.u, mom.cost(p), self.converged, self.spraying,
+                         out.shared)

@@ -23,6 +23,7 @@ class Beacon:
     tracking_error: float
     converged: bool
     spraying: bool
+    shared: np.ndarray = field(default_factory=lambda: np.zeros(2))  # tvd_b [m/s]
 
 
 @dataclass
@@ -58,6 +59,10 @@ class LockstepBook:
         """Converged / spraying flags of every beacon of this stamp (the spray agreement's input)."""
         return {i: BeaconFlags(b.converged, b.spraying)
                 for i, b in self.beacons.get(stamp_ns, {}).items()}
+
+    def shared(self, stamp_ns: int) -> dict[int, np.ndarray]:
+        """The tvd_b every beacon of this stamp carries."""
+        return {i: b.shared for i, b in self.beacons.get(stamp_ns, {}).items()}
 
     def drop(self, ids: set[int]) -> None:
         self.peers -= ids - {self.agent_id}
