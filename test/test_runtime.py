@@ -105,6 +105,25 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
         assert again[key] == summary[key]
 
 
+@pytest.mark.parametrize('controller', ['lloyd', 'tvd'])
+def test_baseline_controllers_run_in_the_same_nodes_equal_to_the_reference(procs, tmp_path,
+                                                                          controller):
+    """--controller only changes a parameter; TVD's neighbour terms cross DDS in AgentState."""
+    out = tmp_path / controller
+    run_mission(procs, out, '--agents', '4', '--duration', '3.0', '--seed', '5',
+                '--controller', controller)
+    sc = load_scenario('paper_table1', {'/**': {'agents': 4},
+                                        'sim_world': {'duration': 3.0, 'seed': 5},
+                                        '/**/uav_agent': {'controller': controller}})
+    ref, rec = reference_positions(sc)
+    got = odom_trajectories(out / 'bag')
+    for i in range(4):
+        np.testing.assert_array_equal(got[i][:150, 1:], ref[:, i, :])
+    c = read_bag(out / 'bag', keep_fields=False)
+    assert {s.controller for s in c.agents.values()} == {controller}
+    assert json.loads((out / 'summary.json').read_text())['controller'] == controller
+
+
 def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(procs, ros,
                                                                             tmp_path):
     """Agent 2 never broadcasts: agents 0 and 1 drop it and their cells tile the workspace."""

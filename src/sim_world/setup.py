@@ -27,6 +27,7 @@ setup(
             'mission = sim_world.mission_cli:main',
             'report = sim_world.report_cli:main',
             'bench = sim_world.bench:main',
+            'study = sim_world.study:main',
             'player = sim_world.player:main',
             'rerun_bridge = sim_world.rerun_bridge:main',
         ],

@@ -1,0 +1,244 @@
+"""study: the paper's SMC against the Lloyd and TVD-D1 baselines, as a table anyone can regenerate.
+
+For each condition (the paper scenario; the disturbance off; the drift doubled) and each seed,
+every controller flies the same mission: same initial positions, same disturbance, same spill.
+Runs go through the in-process reference simulator by default, which a lockstep run of the
+nodes equals to the last bit (test_runtime), so the study takes minutes instead of hours;
+`--runtime nodes` flies every run through mission.sh instead (statistics then come from the
+bag's 10 Hz status samples). Writes study.md (the table), study.json (every run) and study.png.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim_world.run_folder import aircraft_baseline, first_all_converged
+from sim_world.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
+                                load_scenario)
+from uav_agent.config import CONTROLLERS
+
+CONDITIONS = ('paper', 'no disturbance', 'drift x2')
+
+
+def condition_overrides(sc: Scenario, condition: str) -> dict[str, dict[str, Any]]:
+    """Scenario overrides of one study condition."""
+    if condition == 'paper':
+        return {}
+    if condition == 'no disturbance':
+        return {WORLD_KEY: {'disturbance_alpha': 0.0}}
+    if condition == 'drift x2':
+        return {SPILL_KEY: {'current': [2.0 * v for v in sc.spill['current']],
+                            'wind': [2.0 * v for v in sc.spill['wind']]}}
+    raise ValueError(f'unknown condition {condition!r}; known: {", ".join(CONDITIONS)}')
+
+
+def run_stats(times: np.ndarray, errors: np.ndarray, controls: np.ndarray, dt: float,
+              converged_at: float | None, costs: np.ndarray) -> dict[str, float | None]:
+    """Convergence time, steady tracking error, coverage cost and control effort of one run.
+
+    errors (T, N) [m] and controls (T, N, 2) [m/s^2] sampled every dt [s]; steady = from the
+    convergence time on (or the second half of the run if the swarm never converged); effort =
+    integral of |u_i|^2 dt averaged over agents [m^2/s^3].
+    """
+    steady = times >= (converged_at if converged_at is not None else times[len(times) // 2])
+    e = errors[steady]
+    e = e[np.isfinite(e)]
+    effort = float(np.nansum(controls ** 2) * dt / max(1, controls.shape[1]))
+    return {'converged_at_s': converged_at,
+            'steady_rms_error_m': float(np.sqrt(np.mean(e ** 2))) if e.size else None,
+            'steady_max_error_m': float(np.max(e)) if e.size else None,
+            'final_cost': float(costs[-1]), 'mean_cost': float(np.mean(costs)),
+            'control_effort': effort}
+
+
+def wasted(sprayed: float, on_oil: float) -> float | None:
+    return 1.0 - on_oil / sprayed if sprayed > 0 else None
+
+
+def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
+    """One study run in the reference simulator (a process-pool worker)."""
+    from sim_world.reference import run_reference
+    scenario, condition, controller, seed, duration, agents = job
+    base = load_scenario(scenario)
+    over = condition_overrides(base, condition)
+    over.setdefault(WORLD_KEY, {}).update({'seed': seed, 'duration': duration})
+    over.setdefault(AGENT_KEY, {})['controller'] = controller
+    over[MISSION_KEY] = {'agents': agents}
+    sc = load_scenario(scenario, over)
+    start = time.perf_counter()
+    rec = run_reference(sc)
+    times = np.array(rec.times)
+    conv = first_all_converged(rec.times, rec.converged)
+    costs = np.array([m.coverage_cost for m in rec.metrics])
+    last = rec.metrics[-1]
+    air = aircraft_baseline(rec.spray_start_field, last.dispersant_sprayed, sc.world,
+                            rec.spray_started_at)
+    out = {'condition': condition, 'controller': controller, 'seed': seed,
+           **run_stats(times, np.array(rec.errors), np.array(rec.controls), 1.0 /
+                       sc.mission['control_rate'], conv, costs),
+           'spray_started_at_s': rec.spray_started_at,
+           'wasted_fraction': wasted(last.dispersant_sprayed, last.dispersant_on_oil),
+           'aircraft_wasted_fraction': air['wasted_fraction'] if air else None,
+           'useful_m3': last.dispersant_useful, 'sprayed_m3': last.dispersant_sprayed,
+           'cost_t': [m.t for m in rec.metrics][::10], 'cost': costs[::10].tolist(),
+           'wall_s': time.perf_counter() - start}
+    return out
+
+
+def nodes_run(job: tuple[str, str, str, int, float, int], work: Path, domain: int
+              ) -> dict[str, Any]:
+    """One study run through mission.sh (real nodes over DDS); statistics from the bag."""
+    from sim_world.bag_reader import read_bag
+    from sim_world.report import metrics_rows
+    scenario, condition, controller, seed, duration, agents = job
+    base = load_scenario(scenario)
+    sets = [f'{k}={json.dumps(v)}' for sec in condition_overrides(base, condition).values()
+            for k, v in sec.items()]
+    out = work / f'{condition.replace(" ", "_")}-{controller}-{seed}'
+    cmd = ['bash', str(Path(os.environ['SPILL_ROOT']) / 'scripts' / 'mission.sh'),
+           '--scenario', scenario, '--controller', controller, '--seed', str(seed),
+           '--duration', str(duration), '--agents', str(agents), '--out', str(out),
+           '--rerun', 'off'] + [a for s in sets for a in ('--set', s)]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    start = time.perf_counter()
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+    summary = json.loads((out / 'summary.json').read_text())
+    c = read_bag(out / 'bag', keep_fields=False)
+    ids = sorted(c.agents)
+    n = min(len(c.agents[i].times) for i in ids)
+    times = np.array(c.agents[ids[0]].times[:n])
+    errors = np.array([c.agents[i].errors[:n] for i in ids]).T
+    controls = np.transpose(np.array([c.agents[i].controls[:n] for i in ids]), (1, 0, 2))
+    rows = metrics_rows(c)
+    costs = np.array([r.coverage_cost for r in rows])
+    dt = float(times[1] - times[0]) if len(times) > 1 else 0.1
+    d, air = summary['dispersant'], summary.get('aircraft_baseline') or {}
+    return {'condition': condition, 'controller': controller, 'seed': seed,
+            **run_stats(times, errors, controls, dt, summary['converged_at_s'], costs),
+            'spray_started_at_s': summary['spray_started_at_s'],
+            'wasted_fraction': d['wasted_fraction'],
+            'aircraft_wasted_fraction': air.get('wasted_fraction'),
+            'useful_m3': d['useful_m3'], 'sprayed_m3': d['sprayed_m3'],
+            'cost_t': [r.t for r in rows][::10], 'cost': costs[::10].tolist(),
+            'wall_s': time.perf_counter() - start}
+
+
+def _cell(values: list[float | None], fmt: str, none: str) -> str:
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    if not v:
+        return none
+    s = f'{np.mean(v):{fmt}}'
+    if len(v) > 1:
+        s += f' ± {np.std(v):{fmt}}'
+    if len(v) < len(values):
+        s += f' ({len(values) - len(v)} {none})'
+    return s
+
+
+COLUMNS = [('converge [s]', 'converged_at_s', '.1f', 'never'),
+           ('steady RMS err [m]', 'steady_rms_error_m', '.4f', '-'),
+           ('steady max err [m]', 'steady_max_error_m', '.4f', '-'),
+           ('final H', 'final_cost', '.3f', '-'), ('mean H', 'mean_cost', '.3f', '-'),
+           ('effort [m²/s³]', 'control_effort', '.1f', '-'),
+           ('wasted (swarm)', 'wasted_fraction', '.3f', 'no spray'),
+           ('wasted (aircraft)', 'aircraft_wasted_fraction', '.3f', 'no spray')]
+
+
+def markdown_table(runs: list[dict[str, Any]], seeds: list[int]) -> str:
+    """One row per condition x controller: mean ± std over the seeds."""
+    head = '| condition | controller | ' + ' | '.join(c[0] for c in COLUMNS) + ' |'
+    lines = [head, '|' + '---|' * (len(COLUMNS) + 2)]
+    for cond in CONDITIONS:
+        for ctl in CONTROLLERS:
+            rs = [r for r in runs if r['condition'] == cond and r['controller'] == ctl]
+            if not rs:
+                continue
+            cells = [_cell([r[k] for r in rs], f, none) for _, k, f, none in COLUMNS]
+            lines.append(f'| {cond} | {ctl} | ' + ' | '.join(cells) + ' |')
+    lines.append('')
+    lines.append(f'Mean ± standard deviation over seeds {", ".join(map(str, seeds))}; '
+                 'steady = from the time every agent has converged on.')
+    return '\n'.join(lines) + '\n'
+
+
+def figure(runs: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(CONDITIONS), figsize=(5 * len(CONDITIONS), 4), sharey=True)
+    for ax, cond in zip(np.atleast_1d(axes), CONDITIONS):
+        for ctl in CONTROLLERS:
+            rs = [r for r in runs if r['condition'] == cond and r['controller'] == ctl]
+            if not rs:
+                continue
+            n = min(len(r['cost']) for r in rs)
+            mean = np.mean([r['cost'][:n] for r in rs], axis=0)
+            ax.semilogy(rs[0]['cost_t'][:n], np.maximum(mean, 1e-12), label=ctl)
+        ax.set_title(cond)
+        ax.set_xlabel('t [s]')
+        ax.grid(True, which='both', alpha=0.3)
+    np.atleast_1d(axes)[0].set_ylabel('coverage cost H (mean over seeds)')
+    np.atleast_1d(axes)[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog='study.sh', description=__doc__.split('\n')[0])
+    ap.add_argument('--scenario', default='paper_table1')
+    ap.add_argument('--seeds', type=int, default=5, help='seeds 1..N (default 5)')
+    ap.add_argument('--duration', type=float, default=312.0, help='sim time per run [s]')
+    ap.add_argument('--agents', type=int, default=10)
+    ap.add_argument('--controllers', default=','.join(CONTROLLERS))
+    ap.add_argument('--conditions', default=','.join(CONDITIONS))
+    ap.add_argument('--runtime', choices=('reference', 'nodes'), default='reference')
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+                    help='parallel reference runs (nodes runs go one at a time)')
+    ap.add_argument('--out', default='study', help='output folder')
+    a = ap.parse_args(argv)
+    ctls = [c for c in a.controllers.split(',') if c]
+    conds = [c for c in a.conditions.split(',') if c]
+    bad = [c for c in ctls if c not in CONTROLLERS] + [c for c in conds if c not in CONDITIONS]
+    if bad or a.seeds < 1 or not a.duration > 0 or a.jobs < 1 or a.agents < 1:
+        ap.error(f'bad option(s): {bad or "--seeds/--duration/--jobs/--agents must be >= 1"}; '
+                 f'controllers {CONTROLLERS}, conditions {CONDITIONS}')
+    load_scenario(a.scenario)  # refuse a bad scenario before any run
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = list(range(1, a.seeds + 1))
+    jobs = [(a.scenario, c, k, s, a.duration, a.agents) for c in conds for s in seeds
+            for k in ctls]
+    print(f'[study] {len(jobs)} runs ({a.runtime}), {a.duration:g} s each', flush=True)
+    start = time.perf_counter()
+    runs = []
+    if a.runtime == 'reference':
+        with ProcessPoolExecutor(max_workers=a.jobs) as pool:
+            for r in pool.map(reference_run, jobs):
+                runs.append(r)
+                print(f"[study] {len(runs)}/{len(jobs)} {r['condition']} {r['controller']} "
+                      f"seed {r['seed']}: {r['wall_s']:.0f} s", flush=True)
+    else:
+        domain = int(os.environ.get('ROS_DOMAIN_ID', '42'))
+        for job in jobs:
+            runs.append(nodes_run(job, out / 'runs', domain))
+            print(f'[study] {len(runs)}/{len(jobs)} {job[1]} {job[2]} seed {job[3]}', flush=True)
+    table = markdown_table(runs, seeds)
+    (out / 'study.md').write_text(f'Scenario {a.scenario}, {a.agents} agents, {a.duration:g} s, '
+                                  f'runtime {a.runtime}.\n\n' + table)
+    (out / 'study.json').write_text(json.dumps(runs, indent=1) + '\n')
+    figure(runs, out / 'study.png')
+    print(table)
+    print(f'[study] {out}/study.md, study.json, study.png in {time.perf_counter() - start:.0f} s')
+    sys.exit(0)
