@@ -26,12 +26,52 @@ def domain_id() -> int:
     return _domain_for_test()
 
 
+SHM = Path('/dev/shm')
+
+
+def _shm_names() -> set[str]:
+    return {p.name for p in SHM.glob('*fastrtps_*')} if SHM.is_dir() else set()
+
+
+def _shm_in_use() -> set[str]:
+    """Names under /dev/shm that some running process maps or holds open."""
+    used: set[str] = set()
+    for proc in Path('/proc').iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            for line in (proc / 'maps').read_text().splitlines():
+                if '/dev/shm/' in line:
+                    used.add(line.rsplit('/dev/shm/', 1)[1].split()[0])
+            for fd in (proc / 'fd').iterdir():
+                target = os.readlink(fd)
+                if target.startswith('/dev/shm/'):
+                    used.add(target[len('/dev/shm/'):].split()[0])
+        except OSError:
+            continue
+    return used
+
+
+def remove_orphan_shm(before: set[str]) -> list[str]:
+    """Fast DDS segments that appeared during a test and no live process uses any more (what a
+    SIGKILLed participant leaves behind, ROS-WHEELS.md); other runs' segments are kept."""
+    orphans = sorted((_shm_names() - before) - _shm_in_use())
+    for name in orphans:
+        try:
+            (SHM / name).unlink()
+        except OSError:
+            pass
+    return orphans
+
+
 @pytest.fixture
 def procs(domain_id, tmp_path):
     """Spawn processes on the test's domain; teardown stops them and fails on survivors."""
+    before = _shm_names()
     ps = ProcessSet(domain_id, tmp_path)
     yield ps
     problems = ps.stop_all()
+    remove_orphan_shm(before)
     if problems:
         pytest.fail('teardown: ' + '; '.join(problems))
 

@@ -2,6 +2,8 @@
 bag (an empty typestore), so neither rclpy nor the project's message packages are needed. Pure."""
 from __future__ import annotations
 
+import sys
+
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
@@ -11,6 +13,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from swarm_common.convert import field_from_msg
+from swarm_common.errors import BadMessage
 from swarm_common.grid import Field
 from sim_world.bag_types import AGENT_TOPIC_RE
 
@@ -34,9 +37,14 @@ def open_bag(bag: Path) -> AnyReader:
     return AnyReader([Path(bag)], default_typestore=get_typestore(Stores.EMPTY))
 
 
-def field_of(msg: Any) -> Field:
-    """Field of a decoded DensityField (rosbags' classes have rclpy's field names)."""
-    return field_from_msg(msg, 'bag /spill/density')
+def field_of(msg: Any, topic: str = '/spill/density') -> Field | None:
+    """Field of a decoded DensityField (rosbags' classes have rclpy's field names); None, with a
+    warning naming the problem, for a message the nodes would have dropped too."""
+    try:
+        return field_from_msg(msg, f'bag {topic}')
+    except BadMessage as exc:
+        print(f'[bag] skipped a DensityField: {exc}', file=sys.stderr)
+        return None
 
 
 @dataclass
@@ -47,6 +55,7 @@ class AgentSeries:
     errors: list[float] = field(default_factory=list)
     controls: list[tuple[float, float]] = field(default_factory=list)
     cells: list[np.ndarray] = field(default_factory=list)
+    neighbours: list[list[int]] = field(default_factory=list)
     converged: list[bool] = field(default_factory=list)
     spraying: list[bool] = field(default_factory=list)
     controller: str = ''
@@ -100,9 +109,13 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
             if topic == '/world/metrics':
                 out.metrics.append(msg)
             elif topic == '/spill/density':
-                out.fields[stamp_s(msg.header)] = field_of(msg)
+                f = field_of(msg)
+                if f is not None and np.any(f.data > 0.0):  # what the nodes accept
+                    out.fields[stamp_s(msg.header)] = f
             elif topic == '/world/dose':
-                out.doses[stamp_s(msg.header)] = field_of(msg)
+                f = field_of(msg, topic)
+                if f is not None:
+                    out.doses[stamp_s(msg.header)] = f
             else:
                 m = AGENT_TOPIC_RE.match(topic)
                 i, kind = int(m.group(1)), m.group(2)
@@ -119,6 +132,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
                     s.errors.append(float(np.hypot(msg.error.x, msg.error.y)))
                     s.controls.append((msg.control.x, msg.control.y))
                     s.cells.append(np.array([[p.x, p.y] for p in msg.cell.points], float))
+                    s.neighbours.append([int(j) for j in msg.neighbours])
                     s.converged.append(bool(msg.converged))
                     s.spraying.append(bool(msg.spraying))
                 else:

@@ -179,14 +179,24 @@ def main(argv: list[str] | None = None) -> None:
         world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf,
                                       '-p', 'wait_for_recorder:=true'], logs, env)
         procs.append(world)
+        # Who runs where: fault-injection tools and users find each node's pid here.
+        (out / 'pids.json').write_text(json.dumps({p.name: p.popen.pid for p in procs},
+                                                  indent=2) + '\n')
         progress = Progress(sc)
+        gone: set[str] = set()
         while world.running and not interrupted:
             progress.spin(0.5)
             progress.show()
-            dead = [p for p in procs if p is not world and not p.running]
-            if dead:
-                raise RuntimeError(f'{dead[0].name} exited with code {dead[0].popen.returncode} '
-                                   f'during the run:\n{dead[0].tail()}')
+            for p in procs:
+                if p is world or p.running or p.name in gone:
+                    continue
+                if not p.name.startswith('uav_'):
+                    raise RuntimeError(f'{p.name} exited with code {p.popen.returncode} '
+                                       f'during the run:\n{p.tail()}')
+                # An agent may die (a fault): the world and its peers time it out and go on.
+                gone.add(p.name)
+                print(f'\n[mission] {p.name} exited with code {p.popen.returncode} during the '
+                      f'run: the swarm goes on without it', flush=True)
         progress.spin(0.5)
         progress.show(final=True)
         if interrupted:

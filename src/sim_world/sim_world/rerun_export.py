@@ -57,7 +57,9 @@ class RerunLogger:
 
     def _image(self, entity: str, msg: Any, cmap, draw_order: float, clear_zero: bool) -> None:
         """A DensityField as an image placed on its grid in map coordinates."""
-        f = field_of(msg)
+        f = field_of(msg, entity)
+        if f is None:
+            return
         self.rec.set_time('sim_time', duration=stamp_s(msg.header))
         d = f.data[::-1]
         top = d.max() if d.size and d.max() > 0 else 1.0

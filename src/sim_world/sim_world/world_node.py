@@ -22,7 +22,7 @@ from rosgraph_msgs.msg import Clock
 
 from spill_model.model import boundary_ns, period_ns
 from swarm_common.cdr import OdometryWriter, accel_stamped_fields
-from swarm_common.convert import NS, field_from_msg, field_to_msg, stamp_ns, time_msg
+from swarm_common.convert import NS, density_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field
 from swarm_common.mission import mission_specs, radio_divider
@@ -101,8 +101,9 @@ class WorldNode(Node):
             return
         self.cmds[i] = (sec * NS + nanosec, np.array([ux, uy]))
         self.last_cmd_wall[i] = time.monotonic()
-        if i not in self.core.alive and self.p['mode'] == 'lockstep':
-            self.get_logger().info(f'agent {i} is back: commanding again')
+        if i not in self.core.alive:
+            self.get_logger().info(f'agent {i} is back at t = {self.core.t_ns / NS:.3f} s: '
+                                   f'commanding it again')
             self.core.alive.add(i)
 
     def on_spray(self, i: int, msg: SprayCommand) -> None:
@@ -114,7 +115,7 @@ class WorldNode(Node):
 
     def on_density(self, msg: DensityField) -> None:
         try:
-            self.fields[stamp_ns(msg.header.stamp)] = field_from_msg(msg)
+            self.fields[stamp_ns(msg.header.stamp)] = density_from_msg(msg)
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
             return

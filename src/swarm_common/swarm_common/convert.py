@@ -70,3 +70,16 @@ def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
         raise BadMessage(f'{source}: data[{bad}] = {data[bad]!r} is negative')
     return Field(Grid(ox, oy, res, w, h), data.reshape(h, w), stamp_ns(msg.header.stamp) / NS,
                  msg.quantity, msg.unit)
+
+
+def density_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
+    """An oil density field: field_from_msg, and BadMessage if it holds no oil at all.
+
+    A spill model never publishes an all-zero field while a spill exists; such a message is a
+    fault, and dropping it keeps the swarm on the last field that had oil.
+    """
+    f = field_from_msg(msg, source)
+    if not np.any(f.data > 0.0):
+        raise BadMessage(f'{source}: data is all zero ({f.grid.width}x{f.grid.height} cells, '
+                         f'no oil anywhere)')
+    return f

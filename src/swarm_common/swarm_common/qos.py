@@ -18,3 +18,9 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
 RADIO = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
+
+# A lossy radio: best effort, so a lost beacon is never retransmitted (realtime mode; lockstep
+# then degrades by its peer timeouts). Every agent of a run must use the same profile.
+RADIO_BEST_EFFORT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                               reliability=ReliabilityPolicy.BEST_EFFORT,
+                               durability=DurabilityPolicy.VOLATILE)

@@ -19,13 +19,13 @@ from rclpy.serialization import deserialize_message
 
 from spill_model.model import boundary_ns, period_ns
 from swarm_common.cdr import agent_state_fields, odometry_fields
-from swarm_common.convert import NS, field_from_msg, stamp_ns, time_msg
+from swarm_common.convert import NS, density_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED, RADIO, STREAM
+from swarm_common.qos import LATCHED, RADIO, RADIO_BEST_EFFORT, STREAM
 from uav_agent.config import AGENT_SPECS
 from uav_agent.core import AgentCore, AgentStep
 from uav_agent.lockstep import Beacon, LockstepBook
@@ -34,17 +34,6 @@ from uav_agent.spray_agreement import BeaconFlags
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
           choices=('lockstep', 'realtime')),
-    Param('peer_timeout', 5.0, 'wall time to wait for a peer beacon before dropping it [s]',
-          0.01, 1e5),
-    Param('ready_timeout', 30.0, 'wall time to wait for every peer at start before going on '
-          'with those heard [s]', 0.1, 1e5),
-    Param('stale_timeout', 1.0, 'realtime: sim age after which a beacon is ignored [s]',
-          0.01, 1e5),
-    Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
-    Param('null_agent', False, 'benchmark: follow the protocol but compute nothing (u = 0)'),
-    Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
-    Param('radio_drop_fraction', 0.0, 'fault injection: drop this fraction of received beacons '
-          '(seeded by agent_id)', 0.0, 1.0),
 ]
 
 
@@ -80,11 +69,18 @@ class AgentNode(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.drop_rng = np.random.default_rng(1000 + self.id)
 
-        self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', RADIO)
+        radio = RADIO if p['radio_reliability'] == 'reliable' else RADIO_BEST_EFFORT
+        self.own_sent: dict[int, tuple[float, float]] = {}  # stamp -> own beacon position
+        self.impostors = 0  # beacons heard with my id that I did not send
+        self.twin_since: float | None = None
+        self.heard = 0  # beacons of others received
+        self.dropped = 0  # of them, dropped by the radio_drop_fraction fault injection
+        self.stale: set[int] = set()  # realtime: peers whose newest beacon is too old
+        self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', radio)
         self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM)
         # Early, so that the world has matched it before the first radio step's command.
         self.spray_pub = self.create_publisher(SprayCommand, 'cmd_spray', STREAM)
-        self.create_subscription(AgentState, '/swarm/states', self.on_beacon, RADIO, raw=True)
+        self.create_subscription(AgentState, '/swarm/states', self.on_beacon, radio, raw=True)
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
         self.create_subscription(Odometry, 'odom', self.on_odom, STREAM, raw=True)
@@ -98,8 +94,23 @@ class AgentNode(Node):
         heard_all = (self.beacon_pub.get_subscription_count() >= self.n and
                      self.count_publishers('/swarm/states') >= self.n)
         waited = (self.wall.now() - self.started).nanoseconds / NS
+        if self.impostors:
+            # Beacons with my id that I did not send: another agent flies as agent_id.
+            raise ConfigError(f"agent_id {self.id} is already in use: {self.impostors} beacon(s) "
+                              f"on /swarm/states carry agent_id {self.id}; refusing to fly")
         if not self.book.fields or not (heard_all or waited > self.p['ready_timeout']):
             return
+        if self.count_publishers(f'/uav_{self.id}/cmd_accel') > 0:
+            # Another process commands my id: a live twin (its beacons will carry my id and
+            # refuse me above) or the graph's memory of a killed predecessor (silent: go on).
+            now = self.wall.now().nanoseconds / NS
+            if self.twin_since is None:
+                self.twin_since = now
+                self.get_logger().warning(
+                    f'agent {self.id}: /uav_{self.id}/cmd_accel already has a publisher; '
+                    f'listening {self.p["peer_timeout"]} s for beacons with my id before flying')
+            if now - self.twin_since < self.p['peer_timeout']:
+                return
         self.ready_timer.cancel()
         self.cmd_pub = self.create_publisher(AccelStamped, 'cmd_accel', STREAM)
         self.get_logger().info(
@@ -109,7 +120,7 @@ class AgentNode(Node):
     # --- inputs ----------------------------------------------------------------------------
     def on_density(self, msg: DensityField) -> None:
         try:
-            f = field_from_msg(msg)
+            f = density_from_msg(msg)
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
             return
@@ -128,9 +139,12 @@ class AgentNode(Node):
             self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
             return
         sec, nanosec, aid, px, py, vx, vy, err, conv, spray, bx, by = f
-        if self.p['radio_drop_fraction'] > 0.0 and aid != self.id and \
-                self.drop_rng.random() < self.p['radio_drop_fraction']:
-            return
+        if aid != self.id:
+            self.heard += 1
+            if self.p['radio_drop_fraction'] > 0.0 and \
+                    self.drop_rng.random() < self.p['radio_drop_fraction']:
+                self.dropped += 1
+                return
         if aid >= self.n:
             self.get_logger().error(f'/swarm/states: dropped a beacon from agent_id '
                                     f'{aid}, not in this run (0..{self.n - 1})')
@@ -139,9 +153,21 @@ class AgentNode(Node):
             self.get_logger().error(f'/swarm/states: dropped a beacon of agent {aid}: '
                                     f'position/velocity/tracking_error/tvd_b not finite')
             return
-        self.book.add_beacon(Beacon(aid, sec * NS + nanosec, np.array([px, py]),
-                                    np.array([vx, vy]), err, bool(conv), bool(spray),
-                                    np.array([bx, by])))
+        stamp = sec * NS + nanosec
+        if aid == self.id:
+            if self.own_sent.get(stamp) != (px, py):
+                self.impostors += 1
+                self.get_logger().error(
+                    f'/swarm/states: dropped a beacon claiming my agent_id {aid} at t = '
+                    f'{stamp / NS:.3f} s with position ({px}, {py}) I did not send (another '
+                    f'process with agent_id {aid}?)')
+            return  # my own beacon is in the book already
+        if not self.book.add_beacon(Beacon(aid, stamp, np.array([px, py]), np.array([vx, vy]),
+                                           err, bool(conv), bool(spray), np.array([bx, by]))):
+            self.get_logger().error(
+                f'/swarm/states: dropped a second, different beacon of agent_id {aid} at t = '
+                f'{stamp / NS:.3f} s (two agents claim id {aid}); keeping the first')
+            return
         self.try_step()
 
     def on_odom(self, data: bytes) -> None:
@@ -216,6 +242,15 @@ class AgentNode(Node):
         out = {i: b.position for i, b in self.book.latest.items()
                if t_ns - b.stamp_ns <= horizon}
         out[self.id] = own
+        stale = set(self.book.latest) - set(out)
+        if stale - self.stale:
+            self.get_logger().warning(
+                f'agent {self.id}: no beacon from agent(s) {sorted(stale - self.stale)} for '
+                f'{self.p["stale_timeout"]} s of sim time: dropping them from my cell')
+        if self.stale - stale:
+            self.get_logger().info(f'agent {self.id}: agent(s) {sorted(self.stale - stale)} '
+                                   f'heard again: back in my cell')
+        self.stale = stale
         return out
 
     def fresh_flags(self, t_ns: int) -> dict[int, BeaconFlags]:
@@ -280,6 +315,9 @@ class AgentNode(Node):
         b = self.core.last_shared
         msg.tvd_b.x, msg.tvd_b.y = float(b[0]), float(b[1])
         # Own beacon goes into the book directly as well: the cell must not wait on loopback.
+        self.own_sent[t_ns] = (msg.position.x, msg.position.y)
+        for old in [k for k in self.own_sent if k < t_ns - 10 * NS]:
+            del self.own_sent[old]
         self.book.add_beacon(Beacon(self.id, t_ns, p.copy(), v.copy(), msg.tracking_error,
                                     msg.converged, msg.spraying, b.copy()))
         if not self.p['radio_mute']:
@@ -334,6 +372,9 @@ class AgentNode(Node):
     def destroy_node(self) -> None:
         self.get_logger().info(f'agent {self.id}: published ' + ', '.join(
             f'{t} {n}' for t, n in self.sent.items()))
+        if self.dropped:
+            self.get_logger().info(f'agent {self.id}: radio fault injection dropped '
+                                   f'{self.dropped} of {self.heard} beacons heard')
         if self.steps:
             self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
                                    f'{1e3 * self.compute_s / self.steps:.3f} ms/step')

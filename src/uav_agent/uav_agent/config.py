@@ -22,6 +22,21 @@ AGENT_SPECS = [
     Param('lloyd_kd', 2.0, 'lloyd: derivative gain [1/s]', 0.0, 1e4),
     Param('tvd_kappa', 1.0, 'tvd: gain kappa toward the centroid [1/s]', 0.0, 1e4),
     Param('tvd_kv', 5.0, 'tvd: inner velocity-loop gain [1/s]', 0.0, 1e4),
+    # Runtime of the node: timeouts, rates and fault injection.
+    Param('peer_timeout', 5.0, 'wall time to wait for a peer beacon before dropping it [s]',
+          0.01, 1e5),
+    Param('ready_timeout', 30.0, 'wall time to wait for every peer at start before going on '
+          'with those heard [s]', 0.1, 1e5),
+    Param('stale_timeout', 1.0, 'realtime: sim age after which a beacon is ignored [s]',
+          0.01, 1e5),
+    Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
+    Param('null_agent', False, 'benchmark: follow the protocol but compute nothing (u = 0)'),
+    Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
+    Param('radio_drop_fraction', 0.0, 'fault injection: drop this fraction of received beacons '
+          '(seeded by agent_id)', 0.0, 1.0),
+    Param('radio_reliability', 'reliable', '/swarm/states QoS: reliable, or best_effort (a lossy '
+          'radio that never retransmits; realtime mode); every agent of a run must agree',
+          choices=('reliable', 'best_effort')),
     Param('spray', True, 'take part in the dispersant phase (false: never spray)'),
     Param('spray_deadline', 120.0, 'sim time at which the swarm sprays even if some live agent '
           'has not converged [s]', 0.0, 1e7),

@@ -36,11 +36,17 @@ class LockstepBook:
     fields: dict[int, Field] = field(default_factory=dict)  # boundary stamp -> field
     latest: dict[int, Beacon] = field(default_factory=dict)  # id -> newest beacon
 
-    def add_beacon(self, b: Beacon) -> None:
-        self.beacons.setdefault(b.stamp_ns, {})[b.agent_id] = b
+    def add_beacon(self, b: Beacon) -> bool:
+        """File a beacon; False (and kept out) if another, different one of its id and stamp is in."""
+        same = self.beacons.setdefault(b.stamp_ns, {})
+        had = same.get(b.agent_id)
+        if had is not None:
+            return bool(np.array_equal(had.position, b.position))
+        same[b.agent_id] = b
         old = self.latest.get(b.agent_id)
         if old is None or b.stamp_ns >= old.stamp_ns:
             self.latest[b.agent_id] = b
+        return True
 
     def add_field(self, stamp_ns: int, f: Field) -> None:
         self.fields[stamp_ns] = f

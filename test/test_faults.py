@@ -1,0 +1,199 @@
+"""Faults: agents killed with SIGKILL, a restarted agent, a lossy radio (real processes)."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from coverage_msgs.msg import CoverageMetrics
+
+from rosproc import ROOT, wait_until
+from sim_world.bag_reader import read_bag
+from swarm_common.qos import STREAM
+
+# SIGKILLed processes leave Fast DDS shared-memory segments in /dev/shm (ROS-WHEELS.md): the
+# procs fixture removes, after each test, the segments that appeared and no live process uses.
+FAULT_ENV: dict[str, str] = {}
+LOG_STAMP = re.compile(r'\[(\d+\.\d+)\]')
+
+
+def start_mission(procs, out: Path, *args: str):
+    return procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
+                        '--rerun', 'off', *args], name=f'mission-{out.name}', env=FAULT_ENV)
+
+
+def pids_of(out: Path, mission) -> dict[str, int]:
+    path = out / 'pids.json'
+    wait_until(lambda: path.is_file() or not mission.running, 120.0, 'pids.json')
+    assert mission.running, mission.output()[-3000:]
+    return json.loads(path.read_text())
+
+
+class SimWatch:
+    """The world's metrics as the test hears them: sim time and live agents."""
+
+    def __init__(self, ros) -> None:
+        self.ros = ros
+        self.box = ros.collect(CoverageMetrics, '/world/metrics', STREAM)
+
+    def t(self) -> float:
+        return self.box[-1].header.stamp.sec + self.box[-1].header.stamp.nanosec * 1e-9 \
+            if self.box else -1.0
+
+    def wait_t(self, t: float, timeout: float = 180.0) -> None:
+        self.ros.wait(lambda: self.t() >= t, timeout, f'sim time {t} s')
+
+    def wait_alive(self, n: int, timeout: float = 60.0) -> float:
+        self.ros.wait(lambda: self.box and self.box[-1].agents_alive == n, timeout,
+                      f'{n} agents alive')
+        return time.time()
+
+
+def kill9(pid: int) -> float:
+    """SIGKILL one process of this test's mission (by pid); the wall time [s, epoch]."""
+    os.kill(pid, signal.SIGKILL)
+    return time.time()
+
+
+def log_line(path: Path, pattern: str, timeout: float = 30.0) -> tuple[float, re.Match]:
+    """(wall stamp [s, epoch] of the rclpy log line, match) of the first line matching pattern."""
+    rx = re.compile(pattern)
+
+    def find():
+        if not path.is_file():
+            return None
+        for line in path.read_text(errors='replace').splitlines():
+            m = rx.search(line)
+            if m:
+                st = LOG_STAMP.search(line)
+                return float(st.group(1)) if st else float('nan'), m
+        return None
+    return wait_until(find, timeout, f'{pattern!r} in {path.name}')
+
+
+def final_statuses(bag: Path, ids: list[int]):
+    c = read_bag(bag, keep_fields=False)
+    common = set(c.agents[ids[0]].times)
+    for i in ids[1:]:
+        common &= set(c.agents[i].times)
+    t = max(common)
+    return c, t, {i: c.agents[i].times.index(t) for i in ids}
+
+
+def area(v: np.ndarray) -> float:
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)))
+
+
+def assert_tiles_and_converged(bag: Path, ids: list[int], tol: float = 0.1,
+                               area_rel: float = 1e-5) -> None:
+    """The live agents' last cells tile the 20 m x 20 m sea and every error is under tol."""
+    c, t, k = final_statuses(bag, ids)
+    total = sum(area(c.agents[i].cells[k[i]]) for i in ids)
+    assert total == pytest.approx(400.0, rel=area_rel), (t, total)
+    errs = {i: c.agents[i].errors[k[i]] for i in ids}
+    assert all(e < tol for e in errs.values()), errs
+
+
+def test_kill9_one_then_three_of_ten_agents_in_lockstep(procs, ros, tmp_path):
+    """SIGKILL agent 3 at 3 s, then 5 and 7 at 6 s: lost within the timeouts, the other seven
+    re-tile the sea and re-converge, the run completes and names the lost ids."""
+    out = tmp_path / 'kill'
+    step_timeout, peer_timeout = 2.0, 1.0
+    mission = start_mission(procs, out, '--agents', '10', '--duration', '16', '--set',
+                            f'step_timeout={step_timeout}', '--set', f'peer_timeout={peer_timeout}')
+    pids = pids_of(out, mission)
+    sim = SimWatch(ros)
+    sim.wait_t(3.0)
+    killed_at = kill9(pids['uav_3'])
+    noticed = sim.wait_alive(9)
+    sim.wait_t(6.0)
+    kill9(pids['uav_5'])
+    kill9(pids['uav_7'])
+    sim.wait_alive(7)
+    assert mission.wait_exit(600.0) == 0, mission.output()[-4000:]
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['agents_lost'] == [3, 5, 7]
+    assert summary['steps'] == 800  # the whole mission
+    logs = out / 'logs'
+    world_t, m = log_line(logs / 'sim_world.log', r'LOST agent 3 at t = ([\d.]+) s')
+    assert world_t - killed_at < step_timeout + 2.0
+    assert noticed - killed_at < step_timeout + 3.0
+    live = [i for i in range(10) if i not in (3, 5, 7)]
+    for i in live:
+        t, _ = log_line(logs / f'uav_{i}.log', r'from agent\(s\) \[3\] within .* dropping them')
+        # The world first waits step_timeout for its command, then peers peer_timeout for its beacon.
+        assert t - killed_at < step_timeout + peer_timeout + 2.0, i
+    c, t, k = final_statuses(out / 'bag', live)
+    for i in live:
+        assert not {3, 5, 7} & set(c.agents[i].neighbours[k[i]]), i
+    assert_tiles_and_converged(out / 'bag', live)
+    print(f'lost agent 3 noticed by the world {world_t - killed_at:.2f} s after SIGKILL')
+
+
+def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros, tmp_path):
+    out = tmp_path / 'rt'
+    step_timeout = 1.0
+    mission = start_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration',
+                            '30', '--set', f'step_timeout={step_timeout}')
+    pids = pids_of(out, mission)
+    sim = SimWatch(ros)
+    sim.wait_t(5.0)
+    killed_at = kill9(pids['uav_1'])
+    noticed = sim.wait_alive(3)
+    assert noticed - killed_at < step_timeout + 2.0
+    for i in (0, 2, 3):  # peers stop hearing it after stale_timeout of sim time
+        log_line(out / 'logs' / f'uav_{i}.log', r'no beacon from agent\(s\) \[1\] for')
+    sim.wait_t(sim.t() + 4.0)  # the three cover without it for a while
+    again = procs.node('uav_agent', 'uav_agent', '--params-file', str(out / 'params.yaml'),
+                       '-r', '__ns:=/uav_1', '-p', 'agent_id:=1', name='uav_1_again',
+                       env=FAULT_ENV)
+    back = sim.wait_alive(4, timeout=90.0)
+    assert sim.t() < 28.0, 'rejoined too late to check the re-merge'
+    assert mission.wait_exit(120.0) == 0, mission.output()[-4000:]
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['agents_lost'] == []  # lost, then back
+    log_line(out / 'logs' / 'sim_world.log', r'agent 1 is back')
+    for i in (0, 2, 3):
+        log_line(out / 'logs' / f'uav_{i}.log', r'agent\(s\) \[1\] heard again')
+    # Realtime cells come from each agent's newest beacons, which differ by up to one radio
+    # period between agents: they tile to the distance flown in 0.1 s, not to the last bit.
+    assert_tiles_and_converged(out / 'bag', [0, 1, 2, 3], area_rel=5e-4)
+    again.signal_group(signal.SIGINT)
+    assert again.wait_exit(30.0) == 0
+    print(f'rejoined {back - killed_at:.1f} s after the SIGKILL')
+
+
+def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_path):
+    out = tmp_path / 'loss'
+    mission = start_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration',
+                            '20', '--set', 'radio_drop_fraction=0.2', '--set',
+                            'radio_reliability=best_effort')
+    assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['converged_at_s'] is not None
+    assert summary['final_max_tracking_error_m'] < 0.1
+    for i in range(4):
+        _, m = log_line(out / 'logs' / f'uav_{i}.log', r'dropped (\d+) of (\d+) beacons heard')
+        dropped, heard = int(m.group(1)), int(m.group(2))
+        assert dropped / heard == pytest.approx(0.2, abs=0.05), (i, dropped, heard)
+
+
+def test_lockstep_with_a_lossy_radio_degrades_by_timeouts_not_deadlock(procs, tmp_path):
+    out = tmp_path / 'lossy'
+    start = time.monotonic()
+    mission = start_mission(procs, out, '--agents', '3', '--duration', '2', '--set',
+                            'radio_drop_fraction=0.2', '--set', 'peer_timeout=0.2')
+    assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['steps'] == 100 and summary['agents_lost'] == []
+    drops = sum(len(re.findall(r'within .* dropping them from my cell',
+                               (out / 'logs' / f'uav_{i}.log').read_text())) for i in range(3))
+    assert drops > 0  # the timeouts did the work
+    # 20 radio steps, each waiting at most peer_timeout: bounded, not stuck.
+    assert time.monotonic() - start < 200.0
