@@ -64,10 +64,10 @@ def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
                          f'= {w}x{h} = {w * h}')
     if not np.all(np.isfinite(data)):
         bad = int(np.flatnonzero(~np.isfinite(data))[0])
-        raise BadMessage(f'{source}: data[{bad}] = {data[bad]!r} is not finite')
+        raise BadMessage(f'{source}: data[{bad}] = {float(data[bad])!r} is not finite')
     if np.any(data < 0.0):
         bad = int(np.flatnonzero(data < 0.0)[0])
-        raise BadMessage(f'{source}: data[{bad}] = {data[bad]!r} is negative')
+        raise BadMessage(f'{source}: data[{bad}] = {float(data[bad])!r} is negative')
     return Field(Grid(ox, oy, res, w, h), data.reshape(h, w), stamp_ns(msg.header.stamp) / NS,
                  msg.quantity, msg.unit)
 

@@ -1,0 +1,197 @@
+"""Hostile and broken input: each bad message is logged, named and dropped; nothing else changes.
+
+A lockstep run is deterministic, so "nothing is lost" is checked to the last bit: a mission that
+received every bad message below flies exactly the reference trajectories.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from coverage_msgs.msg import AgentState, DensityField, SprayCommand
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry
+
+from missions import odom_trajectories
+from sim_world.reference import run_reference
+from sim_world.scenario import load_scenario
+from spill_model.model import SpillModel
+from swarm_common.convert import density_from_msg, time_msg
+from swarm_common.errors import BadMessage
+from swarm_common.grid import Field
+from swarm_common.qos import LATCHED, RADIO, STREAM
+from test_faults import SimWatch, log_line, start_mission
+from uav_agent.core import AgentCore
+from uav_agent.lockstep import Beacon, LockstepBook
+
+NAN, INF = math.nan, math.inf
+
+
+def beacon(aid: int, t_s: float, x: float, y: float) -> AgentState:
+    m = AgentState(agent_id=aid)
+    m.header.stamp = time_msg(int(round(t_s * 1e9)))
+    m.position.x, m.position.y = x, y
+    return m
+
+
+def density(width: int, height: int, data) -> DensityField:
+    m = DensityField()
+    m.header.stamp = time_msg(3_000_000_000)
+    m.info.resolution = 0.1
+    m.info.width, m.info.height = width, height
+    m.data = [float(v) for v in data]
+    return m
+
+
+def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, ros, tmp_path):
+    out = tmp_path / 'hostile'
+    n, duration, seed = 3, 12.0, 4
+    mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
+                            '--seed', str(seed))
+    sim = SimWatch(ros)
+    sim.wait_t(1.0)
+    node = ros.node
+    odom = node.create_publisher(Odometry, '/uav_0/odom', STREAM)
+    radio = node.create_publisher(AgentState, '/swarm/states', RADIO)
+    cmd = node.create_publisher(AccelStamped, '/uav_1/cmd_accel', STREAM)
+    spray = node.create_publisher(SprayCommand, '/uav_1/cmd_spray', STREAM)
+    field = node.create_publisher(DensityField, '/spill/density', LATCHED)
+    for pub in (odom, radio, cmd, spray, field):
+        ros.wait(lambda pub=pub: pub.get_subscription_count() > 0, 30.0, pub.topic_name)
+    # A twin: a second agent process with agent_id 1 while agent 1 flies.
+    twin = procs.node('uav_agent', 'uav_agent', '--params-file', str(out / 'params.yaml'),
+                      '-r', '__ns:=/uav_1', '-p', 'agent_id:=1', name='twin_uav_1')
+    o = Odometry()
+    o.header.stamp = time_msg(1000 * 10 ** 9)  # far ahead: never a step of this run
+    o.pose.pose.position.x = NAN
+    odom.publish(o)
+    o = Odometry()
+    o.header.stamp = time_msg(1000 * 10 ** 9 + 3_000_000)  # not a multiple of 20 ms
+    odom.publish(o)
+    radio.publish(beacon(1, 0.1, NAN, 1.0))
+    radio.publish(beacon(99, 0.1, 5.0, 5.0))
+    radio.publish(beacon(0, 0.1, 3.25, 4.5))  # claims agent 0's id at a past step
+    radio.publish(b'\x00\x01\x00\x00garbage')  # not an AgentState at all
+    a = AccelStamped()
+    a.header.stamp = time_msg(10 ** 9)
+    a.accel.linear.x = INF
+    cmd.publish(a)
+    cmd.publish(b'\x00\x01\x00\x00\x01')
+    spray.publish(SprayCommand(agent_id=2, spraying=True))
+    logs = out / 'logs'
+    readers = [logs / f'uav_{i}.log' for i in range(n)] + [logs / 'sim_world.log']
+    # The field topic keeps one message (depth 1): one bad field at a time, each seen by all.
+    for bad, needle in ((density(200, 200, [1.0, 2.0, 3.0]),
+                         r'/spill/density: data has 3 values but info.width x info.height'),
+                        (density(2, 2, [NAN, 0, 0, 1]), r'/spill/density: data\[0\] = nan is '
+                                                        r'not finite'),
+                        (density(2, 2, [0, 0, 0, 0]), r'/spill/density: data is all zero'),
+                        (density(0, 0, []), r'/spill/density: info.width x info.height = 0x0 '
+                                            r'has no cells')):
+        field.publish(bad)
+        for log in readers:
+            log_line(log, needle)
+    log_line(logs / 'uav_0.log', r'odom: dropped a message with a non-finite pose.pose.position')
+    log_line(logs / 'uav_0.log', r'odom: dropped a message stamped 1000003000000 ns, not a '
+                                 r'multiple of the control period')
+    log_line(logs / 'uav_0.log', r'dropped a beacon claiming my agent_id 0')
+    for i in range(n):
+        log = logs / f'uav_{i}.log'
+        log_line(log, r'dropped a beacon of agent 1: position/velocity/tracking_error/tvd_b '
+                      r'not finite')
+        log_line(log, r'dropped a beacon from agent_id 99, not in this run')
+        log_line(log, r'/swarm/states: dropped an undecodable beacon')
+    world = logs / 'sim_world.log'
+    log_line(world, r'/uav_1/cmd_accel: dropped a command with non-finite accel.linear')
+    log_line(world, r'/uav_1/cmd_accel: dropped an undecodable message')
+    log_line(world, r'/uav_1/cmd_spray: dropped a command with agent_id 2')
+    assert twin.wait_exit(60.0) == 2, twin.output()
+    assert 'agent_id 1 is already in use' in twin.output()
+    assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
+    # Nothing else stopped or changed: every agent flew the reference trajectory to the bit.
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['agents_lost'] == [] and summary['steps'] == int(duration * 50)
+    sc = load_scenario('paper_table1', {'/**': {'agents': n},
+                                        'sim_world': {'duration': duration, 'seed': seed}})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        rows = got[i][got[i][:, 0] < 999.0]
+        np.testing.assert_array_equal(rows[:len(ref), 1:], ref[:, i, :])
+    for i in range(n):
+        assert f'agent {i}: published' in (logs / f'uav_{i}.log').read_text()
+
+
+# --- the same inputs at the level of the pure modules -----------------------------------------
+
+def paper() -> tuple:
+    sc = load_scenario('paper_table1')
+    return sc, SpillModel.from_params(sc.spill).field_at(0.0)
+
+
+@pytest.mark.parametrize('data, needle', [
+    ([0.0] * 4, 'data is all zero'), ([1.0, -1.0, 0.0, 0.0], 'data[1] = -1.0 is negative'),
+    ([1.0, INF, 0.0, 0.0], 'data[1] = inf is not finite'), ([1.0], 'data has 1 values')])
+def test_density_checks_name_the_field(data, needle):
+    with pytest.raises(BadMessage, match=needle.replace('[', r'\[').replace(']', r'\]')):
+        density_from_msg(density(2, 2, data))
+
+
+def test_an_agent_far_outside_the_workspace_heads_back_with_a_finite_command():
+    sc, f = paper()
+    core = AgentCore(0, {**sc.agent, 'agent_id': 0}, sc.mission)
+    core.set_field(f)
+    far = np.array([1e6, -3e5])
+    core.update_cell(far, {0: far, 1: np.array([5.0, 5.0])})
+    step = core.step(0.0, far, np.zeros(2))
+    assert np.all(np.isfinite(step.u))
+    assert np.dot(step.u, np.array([10.0, 10.0]) - far) > 0  # toward the sea
+
+
+def test_coincident_and_collinear_agents_give_finite_commands():
+    sc, f = paper()
+    pos = {0: np.array([6.0, 5.0]), 1: np.array([6.0, 5.0]), 2: np.array([6.0, 5.0]),
+           3: np.array([2.0, 2.0]), 4: np.array([4.0, 4.0]), 5: np.array([8.0, 8.0])}
+    total = 0.0
+    for i, p in pos.items():
+        core = AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission)
+        core.set_field(f)
+        core.update_cell(p, pos)
+        step = core.step(0.0, p, np.zeros(2))
+        assert np.all(np.isfinite(step.u)) and np.all(np.isfinite(step.centroid))
+        total += step.cell.area()
+    assert total == pytest.approx(400.0, rel=1e-9)
+
+
+def test_an_all_zero_density_steers_to_the_cell_centre_without_nan():
+    sc, f = paper()
+    zero = Field(f.grid, np.zeros_like(f.data))
+    core = AgentCore(0, {**sc.agent, 'agent_id': 0}, sc.mission)
+    core.set_field(zero)
+    core.update_cell(np.array([3.0, 3.0]), {0: np.array([3.0, 3.0])})
+    step = core.step(0.0, np.array([3.0, 3.0]), np.zeros(2))
+    np.testing.assert_allclose(step.centroid, [10.0, 10.0])  # the workspace's own centroid
+    assert np.all(np.isfinite(step.u))
+
+
+def test_a_second_different_beacon_of_one_id_and_stamp_is_refused():
+    book = LockstepBook(0, {0, 1})
+    first = Beacon(1, 100, np.array([1.0, 2.0]), np.zeros(2), 0.0, False, False)
+    assert book.add_beacon(first)
+    assert book.add_beacon(Beacon(1, 100, np.array([1.0, 2.0]), np.zeros(2), 0.0, False, False))
+    assert not book.add_beacon(Beacon(1, 100, np.array([9.0, 9.0]), np.zeros(2), 0.0, False,
+                                      False))
+    assert book.beacon_positions(100)[1].tolist() == [1.0, 2.0]  # the first one stays
+
+
+def test_out_of_range_node_parameters_are_refused_at_start(procs):
+    for pkg, exe, bad, needle in (
+            ('uav_agent', 'uav_agent', 'peer_timeout:=-1.0', "'peer_timeout'"),
+            ('uav_agent', 'uav_agent', 'radio_reliability:=sometimes', "'radio_reliability'"),
+            ('sim_world', 'sim_world', 'dor:=0.0', "'dor'"),
+            ('spill_model', 'spill_model', 'grid_resolution:=0.0', "'grid_resolution'")):
+        p = procs.node(pkg, exe, '-p', bad, name=f'{exe}-{bad.split(":")[0]}')
+        assert p.wait_exit(60.0) == 2, p.output()
+        assert needle in p.output(), p.output()
