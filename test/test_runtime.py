@@ -212,3 +212,19 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
                  'fig6_coverage_cost', 'fig7_actuation', 'dose_map'):
         assert (out / 'figures' / f'{name}.png').stat().st_size > 10_000
     assert ccw_polygon(json.loads((out / 'run_info.json').read_text())['workspace']).shape == (4, 2)
+    # Recording integrity: the bag holds every contract message the publishers counted.
+    counts, logs = summary['messages'], out / 'logs'
+    world = _published(logs / 'sim_world.log')
+    spill = _published(logs / 'spill_model.log')
+    want = {'/clock': world['clock'], '/world/metrics': world['world/metrics'],
+            '/world/dose': world['world/dose'], '/spill/density': spill['spill/density'],
+            '/spill/state': spill['spill/state']}
+    beacons = 0
+    for i in range(10):
+        sent = _published(logs / f'uav_{i}.log')
+        beacons += sent['swarm/states']
+        for topic in ('cmd_accel', 'cmd_spray', 'status'):
+            want[f'/uav_{i}/{topic}'] = sent[topic]
+    want['/swarm/states'] = beacons
+    assert sum(counts[f'/uav_{i}/odom'] for i in range(10)) == world['odom']
+    assert {t: counts.get(t) for t in want} == want

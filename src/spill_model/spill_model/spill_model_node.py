@@ -40,6 +40,7 @@ class SpillModelNode(Node):
         self.period_s = params['density_period']
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
+        self.sent = {'spill/density': 0, 'spill/state': 0}  # published, by topic
         self.density_pub = self.create_publisher(DensityField, 'spill/density', LATCHED)
         self.state_pub = self.create_publisher(SpillState, 'spill/state', LATCHED)
         self.create_subscription(Clock, '/clock', self.on_clock, STREAM)
@@ -65,7 +66,14 @@ class SpillModelNode(Node):
         state.slicks = [slick_to_msg(s) for s in self.model.slicks_at(t)]
         self.density_pub.publish(field_to_msg(field, b_ns))
         self.state_pub.publish(state)
+        self.sent['spill/density'] += 1
+        self.sent['spill/state'] += 1
         self.last_boundary = b_ns
+
+    def destroy_node(self) -> None:
+        self.get_logger().info('spill_model: published ' + ', '.join(
+            f'{t} {n}' for t, n in self.sent.items()))
+        super().destroy_node()
 
 
 def main(args=None) -> None:
