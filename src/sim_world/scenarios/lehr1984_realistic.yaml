@@ -11,6 +11,7 @@
     workspace: [0.0, 0.0, 2000.0, 0.0, 2000.0, 2000.0, 0.0, 2000.0]   # [m]
     spray_height: 30.0        # [m]
     spray_angle: 90.0         # [deg]
+    spray_flow_rate: 1.0e-3   # [m^3/s] per spraying UAV (60 L/min)
 
 spill_model:
   ros__parameters:
@@ -43,6 +44,10 @@ sim_world:
     metrics_rate: 2.0
     start_timeout: 120.0
     step_timeout: 10.0
+    oil_threshold: 1.0e-6     # [m] thicker than this counts as oil (1 um)
+    dor: 20.0                 # dispersant-to-oil ratio 1:20
+    aircraft_swath_width: 50.0   # [m] baseline aircraft swath
+    dose_period: 10.0         # [s] /world/dose maps
 
 /**/uav_agent:
   ros__parameters:
@@ -57,5 +62,6 @@ sim_world:
     theta: 2.0
     tolerance: 5.0                    # [m]
     hold_time: 5.0
+    spray_deadline: 120.0     # [s] spray even if some live agent has not converged
     lloyd_kp: 0.05
     lloyd_kd: 0.5

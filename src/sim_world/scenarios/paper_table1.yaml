@@ -12,6 +12,7 @@
     workspace: [0.0, 0.0, 20.0, 0.0, 20.0, 20.0, 0.0, 20.0]   # [m]
     spray_height: 1.0         # h [m]
     spray_angle: 30.0         # full cone [deg]; spray radius h tan(15 deg) = 0.268 m
+    spray_flow_rate: 1.0e-4   # [m^3/s] per spraying UAV (6 L/min)
 
 spill_model:
   ros__parameters:
@@ -44,6 +45,10 @@ sim_world:
     metrics_rate: 10.0        # [Hz]
     start_timeout: 120.0      # [s wall]
     step_timeout: 10.0        # [s wall]
+    oil_threshold: 1.0e-6     # [m] thicker than this counts as oil (1 um)
+    dor: 20.0                 # dispersant-to-oil ratio 1:20
+    aircraft_swath_width: 1.0   # [m] baseline aircraft swath
+    dose_period: 10.0         # [s] /world/dose maps
 
 /**/uav_agent:
   ros__parameters:
@@ -58,5 +63,6 @@ sim_world:
     theta: 5.0
     tolerance: 0.1            # [m]
     hold_time: 2.0            # [s]
+    spray_deadline: 120.0     # [s] spray even if some live agent has not converged
     lloyd_kp: 1.0
     lloyd_kd: 2.0
