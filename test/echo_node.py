@@ -2,26 +2,20 @@
 import importlib
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from probe_main import spin
 
 
 def main() -> None:
     pkg, name = sys.argv[1].split('/')
     msg_type = getattr(importlib.import_module(f'{pkg}.msg'), name)
-    rclpy.init()
-    try:
-        node = rclpy.create_node('echo_' + name.lower())
+
+    def setup(node) -> None:
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         pub = node.create_publisher(msg_type, '/echo/out', qos)
         node.create_subscription(msg_type, '/echo/in', pub.publish, qos)
-        print('echo ready', flush=True)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
+    spin('echo_' + name.lower(), setup, 'echo ready')
 
 
 if __name__ == '__main__':

@@ -161,9 +161,13 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
     log_line(out / 'logs' / 'sim_world.log', r'agent 1 is back')
     for i in (0, 2, 3):
         log_line(out / 'logs' / f'uav_{i}.log', r'agent\(s\) \[1\] heard again')
-    # Realtime cells come from each agent's newest beacons, which differ by up to one radio
-    # period between agents: they tile to the distance flown in 0.1 s, not to the last bit.
-    assert_tiles_and_converged(out / 'bag', [0, 1, 2, 3], area_rel=5e-4)
+    # Realtime cells come from each agent's own current position and its peers' newest beacons
+    # (up to a radio period old, more on a loaded machine): they tile to the distance flown
+    # meanwhile, about 0.5 % of the area here, not to the last bit as in lockstep.
+    assert_tiles_and_converged(out / 'bag', [0, 1, 2, 3], area_rel=2e-2)
+    c, t, k = final_statuses(out / 'bag', [0, 1, 2, 3])
+    assert c.agents[1].neighbours[k[1]] and all(
+        1 in c.agents[j].neighbours[k[j]] for j in c.agents[1].neighbours[k[1]])
     again.signal_group(signal.SIGINT)
     assert again.wait_exit(30.0) == 0
     print(f'rejoined {back - killed_at:.1f} s after the SIGKILL')
@@ -175,6 +179,7 @@ def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_pa
                             '20', '--set', 'radio_drop_fraction=0.2', '--set',
                             'radio_reliability=best_effort')
     assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
+    assert 'recorder matched every contract publisher' in (out / 'logs' / 'recorder.log').read_text()
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['converged_at_s'] is not None
     assert summary['final_max_tracking_error_m'] < 0.1

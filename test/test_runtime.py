@@ -127,18 +127,23 @@ def test_baseline_controllers_run_in_the_same_nodes_equal_to_the_reference(procs
 def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(procs, ros,
                                                                             tmp_path):
     """Agent 2 never broadcasts: agents 0 and 1 drop it and their cells tile the workspace."""
-    sc = load_scenario('paper_table1', {'/**': {'agents': 3}, 'sim_world': {'duration': 2.0}})
+    sc = load_scenario('paper_table1', {'/**': {'agents': 3}, 'sim_world': {'duration': 2.0},
+                                        '/**/uav_agent': {'peer_timeout': 0.5}})
     params = tmp_path / 'params.yaml'
     write_params(sc, params)
+    # A value in the shared file would win over -p (rcl's precedence with a /** section): the
+    # fault goes in a section of agent 2's own, which is more specific than /**/uav_agent.
+    mute = tmp_path / 'mute_uav_2.yaml'
+    mute.write_text('/uav_2/uav_agent:\n  ros__parameters:\n    radio_mute: true\n')
     statuses = {i: [] for i in range(3)}
     subs = [ros.node.create_subscription(AgentStatus, f'/uav_{i}/status', statuses[i].append,
                                          STREAM) for i in range(3)]
     pf = ('--params-file', str(params))
     procs.node('spill_model', 'spill_model', *pf)
     for i in range(3):
-        extra = ('-p', 'radio_mute:=true') if i == 2 else ()
-        procs.node('uav_agent', 'uav_agent', *pf, '-r', f'__ns:=/uav_{i}', '-p',
-                   f'agent_id:={i}', '-p', 'peer_timeout:=0.5', *extra, name=f'uav_{i}')
+        extra = ('--params-file', str(mute)) if i == 2 else ()
+        procs.node('uav_agent', 'uav_agent', *pf, *extra, '-r', f'__ns:=/uav_{i}', '-p',
+                   f'agent_id:={i}', name=f'uav_{i}')
     # Start the world only once this test hears every agent, so no status is missed.
     ros.wait(lambda: all(s.get_publisher_count() >= 1 for s in subs), 60.0, 'status publishers')
     world = procs.node('sim_world', 'sim_world', *pf)

@@ -28,7 +28,8 @@ def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
                      domain: int) -> dict:
     """One lockstep run without the recorder; wall time per step from the world's log."""
     sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
-                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0}})
+                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0},
+                                        '/**/uav_agent': {'null_agent': null}})
     tag = f'n{n}-r{radio:g}-{"null" if null else "real"}'
     d = work / tag
     (d / 'logs').mkdir(parents=True, exist_ok=True)
@@ -41,8 +42,7 @@ def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
                      d / 'logs', env)]
     for i in range(n):
         procs.append(Process(f'uav_{i}', [exe('uav_agent', 'uav_agent'), '--ros-args', *pf,
-                                          '-r', f'__ns:=/uav_{i}', '-p', f'agent_id:={i}',
-                                          '-p', f'null_agent:={"true" if null else "false"}'],
+                                          '-r', f'__ns:=/uav_{i}', '-p', f'agent_id:={i}'],
                              d / 'logs', env))
     world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf], d / 'logs',
                     env)
@@ -69,7 +69,8 @@ def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
 
 def reference_step(n: int, radio: float, sim_s: float) -> float:
     sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
-                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0}})
+                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0},
+                                        '/**/uav_agent': {'null_agent': null}})
     rec = run_reference(sc)
     return 1e3 * rec.wall_time / len(rec.times)
 

@@ -164,8 +164,10 @@ def main(argv: list[str] | None = None) -> None:
     progress = None
     ok = False
     try:
+        lossy = sc.agent['radio_reliability'] == 'best_effort'
         rec = Process('recorder', [exe('sim_world', 'recorder'), '--ros-args', '-p',
-                                   f'out:={out / "bag"}', '-p', f'agents:={n}'], logs, env)
+                                   f'out:={out / "bag"}', '-p', f'agents:={n}'] +
+                      (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
         procs.append(rec)
         if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
                 or not rec.running:

@@ -29,6 +29,8 @@ SPECS = [
     Param('out', '', 'bag directory to create (must not exist)'),
     Param('agents', 0, 'subscribe to the contract topics of this many agents at once', 0, 1000),
     Param('topics', [''], 'extra topics, or regular expressions, to record; [""] = contract only'),
+    Param('best_effort', [''], 'topics whose publishers are best effort (e.g. /swarm/states with '
+          'radio_reliability best_effort): subscribed best effort before they appear'),
     Param('discover_period', 0.2, 'wall period of topic discovery [s]', 0.01, 60.0),
 ]
 
@@ -38,10 +40,10 @@ def _msg_class(type_name: str):
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
-def _qos_for(topic: str, offered) -> QoSProfile:
+def _qos_for(topic: str, offered, best_effort: bool = False) -> QoSProfile:
     """Reliable / transient local where every publisher offers it, else the weaker policy."""
     reliable = all(o.qos_profile.reliability == ReliabilityPolicy.RELIABLE for o in offered) \
-        if offered else True
+        if offered else not best_effort
     latched = (all(o.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offered)
                if offered else topic in CONTRACT_LATCHED)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -81,6 +83,7 @@ class RecorderNode(Node):
         self.counts: dict[str, int] = {}
         self.wanted = contract_topics(p['agents']) if p['agents'] else {}
         self.patterns = [re.compile(t) for t in p['topics'] if t]
+        self.best_effort = {t for t in p['best_effort'] if t}
         self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|world/\w+|'
                                       r'uav_\d+/(odom|cmd_accel|cmd_spray|status))$')
         self.expected = expected_publishers(p['agents']) if p['agents'] else {}
@@ -114,7 +117,8 @@ class RecorderNode(Node):
             self.get_logger().warning(f'cannot record {topic}: unknown type {type_name}')
             self.conns[topic] = None
             return
-        qos = _qos_for(topic, self.get_publishers_info_by_topic(topic))
+        qos = _qos_for(topic, self.get_publishers_info_by_topic(topic),
+                       topic in self.best_effort)
         self.conns[topic] = self.writer.add_connection(
             topic, type_name, typestore=self.store, serialization_format='cdr',
             offered_qos_profiles=[_bag_qos(qos)])
