@@ -69,8 +69,7 @@ def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
 
 def reference_step(n: int, radio: float, sim_s: float) -> float:
     sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
-                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0},
-                                        '/**/uav_agent': {'null_agent': null}})
+                                        'sim_world': {'duration': sim_s, 'metrics_rate': 1.0}})
     rec = run_reference(sc)
     return 1e3 * rec.wall_time / len(rec.times)
 
