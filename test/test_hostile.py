@@ -47,7 +47,7 @@ def density(width: int, height: int, data) -> DensityField:
 
 def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, ros, tmp_path):
     out = tmp_path / 'hostile'
-    n, duration, seed = 3, 12.0, 4
+    n, duration, seed = 3, 30.0, 4  # long enough that the twin below meets a running swarm
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
                             '--seed', str(seed))
     sim = SimWatch(ros)

@@ -73,6 +73,7 @@ class AgentNode(Node):
         self.own_sent: dict[int, tuple[float, float]] = {}  # stamp -> own beacon position
         self.impostors = 0  # beacons heard with my id that I did not send
         self.twin_since: float | None = None
+        self.heard_all_since: float | None = None
         self.heard = 0  # beacons of others received
         self.dropped = 0  # of them, dropped by the radio_drop_fraction fault injection
         self.stale: set[int] = set()  # realtime: peers whose newest beacon is too old
@@ -100,10 +101,14 @@ class AgentNode(Node):
                               f"on /swarm/states carry agent_id {self.id}; refusing to fly")
         if not self.book.fields or not (heard_all or waited > self.p['ready_timeout']):
             return
+        now = self.wall.now().nanoseconds / NS
+        if self.heard_all_since is None:
+            self.heard_all_since = now
+        if now - self.heard_all_since < self.p['join_listen']:
+            return  # let discovery finish and beacons in: a twin shows itself by both
         if self.count_publishers(f'/uav_{self.id}/cmd_accel') > 0:
             # Another process commands my id: a live twin (its beacons will carry my id and
             # refuse me above) or the graph's memory of a killed predecessor (silent: go on).
-            now = self.wall.now().nanoseconds / NS
             if self.twin_since is None:
                 self.twin_since = now
                 self.get_logger().warning(

@@ -27,6 +27,8 @@ AGENT_SPECS = [
           0.01, 1e5),
     Param('ready_timeout', 30.0, 'wall time to wait for every peer at start before going on '
           'with those heard [s]', 0.1, 1e5),
+    Param('join_listen', 1.0, 'wall time to listen to the radio and the graph once every peer is '
+          'heard, before flying (a twin with my id shows itself) [s]', 0.0, 1e3),
     Param('stale_timeout', 1.0, 'realtime: sim age after which a beacon is ignored [s]',
           0.01, 1e5),
     Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
