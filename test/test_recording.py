@@ -34,7 +34,8 @@ def test_record_play_record_gives_the_same_messages_in_the_same_order(procs, ros
     ros.wait(lambda: ros.node.count_subscribers('/uav_1/status') >= 2, 30.0,
              'recorder and bridge on the status topics')
     play = procs.spawn(['bash', str(ROOT / 'scripts' / 'play.sh'), str(tmp_path / 'live' / 'bag'),
-                        '--rate', '1', '--wait'], name='player')
+                        '--rate', '1', '--wait-for', '/world/metrics=2', '--wait-for',
+                        '/uav_0/status=2', '--wait-for', '/uav_1/status=2'], name='player')
     assert play.wait_exit(120.0) == 0, play.output()
     clean, gone = rec.stop()
     assert clean and gone and rec.popen.returncode == 0, rec.output()

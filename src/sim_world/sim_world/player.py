@@ -29,7 +29,22 @@ SPECS = [
     Param('loop', False, 'start again at the end'),
     Param('wait_for_subscribers', False, 'start once every topic has a subscriber'),
     Param('subscriber_timeout', 30.0, 'wall time to wait for subscribers [s]', 0.0, 1e5),
+    Param('wait_for', [''], 'with wait_for_subscribers: TOPIC=N entries, wait until TOPIC has N '
+          'subscribers (default 1 each); [""] = none'),
 ]
+
+
+def subscriber_targets(entries: list[str], topics: list[str]) -> dict[str, int]:
+    """Subscribers to wait for per topic: 1 each, raised by TOPIC=N entries; ConfigError if bad."""
+    want = {t: 1 for t in topics}
+    for e in entries:
+        if not e:
+            continue
+        topic, eq, n = e.rpartition('=')
+        if not eq or not n.isdigit() or topic not in want:
+            raise ConfigError(f"parameter 'wait_for': {e!r} is not TOPIC=N for a topic of the bag")
+        want[topic] = int(n)
+    return want
 
 
 def _qos(conn) -> QoSProfile:
@@ -65,6 +80,7 @@ class PlayerNode(Node):
             pkg, _, name = c.msgtype.split('/')
             cls = getattr(importlib.import_module(f'{pkg}.msg'), name)
             self.pubs[c.topic] = self.create_publisher(cls, c.topic, _qos(c))
+        self.targets = subscriber_targets(p['wait_for'], list(self.pubs))
         self.played = 0
         self.get_logger().info(f'player ready: {bag}, {len(self.pubs)} topics, rate {p["rate"]}')
 
@@ -73,7 +89,8 @@ class PlayerNode(Node):
         if self.p['wait_for_subscribers']:
             deadline = time.monotonic() + self.p['subscriber_timeout']
             while rclpy.ok() and time.monotonic() < deadline and \
-                    not all(pub.get_subscription_count() > 0 for pub in self.pubs.values()):
+                    not all(pub.get_subscription_count() >= self.targets[t]
+                            for t, pub in self.pubs.items()):
                 idle.wait(0.05)
         while rclpy.ok():
             self.play_once(idle)
