@@ -183,7 +183,7 @@ def test_a_second_different_beacon_of_one_id_and_stamp_is_refused():
     assert book.add_beacon(Beacon(1, 100, np.array([1.0, 2.0]), np.zeros(2), 0.0, False, False))
     assert not book.add_beacon(Beacon(1, 100, np.array([9.0, 9.0]), np.zeros(2), 0.0, False,
                                       False))
-    assert book.beacon_positions(100)[1].tolist() == [1.0, 2.0]  # the first one stays
+    assert book.heard(100)[1].position.tolist() == [1.0, 2.0]  # the first one stays
 
 
 def test_out_of_range_node_parameters_are_refused_at_start(procs):

@@ -21,7 +21,7 @@ from swarm_common.mission import radio_divider
 from sim_world.scenario import Scenario
 from sim_world.world_core import NS, MetricsRow, WorldCore
 from uav_agent.core import AgentCore, AgentStep
-from uav_agent.spray_agreement import BeaconFlags
+from uav_agent.lockstep import Beacon
 
 
 @dataclass
@@ -112,14 +112,13 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
             break
         t = world.t_ns / NS
         if world.k % divider == 0:
-            beacons = {i: world.p[i].copy() for i in sorted(world.alive)}
-            flags = {i: BeaconFlags(cores[i].converged, cores[i].spraying)
-                     for i in sorted(world.alive)}
-            shared = {i: cores[i].last_shared.copy() for i in sorted(world.alive)}
+            # What every live agent broadcasts at t_k, as the nodes' beacons carry it.
+            beacons = {i: Beacon(i, world.t_ns, world.p[i].copy(), world.v[i].copy(),
+                                 cores[i].last_error_norm, cores[i].converged,
+                                 cores[i].spraying, cores[i].last_shared.copy())
+                       for i in sorted(world.alive)}
             for i in sorted(world.alive):
-                cores[i].update_cell(beacons[i], beacons)
-                cores[i].update_spraying(t, flags)
-                cores[i].set_neighbour_b(shared)
+                cores[i].hear(t, beacons[i].position, beacons)
             world.set_spraying({i for i in world.alive if cores[i].spraying})
             if world.spraying and rec.spray_started_at is None:
                 rec.spray_started_at, rec.spray_start_field = t, f

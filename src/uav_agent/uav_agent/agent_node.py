@@ -29,7 +29,6 @@ from swarm_common.qos import LATCHED, RADIO, RADIO_BEST_EFFORT, STREAM
 from uav_agent.config import AGENT_SPECS
 from uav_agent.core import AgentCore, AgentStep
 from uav_agent.lockstep import Beacon, LockstepBook
-from uav_agent.spray_agreement import BeaconFlags
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -226,28 +225,25 @@ class AgentNode(Node):
             if self.core.cell is None and not radio:
                 self.get_logger().warning(f'agent {self.id}: first step k = {k} is not a radio '
                                           f'step; building the cell from the beacons heard')
-                self.core.update_cell(p, self.fresh_positions(t_ns, p))
+                fresh = self.fresh_beacons(t_ns)
+                self.core.update_cell(p, {**{i: b.position for i, b in fresh.items()},
+                                          self.id: p})
             if radio:
-                self.core.update_cell(p, self.book.beacon_positions(t_ns))
-                self.core.update_spraying(t_ns / NS, self.book.flags(t_ns))
-                self.core.set_neighbour_b(self.book.shared(t_ns))
+                self.core.hear(t_ns / NS, p, self.book.heard(t_ns))
         else:
             f = self.book.newest_field()
             if f is None:
                 return
             self.compute_started = time.thread_time()
             if radio or self.core.cell is None:
-                self.core.update_cell(p, self.fresh_positions(t_ns, p))
-                self.core.update_spraying(t_ns / NS, self.fresh_flags(t_ns))
-                self.core.set_neighbour_b(self.fresh_shared(t_ns))
+                self.core.hear(t_ns / NS, p, self.fresh_beacons(t_ns))
         self.run_step(k, t_ns, p, v, f)
 
-    def fresh_positions(self, t_ns: int, own: np.ndarray) -> dict[int, np.ndarray]:
+    def fresh_beacons(self, t_ns: int) -> dict[int, Beacon]:
+        """Realtime: each peer's newest beacon unless older than stale_timeout of sim time."""
         horizon = int(self.p['stale_timeout'] * NS)
-        out = {i: b.position for i, b in self.book.latest.items()
-               if t_ns - b.stamp_ns <= horizon}
-        out[self.id] = own
-        stale = set(self.book.latest) - set(out)
+        out = {i: b for i, b in self.book.latest.items() if t_ns - b.stamp_ns <= horizon}
+        stale = set(self.book.latest) - set(out) - {self.id}
         if stale - self.stale:
             self.get_logger().warning(
                 f'agent {self.id}: no beacon from agent(s) {sorted(stale - self.stale)} for '
@@ -257,17 +253,6 @@ class AgentNode(Node):
                                    f'heard again: back in my cell')
         self.stale = stale
         return out
-
-    def fresh_flags(self, t_ns: int) -> dict[int, BeaconFlags]:
-        horizon = int(self.p['stale_timeout'] * NS)
-        out = {i: BeaconFlags(b.converged, b.spraying) for i, b in self.book.latest.items()
-               if t_ns - b.stamp_ns <= horizon}
-        out[self.id] = BeaconFlags(self.core.converged, self.core.spraying)
-        return out
-
-    def fresh_shared(self, t_ns: int) -> dict[int, np.ndarray]:
-        horizon = int(self.p['stale_timeout'] * NS)
-        return {i: b.shared for i, b in self.book.latest.items() if t_ns - b.stamp_ns <= horizon}
 
     def run_step(self, k: int, t_ns: int, p: np.ndarray, v: np.ndarray, f) -> None:
         if k % self.divider == 0:

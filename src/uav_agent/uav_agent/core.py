@@ -18,6 +18,7 @@ from uav_agent.controllers import (Controller, LloydController, NeighbourTerms, 
                                    SlidingModeController, TvdController)
 from uav_agent.convergence import ConvergenceMonitor
 from uav_agent.integrals import CellMoments, cell_moments
+from uav_agent.lockstep import Beacon
 from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying
 from uav_agent.tvd import centroid_jacobians, centroid_rate
 from uav_agent.sliding_mode import SmcGains
@@ -89,15 +90,20 @@ class AgentCore:
         self._terms = None
         return self.cell
 
-    def set_neighbour_b(self, b: Mapping[int, np.ndarray]) -> None:
-        """The b_j this radio step's beacons carry (TVD-D1); others' b are forgotten."""
-        self.neighbour_b = {j: np.asarray(v, float) for j, v in b.items() if j != self.agent_id}
-
-    def update_spraying(self, t: float, flags: Mapping[int, BeaconFlags]) -> bool:
-        """Apply the spray agreement to this radio step's beacons (own included); latched."""
+    def hear(self, t: float, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
+        """A radio step: the cell from the beacon positions, the spray agreement from their
+        flags (latched) and the neighbours' TVD-D1 b_j; this agent counts at position with its
+        own flags, whatever its own entry in beacons says."""
+        positions = {i: b.position for i, b in beacons.items()}
+        positions[self.agent_id] = position
+        cell = self.update_cell(position, positions)
         if not self.spraying and self.spray_enabled:
+            flags = {i: BeaconFlags(b.converged, b.spraying) for i, b in beacons.items()}
+            flags[self.agent_id] = BeaconFlags(self.converged, self.spraying)
             self.spraying = swarm_starts_spraying(flags, t, self.spray_deadline)
-        return self.spraying
+        self.neighbour_b = {i: np.asarray(b.shared, float) for i, b in beacons.items()
+                            if i != self.agent_id}
+        return cell
 
     def set_field(self, field: Field) -> None:
         if self.field is not field:

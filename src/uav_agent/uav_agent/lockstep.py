@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm_common.grid import Field
-from uav_agent.spray_agreement import BeaconFlags
 
 
 @dataclass
@@ -55,20 +54,11 @@ class LockstepBook:
         """Live peers whose beacon of this stamp has not arrived."""
         return self.peers - set(self.beacons.get(stamp_ns, {}))
 
-    def beacon_positions(self, stamp_ns: int) -> dict[int, np.ndarray]:
-        """Positions of every beacon of this stamp (a dropped peer that answered rejoins)."""
+    def heard(self, stamp_ns: int) -> dict[int, Beacon]:
+        """Every beacon of this stamp (a dropped peer that answered rejoins)."""
         got = self.beacons.get(stamp_ns, {})
         self.peers |= set(got)
-        return {i: b.position for i, b in got.items()}
-
-    def flags(self, stamp_ns: int) -> dict[int, BeaconFlags]:
-        """Converged / spraying flags of every beacon of this stamp (the spray agreement's input)."""
-        return {i: BeaconFlags(b.converged, b.spraying)
-                for i, b in self.beacons.get(stamp_ns, {}).items()}
-
-    def shared(self, stamp_ns: int) -> dict[int, np.ndarray]:
-        """The tvd_b every beacon of this stamp carries."""
-        return {i: b.shared for i, b in self.beacons.get(stamp_ns, {}).items()}
+        return dict(got)
 
     def drop(self, ids: set[int]) -> None:
         self.peers -= ids - {self.agent_id}
