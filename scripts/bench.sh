@@ -8,4 +8,4 @@ source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
 export SPILL_ROOT
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
-exec "$SPILL_ROOT/install/sim_world/lib/sim_world/bench" "$@"
+exec "$SPILL_ROOT/install/swarm_mission/lib/swarm_mission/bench" "$@"

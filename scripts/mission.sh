@@ -8,4 +8,4 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
 export SPILL_ROOT
-exec "$SPILL_ROOT/install/sim_world/lib/sim_world/mission" "$@"
+exec "$SPILL_ROOT/install/swarm_mission/lib/swarm_mission/mission" "$@"

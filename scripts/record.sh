@@ -15,4 +15,4 @@ fi
 # shellcheck source=scripts/_env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
-exec "$SPILL_ROOT/install/sim_world/lib/sim_world/recorder" --ros-args "${args[@]}"
+exec "$SPILL_ROOT/install/swarm_tools/lib/swarm_tools/recorder" --ros-args "${args[@]}"

@@ -5,4 +5,4 @@ set -euo pipefail
 # shellcheck source=scripts/_env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
-exec "$SPILL_ROOT/install/sim_world/lib/sim_world/reference_sim" "$@"
+exec "$SPILL_ROOT/install/swarm_mission/lib/swarm_mission/reference_sim" "$@"

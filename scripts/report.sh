@@ -6,4 +6,4 @@ set -euo pipefail
 # shellcheck source=scripts/_env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh" >/dev/null
-exec "$SPILL_ROOT/install/sim_world/lib/sim_world/report" "$@"
+exec "$SPILL_ROOT/install/swarm_tools/lib/swarm_tools/report" "$@"

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from rosproc import ROOT, ProcessSet
-from sim_world.bag_reader import read_bag
+from swarm_tools.bag_reader import read_bag
 
 
 def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0):

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Callable, Sequence
 
-from sim_world.launch import Process
+from swarm_mission.launch import Process
 
 ROOT = Path(__file__).resolve().parents[1]
 NODE_SH = ROOT / 'scripts' / 'node.sh'

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from sim_world.dispersant import DoseLedger, aircraft_pass, disc_footprint
-from sim_world.reference import run_reference
-from sim_world.run_folder import aircraft_baseline
-from sim_world.scenario import load_scenario
+from swarm_mission.reference import run_reference
+from swarm_tools.run_folder import aircraft_baseline
+from swarm_mission.scenario import load_scenario
 from swarm_common.grid import Field, Grid
 from swarm_common.mission import spray_radius
 from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying

@@ -13,7 +13,7 @@ import pytest
 from coverage_msgs.msg import CoverageMetrics
 
 from rosproc import ROOT, wait_until
-from sim_world.bag_reader import read_bag
+from swarm_tools.bag_reader import read_bag
 from swarm_common.qos import STREAM
 
 # SIGKILLed processes leave Fast DDS shared-memory segments in /dev/shm (ROS-WHEELS.md): the

@@ -1,7 +1,7 @@
 """The dose-map figure renders from a dose field over a slick (the data issue 7 will publish)."""
 import numpy as np
 
-from sim_world.figures import fig_dose
+from swarm_tools.figures import fig_dose
 from swarm_common.grid import Field, Grid
 from uav_agent.voronoi import ccw_polygon
 

@@ -15,8 +15,8 @@ from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 
 from missions import odom_trajectories
-from sim_world.reference import run_reference
-from sim_world.scenario import load_scenario
+from swarm_mission.reference import run_reference
+from swarm_mission.scenario import load_scenario
 from spill_model.model import SpillModel
 from swarm_common.convert import density_from_msg, time_msg
 from swarm_common.errors import BadMessage

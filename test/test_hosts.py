@@ -17,10 +17,10 @@ import pytest
 
 from missions import odom_trajectories
 from rosproc import NODE_SH, ROOT, wait_until
-from sim_world.bag_reader import read_bag
-from sim_world.mission_cli import write_params
-from sim_world.reference import run_reference
-from sim_world.scenario import load_scenario
+from swarm_tools.bag_reader import read_bag
+from swarm_mission.scenario import write_params
+from swarm_mission.reference import run_reference
+from swarm_mission.scenario import load_scenario
 from test_faults import area, assert_tiles_and_converged
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or not os.path.exists('/usr/sbin/ip') and
@@ -91,7 +91,7 @@ def test_two_hosts_fly_as_one_then_split_and_re_merge(procs, hosts, tmp_path):
     probe = procs.spawn(in_ns(a, sys.executable, str(ROOT / 'test' / 'metrics_probe.py')),
                         name='probe', env=SUBNET)
     probe.wait_for_line('probe ready', 60.0)
-    rec = node_in(procs, a, 'sim_world', 'recorder', '-p', f'out:={tmp_path / "bag"}', '-p',
+    rec = node_in(procs, a, 'swarm_tools', 'recorder', '-p', f'out:={tmp_path / "bag"}', '-p',
                   f'agents:={n}', name='recorder')
     rec.wait_for_line('recorder ready', 60.0)
     node_in(procs, a, 'spill_model', 'spill_model', *pf, name='spill_model')

@@ -26,7 +26,7 @@ def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle
 
 def test_malformed_scenario_file_is_refused_naming_the_parameter(tmp_path):
     bad = tmp_path / 'bad.yaml'
-    bad.write_text((ROOT / 'src/sim_world/scenarios/paper_table1.yaml').read_text()
+    bad.write_text((ROOT / 'src/swarm_mission/scenarios/paper_table1.yaml').read_text()
                    .replace('rho_oil: 850.0', 'rho_oil: 1200.0'))
     r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario', str(bad),
                         '--out', str(tmp_path / 'run')], capture_output=True, text=True,
@@ -41,7 +41,7 @@ def test_malformed_scenario_file_is_refused_naming_the_parameter(tmp_path):
 
 def test_more_agents_than_the_workspace_holds_are_refused(tmp_path):
     small = tmp_path / 'small.yaml'
-    small.write_text((ROOT / 'src/sim_world/scenarios/paper_table1.yaml').read_text().replace(
+    small.write_text((ROOT / 'src/swarm_mission/scenarios/paper_table1.yaml').read_text().replace(
         'workspace: [0.0, 0.0, 20.0, 0.0, 20.0, 20.0, 0.0, 20.0]',
         'workspace: [0.0, 0.0, 2.0, 0.0, 2.0, 2.0, 0.0, 2.0]'))
     r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario', str(small),

@@ -28,7 +28,7 @@ def test_record_play_record_gives_the_same_messages_in_the_same_order(procs, ros
                       name='recorder2', env={'AGENTS': '2'})
     rec.wait_for_line('recorder ready', 60.0)
     rrd = tmp_path / 'replay.rrd'
-    bridge = procs.node('sim_world', 'rerun_bridge', '-p', f'out:={rrd}', '-p', 'agents:=2',
+    bridge = procs.node('swarm_tools', 'rerun_bridge', '-p', f'out:={rrd}', '-p', 'agents:=2',
                         name='bridge')
     bridge.wait_for_line('rerun_bridge ready', 60.0)
     ros.wait(lambda: ros.node.count_subscribers('/uav_1/status') >= 2, 30.0,

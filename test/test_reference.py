@@ -3,9 +3,9 @@ import json
 
 import numpy as np
 
-from sim_world.reference import run_reference
-from sim_world.reference_cli import write_outputs
-from sim_world.scenario import load_scenario
+from swarm_mission.reference import run_reference
+from swarm_mission.reference_cli import write_outputs
+from swarm_mission.scenario import load_scenario
 
 
 def test_paper_scenario_converges_and_writes_the_run_folder(tmp_path):

@@ -9,10 +9,10 @@ import pytest
 from coverage_msgs.msg import AgentStatus
 
 from missions import odom_trajectories, run_mission
-from sim_world.bag_reader import read_bag
-from sim_world.mission_cli import write_params
-from sim_world.reference import run_reference
-from sim_world.scenario import load_scenario
+from swarm_tools.bag_reader import read_bag
+from swarm_mission.scenario import write_params
+from swarm_mission.reference import run_reference
+from swarm_mission.scenario import load_scenario
 from swarm_common.qos import STREAM
 from uav_agent.voronoi import ccw_polygon
 
@@ -96,7 +96,7 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
                    '/plots/tracking_error/uav_3', '/plots/control/uav_0/x'):
         assert entity in r.stdout, entity
     # report.sh rebuilds the same summary from the bag alone.
-    from sim_world.report import build_report, load_run_info
+    from swarm_tools.report import build_report, load_run_info
     again = build_report(tmp_path / 'a' / 'bag', tmp_path / 'again',
                          load_run_info(tmp_path / 'a'))
     for key in ('steps', 'converged_at_s', 'final_coverage_cost', 'final_max_tracking_error_m',

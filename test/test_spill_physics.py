@@ -13,13 +13,14 @@ import math
 import numpy as np
 import pytest
 
-from spill_model.model import SPECS, SpillModel, boundary_ns
+from spill_model.model import SPECS, SpillModel
 from spill_model.spreading import (PRESETS, M3_PER_BARREL, drift_velocity, lehr_axes,
                                    slick_area)
 from spill_model.thickness import rasterise
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Grid
 from swarm_common.paramspec import resolve
+from swarm_common.timebase import boundary_ns
 
 V0 = 100.0 * M3_PER_BARREL
 WIND_SEED = 6.43 / 60.0  # 6.43 m/min in m/s

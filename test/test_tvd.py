@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from sim_world.reference import StaticField, run_reference
-from sim_world.scenario import load_scenario
+from swarm_mission.reference import StaticField, run_reference
+from swarm_mission.scenario import load_scenario
 from spill_model.model import SpillModel
 from swarm_common.grid import Field, Grid
 from uav_agent.integrals import cell_moments

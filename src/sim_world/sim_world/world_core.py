@@ -13,12 +13,11 @@ import numpy as np
 
 from swarm_common.grid import Field
 from swarm_common.mission import spray_radius
+from swarm_common.timebase import NS
 from sim_world.dispersant import DoseLedger, DoseTotals
 from sim_world.dynamics import Disturbance, disturbance_phases, initial_positions, integrate
 from sim_world.metrics import error_stats, swarm_coverage
 from uav_agent.voronoi import ccw_polygon
-
-NS = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -38,6 +37,8 @@ class MetricsRow:
 
 
 class WorldCore:
+    """Ground truth of every agent: positions self.p [m] and velocities self.v [m/s], (N, 2)."""
+
     def __init__(self, n: int, world: Mapping[str, Any], mission: Mapping[str, Any]) -> None:
         self.n = n
         self.dt_ns = int(round(NS / mission['control_rate']))
@@ -94,6 +95,19 @@ class WorldCore:
         self.p, self.v = integrate(self.p, self.v, u, self.t_ns / NS, self.dt, self.dist,
                                    self.phase, self.substeps, self.max_speed)
         self.k += 1
+
+    def step(self, oil: Field, commands: Mapping[int, np.ndarray],
+             spraying: set[int] | None = None) -> MetricsRow | None:
+        """The world's step at t_k, in the one order the node and the reference share: the
+        metrics of the truth at t_k (on metrics steps, before this step's commands act), the
+        nozzle states (None: held), deposition under the open nozzles at p(t_k), and the
+        integration to t_{k+1}."""
+        row = self.metrics(oil) if self.is_metrics_step() else None
+        if spraying is not None:
+            self.set_spraying(spraying)
+        self.deposit(oil)
+        self.apply(commands)
+        return row
 
     def metrics(self, field: Field) -> MetricsRow:
         """Coverage cost and tracking errors of the live agents, from the truth at t_k."""

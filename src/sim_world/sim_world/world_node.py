@@ -17,12 +17,11 @@ from coverage_msgs.msg import CoverageMetrics, DensityField, SprayCommand
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
-from spill_model.model import boundary_ns, period_ns
-from swarm_common.cdr import OdometryWriter, accel_stamped_fields
-from swarm_common.convert import NS, density_from_msg, field_to_msg, stamp_ns, time_msg
+from swarm_common.cdr import OdometryWriter
+from swarm_common.convert import density_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field
 from swarm_common.mission import mission_specs, radio_divider
@@ -30,8 +29,10 @@ from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM
+from swarm_common.timebase import NS, FieldBook, period_ns
+from swarm_common.wire import read_accel_stamped
 from sim_world.config import WORLD_SPECS
-from sim_world.world_core import WorldCore
+from sim_world.world_core import MetricsRow, WorldCore
 
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
@@ -46,13 +47,12 @@ class WorldNode(Node):
         p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
             'spray_angle', 'spray_flow_rate'))
-        self.p = p
+        self.params = p
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.dose_every = max(1, int(round(p['dose_period'] * p['control_rate'])))
         self.n = p['agents']
         self.core = WorldCore(self.n, p, p)
-        self.field_period_ns = period_ns(p['density_period'])
-        self.fields: dict[int, Field] = {}
+        self.fields: FieldBook[Field] = FieldBook(period_ns(p['density_period']), keep=2)
         self.cmds: dict[int, tuple[int, np.ndarray]] = {}  # id -> (stamp, u)
         self.last_cmd_wall: dict[int, float] = {}
         self.sprays: dict[int, tuple[int, bool]] = {}  # id -> (stamp, nozzle open)
@@ -86,15 +86,10 @@ class WorldNode(Node):
 
     def on_cmd(self, i: int, data: bytes) -> None:
         try:
-            fields = accel_stamped_fields(data)
-            if fields is None:
-                m = deserialize_message(data, AccelStamped)
-                fields = (m.header.stamp.sec, m.header.stamp.nanosec, m.accel.linear.x,
-                          m.accel.linear.y)
+            sec, nanosec, ux, uy = read_accel_stamped(data)
         except Exception as exc:  # noqa: BLE001 - a corrupt command must not stop the world
             self.get_logger().error(f'/uav_{i}/cmd_accel: dropped an undecodable message ({exc})')
             return
-        sec, nanosec, ux, uy = fields
         if not (math.isfinite(ux) and math.isfinite(uy)):
             self.get_logger().error(f'/uav_{i}/cmd_accel: dropped a command with non-finite '
                                     f'accel.linear ({ux}, {uy})')
@@ -115,12 +110,13 @@ class WorldNode(Node):
 
     def on_density(self, msg: DensityField) -> None:
         try:
-            self.fields[stamp_ns(msg.header.stamp)] = density_from_msg(msg)
+            f = density_from_msg(msg)
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
             return
-        for s in sorted(self.fields)[:-2]:
-            del self.fields[s]
+        stamp = stamp_ns(msg.header.stamp)
+        self.fields.add(stamp, f)
+        self.fields.prune(max(self.fields.fields))
 
     # --- loop helpers ------------------------------------------------------------------------
     def spin_until(self, cond, timeout: float) -> bool:
@@ -144,19 +140,20 @@ class WorldNode(Node):
             self.odom_pubs[i].publish(self.odom_writers[i].bytes_for(
                 sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
 
-    def field_now(self, wait: float) -> Field | None:
-        b = boundary_ns(self.core.t_ns, self.field_period_ns)
-        self.spin_until(lambda: b in self.fields, wait)
-        return self.fields.get(b) or (self.fields[max(self.fields)] if self.fields else None)
+    def field_now(self) -> Field:
+        """The field valid at t_k, waited for up to step_timeout; else the newest held."""
+        t_ns = self.core.t_ns
+        self.spin_until(lambda: self.fields.at(t_ns) is not None, self.params['step_timeout'])
+        f = self.fields.at_or_newest(t_ns)
+        assert f is not None, 'the run starts only once a field is held, and none is forgotten'
+        return f
 
-    def publish_metrics(self) -> None:
-        f = self.field_now(self.p['step_timeout'])
-        if f is None:
-            return
-        row = self.core.metrics(f)
+    def publish_metrics(self, row: MetricsRow) -> None:
+        """A metrics row of step row.step (stamped t_k of that step, not the world's time now)."""
         wall = time.monotonic() - self.wall_start
+        t_ns = row.step * self.core.dt_ns
         m = CoverageMetrics()
-        m.header.stamp = time_msg(self.core.t_ns)
+        m.header.stamp = time_msg(t_ns)
         m.header.frame_id = 'map'
         m.step = row.step
         m.agents_alive = row.agents_alive
@@ -167,7 +164,7 @@ class WorldNode(Node):
         m.dispersant_sprayed = row.dispersant_sprayed
         m.dispersant_on_oil = row.dispersant_on_oil
         m.dispersant_useful = row.dispersant_useful
-        m.real_time_factor = (self.core.t_ns / NS) / wall if wall > 0 else 0.0
+        m.real_time_factor = (t_ns / NS) / wall if wall > 0 else 0.0
         m.lost_agents = list(row.lost_agents)
         self.metrics_pub.publish(m)
         self.sent['world/metrics'] += 1
@@ -181,12 +178,11 @@ class WorldNode(Node):
                                            self.core.t_ns))
         self.sent['world/dose'] += 1
 
-    def spray_and_apply(self, commands: dict[int, np.ndarray]) -> None:
-        """Deposit under every open nozzle at p(t_k), then integrate to t_{k+1}."""
-        f = self.field_now(self.p['step_timeout'])
-        if f is not None:
-            self.core.deposit(f)
-        self.core.apply(commands)
+    def world_step(self, commands: dict[int, np.ndarray], spraying: set[int] | None) -> None:
+        """WorldCore.step on the field valid at t_k; metrics and dose maps as they fall due."""
+        row = self.core.step(self.field_now(), commands, spraying)
+        if row is not None:
+            self.publish_metrics(row)
         if self.core.k % self.dose_every == 0:
             self.publish_dose()
 
@@ -202,21 +198,21 @@ class WorldNode(Node):
             return {i for i in range(self.n) if self.cmd_subs[i].get_publisher_count() > 0 and
                     self.spray_subs[i].get_publisher_count() > 0 and
                     self.odom_pubs[i].get_subscription_count() > 0}
-        deadline = time.monotonic() + self.p['start_timeout']
+        deadline = time.monotonic() + self.params['start_timeout']
         next_note = time.monotonic() + 5.0
         while rclpy.ok():
             have = ready()
-            recorder_ok = (not self.p['wait_for_recorder'] or
+            recorder_ok = (not self.params['wait_for_recorder'] or
                            self.count_publishers('/recorder/ready') > 0)
             if len(have) == self.n and self.fields and recorder_ok:
                 break
             if time.monotonic() > deadline:
                 missing = set(range(self.n)) - have
                 if not have:
-                    self.get_logger().error(f'no agent ready within {self.p["start_timeout"]} s '
+                    self.get_logger().error(f'no agent ready within {self.params["start_timeout"]} s '
                                             f'(expected ids 0..{self.n - 1}); giving up')
                     return False
-                self.declare_lost(missing, f'not ready within {self.p["start_timeout"]} s')
+                self.declare_lost(missing, f'not ready within {self.params["start_timeout"]} s')
                 break
             if time.monotonic() > next_note:
                 self.get_logger().info(f'waiting for agents {sorted(set(range(self.n)) - have)}'
@@ -225,7 +221,7 @@ class WorldNode(Node):
                 next_note += 5.0
             self.executor_.spin_once(timeout_sec=0.05)
         self.get_logger().info(f'world: {len(self.core.alive)} agents ready, starting '
-                               f'{self.p["mode"]} run of {self.core.steps_total} steps')
+                               f'{self.params["mode"]} run of {self.core.steps_total} steps')
         return rclpy.ok()
 
     # --- the run -----------------------------------------------------------------------------
@@ -233,13 +229,13 @@ class WorldNode(Node):
         if not self.wait_for_agents():
             return
         self.wall_start = time.monotonic()
-        if self.p['mode'] == 'lockstep':
+        if self.params['mode'] == 'lockstep':
             self.run_lockstep()
         else:
             self.run_realtime()
         if rclpy.ok():
             self.publish_state()
-            self.publish_metrics()
+            self.publish_metrics(self.core.metrics(self.field_now()))
             self.publish_dose()
             wall = time.monotonic() - self.wall_start
             sim = self.core.t_ns / NS
@@ -251,7 +247,7 @@ class WorldNode(Node):
                 f'{t} {n}' for t, n in self.sent.items()))
             # Let subscribers take the last messages before the process exits.
             self.spin_until(lambda: False, 0.3)
-        if not self.p['exit_when_done']:
+        if not self.params['exit_when_done']:
             while rclpy.ok():
                 self.executor_.spin_once(timeout_sec=0.1)
 
@@ -269,15 +265,13 @@ class WorldNode(Node):
 
             def have_all() -> bool:
                 return all(answered(i) for i in core.alive)
-            if not self.spin_until(have_all, self.p['step_timeout']) and rclpy.ok():
+            if not self.spin_until(have_all, self.params['step_timeout']) and rclpy.ok():
                 late = {i for i in core.alive if not answered(i)}
                 self.declare_lost(late, f'no cmd_accel{"/cmd_spray" if radio else ""} within '
-                                        f'{self.p["step_timeout"]} s')
-            if core.is_metrics_step():  # the state up to t_k, before this step's commands
-                self.publish_metrics()
-            if radio:
-                core.set_spraying({i for i, (s, on) in self.sprays.items() if s == t_ns and on})
-            self.spray_and_apply({i: u for i, (s, u) in self.cmds.items() if s == t_ns})
+                                        f'{self.params["step_timeout"]} s')
+            sprays = {i for i, (s, on) in self.sprays.items() if s == t_ns and on} if radio \
+                else None
+            self.world_step({i: u for i, (s, u) in self.cmds.items() if s == t_ns}, sprays)
 
     def run_realtime(self) -> None:
         core = self.core
@@ -285,18 +279,17 @@ class WorldNode(Node):
         next_tick = time.monotonic()
         while not core.done and rclpy.ok():
             self.publish_state()
-            if core.is_metrics_step():
-                self.publish_metrics()
             now = time.monotonic()
+            timeout = self.params['step_timeout']
             stale = {i for i in core.alive
-                     if now - self.last_cmd_wall.get(i, self.wall_start) > self.p['step_timeout']}
+                     if now - self.last_cmd_wall.get(i, self.wall_start) > timeout}
             if stale:
-                self.declare_lost(stale, f'no cmd_accel within {self.p["step_timeout"]} s')
+                self.declare_lost(stale, f'no cmd_accel within {timeout} s')
             next_tick += period
             self.spin_until(lambda: time.monotonic() >= next_tick,
                             max(0.0, next_tick - time.monotonic()))
-            core.set_spraying({i for i, (s, on) in self.sprays.items() if on})
-            self.spray_and_apply({i: u for i, (s, u) in self.cmds.items()})
+            self.world_step({i: u for i, (s, u) in self.cmds.items()},
+                            {i for i, (s, on) in self.sprays.items() if on})
 
 
 def main(args=None) -> None:

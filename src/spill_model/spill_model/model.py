@@ -102,12 +102,3 @@ class SpillModel:
         """Thickness field on the grid at sim time t [s], cell averages [m]."""
         return Field(self.grid, rasterise(self.slicks_at(t), self.grid), t, 'oil_thickness', 'm')
 
-
-def boundary_ns(t_ns: int, period_ns: int) -> int:
-    """Latest update boundary at or before t_ns [ns]: the stamp of the field valid at t."""
-    return (t_ns // period_ns) * period_ns
-
-
-def period_ns(period_s: float) -> int:
-    """A period in whole nanoseconds, so boundaries are exact integers shared by every node."""
-    return max(1, int(round(period_s * 1e9)))

@@ -11,10 +11,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-from spill_model.model import SPECS, SpillModel, boundary_ns, period_ns
+from spill_model.model import SPECS, SpillModel
 from spill_model.thickness import Slick
 from swarm_common.mission import mission_specs
-from swarm_common.convert import NS, field_to_msg, stamp_ns, time_msg
+from swarm_common.convert import field_to_msg, stamp_ns, time_msg
+from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.qos import LATCHED, STREAM

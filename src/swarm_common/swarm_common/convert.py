@@ -9,8 +9,7 @@ from coverage_msgs.msg import DensityField
 
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
-
-NS = 1_000_000_000
+from swarm_common.timebase import NS
 
 
 def time_msg(t_ns: int) -> Time:

@@ -45,7 +45,7 @@ class ControlOutput:
     u: np.ndarray  # control input [m/s^2, map]
     error: np.ndarray  # e_i = p_i - C_Vi of eq. 8 [m]
     sliding_surface: np.ndarray  # sigma_i of eq. 10 [m/s]; zeros for controllers without one
-    shared: np.ndarray = field(default_factory=lambda: np.zeros(2))  # broadcast to neighbours
+    tvd_b: np.ndarray = field(default_factory=lambda: np.zeros(2))  # AgentState.tvd_b [m/s]
 
 
 class Controller(Protocol):

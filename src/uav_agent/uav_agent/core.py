@@ -7,6 +7,7 @@ field updates cost only the filter and the control law. Pure: no rclpy.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -23,6 +24,9 @@ from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying
 from uav_agent.tvd import centroid_jacobians, centroid_rate
 from uav_agent.sliding_mode import SmcGains
 from uav_agent.voronoi import Cell, ccw_polygon, closest_point_in_polygon, voronoi_cell
+
+
+UNKNOWN_ERROR = 1e9  # beacon tracking_error before the first step [m]
 
 
 def make_controller(p: Mapping[str, Any]) -> Controller:
@@ -54,7 +58,7 @@ class AgentStep:
     cell_cost: float
     converged: bool
     spraying: bool
-    shared: np.ndarray  # what the controller shares with its neighbours (TVD b_i) [m/s]
+    tvd_b: np.ndarray  # what the controller shares with its neighbours (TVD b_i) [m/s]
 
 
 class AgentCore:
@@ -74,7 +78,7 @@ class AgentCore:
         self.generators: dict[int, np.ndarray] = {}  # beacon positions the cell was built from
         self.own_generator = np.zeros(2)
         self.neighbour_b: dict[int, np.ndarray] = {}
-        self.last_shared = np.zeros(2)
+        self.last_tvd_b = np.zeros(2)  # the b_i of the last step, for the next beacon
         self.converged = False
         self.spraying = False
         self.spray_enabled = bool(params['spray'])
@@ -101,9 +105,23 @@ class AgentCore:
             flags = {i: BeaconFlags(b.converged, b.spraying) for i, b in beacons.items()}
             flags[self.agent_id] = BeaconFlags(self.converged, self.spraying)
             self.spraying = swarm_starts_spraying(flags, t, self.spray_deadline)
-        self.neighbour_b = {i: np.asarray(b.shared, float) for i, b in beacons.items()
+        self.neighbour_b = {i: np.asarray(b.tvd_b, float) for i, b in beacons.items()
                             if i != self.agent_id}
         return cell
+
+    def rebuild_cell(self, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
+        """The cell from these beacons' positions alone (no vote, no b_j): a first step that is
+        not a radio step."""
+        return self.update_cell(position, {**{i: b.position for i, b in beacons.items()},
+                                           self.agent_id: position})
+
+    def beacon(self, t_ns: int, position: np.ndarray, velocity: np.ndarray) -> Beacon:
+        """What this agent broadcasts at t_ns [ns]: its odometry, its last error (1e9 before its
+        first step: AgentState carries finite numbers), its flags and its TVD-D1 b_i."""
+        err = self.last_error_norm
+        return Beacon(self.agent_id, t_ns, np.array(position, float), np.array(velocity, float),
+                      err if math.isfinite(err) else UNKNOWN_ERROR, self.converged,
+                      self.spraying, self.last_tvd_b.copy())
 
     def set_field(self, field: Field) -> None:
         if self.field is not field:
@@ -146,11 +164,11 @@ class AgentCore:
         cf, dcf, ddcf = self.filter.estimate(c)
         terms = self.neighbour_terms() if self.controller.needs_terms else None
         out = self.controller.control(Observation(t, p, v, c, cf, dcf, ddcf, terms))
-        self.last_shared = out.shared
+        self.last_tvd_b = out.tvd_b
         self.filter.advance(c)
         err = float(np.hypot(out.error[0], out.error[1]))
         self.last_error_norm = err
         self.converged = self.monitor.update(t, err)
         return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, out.error,
                          out.sliding_surface, out.u, mom.cost(p), self.converged, self.spraying,
-                         out.shared)
+                         out.tvd_b)

@@ -1,8 +1,8 @@
 """Bookkeeping of one agent's lockstep waits, keyed by stamp (DESIGN.md, lockstep). Pure.
 
-The node feeds it odometry, beacons and fields as they arrive in any order; it answers whether
-step k can run now, with which beacon positions and which field. Nothing here looks at arrival
-order or wall time except through the explicit timeout arguments.
+The agent files odometry, beacons and fields here as they arrive in any order; the book
+answers which beacons of a stamp it holds, which live peers are still missing, and which field
+is valid at t. Nothing here looks at arrival order or wall time.
 """
 from __future__ import annotations
 
@@ -11,29 +11,32 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm_common.grid import Field
+from swarm_common.timebase import FieldBook
 
 
 @dataclass
 class Beacon:
+    """One AgentState as the agents use it (stamp [ns], map frame)."""
+
     agent_id: int
     stamp_ns: int
-    position: np.ndarray
-    velocity: np.ndarray
-    tracking_error: float
+    position: np.ndarray  # [m]
+    velocity: np.ndarray  # [m/s]
+    tracking_error: float  # |e_i| [m], finite (1e9 before the first step)
     converged: bool
     spraying: bool
-    shared: np.ndarray = field(default_factory=lambda: np.zeros(2))  # tvd_b [m/s]
+    tvd_b: np.ndarray = field(default_factory=lambda: np.zeros(2))  # TVD-D1 b_i [m/s]
 
 
-@dataclass
 class LockstepBook:
     """Beacons by stamp, fields by stamp, and the set of peers this agent still waits for."""
 
-    agent_id: int
-    peers: set[int]  # ids considered alive, own id included
-    beacons: dict[int, dict[int, Beacon]] = field(default_factory=dict)  # stamp -> id -> beacon
-    fields: dict[int, Field] = field(default_factory=dict)  # boundary stamp -> field
-    latest: dict[int, Beacon] = field(default_factory=dict)  # id -> newest beacon
+    def __init__(self, agent_id: int, peers: set[int], field_period_ns: int | None = None) -> None:
+        self.agent_id = agent_id
+        self.peers = set(peers)  # ids considered alive, own id included
+        self.beacons: dict[int, dict[int, Beacon]] = {}  # stamp -> id -> beacon
+        self.latest: dict[int, Beacon] = {}  # id -> newest beacon
+        self.fields: FieldBook[Field] = FieldBook(field_period_ns, keep=1)
 
     def add_beacon(self, b: Beacon) -> bool:
         """File a beacon; False (and kept out) if another, different one of its id and stamp is in."""
@@ -48,7 +51,7 @@ class LockstepBook:
         return True
 
     def add_field(self, stamp_ns: int, f: Field) -> None:
-        self.fields[stamp_ns] = f
+        self.fields.add(stamp_ns, f)
 
     def missing_beacons(self, stamp_ns: int) -> set[int]:
         """Live peers whose beacon of this stamp has not arrived."""
@@ -60,19 +63,15 @@ class LockstepBook:
         self.peers |= set(got)
         return dict(got)
 
+    def fresh(self, t_ns: int, horizon_ns: int) -> dict[int, Beacon]:
+        """Each agent's newest beacon unless older than horizon_ns at t_ns (realtime)."""
+        return {i: b for i, b in self.latest.items() if t_ns - b.stamp_ns <= horizon_ns}
+
     def drop(self, ids: set[int]) -> None:
         self.peers -= ids - {self.agent_id}
 
-    def field_at(self, boundary: int) -> Field | None:
-        return self.fields.get(boundary)
-
-    def newest_field(self) -> Field | None:
-        return self.fields[max(self.fields)] if self.fields else None
-
     def prune(self, before_ns: int) -> None:
-        """Forget beacons older than before_ns and all but the newest fields at or before it."""
+        """Forget beacons older than before_ns and all but the newest field at or before it."""
         for s in [s for s in self.beacons if s < before_ns]:
             del self.beacons[s]
-        old = sorted(s for s in self.fields if s <= before_ns)
-        for s in old[:-1]:
-            del self.fields[s]
+        self.fields.prune(before_ns)

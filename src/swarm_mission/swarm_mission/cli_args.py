@@ -12,7 +12,7 @@ from swarm_common.errors import ConfigError
 from spill_model.model import SPECS as SPILL_SPECS
 from swarm_common.mission import MISSION_SPECS
 from sim_world.config import WORLD_SPECS
-from sim_world.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
+from swarm_mission.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
                                 load_scenario)
 from uav_agent.config import AGENT_SPECS, CONTROLLERS
 

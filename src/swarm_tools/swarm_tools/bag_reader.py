@@ -15,9 +15,8 @@ from rosbags.typesys import Stores, get_typestore
 from swarm_common.convert import field_from_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field
-from sim_world.bag_types import AGENT_TOPIC_RE
-
-NS = 1_000_000_000
+from swarm_common.timebase import NS
+from swarm_tools.bag_types import AGENT_TOPIC_RE
 
 
 def stamp_s(header: Any) -> float:

@@ -35,7 +35,7 @@ def scenario_dirs() -> list[Path]:
     dirs = []
     try:
         from ament_index_python.packages import get_package_share_directory
-        dirs.append(Path(get_package_share_directory('sim_world')) / 'scenarios')
+        dirs.append(Path(get_package_share_directory('swarm_mission')) / 'scenarios')
     except Exception:  # noqa: BLE001 - not installed: fall back to the source tree
         pass
     dirs.append(Path(__file__).resolve().parents[1] / 'scenarios')
@@ -85,6 +85,30 @@ class Scenario:
     def spray_radius(self) -> float:
         """Actuation radius h tan(angle / 2) [m]."""
         return spray_radius(self.mission['spray_height'], self.mission['spray_angle'])
+
+    def run_info(self, mode: str | None = None) -> dict[str, Any]:
+        """run_info.json: what the tools need to know of the run beyond its bag."""
+        return {'scenario': self.name, 'agents': self.mission['agents'],
+                'controller': self.agent['controller'], 'mode': mode or self.world['mode'],
+                'seed': self.world['seed'], 'duration': self.world['duration'],
+                'workspace': self.mission['workspace'], 'tolerance': self.agent['tolerance'],
+                'spray_radius': self.spray_radius(),
+                'spray_flow_rate': self.mission['spray_flow_rate'],
+                'oil_threshold': self.world['oil_threshold'], 'dor': self.world['dor'],
+                'aircraft_swath_width': self.world['aircraft_swath_width'],
+                'scenario_file': str(self.path)}
+
+
+def write_params(sc: Scenario, path: Path) -> None:
+    """The effective parameters of every node, explicit, in one ROS 2 params file."""
+    doc = {
+        MISSION_KEY: {'ros__parameters': dict(sc.mission)},
+        SPILL_KEY: {'ros__parameters': dict(sc.spill)},
+        WORLD_KEY: {'ros__parameters': dict(sc.world)},
+        AGENT_KEY: {'ros__parameters': {**sc.agent, 'mode': sc.world['mode']}},
+    }
+    doc[AGENT_KEY]['ros__parameters'].pop('agent_id', None)
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
 def _section(doc: dict, key: str, path: Path) -> dict[str, Any]:

@@ -18,10 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_world.launch import Process, wait_for
-from sim_world.mission_cli import cpu_report, exe, write_params
-from sim_world.reference import run_reference
-from sim_world.scenario import load_scenario
+from swarm_mission.launch import Process, cpu_report, exe, wait_for
+from swarm_mission.reference import run_reference
+from swarm_mission.scenario import load_scenario, write_params
 
 
 def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
@@ -96,7 +95,7 @@ def paper_mission(work: Path, domain: int) -> dict:
     out = work / 'paper'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     t = time.monotonic()
-    subprocess.run([exe('sim_world', 'mission'), '--out', str(out)], env=env, check=True,
+    subprocess.run([exe('swarm_mission', 'mission'), '--out', str(out)], env=env, check=True,
                    stdout=subprocess.DEVNULL)
     total = time.monotonic() - t
     s = json.loads((out / 'summary.json').read_text())

@@ -23,7 +23,7 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from std_msgs.msg import Empty
 
-from sim_world.bag_types import CONTRACT_LATCHED, contract_topics, expected_publishers, typestore
+from swarm_tools.bag_types import CONTRACT_LATCHED, contract_topics, expected_publishers, typestore
 
 SPECS = [
     Param('out', '', 'bag directory to create (must not exist)'),

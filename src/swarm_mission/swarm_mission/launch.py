@@ -10,6 +10,16 @@ from pathlib import Path
 from typing import Sequence
 
 
+def install_dir() -> Path:
+    """The colcon install/ of this checkout (SPILL_ROOT, else found from this file)."""
+    return Path(os.environ.get('SPILL_ROOT', Path(__file__).resolve().parents[3])) / 'install'
+
+
+def exe(pkg: str, name: str) -> str:
+    """Path of an installed executable, as `ros2 run pkg name` would find it."""
+    return str(install_dir() / pkg / 'lib' / pkg / name)
+
+
 class Process:
     """One child in its own process group; its output goes to a log file and is kept by line."""
 
@@ -77,3 +87,19 @@ def wait_for(cond, timeout: float, poll: float = 0.05) -> bool:
             return False
         ev.wait(poll)
     return True
+
+
+def cpu_report(procs: list[Process]) -> dict[str, dict[str, float]]:
+    """CPU seconds and peak RSS [MB] of each process (its whole group), read before stopping."""
+    import psutil
+    out = {}
+    for p in procs:
+        try:
+            ps = psutil.Process(p.popen.pid)
+            group = [ps] + ps.children(recursive=True)
+            t = sum(x.cpu_times().user + x.cpu_times().system for x in group)
+            rss = max(x.memory_info().rss for x in group) / 1e6
+            out[p.name] = {'cpu_s': round(t, 2), 'rss_mb': round(rss, 1)}
+        except psutil.Error:
+            continue
+    return out

@@ -17,7 +17,7 @@ from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM
-from sim_world.rerun_export import RerunLogger, open_recording
+from swarm_tools.rerun_export import RerunLogger, open_recording
 
 SPECS = [
     Param('out', '', '.rrd file to write; "" = none'),

@@ -16,7 +16,7 @@ import matplotlib
 import numpy as np
 import rerun as rr
 
-from sim_world.bag_reader import AGENT_TOPIC_RE, field_of, iter_messages, stamp_s
+from swarm_tools.bag_reader import AGENT_TOPIC_RE, field_of, iter_messages, stamp_s
 
 TRAIL = 100  # status samples kept in each trail
 

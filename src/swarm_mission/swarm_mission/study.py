@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from sim_world.run_folder import aircraft_baseline, first_all_converged
-from sim_world.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
+from swarm_tools.run_folder import aircraft_baseline, first_all_converged
+from swarm_mission.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
                                 load_scenario)
 from uav_agent.config import CONTROLLERS
 
@@ -67,7 +67,7 @@ def wasted(sprayed: float, on_oil: float) -> float | None:
 
 def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
     """One study run in the reference simulator (a process-pool worker)."""
-    from sim_world.reference import run_reference
+    from swarm_mission.reference import run_reference
     scenario, condition, controller, seed, duration, agents = job
     base = load_scenario(scenario)
     over = condition_overrides(base, condition)
@@ -98,8 +98,8 @@ def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
 def nodes_run(job: tuple[str, str, str, int, float, int], work: Path, domain: int
               ) -> dict[str, Any]:
     """One study run through mission.sh (real nodes over DDS); statistics from the bag."""
-    from sim_world.bag_reader import read_bag
-    from sim_world.report import metrics_rows
+    from swarm_tools.bag_reader import read_bag
+    from swarm_tools.report import metrics_rows
     scenario, condition, controller, seed, duration, agents = job
     base = load_scenario(scenario)
     sets = [f'{k}={json.dumps(v)}' for sec in condition_overrides(base, condition).values()

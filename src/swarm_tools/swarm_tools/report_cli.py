@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from sim_world.report import build_report, load_run_info
+from swarm_tools.report import build_report, load_run_info
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> None:
     info = load_run_info(bag.parent)
     data = build_report(bag, out, info)
     if args.rrd:
-        from sim_world.rerun_export import export_rrd
+        from swarm_tools.rerun_export import export_rrd
         export_rrd(bag, out / 'mission.rrd', info)
     print(f'report written to {out}')
     for key in ('scenario', 'agents', 'controller', 'mode', 'sim_time_s', 'steps',

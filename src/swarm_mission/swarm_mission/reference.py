@@ -14,23 +14,15 @@ from typing import Callable
 
 import numpy as np
 
-from spill_model.model import SpillModel, boundary_ns, period_ns
+from sim_world.world_core import MetricsRow, WorldCore
+from spill_model.model import SpillModel
 from swarm_common.convert import field_from_msg, field_to_msg
 from swarm_common.grid import Field
 from swarm_common.mission import radio_divider
-from sim_world.scenario import Scenario
-from sim_world.world_core import NS, MetricsRow, WorldCore
+from swarm_common.timebase import NS, boundary_ns, period_ns
+from swarm_mission.scenario import Scenario
+from swarm_tools.run_folder import RunData, Snapshot, first_all_converged, snapshot_times
 from uav_agent.core import AgentCore, AgentStep
-from uav_agent.lockstep import Beacon
-
-
-@dataclass
-class Snapshot:
-    t: float
-    positions: np.ndarray
-    centroids: np.ndarray
-    cells: list[np.ndarray]
-    field: Field
 
 
 @dataclass
@@ -56,6 +48,19 @@ class RunRecord:
     spray_start_field: Field | None = None  # the field then (the aircraft baseline's slick)
     dose: Field | None = None  # the accumulated dose map at the end
 
+    def run_data(self, duration: float) -> RunData:
+        """The run folder's content (the same writer as a bag's report)."""
+        return RunData(
+            metrics=self.metrics, times=np.array(self.times),
+            centroids=np.array(self.centroids), errors=np.array(self.errors),
+            converged_at_s=first_all_converged(self.times, self.converged),
+            snapshots=self.snapshots, sim_time_s=duration, wall_time_s=self.wall_time,
+            steps=len(self.times), spray_started_at_s=self.spray_started_at,
+            spray_start_field=self.spray_start_field, dose=self.dose,
+            final_field=self.snapshots[-1].field if self.snapshots else None, agents_lost=[],
+            extra={'final_agent_errors_m': [float(e) for e in self.errors[-1]]
+                   if self.errors else []})
+
 
 class FieldSource:
     """The field valid at t: computed once per update boundary, passed through the message."""
@@ -67,6 +72,7 @@ class FieldSource:
         self.field: Field | None = None
 
     def at(self, t_ns: int) -> Field:
+        """The field valid at t_ns [ns] (timebase's rule), as the nodes receive it."""
         b = boundary_ns(t_ns, self.period_ns)
         if b != self.boundary:
             msg = field_to_msg(self.model.field_at(b / NS), b)
@@ -74,11 +80,6 @@ class FieldSource:
             self.boundary = b
         assert self.field is not None
         return self.field
-
-
-def snapshot_times(duration: float) -> list[float]:
-    """The paper's Fig. 3 instants 0, 156, 228, 312 s, scaled to the mission length [s]."""
-    return [duration * f for f in (0.0, 156.0 / 312.0, 228.0 / 312.0, 1.0)]
 
 
 class StaticField:
@@ -104,24 +105,16 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     snaps = [min(round(t * NS / world.dt_ns), world.steps_total - 1)
              for t in snapshot_times(sc.world['duration'])]
     start = time.perf_counter()
-    while True:
+    while not world.done:
         f = fields.at(world.t_ns)
-        if world.is_metrics_step():
-            rec.metrics.append(world.metrics(f))
-        if world.done:
-            break
         t = world.t_ns / NS
-        if world.k % divider == 0:
-            # What every live agent broadcasts at t_k, as the nodes' beacons carry it.
-            beacons = {i: Beacon(i, world.t_ns, world.p[i].copy(), world.v[i].copy(),
-                                 cores[i].last_error_norm, cores[i].converged,
-                                 cores[i].spraying, cores[i].last_shared.copy())
+        radio = world.k % divider == 0
+        if radio:
+            # What every live agent broadcasts at t_k: the nodes' very beacons.
+            beacons = {i: cores[i].beacon(world.t_ns, world.p[i], world.v[i])
                        for i in sorted(world.alive)}
             for i in sorted(world.alive):
                 cores[i].hear(t, beacons[i].position, beacons)
-            world.set_spraying({i for i in world.alive if cores[i].spraying})
-            if world.spraying and rec.spray_started_at is None:
-                rec.spray_started_at, rec.spray_start_field = t, f
         steps: dict[int, AgentStep] = {}
         for i in sorted(world.alive):
             cores[i].set_field(f)
@@ -131,10 +124,15 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
             rec.snapshots.append(Snapshot(t, world.p.copy(),
                                           np.array([steps[i].centroid for i in range(n)]),
                                           [steps[i].cell.vertices.copy() for i in range(n)], f))
-        world.deposit(f)
-        world.apply({i: s.u for i, s in steps.items()})
+        row = world.step(f, {i: s.u for i, s in steps.items()},
+                         {i for i in world.alive if cores[i].spraying} if radio else None)
+        if row is not None:
+            rec.metrics.append(row)
+        if radio and world.spraying and rec.spray_started_at is None:
+            rec.spray_started_at, rec.spray_start_field = t, f
         if progress is not None and world.k % 250 == 0:
             progress(world.k, world.steps_total, time.perf_counter() - start)
+    rec.metrics.append(world.metrics(fields.at(world.t_ns)))  # the state at the end
     rec.wall_time = time.perf_counter() - start
     rec.final_positions = world.p.copy()
     rec.dose = world.ledger.field(world.t_ns / NS) if world.ledger is not None else None

@@ -1,0 +1,45 @@
+"""Decode the three hot streams from their raw bytes: the CDR fast path (cdr.py), and a full
+deserialisation for any other encoding. Raises on bytes that are not the message at all; the
+caller logs and drops them (a node never dies of a message)."""
+from __future__ import annotations
+
+from swarm_common import cdr
+
+
+def _deserialize(data: bytes, msg_type):
+    from rclpy.serialization import deserialize_message
+    return deserialize_message(data, msg_type)
+
+
+def read_odometry(data: bytes) -> tuple[int, int, float, float, float, float]:
+    """(sec, nanosec, px, py, vx, vy) of a nav_msgs/Odometry."""
+    f = cdr.odometry_fields(data)
+    if f is not None:
+        return f
+    from nav_msgs.msg import Odometry
+    m = _deserialize(data, Odometry)
+    pos, vel = m.pose.pose.position, m.twist.twist.linear
+    return m.header.stamp.sec, m.header.stamp.nanosec, pos.x, pos.y, vel.x, vel.y
+
+
+def read_accel_stamped(data: bytes) -> tuple[int, int, float, float]:
+    """(sec, nanosec, ax, ay) of a geometry_msgs/AccelStamped."""
+    f = cdr.accel_stamped_fields(data)
+    if f is not None:
+        return f
+    from geometry_msgs.msg import AccelStamped
+    m = _deserialize(data, AccelStamped)
+    return m.header.stamp.sec, m.header.stamp.nanosec, m.accel.linear.x, m.accel.linear.y
+
+
+def read_agent_state(data: bytes) -> tuple:
+    """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by) of
+    a coverage_msgs/AgentState."""
+    f = cdr.agent_state_fields(data)
+    if f is not None:
+        return f
+    from coverage_msgs.msg import AgentState
+    m = _deserialize(data, AgentState)
+    return (m.header.stamp.sec, m.header.stamp.nanosec, m.agent_id, m.position.x, m.position.y,
+            m.velocity.x, m.velocity.y, m.tracking_error, m.converged, m.spraying, m.tvd_b.x,
+            m.tvd_b.y)

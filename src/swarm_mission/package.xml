@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>swarm_mission</name>
+  <version>0.4.0</version>
+  <description>the mission: scenarios and their loader, launcher and mission CLI, reference simulator, study, bench</description>
+  <maintainer email="dev@spill-swarm.org">spill-swarm developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>coverage_msgs</exec_depend>
+  <exec_depend>swarm_common</exec_depend>
+  <exec_depend>spill_model</exec_depend>
+  <exec_depend>uav_agent</exec_depend>
+  <exec_depend>sim_world</exec_depend>
+  <exec_depend>swarm_tools</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

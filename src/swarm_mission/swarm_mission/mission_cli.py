@@ -1,0 +1,231 @@
+"""mission: the whole distributed mission: spill_model, sim_world, N agents and the recorder.
+
+Each node is its own process (own process group), configured by one params file written into
+the run folder; progress comes from /world/metrics; at the end every process is stopped, the
+bag is closed and the run folder (DESIGN.md) is built from the bag.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+from swarm_mission.cli_args import parse_mission_args, run_dir
+from swarm_mission.launch import Process, cpu_report, exe, wait_for
+from swarm_mission.scenario import Scenario, write_params
+from swarm_tools.report import build_report
+
+
+class Progress:
+    """Reads /world/metrics with a private rclpy context and prints one progress line."""
+
+    def __init__(self, sc: Scenario) -> None:
+        import rclpy
+        from coverage_msgs.msg import CoverageMetrics
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        from swarm_common.qos import STREAM
+        self.rclpy = rclpy
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('mission_progress', context=self.ctx)
+        self.exec = SingleThreadedExecutor(context=self.ctx)
+        self.exec.add_node(self.node)
+        self.last = None
+        self.node.create_subscription(CoverageMetrics, '/world/metrics', self.on_metrics, STREAM)
+        self.sc = sc
+        self.tty = sys.stdout.isatty()
+        self.next_print = 0.0
+
+    def on_metrics(self, msg) -> None:
+        self.last = msg
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.exec.spin_once(timeout_sec=max(0.0, min(0.1, end - time.monotonic())))
+
+    def line(self) -> str:
+        m = self.last
+        if m is None:
+            return '[mission] starting: waiting for every agent to announce itself'
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        tol = self.sc.agent['tolerance']
+        phase = 'spraying' if m.spraying else (
+            'converged' if m.max_tracking_error < tol else 'converging')
+        return (f'[mission] sim {t:7.1f} / {self.sc.world["duration"]:.0f} s  rtf '
+                f'{m.real_time_factor:4.1f}x  agents {m.agents_alive}/{self.sc.mission["agents"]}'
+                f'  max|e| {m.max_tracking_error:7.4f} m  {phase}')
+
+    def show(self, final: bool = False) -> None:
+        now = time.monotonic()
+        if self.tty:
+            print('\r' + self.line().ljust(100), end='\n' if final else '', flush=True)
+        elif final or now >= self.next_print:
+            print(self.line(), flush=True)
+            self.next_print = now + 10.0
+
+    def close(self) -> None:
+        self.exec.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+class Run:
+    """One mission's processes and run folder, from start to the written report."""
+
+    def __init__(self, sc: Scenario, out: Path) -> None:
+        self.sc = sc
+        self.out = out
+        self.logs = out / 'logs'
+        self.params = out / 'params.yaml'
+        self.info = sc.run_info()
+        self.env = dict(os.environ)
+        self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        self.env['PYTHONUNBUFFERED'] = '1'
+        self.procs: list[Process] = []
+        self.world: Process | None = None
+        self.interrupted = False
+
+    def prepare(self) -> None:
+        """The run folder with params.yaml and run_info.json, before any process starts."""
+        self.logs.mkdir(parents=True, exist_ok=True)
+        write_params(self.sc, self.params)
+        (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
+
+    def start(self) -> None:
+        """Recorder first (and ready), then the spill model, the agents and the world."""
+        sc, n, logs, env = self.sc, self.sc.mission['agents'], self.logs, self.env
+        pf = ['--params-file', str(self.params)]
+        lossy = sc.agent['radio_reliability'] == 'best_effort'
+        rec = Process('recorder', [exe('swarm_tools', 'recorder'), '--ros-args', '-p',
+                                   f'out:={self.out / "bag"}', '-p', f'agents:={n}'] +
+                      (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
+        self.procs.append(rec)
+        if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
+                or not rec.running:
+            raise RuntimeError(f'recorder did not start:\n{rec.tail()}')
+        self.procs.append(Process('spill_model', [exe('spill_model', 'spill_model'),
+                                                  '--ros-args', *pf], logs, env))
+        for i in range(n):
+            self.procs.append(Process(f'uav_{i}', [exe('uav_agent', 'uav_agent'), '--ros-args',
+                                                   *pf, '-r', f'__ns:=/uav_{i}', '-p',
+                                                   f'agent_id:={i}'], logs, env))
+        self.world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf,
+                                           '-p', 'wait_for_recorder:=true'], logs, env)
+        self.procs.append(self.world)
+        # Who runs where: fault-injection tools and users find each node's pid here.
+        (self.out / 'pids.json').write_text(json.dumps(
+            {p.name: p.popen.pid for p in self.procs}, indent=2) + '\n')
+
+    def watch(self, progress: Progress) -> bool:
+        """Show progress until the world exits; True if it completed the mission."""
+        world = self.world
+        gone: set[str] = set()
+        while world.running and not self.interrupted:
+            progress.spin(0.5)
+            progress.show()
+            for p in self.procs:
+                if p is world or p.running or p.name in gone:
+                    continue
+                if not p.name.startswith('uav_'):
+                    raise RuntimeError(f'{p.name} exited with code {p.popen.returncode} '
+                                       f'during the run:\n{p.tail()}')
+                # An agent may die (a fault): the world and its peers time it out and go on.
+                gone.add(p.name)
+                print(f'\n[mission] {p.name} exited with code {p.popen.returncode} during the '
+                      f'run: the swarm goes on without it', flush=True)
+        progress.spin(0.5)
+        progress.show(final=True)
+        if self.interrupted:
+            print('[mission] interrupted: stopping every process', flush=True)
+            return False
+        if world.popen.returncode != 0:
+            raise RuntimeError(f'sim_world exited with code {world.popen.returncode}:\n'
+                               f'{world.tail()}')
+        return True
+
+    def stop(self) -> dict[str, dict[str, float]]:
+        """Nodes first (SIGINT together, then each with a grace), the recorder last, so that
+        the bag closes with everything; returns the CPU report read before stopping."""
+        cpu = cpu_report(self.procs)
+        nodes = [p for p in self.procs if p.name != 'recorder']
+        for p in nodes:
+            p.signal(signal.SIGINT)
+        for p in nodes:
+            p.stop(10.0)
+        for p in self.procs:
+            if p.name == 'recorder':
+                p.stop(60.0)
+                print(f'[mission] {p.tail(1)}', flush=True)
+        return cpu
+
+    def report(self, wall: float, cpu: dict, rerun: str) -> dict:
+        """The run folder from the bag (and mission.rrd unless rerun is off)."""
+        out = self.out
+        if not (out / 'bag' / 'metadata.yaml').is_file():
+            print('[mission] no bag was written', file=sys.stderr)
+            sys.exit(1)
+        data = build_report(out / 'bag', out, self.info, wall_time_s=wall)
+        (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
+        if rerun != 'off':
+            from swarm_tools.rerun_export import export_rrd
+            export_rrd(out / 'bag', out / 'mission.rrd', self.info, spawn=rerun == 'spawn')
+        return data
+
+
+def print_summary(out: Path, data: dict) -> None:
+    print(f'[mission] run folder: {out}')
+    for key in ('scenario', 'agents', 'controller', 'mode', 'sim_time_s', 'wall_time_s',
+                'real_time_factor', 'steps', 'converged_at_s', 'final_coverage_cost',
+                'final_max_tracking_error_m', 'agents_lost', 'spray_started_at_s'):
+        print(f'  {key}: {data.get(key)}')
+    for who, d in (('swarm', data.get('dispersant')), ('aircraft', data.get('aircraft_baseline'))):
+        if d and d.get('wasted_fraction') is not None:
+            print(f"  dispersant ({who}): sprayed {d['sprayed_m3']:.4g} m^3, on oil "
+                  f"{d['on_oil_m3']:.4g}, useful {d['useful_m3']:.4g}, wasted "
+                  f"{100 * d['wasted_fraction']:.1f} %")
+
+
+def main(argv: list[str] | None = None) -> None:
+    def rerun_option(ap) -> None:
+        ap.add_argument('--rerun', default='save', choices=('save', 'spawn', 'off'),
+                        help='Rerun recording of the run: save mission.rrd (default), also '
+                        'spawn a viewer, or off')
+    args, sc = parse_mission_args('mission.sh', __doc__, argv, rerun_option)
+    out = run_dir(args, sc, Path(os.environ.get('SPILL_ROOT', os.getcwd())))
+    if out.exists() and any(out.iterdir()):
+        print(f"mission.sh: --out '{out}' exists and is not empty: choose a new folder",
+              file=sys.stderr)
+        sys.exit(2)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    run = Run(sc, out)
+    run.prepare()
+
+    def on_signal(signum, frame):  # noqa: ARG001
+        run.interrupted = True
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    print(f'[mission] {sc.name}: {sc.mission["agents"]} agents, {sc.agent["controller"]}, '
+          f'{sc.world["mode"]}, {sc.world["duration"]:.0f} s; run folder {out}', flush=True)
+    wall0 = time.monotonic()
+    progress = None
+    ok = False
+    try:
+        run.start()
+        progress = Progress(sc)
+        ok = run.watch(progress)
+    except RuntimeError as exc:
+        print(f'\n[mission] ERROR: {exc}', file=sys.stderr, flush=True)
+    finally:
+        if progress is not None:
+            progress.close()
+        cpu = run.stop()
+    data = run.report(time.monotonic() - wall0, cpu, args.rerun)
+    print_summary(out, data)
+    sys.exit(0 if ok else 1)

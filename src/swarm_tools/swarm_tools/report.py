@@ -1,0 +1,109 @@
+"""Rebuild a run folder's metrics.csv, summary.json and figures from its bag alone. Pure."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim_world.world_core import MetricsRow
+from swarm_common.grid import Field
+from swarm_common.timebase import NS, FieldBook
+from swarm_tools.bag_reader import BagContent, read_bag, stamp_s
+from swarm_tools.run_folder import (RunData, Snapshot, first_all_converged, snapshot_times,
+                                    write_run_folder)
+
+
+def metrics_rows(content: BagContent) -> list[MetricsRow]:
+    return [MetricsRow(int(m.step), stamp_s(m.header), int(m.agents_alive), m.coverage_cost,
+                       m.max_tracking_error, m.mean_tracking_error, bool(m.spraying),
+                       m.dispersant_sprayed, m.dispersant_on_oil, m.dispersant_useful,
+                       m.real_time_factor, tuple(int(i) for i in m.lost_agents))
+            for m in content.metrics]
+
+
+def _aligned(content: BagContent) -> tuple[np.ndarray, list[int], dict[int, dict[float, int]]]:
+    """Status times every agent reported at (sorted), the agent ids, and index maps."""
+    ids = sorted(content.agents)
+    index = {i: {t: k for k, t in enumerate(content.agents[i].times)} for i in ids}
+    common = set(index[ids[0]]) if ids else set()
+    for i in ids[1:]:
+        common &= set(index[i])
+    return np.array(sorted(common)), ids, index
+
+
+def field_book(content: BagContent) -> FieldBook[Field]:
+    """The recorded density fields, by stamp [ns]."""
+    book: FieldBook[Field] = FieldBook(keep=0)
+    for s, f in content.fields.items():
+        book.add(int(round(s * NS)), f)
+    return book
+
+
+def snapshots(content: BagContent, fields: FieldBook[Field], times: np.ndarray, ids: list[int],
+              index: dict[int, dict[float, int]], duration: float) -> list[Snapshot]:
+    out = []
+    if len(times) == 0 or not fields:
+        return out
+    for want in snapshot_times(duration):
+        t = float(times[np.argmin(np.abs(times - want))])
+        f = fields.held_at(int(round(t * NS)))
+        ks = [index[i][t] for i in ids]
+        ag = [content.agents[i] for i in ids]
+        out.append(Snapshot(t, np.array([a.positions[k] for a, k in zip(ag, ks)]),
+                            np.array([a.centroids[k] for a, k in zip(ag, ks)]),
+                            [a.cells[k] for a, k in zip(ag, ks)], f))
+    return out
+
+
+def run_data(content: BagContent, info: dict[str, Any],
+             wall_time_s: float | None = None) -> RunData:
+    """The run folder's content from a bag's."""
+    rows = metrics_rows(content)
+    fields = field_book(content)
+    times, ids, index = _aligned(content)
+    conv = [[content.agents[i].converged[index[i][t]] for i in ids] for t in times]
+    if wall_time_s is None and content.first_clock_ns is not None:
+        wall_time_s = (content.last_clock_ns - content.first_clock_ns) / 1e9
+    final = rows[-1] if rows else None
+    starts = [t for t in content.spray_starts.values() if t is not None]
+    spray_t = min(starts) if starts else next((r.t for r in rows if r.spraying), None)
+    duration = float(info.get('duration', content.last_clock_s))
+    n = len(ids)
+    return RunData(
+        metrics=rows, times=times,
+        centroids=np.array([[content.agents[i].centroids[index[i][t]] for i in ids]
+                            for t in times]).reshape(len(times), n, 2),
+        errors=np.array([[content.agents[i].errors[index[i][t]] for i in ids]
+                         for t in times]).reshape(len(times), n),
+        converged_at_s=first_all_converged(list(times), conv),
+        snapshots=snapshots(content, fields, times, ids, index, duration),
+        sim_time_s=content.last_clock_s, wall_time_s=wall_time_s or 0.0,
+        steps=final.step if final else 0, spray_started_at_s=spray_t,
+        spray_start_field=fields.held_at(int(round(spray_t * NS))) if spray_t is not None
+        else None,
+        dose=content.doses[max(content.doses)] if content.doses else None,
+        final_field=fields.newest(),
+        agents_lost=list(final.lost_agents) if final else [],
+        extra={'spray_started_by_agent_s': {str(i): content.spray_starts[i]
+                                            for i in sorted(content.spray_starts)},
+               'messages': content.counts})
+
+
+def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
+                 wall_time_s: float | None = None) -> dict[str, Any]:
+    """Write metrics.csv, summary.json and figures/ into out from the bag; return the summary."""
+    info = dict(info or {})
+    content = read_bag(bag)
+    ids = sorted(content.agents)
+    info.setdefault('scenario', bag.parent.name)
+    info.setdefault('agents', len(ids))
+    if not info.get('controller'):
+        info['controller'] = content.agents[ids[0]].controller if ids else ''
+    return write_run_folder(run_data(content, info, wall_time_s), info, out)
+
+
+def load_run_info(run_dir: Path) -> dict[str, Any]:
+    p = run_dir / 'run_info.json'
+    return json.loads(p.read_text()) if p.is_file() else {}

@@ -1,0 +1,192 @@
+"""The run folder of DESIGN.md, written in one place: metrics.csv, summary.json and figures/.
+
+Two producers feed it the same RunData: the report (from a bag, report.py) and the reference
+simulator (from its in-process record). Pure: no rclpy.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from swarm_common.grid import Field
+from sim_world.config import WORLD_SPECS
+from sim_world.dispersant import DoseTotals, aircraft_pass
+from sim_world.world_core import MetricsRow
+from uav_agent.voronoi import ccw_polygon
+
+WORLD_DEFAULTS = {s.name: s.default for s in WORLD_SPECS}
+
+
+@dataclass
+class Snapshot:
+    """The swarm at one instant of Fig. 3: positions, centroids, cells [m] and the field then."""
+
+    t: float  # [s]
+    positions: np.ndarray  # (N, 2)
+    centroids: np.ndarray  # (N, 2)
+    cells: list[np.ndarray]
+    field: Field
+
+
+def snapshot_times(duration: float) -> list[float]:
+    """The paper's Fig. 3 instants 0, 156, 228, 312 s, scaled to the mission length [s]."""
+    return [duration * f for f in (0.0, 156.0 / 312.0, 228.0 / 312.0, 1.0)]
+
+
+@dataclass
+class RunData:
+    """What a run folder is written from, whether a bag or an in-process record produced it."""
+
+    metrics: list[MetricsRow]
+    times: np.ndarray  # instants of the per-agent series [s], (T,)
+    centroids: np.ndarray  # C_Vi per instant and agent [m], (T, N, 2)
+    errors: np.ndarray  # |e_i| per instant and agent [m], (T, N)
+    converged_at_s: float | None  # first instant every agent was converged [s]
+    snapshots: list[Snapshot]
+    sim_time_s: float
+    wall_time_s: float
+    steps: int
+    spray_started_at_s: float | None
+    spray_start_field: Field | None  # the slick the aircraft baseline flies over
+    dose: Field | None  # the accumulated dose map at the end [m]
+    final_field: Field | None  # the density at the end
+    agents_lost: list[int]
+    extra: dict[str, Any] = field(default_factory=dict)  # more summary.json entries
+
+METRICS_COLUMNS = [f.name for f in fields(MetricsRow)]
+
+
+def write_metrics_csv(rows: Iterable[MetricsRow], path: Path) -> None:
+    """One row per metrics message, columns = CoverageMetrics fields plus t [s]."""
+    with open(path, 'w', newline='') as fh:
+        w = csv.DictWriter(fh, fieldnames=METRICS_COLUMNS)
+        w.writeheader()
+        for r in rows:
+            row = asdict(r)
+            row['lost_agents'] = ';'.join(str(i) for i in r.lost_agents)
+            w.writerow(row)
+
+
+def read_metrics_csv(path: Path) -> list[dict[str, Any]]:
+    def value(k: str, v: str) -> Any:
+        if k == 'lost_agents':
+            return [int(x) for x in v.split(';') if x]
+        if v in ('True', 'False'):
+            return v == 'True'
+        return float(v)
+    with open(path, newline='') as fh:
+        return [{k: value(k, v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def first_all_converged(times: list[float], converged: list[Any]) -> float | None:
+    """First sim time [s] at which every agent's converged flag is set; None if never."""
+    for t, flags in zip(times, converged):
+        if len(flags) and all(flags):
+            return float(t)
+    return None
+
+
+def summary(*, scenario: str, agents: int, controller: str, mode: str, seed: int,
+            sim_time_s: float, wall_time_s: float, steps: int, converged_at_s: float | None,
+            spray_started_at_s: float | None, final: MetricsRow | None,
+            agents_lost: list[int], aircraft: dict[str, Any] | None = None,
+            **extra: Any) -> dict[str, Any]:
+    """summary.json content with every field DESIGN.md requires."""
+    d = DoseTotals(final.dispersant_sprayed, final.dispersant_on_oil,
+                   final.dispersant_useful) if final else DoseTotals()
+    out = {
+        'scenario': scenario, 'agents': agents, 'controller': controller, 'mode': mode,
+        'seed': seed, 'sim_time_s': sim_time_s, 'wall_time_s': wall_time_s,
+        'real_time_factor': sim_time_s / wall_time_s if wall_time_s > 0 else None,
+        'steps': steps, 'converged_at_s': converged_at_s,
+        'spray_started_at_s': spray_started_at_s,
+        'final_coverage_cost': final.coverage_cost if final else None,
+        'final_max_tracking_error_m': final.max_tracking_error if final else None,
+        'dispersant': d.as_dict(), 'aircraft_baseline': aircraft,
+        'agents_lost': sorted(agents_lost),
+    }
+    out.update(extra)
+    return out
+
+
+def aircraft_baseline(spray_start_field: Field | None, sprayed: float,
+                      params: dict[str, Any], at_s: float | None) -> dict[str, Any] | None:
+    """The aircraft pass of the swarm's total volume over the slick at the swarm's spray start.
+
+    params may hold oil_threshold, dor and aircraft_swath_width (else the world defaults).
+    """
+    if spray_start_field is None or sprayed <= 0.0:
+        return None
+    p = {k: params.get(k, WORLD_DEFAULTS[k]) for k in ('oil_threshold', 'dor',
+                                                        'aircraft_swath_width')}
+    totals, _ = aircraft_pass(spray_start_field, sprayed, p['oil_threshold'], p['dor'],
+                              p['aircraft_swath_width'])
+    return {**totals.as_dict(), 'at_s': at_s,
+            'swath_width_m': p['aircraft_swath_width']}
+
+
+def write_summary(data: dict[str, Any], path: Path) -> None:
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+    path.write_text(json.dumps(clean(data), indent=2) + '\n')
+
+
+def _workspace(info: dict[str, Any], snaps: list[Snapshot]) -> np.ndarray:
+    if 'workspace' in info:
+        return ccw_polygon(info['workspace'])
+    if not snaps:
+        return ccw_polygon([0, 0, 1, 0, 1, 1, 0, 1])
+    xmin, ymin, xmax, ymax = snaps[0].field.grid.bounds()
+    return ccw_polygon([xmin, ymin, xmax, ymin, xmax, ymax, xmin, ymax])
+
+
+def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str, Any]:
+    """metrics.csv, summary.json and figures/ of a run into out; returns the summary.
+
+    info describes the run (run_info.json: scenario, agents, controller, mode, seed, duration,
+    workspace, tolerance, spray_radius and the dispersant parameters).
+    """
+    from swarm_tools import figures  # matplotlib only where figures are drawn
+    out.mkdir(parents=True, exist_ok=True)
+    write_metrics_csv(run.metrics, out / 'metrics.csv')
+    final = run.metrics[-1] if run.metrics else None
+    aircraft = aircraft_baseline(run.spray_start_field, final.dispersant_sprayed, info,
+                                 run.spray_started_at_s) if final else None
+    data = summary(scenario=info.get('scenario', ''), agents=info.get('agents'),
+                   controller=info.get('controller', ''), mode=info.get('mode', 'unknown'),
+                   seed=info.get('seed'), sim_time_s=run.sim_time_s,
+                   wall_time_s=run.wall_time_s, steps=run.steps,
+                   converged_at_s=run.converged_at_s,
+                   spray_started_at_s=run.spray_started_at_s, final=final,
+                   agents_lost=run.agents_lost, aircraft=aircraft, **run.extra)
+    write_summary(data, out / 'summary.json')
+    fig = out / 'figures'
+    fig.mkdir(exist_ok=True)
+    ws = _workspace(info, run.snapshots)
+    if run.snapshots:
+        figures.fig3_snapshots(run.snapshots, ws, fig / 'fig3_snapshots.png')
+        figures.fig7_actuation(run.snapshots[-1], ws, float(info.get('spray_radius', 0.27)),
+                               fig / 'fig7_actuation.png')
+    if len(run.times):
+        figures.fig4_centroids(run.times, run.centroids, fig / 'fig4_centroids.png')
+        figures.fig5_errors(run.times, run.errors, float(info.get('tolerance', 0.1)),
+                            fig / 'fig5_tracking_errors.png')
+    if run.dose is not None and run.final_field is not None:
+        figures.fig_dose(run.dose, run.final_field, ws, fig / 'dose_map.png')
+    if run.metrics:
+        figures.fig6_cost(np.array([r.t for r in run.metrics]),
+                          np.array([r.coverage_cost for r in run.metrics]),
+                          fig / 'fig6_coverage_cost.png')
+    return data

@@ -1,0 +1,225 @@
+"""One agent's side of the lockstep protocol (DESIGN.md), without DDS. Pure.
+
+The node feeds it what arrives (odometry, beacons through the radio intake, fields) and the
+wall clock; it answers the protocol's questions: is a beacon due, can step k run now and with
+which beacons and which field, which peers time out, and may the agent start flying. What it
+has to say to the operator it leaves in `notes` as (level, text) for the node to log.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from swarm_common.errors import ConfigError
+from swarm_common.grid import Field
+from swarm_common.timebase import NS
+from uav_agent.lockstep import Beacon, LockstepBook
+from uav_agent.radio import BeaconFields, Intake, RadioIntake
+
+
+class OdometryFields(NamedTuple):
+    """The Odometry fields an agent reads: stamp, position [m], velocity [m/s] (map frame)."""
+
+    sec: int
+    nanosec: int
+    px: float
+    py: float
+    vx: float
+    vy: float
+
+
+@dataclass(frozen=True)
+class StepInputs:
+    """Everything step k runs on: its odometry, the beacons to rebuild the cell from (None: keep
+    the cell), and the field valid at t_k."""
+
+    k: int
+    t_ns: int
+    position: np.ndarray  # [m]
+    velocity: np.ndarray  # [m/s]
+    radio: bool  # a radio step: beacon sent, cell and spray agreement from this stamp's beacons
+    field: Field
+    beacons: dict[int, Beacon] | None
+    cell_only: bool = False  # beacons rebuild the cell but do not vote (a first non-radio step)
+
+
+class AgentProtocol:
+    def __init__(self, agent_id: int, agents: int, dt_ns: int, divider: int,
+                 field_period_ns: int, lockstep: bool, peer_timeout: float,
+                 stale_timeout: float, drop_fraction: float = 0.0) -> None:
+        self.agent_id = agent_id
+        self.dt_ns = dt_ns
+        self.divider = divider
+        self.lockstep = lockstep
+        self.peer_timeout = peer_timeout  # wall [s]
+        self.stale_ns = int(stale_timeout * NS)  # sim [ns]
+        self.book = LockstepBook(agent_id, set(range(agents)), field_period_ns)
+        self.radio = RadioIntake(agent_id, agents, drop_fraction)
+        self.pending: tuple[np.ndarray, np.ndarray] | None = None  # (p, v) of step pending_k
+        self.pending_k = -1
+        self.broadcast_k = -1
+        self.waiting_since: float | None = None  # wall time step pending_k started waiting [s]
+        self.stale: set[int] = set()  # realtime: peers whose newest beacon is too old
+        self.notes: list[tuple[str, str]] = []
+
+    # --- inputs ----------------------------------------------------------------------------
+    def odometry(self, f: OdometryFields) -> str | None:
+        """File the odometry of a step; the reason it was refused, or None."""
+        if not all(math.isfinite(x) for x in (f.px, f.py, f.vx, f.vy)):
+            return (f'odom: dropped a message with a non-finite pose.pose.position or '
+                    f'twist.twist.linear ({f.px}, {f.py}, {f.vx}, {f.vy})')
+        t = f.sec * NS + f.nanosec
+        if t % self.dt_ns != 0:
+            return (f'odom: dropped a message stamped {t} ns, not a multiple of the control '
+                    f'period {self.dt_ns} ns')
+        self.pending = (np.array([f.px, f.py]), np.array([f.vx, f.vy]))
+        self.pending_k = t // self.dt_ns
+        self.waiting_since = None
+        return None
+
+    def beacon(self, f: BeaconFields) -> Intake:
+        return self.radio.receive(f, self.book)
+
+    def field(self, stamp_ns: int, f: Field) -> None:
+        self.book.add_field(stamp_ns, f)
+
+    # --- the step ----------------------------------------------------------------------------
+    def is_radio(self, k: int) -> bool:
+        return k % self.divider == 0
+
+    def beacon_due(self) -> tuple[int, np.ndarray, np.ndarray] | None:
+        """(t_ns, p, v) of the pending radio step if its beacon is not sent yet (marks it sent)."""
+        if self.pending is None or not self.is_radio(self.pending_k) or \
+                self.broadcast_k == self.pending_k:
+            return None
+        self.broadcast_k = self.pending_k
+        return self.pending_k * self.dt_ns, self.pending[0], self.pending[1]
+
+    def own_beacon(self, b: Beacon) -> None:
+        """File this agent's own beacon directly: its cell must not wait on loopback."""
+        self.radio.sent(b)
+        self.book.add_beacon(b)
+
+    def ready(self, now: float, have_cell: bool) -> StepInputs | None:
+        """Step k's inputs if it can run now (lockstep: this stamp's beacons of every live peer
+        at a radio step and the field valid at t_k; realtime: the newest of each), else None."""
+        if self.pending is None:
+            return None
+        k = self.pending_k
+        t_ns = k * self.dt_ns
+        p, v = self.pending
+        radio = self.is_radio(k)
+        if self.waiting_since is None:
+            self.waiting_since = now
+        if self.lockstep:
+            if radio and self.book.missing_beacons(t_ns):
+                return None
+            f = self.book.fields.at(t_ns)
+            if f is None:
+                return None
+            if radio:
+                return StepInputs(k, t_ns, p, v, True, f, self.book.heard(t_ns))
+            if not have_cell:
+                self.notes.append(('warning', f'agent {self.agent_id}: first step k = {k} is '
+                                              f'not a radio step; building the cell from the '
+                                              f'beacons heard'))
+                return StepInputs(k, t_ns, p, v, False, f, self.fresh_beacons(t_ns), True)
+            return StepInputs(k, t_ns, p, v, False, f, None)
+        f = self.book.fields.newest()
+        if f is None:
+            return None
+        beacons = self.fresh_beacons(t_ns) if radio or not have_cell else None
+        return StepInputs(k, t_ns, p, v, radio, f, beacons)
+
+    def done(self, k: int) -> None:
+        """Step k ran: forget its inputs and everything older."""
+        self.pending = None
+        self.waiting_since = None
+        self.book.prune(k * self.dt_ns)
+
+    def fresh_beacons(self, t_ns: int) -> dict[int, Beacon]:
+        """Each peer's newest beacon unless older than stale_timeout of sim time."""
+        out = self.book.fresh(t_ns, self.stale_ns)
+        stale = set(self.book.latest) - set(out) - {self.agent_id}
+        if stale - self.stale:
+            self.notes.append(('warning', f'agent {self.agent_id}: no beacon from agent(s) '
+                                          f'{sorted(stale - self.stale)} for '
+                                          f'{self.stale_ns / NS} s of sim time: dropping them '
+                                          f'from my cell'))
+        if self.stale - stale:
+            self.notes.append(('info', f'agent {self.agent_id}: agent(s) '
+                                       f'{sorted(self.stale - stale)} heard again: back in my '
+                                       f'cell'))
+        self.stale = stale
+        return out
+
+    def timeouts(self, now: float) -> bool:
+        """Lockstep: after peer_timeout of waiting, drop the silent peers and fall back to the
+        newest field; True when it did (the step should be tried again)."""
+        if self.pending is None or self.waiting_since is None or not self.lockstep:
+            return False
+        waited = now - self.waiting_since
+        if waited < self.peer_timeout:
+            return False
+        t_ns = self.pending_k * self.dt_ns
+        missing = self.book.missing_beacons(t_ns) if self.is_radio(self.pending_k) else set()
+        if missing:
+            self.notes.append(('warning', f'agent {self.agent_id}: no beacon of t = '
+                                          f'{t_ns / NS:.3f} s from agent(s) {sorted(missing)} '
+                                          f'within {waited:.1f} s: dropping them from my cell'))
+            self.book.drop(missing)
+        if self.book.fields.at(t_ns) is None:
+            newest = self.book.fields.newest()
+            if newest is not None:
+                self.notes.append(('warning', f'agent {self.agent_id}: no field of t = '
+                                              f'{t_ns / NS:.3f} s within {waited:.1f} s: using '
+                                              f'the newest one'))
+                self.book.add_field(self.book.fields.boundary(t_ns), newest)
+        self.waiting_since = None
+        return True
+
+
+class JoinGate:
+    """When a starting agent may fly: it has a field, has heard every peer (or waited
+    ready_timeout), has listened join_listen more (a twin shows itself by its beacons), and,
+    if its cmd_accel topic already has a publisher, has listened peer_timeout for a twin."""
+
+    def __init__(self, agent_id: int, started: float, ready_timeout: float, join_listen: float,
+                 peer_timeout: float) -> None:
+        self.agent_id = agent_id
+        self.started = started  # wall [s]
+        self.ready_timeout = ready_timeout
+        self.join_listen = join_listen
+        self.peer_timeout = peer_timeout
+        self.heard_all_since: float | None = None
+        self.twin_since: float | None = None
+        self.notes: list[tuple[str, str]] = []
+
+    def may_fly(self, now: float, heard_all: bool, have_field: bool, impostors: int,
+                cmd_publishers: int) -> bool:
+        """True once the agent may create its cmd_accel publisher; ConfigError for a twin."""
+        if impostors:
+            raise ConfigError(f'agent_id {self.agent_id} is already in use: {impostors} '
+                              f'beacon(s) on /swarm/states carry agent_id {self.agent_id}; '
+                              f'refusing to fly')
+        if not have_field or not (heard_all or now - self.started > self.ready_timeout):
+            return False
+        if self.heard_all_since is None:
+            self.heard_all_since = now
+        if now - self.heard_all_since < self.join_listen:
+            return False
+        if cmd_publishers > 0:
+            # Another process commands my id: a live twin (its beacons carry my id and refuse
+            # me above) or the graph's memory of a killed predecessor (silent: go on).
+            if self.twin_since is None:
+                self.twin_since = now
+                self.notes.append(('warning', f'agent {self.agent_id}: /uav_{self.agent_id}/'
+                                              f'cmd_accel already has a publisher; listening '
+                                              f'{self.peer_timeout} s for beacons with my id '
+                                              f'before flying'))
+            if now - self.twin_since < self.peer_timeout:
+                return False
+        return True
