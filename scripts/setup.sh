@@ -78,6 +78,10 @@ for pkgxml in src/*/package.xml; do
 done
 if ((${#changed[@]})); then
   say "colcon build: ${changed[*]}"
+  # Executables a package no longer has (moved to another package) must not linger.
+  for pkg in "${changed[@]}"; do
+    grep -q '<build_type>ament_python</build_type>' "src/$pkg/package.xml" && rm -rf "install/$pkg/lib/$pkg"
+  done
   if ! colcon --log-base build/log build --symlink-install --base-paths src \
       --packages-select "${changed[@]}" \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \

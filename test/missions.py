@@ -9,10 +9,11 @@ from rosproc import ROOT, ProcessSet
 from swarm_tools.bag_reader import read_bag
 
 
-def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0):
+def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0,
+                env: dict[str, str] | None = None):
     """Run mission.sh with args into out; return the Proc after it exited with code 0."""
     proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out), *args],
-                       name=f'mission-{out.name}')
+                       name=f'mission-{out.name}', env=env)
     code = proc.wait_exit(timeout)
     assert code == 0, proc.output()[-4000:]
     return proc

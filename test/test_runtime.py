@@ -124,6 +124,20 @@ def test_baseline_controllers_run_in_the_same_nodes_equal_to_the_reference(procs
     assert json.loads((out / 'summary.json').read_text())['controller'] == controller
 
 
+def test_rclpys_own_executor_flies_the_same_lockstep_mission(procs, tmp_path):
+    """SPILL_EXECUTOR=single (rclpy's SingleThreadedExecutor in every node) changes nothing
+    but speed: the run equals the reference to the last bit."""
+    out = tmp_path / 'single'
+    run_mission(procs, out, '--agents', '3', '--duration', '2.0', '--seed', '2', '--rerun', 'off',
+                env={'SPILL_EXECUTOR': 'single'})
+    sc = load_scenario('paper_table1', {'/**': {'agents': 3},
+                                        'sim_world': {'duration': 2.0, 'seed': 2}})
+    ref, _ = reference_positions(sc)
+    got = odom_trajectories(out / 'bag')
+    for i in range(3):
+        np.testing.assert_array_equal(got[i][:100, 1:], ref[:, i, :])
+
+
 def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(procs, ros,
                                                                             tmp_path):
     """Agent 2 never broadcasts: agents 0 and 1 drop it and their cells tile the workspace."""

@@ -3,6 +3,7 @@ import importlib
 import sys
 
 import pytest
+from rcl_interfaces.srv import DescribeParameters, GetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from msgfill import fill
@@ -13,6 +14,10 @@ NODES = [
     ('uav_agent', 'uav_agent', '/uav_0', ('-r', '__ns:=/uav_0', '-p', 'agent_id:=0')),
     ('sim_world', 'sim_world', '/', ()),
 ]
+# A parameter each node declares, its value under the defaults, and the range it describes.
+PARAMETERS = {'spill_model': ('density_period', 1.0, (1e-3, 3600.0)),
+              'uav_agent': ('peer_timeout', 5.0, (0.01, 1e5)),
+              'sim_world': ('step_timeout', 10.0, (0.01, 1e5))}
 MSG_TYPES = ['DensityField', 'SpillSlick', 'SpillState', 'AgentState', 'AgentStatus',
              'CoverageMetrics']
 
@@ -23,9 +28,27 @@ def test_node_starts_on_graph_and_stops_on_sigint(procs, ros, package, executabl
                                                   args):
     proc = procs.node(package, executable, *args)
     ros.wait_for_node(executable, namespace, timeout=30.0)
+    # Its parameters can be read while it waits for the rest of the swarm (lean executor).
+    name, value, (lo, hi) = PARAMETERS[package]
+    node = f'{namespace.rstrip("/")}/{executable}'
+    got = call(ros, GetParameters, f'{node}/get_parameters', GetParameters.Request(names=[name]))
+    assert got.values[0].double_value == value
+    d = call(ros, DescribeParameters, f'{node}/describe_parameters',
+             DescribeParameters.Request(names=[name])).descriptors[0]
+    assert d.read_only and d.floating_point_range[0].from_value == lo and \
+        d.floating_point_range[0].to_value == hi
     clean, gone = proc.stop()
     assert clean and gone, proc.output()
     assert proc.popen.returncode == 0, proc.output()
+
+
+def call(ros, srv_type, name: str, request):
+    """One service call from the test node, waited for with deadlines."""
+    client = ros.node.create_client(srv_type, name)
+    ros.wait(client.service_is_ready, 30.0, f'service {name}')
+    fut = client.call_async(request)
+    ros.wait(fut.done, 20.0, f'{name} to answer')
+    return fut.result()
 
 
 @pytest.mark.parametrize('name', MSG_TYPES)

@@ -12,9 +12,15 @@ from rclpy.node import Node
 from swarm_common.errors import ConfigError
 
 
+EXECUTORS = ('lean', 'single')
+
+
 def make_executor(node: Node):
     """The executor a node spins: SPILL_EXECUTOR=lean (default) or single (rclpy's)."""
-    if os.environ.get('SPILL_EXECUTOR', 'lean') == 'single':
+    kind = os.environ.get('SPILL_EXECUTOR', 'lean')
+    if kind not in EXECUTORS:
+        raise ConfigError(f"SPILL_EXECUTOR = {kind!r}: expected one of {', '.join(EXECUTORS)}")
+    if kind == 'single':
         ex = SingleThreadedExecutor(context=node.context)
         ex.add_node(node)
         return ex

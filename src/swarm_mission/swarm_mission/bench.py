@@ -24,17 +24,18 @@ from swarm_mission.scenario import load_scenario, write_params
 
 
 def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
-                     domain: int) -> dict:
+                     domain: int, executor: str = 'lean') -> dict:
     """One lockstep run without the recorder; wall time per step from the world's log."""
     sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
                                         'sim_world': {'duration': sim_s, 'metrics_rate': 1.0},
                                         '/**/uav_agent': {'null_agent': null}})
-    tag = f'n{n}-r{radio:g}-{"null" if null else "real"}'
+    tag = f'n{n}-r{radio:g}-{"null" if null else "real"}-{executor}'
     d = work / tag
     (d / 'logs').mkdir(parents=True, exist_ok=True)
     params = d / 'params.yaml'
     write_params(sc, params)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1',
+               SPILL_EXECUTOR=executor)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     pf = ['--params-file', str(params)]
     procs = [Process('spill_model', [exe('spill_model', 'spill_model'), '--ros-args', *pf],
@@ -91,6 +92,49 @@ def core_call_us(repeat: int = 2000) -> float:
     return 1e6 * (time.perf_counter() - t) / repeat
 
 
+def executor_us_per_message(kind: str, domain: int, bursts: int = 300, burst: int = 10) -> float:
+    """CPU time [us] the receiving spin spends per delivered raw Odometry, in bursts that fit the
+    stream's history (depth 20); one process, a private context, SPILL_EXECUTOR=kind's executor."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import serialize_message
+
+    from swarm_common.lean_executor import LeanExecutor
+    from swarm_common.qos import STREAM
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        rx = rclpy.create_node('bench_rx', context=ctx)
+        tx = rclpy.create_node('bench_tx', context=ctx)
+        got: list[bytes] = []
+        rx.create_subscription(Odometry, '/bench/odom', got.append, STREAM, raw=True)
+        pub = tx.create_publisher(Odometry, '/bench/odom', STREAM)
+        if kind == 'single':
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(rx)
+        else:
+            ex = LeanExecutor(rx)
+        wait_for(lambda: pub.get_subscription_count() > 0, 20.0)
+        data = serialize_message(Odometry())
+        cpu = 0.0
+        for _ in range(bursts):
+            want = len(got) + burst
+            for _ in range(burst):
+                pub.publish(data)
+            t0 = time.thread_time()
+            deadline = time.monotonic() + 10.0
+            while len(got) < want and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.01)
+            cpu += time.thread_time() - t0
+        if kind == 'single':
+            ex.shutdown()
+        return 1e6 * cpu / max(1, len(got))
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def paper_mission(work: Path, domain: int) -> dict:
     out = work / 'paper'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
@@ -111,12 +155,27 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--sim', type=float, default=6.0, help='sim seconds per step-time run')
     ap.add_argument('--no-paper', action='store_true', help='skip the 312 s paper mission')
     ap.add_argument('--work', default='/tmp/spill-swarm-bench')
+    ap.add_argument('--executor-only', action='store_true',
+                    help='only the core call and executor measurements')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
     work.mkdir(parents=True)
     print(f'coverage core: {core_call_us():.0f} us per call (cell + mass + centroid + cost, '
           f'N = 10); issue target 150 us', flush=True)
+    for burst, bursts in ((1, 1000), (10, 300)):
+        lean = executor_us_per_message('lean', args.domain, bursts, burst)
+        single = executor_us_per_message('single', args.domain, bursts, burst)
+        print(f'executor, {burst:2d} message(s) per wake-up: {lean:.0f} us of CPU per delivered '
+              f'Odometry (lean), {single:.0f} us (rclpy SingleThreadedExecutor): single / lean '
+              f'{single / lean:.1f}x', flush=True)
+    if args.executor_only:
+        return
+    lean_run = distributed_step(10, 10.0, False, args.sim, work, args.domain)
+    single_run = distributed_step(10, 10.0, False, args.sim, work, args.domain, 'single')
+    print(f'lockstep N=10 radio 10 Hz: {lean_run["step_ms"]:.2f} ms/step with the lean executor, '
+          f'{single_run["step_ms"]:.2f} with SPILL_EXECUTOR=single: single / lean '
+          f'{single_run["step_ms"] / lean_run["step_ms"]:.2f}x', flush=True)
     rows = []
     for n in (10, 20):
         for radio in (10.0, 50.0):

@@ -1,0 +1,117 @@
+"""The lean executor on a private rclpy Context: messages, timers and parameter services served,
+other rclpy versions refused with a clear error, SPILL_EXECUTOR checked."""
+from __future__ import annotations
+
+import pytest
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import DescribeParameters, GetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import serialize_message
+
+from rosproc import wait_until
+from swarm_common.errors import ConfigError
+from swarm_common.lean_executor import LeanExecutor, check_rclpy, rclpy_version
+from swarm_common.node_main import make_executor
+from swarm_common.params import declare_parameters
+from swarm_common.paramspec import Param
+from swarm_common.qos import STREAM
+from swarm_common.wire import read_accel_stamped, read_odometry
+
+
+def test_this_rclpy_is_the_supported_one_and_others_are_refused_naming_the_way_out():
+    check_rclpy()  # the pinned wheels
+    assert rclpy_version().startswith('7.1.')
+    for other in ('8.0.1', '7.2.0', '27.0.0', 'unknown'):
+        with pytest.raises(ConfigError, match=r'SPILL_EXECUTOR=single') as e:
+            check_rclpy(other)
+        assert other in str(e.value)
+
+
+@pytest.fixture
+def context(domain_id):
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_lean_executor_delivers_in_order_fires_timers_and_serves_parameters(context):
+    node = rclpy.create_node('lean_probe', context=context)
+    client_node = rclpy.create_node('lean_client', context=context)
+    other = SingleThreadedExecutor(context=context)
+    other.add_node(client_node)
+    try:
+        declare_parameters(node, [Param('gain', 2.5, 'a gain [1/s]', 0.0, 10.0),
+                                  Param('mode', 'lockstep', 'a mode', choices=('lockstep',))])
+        raw: list[bytes] = []
+        typed: list[AccelStamped] = []
+        ticks: list[int] = []
+        node.create_subscription(Odometry, '/probe/odom', raw.append, STREAM, raw=True)
+        node.create_subscription(AccelStamped, '/probe/cmd', typed.append, STREAM)
+        node.create_timer(0.01, lambda: ticks.append(1))
+        lean = LeanExecutor(node)
+        odom_pub = client_node.create_publisher(Odometry, '/probe/odom', STREAM)
+        cmd_pub = client_node.create_publisher(AccelStamped, '/probe/cmd', STREAM)
+
+        def spin(dt: float) -> None:
+            lean.spin_once(dt)
+            other.spin_once(0.0)
+        wait_until(lambda: odom_pub.get_subscription_count() and cmd_pub.get_subscription_count(),
+                   20.0, 'the lean node to match', poll=spin)
+        for k in range(15):  # more than one wait: queues are drained, order kept
+            m = Odometry()
+            m.header.stamp.sec = k
+            m.pose.pose.position.x = float(k)
+            odom_pub.publish(m)
+            c = AccelStamped()
+            c.header.stamp.nanosec = k
+            c.accel.linear.y = -float(k)
+            cmd_pub.publish(c)
+        wait_until(lambda: len(raw) == 15 and len(typed) == 15, 20.0, 'all 30 messages',
+                   poll=spin)
+        assert [read_odometry(b)[0] for b in raw] == list(range(15))
+        assert [read_odometry(b)[2] for b in raw] == [float(k) for k in range(15)]
+        assert [c.accel.linear.y for c in typed] == [-float(k) for k in range(15)]
+        assert read_accel_stamped(serialize_message(typed[3]))[1:] == (3, 0.0, -3.0)
+        wait_until(lambda: len(ticks) >= 3, 10.0, 'three timer ticks', poll=spin)
+
+        # rclpy's parameter services of the node answer through the lean executor.
+        get = client_node.create_client(GetParameters, '/lean_probe/get_parameters')
+        desc = client_node.create_client(DescribeParameters, '/lean_probe/describe_parameters')
+        wait_until(lambda: get.service_is_ready() and desc.service_is_ready(), 20.0,
+                   'parameter services', poll=spin)
+        fut = get.call_async(GetParameters.Request(names=['gain', 'mode']))
+        wait_until(fut.done, 20.0, 'get_parameters answered', poll=spin)
+        values = fut.result().values
+        assert values[0].type == ParameterType.PARAMETER_DOUBLE and values[0].double_value == 2.5
+        assert values[1].string_value == 'lockstep'
+        fut = desc.call_async(DescribeParameters.Request(names=['gain']))
+        wait_until(fut.done, 20.0, 'describe_parameters answered', poll=spin)
+        d = fut.result().descriptors[0]
+        assert d.read_only and 'a gain [1/s]' in d.description
+        assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == (
+            0.0, 10.0)
+    finally:
+        other.shutdown()
+        client_node.destroy_node()
+        node.destroy_node()
+
+
+def test_spill_executor_selects_rclpys_executor_and_refuses_unknown_values(context,
+                                                                          monkeypatch):
+    node = rclpy.create_node('executor_choice', context=context)
+    try:
+        monkeypatch.setenv('SPILL_EXECUTOR', 'single')
+        assert isinstance(make_executor(node), SingleThreadedExecutor)
+        monkeypatch.setenv('SPILL_EXECUTOR', 'lean')
+        assert isinstance(make_executor(node), LeanExecutor)
+        monkeypatch.setenv('SPILL_EXECUTOR', 'events')
+        with pytest.raises(ConfigError, match=r"SPILL_EXECUTOR = 'events': expected one of "
+                                              r'lean, single'):
+            make_executor(node)
+    finally:
+        node.destroy_node()

@@ -1,0 +1,242 @@
+"""The agent's protocol and the world's step as pure pieces, without DDS: the field valid at t,
+radio intake, readiness of step k, timeouts, the join gate, beacons, and WorldCore.step."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from swarm_common.errors import ConfigError
+from swarm_common.grid import Field, Grid
+from swarm_common.mission import MISSION_SPECS
+from swarm_common.paramspec import resolve
+from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
+from sim_world.config import WORLD_SPECS
+from sim_world.world_core import WorldCore
+from uav_agent.config import AGENT_SPECS
+from uav_agent.core import UNKNOWN_ERROR, AgentCore
+from uav_agent.lockstep import Beacon
+from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields
+from uav_agent.radio import BeaconFields
+
+DT = 20_000_000  # 50 Hz [ns]
+SECOND = NS
+
+
+def oil(stamp_s: float = 0.0, value: float = 1e-3) -> Field:
+    return Field(Grid(0.0, 0.0, 1.0, 20, 20), np.full((20, 20), value), stamp_s,
+                 'oil_thickness', 'm')
+
+
+def beacon_fields(aid: int, t_ns: int, x: float = 1.0, y: float = 2.0, **kw) -> BeaconFields:
+    f = dict(sec=t_ns // NS, nanosec=t_ns % NS, agent_id=aid, px=x, py=y, vx=0.0, vy=0.0,
+             tracking_error=0.5, converged=False, spraying=False, bx=0.0, by=0.0)
+    f.update(kw)
+    return BeaconFields(**f)
+
+
+def odom(t_ns: int, x: float = 5.0, y: float = 5.0) -> OdometryFields:
+    return OdometryFields(t_ns // NS, t_ns % NS, x, y, 0.0, 0.0)
+
+
+def protocol(agents: int = 3, lockstep: bool = True, drop: float = 0.0) -> AgentProtocol:
+    # divider 5: radio at 10 Hz; fields every second; peer timeout 5 s; stale after 1 s.
+    return AgentProtocol(0, agents, DT, 5, period_ns(1.0), lockstep, 5.0, 1.0, drop)
+
+
+# --- the field valid at t ---------------------------------------------------------------------
+def test_the_field_valid_at_t_is_the_one_stamped_at_its_boundary():
+    assert period_ns(0.1) == 100_000_000 and period_ns(1e-12) == 1
+    assert boundary_ns(2_999_999_999, SECOND) == 2 * SECOND
+    assert boundary_ns(3 * SECOND, SECOND) == 3 * SECOND
+    book = FieldBook(SECOND, keep=1)
+    assert book.at(0) is None and book.newest() is None and book.held_at(0) is None
+    book.add(0, 'f0')
+    book.add(2 * SECOND, 'f2')
+    assert book.at(999_999_999) == 'f0'
+    assert book.at(SECOND) is None  # lockstep waits for the field of 1 s
+    assert book.at_or_newest(SECOND) == 'f2'  # a timed-out wait takes the newest
+    assert book.held_at(SECOND) == 'f0'  # what a subscriber held at 1 s
+    assert book.held_at(-5) == 'f0'  # before the first: the first
+    book.prune(2 * SECOND)
+    assert list(book.fields) == [2 * SECOND]
+
+
+# --- radio intake -------------------------------------------------------------------------------
+def test_radio_intake_files_good_beacons_and_names_what_is_wrong_with_bad_ones():
+    pr = protocol()
+    assert pr.beacon(beacon_fields(1, 0)).beacon is not None
+    assert pr.book.missing_beacons(0) == {0, 2}
+    bad = {'agent_id 7, not in this run': beacon_fields(7, 0),
+           'not finite': beacon_fields(2, 0, x=math.nan),
+           'tvd_b not finite': beacon_fields(2, 0, bx=math.inf)}
+    for words, f in bad.items():
+        got = pr.beacon(f)
+        assert got.beacon is None and words in got.problem and '/swarm/states' in got.problem
+    # A second, different beacon of one id and stamp: refused, the first one stays.
+    got = pr.beacon(beacon_fields(1, 0, x=9.0))
+    assert 'second, different beacon of agent_id 1' in got.problem
+    assert pr.book.heard(0)[1].position.tolist() == [1.0, 2.0]
+    assert pr.beacon(beacon_fields(1, 0)).problem is None  # the same one again: harmless
+
+
+def test_own_beacon_loopback_is_mine_and_a_beacon_with_my_id_i_did_not_send_is_an_impostor():
+    pr = protocol()
+    core = AgentCore(0, resolve(AGENT_SPECS, {}, 'a'), resolve(MISSION_SPECS, {}, 'm'))
+    mine = core.beacon(0, np.array([3.0, 4.0]), np.zeros(2))
+    pr.own_beacon(mine)
+    got = pr.beacon(beacon_fields(0, 0, x=3.0, y=4.0))
+    assert got.beacon is None and got.problem is None  # my own, filed already
+    assert pr.radio.impostors == 0
+    got = pr.beacon(beacon_fields(0, 0, x=3.5, y=4.0))
+    assert 'claiming my agent_id 0' in got.problem and pr.radio.impostors == 1
+    got = pr.beacon(beacon_fields(0, 20 * DT))  # a stamp I never sent
+    assert got.problem is not None and pr.radio.impostors == 2
+
+
+def test_drop_injection_drops_that_share_of_peer_beacons_seeded_by_the_agent_id():
+    def dropped() -> list[bool]:
+        pr = protocol(drop=0.3)
+        return [pr.beacon(beacon_fields(1, k * 5 * DT)).beacon is None for k in range(2000)]
+    a = dropped()
+    assert a == dropped()  # reproducible
+    assert abs(sum(a) / len(a) - 0.3) < 0.04
+    pr = protocol(drop=1.0)
+    assert pr.beacon(beacon_fields(1, 0)).beacon is None
+    assert (pr.radio.heard, pr.radio.dropped) == (1, 1)
+
+
+# --- can step k run now -------------------------------------------------------------------------
+def test_a_lockstep_radio_step_waits_for_every_live_peer_and_the_field_of_its_stamp():
+    pr = protocol()
+    assert 'non-finite pose.pose.position' in pr.odometry(odom(0, x=math.inf))
+    assert 'not a multiple of the control period' in pr.odometry(odom(DT + 1))
+    assert pr.odometry(odom(0)) is None
+    assert pr.beacon_due() is not None and pr.beacon_due() is None  # once per radio step
+    pr.own_beacon(Beacon(0, 0, np.array([5.0, 5.0]), np.zeros(2), UNKNOWN_ERROR, False, False))
+    assert pr.ready(0.0, have_cell=False) is None  # no field, no peers
+    pr.field(0, oil())
+    assert pr.ready(0.1, have_cell=False) is None  # peers 1 and 2 missing
+    pr.beacon(beacon_fields(1, 0))
+    pr.beacon(beacon_fields(2, 0, x=15.0))
+    s = pr.ready(0.2, have_cell=False)
+    assert s.radio and s.k == 0 and sorted(s.beacons) == [0, 1, 2] and s.field.stamp == 0.0
+    pr.done(s.k)
+    # Step 1 is not a radio step: no beacon, the cell is kept.
+    pr.odometry(odom(DT))
+    assert pr.beacon_due() is None
+    s = pr.ready(0.3, have_cell=True)
+    assert not s.radio and s.beacons is None
+
+
+def test_a_silent_peer_is_dropped_after_peer_timeout_and_rejoins_with_its_next_beacon():
+    pr = protocol()
+    pr.field(0, oil())
+    pr.odometry(odom(0))
+    pr.beacon_due()
+    pr.own_beacon(Beacon(0, 0, np.array([5.0, 5.0]), np.zeros(2), UNKNOWN_ERROR, False, False))
+    pr.beacon(beacon_fields(1, 0))
+    assert pr.ready(100.0, True) is None
+    assert not pr.timeouts(104.9)  # 4.9 s of wall time: still waiting
+    assert pr.timeouts(105.0)
+    assert any('agent(s) [2]' in text for _, text in pr.notes)
+    s = pr.ready(105.0, True)
+    assert sorted(s.beacons) == [0, 1]
+    pr.done(0)
+    pr.odometry(odom(5 * DT))
+    pr.beacon_due()
+    pr.own_beacon(Beacon(0, 5 * DT, np.array([5.0, 5.0]), np.zeros(2), 0.1, False, False))
+    pr.beacon(beacon_fields(1, 5 * DT))
+    assert pr.ready(106.0, True) is not None  # agent 2 is not waited for any more ...
+    pr.done(5)
+    pr.odometry(odom(10 * DT))
+    pr.beacon_due()
+    pr.own_beacon(Beacon(0, 10 * DT, np.array([5.0, 5.0]), np.zeros(2), 0.1, False, False))
+    pr.beacon(beacon_fields(1, 10 * DT))
+    pr.beacon(beacon_fields(2, 10 * DT))
+    assert sorted(pr.ready(107.0, True).beacons) == [0, 1, 2]  # ... until it answers again
+    assert pr.book.peers == {0, 1, 2}
+
+
+def test_a_late_field_times_out_to_the_newest_one():
+    pr = protocol(agents=1)
+    pr.field(0, oil(0.0))
+    pr.odometry(odom(SECOND))  # step 50: the field of 1 s has not come
+    pr.beacon_due()
+    pr.own_beacon(Beacon(0, SECOND, np.array([5.0, 5.0]), np.zeros(2), 0.1, False, False))
+    assert pr.ready(0.0, True) is None
+    assert pr.timeouts(5.0)
+    assert 'no field of t = 1.000 s' in pr.notes[-1][1]
+    assert pr.ready(5.0, True).field.stamp == 0.0
+
+
+def test_realtime_takes_the_newest_field_and_drops_beacons_older_than_stale_timeout():
+    pr = protocol(lockstep=False)
+    pr.field(0, oil(0.0))
+    pr.field(SECOND, oil(1.0))
+    pr.beacon(beacon_fields(1, 0))
+    pr.beacon(beacon_fields(2, 2 * SECOND))
+    pr.odometry(odom(2 * SECOND + 5 * DT))
+    s = pr.ready(0.0, have_cell=True)
+    assert s.field.stamp == 1.0
+    assert sorted(s.beacons) == [2]  # agent 1's beacon is 2.1 s old
+    assert 'agent(s) [1]' in pr.notes[-1][1]
+    assert not pr.timeouts(1e6)  # realtime never waits
+
+
+# --- joining ------------------------------------------------------------------------------------
+def test_the_join_gate_waits_for_field_peers_and_a_quiet_listen_and_refuses_a_twin():
+    g = JoinGate(3, started=0.0, ready_timeout=30.0, join_listen=1.0, peer_timeout=5.0)
+    assert not g.may_fly(0.1, heard_all=True, have_field=False, impostors=0, cmd_publishers=0)
+    assert not g.may_fly(0.2, heard_all=True, have_field=True, impostors=0, cmd_publishers=0)
+    assert not g.may_fly(1.1, True, True, 0, 0)
+    assert g.may_fly(1.2, True, True, 0, 0)
+    # Without every peer heard it goes on after ready_timeout.
+    g = JoinGate(3, 0.0, 30.0, 0.0, 5.0)
+    assert not g.may_fly(29.0, False, True, 0, 0) and g.may_fly(30.5, False, True, 0, 0)
+    # Someone already publishes my cmd_accel: listen peer_timeout before flying.
+    g = JoinGate(3, 0.0, 30.0, 0.0, 5.0)
+    assert not g.may_fly(1.0, True, True, 0, 1) and '/uav_3/cmd_accel' in g.notes[0][1]
+    assert not g.may_fly(5.9, True, True, 0, 1) and g.may_fly(6.0, True, True, 0, 1)
+    with pytest.raises(ConfigError, match='agent_id 3 is already in use: 2 beacon'):
+        g.may_fly(7.0, True, True, 2, 1)
+
+
+# --- what agents broadcast and what the world does with their commands ------------------------
+def test_beacon_carries_a_finite_error_before_the_first_step_and_the_last_error_after():
+    core = AgentCore(1, {**resolve(AGENT_SPECS, {}, 'a'), 'agent_id': 1},
+                     resolve(MISSION_SPECS, {}, 'm'))
+    b = core.beacon(0, [2.0, 3.0], [0.5, 0.0])
+    assert (b.agent_id, b.stamp_ns, b.tracking_error) == (1, 0, UNKNOWN_ERROR)
+    assert b.position.tolist() == [2.0, 3.0] and not b.converged and not b.spraying
+    core.hear(0.0, np.array([2.0, 3.0]), {1: b})
+    core.set_field(oil())
+    step = core.step(0.0, np.array([2.0, 3.0]), np.array([0.5, 0.0]))
+    # One agent on a uniform square: the centroid is the square's centre (10, 10).
+    np.testing.assert_allclose(step.centroid, [10.0, 10.0], atol=1e-9)
+    b = core.beacon(DT, [2.0, 3.0], [0.5, 0.0])
+    assert b.tracking_error == pytest.approx(math.hypot(8.0, 7.0))
+    assert b.tvd_b.tolist() == step.tvd_b.tolist()
+
+
+def test_world_step_reports_the_state_at_t_k_sprays_there_and_integrates_exactly():
+    world = resolve(WORLD_SPECS, {'disturbance_alpha': 0.0, 'initial_box': [5.0, 5.0, 6.0, 6.0],
+                                  'metrics_rate': 50.0}, 'w')
+    mission = resolve(MISSION_SPECS, {'workspace': [0.0, 0.0, 20.0, 0.0, 20.0, 20.0, 0.0, 20.0]},
+                      'm')
+    w = WorldCore(2, world, mission)
+    p0, dt = w.p.copy(), w.dt
+    u = {0: np.array([1.0, -2.0]), 1: np.array([0.0, 0.0])}
+    row = w.step(oil(), u, spraying={1})
+    assert row.step == 0 and row.t == 0.0 and not row.spraying and row.dispersant_sprayed == 0.0
+    # No disturbance: p = p0 + u dt^2 / 2 exactly for the held input.
+    np.testing.assert_allclose(w.p[0], p0[0] + 0.5 * u[0] * dt * dt, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(w.p[1], p0[1])
+    assert w.k == 1
+    row = w.step(oil(), u)  # nozzles held: agent 1 sprays again
+    assert row.spraying and row.dispersant_sprayed == pytest.approx(
+        mission['spray_flow_rate'] * dt)  # the deposit of step 0, before step 1's
+    assert w.dose_totals().sprayed == pytest.approx(2 * mission['spray_flow_rate'] * dt)
+    w.step(oil(), u, spraying=set())
+    assert w.dose_totals().sprayed == pytest.approx(2 * mission['spray_flow_rate'] * dt)
