@@ -14,10 +14,11 @@ from rosproc import ROOT
 ORDER = ['swarm_common', 'spill_model', 'uav_agent', 'sim_world', 'swarm_tools', 'swarm_mission']
 # What deploying the world node must not pull in.
 TOOL_LIBRARIES = {'rerun', 'matplotlib', 'rosbags', 'psutil'}
-# Modules that talk to rclpy: the nodes, the node plumbing, and the mission's progress reader.
+# Modules that talk to rclpy: the nodes, the node plumbing, the mission's progress reader and
+# the bench (it measures the executors).
 RCLPY_MODULES = {'world_node', 'spill_model_node', 'agent_node', 'recorder', 'player',
                  'rerun_bridge', 'lean_executor', 'node_main', 'params', 'qos', 'wire',
-                 'mission_cli'}
+                 'mission_cli', 'bench'}
 
 
 def modules(pkg: str) -> list[Path]:

@@ -279,6 +279,9 @@ class WorldNode(Node):
         next_tick = time.monotonic()
         while not core.done and rclpy.ok():
             self.publish_state()
+            # Take what arrived first: a stall of the world itself (a publish blocked by a dead
+            # reader's transport) must not make every agent look silent.
+            self.executor_.spin_once(timeout_sec=0.0)
             now = time.monotonic()
             timeout = self.params['step_timeout']
             stale = {i for i in core.alive
