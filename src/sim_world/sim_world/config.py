@@ -8,6 +8,10 @@ WORLD_SPECS = [
     Param('initial_box', [10.0, 10.0, 18.0, 18.0],
           'box the agents start in, uniform random [xmin, ymin, xmax, ymax] [m, map]',
           -1e7, 1e7),
+    Param('initial_layout', 'box', 'where the agents start: uniform random in initial_box, or '
+          'at initial_positions', choices=('box', 'positions')),
+    Param('initial_positions', [0.0, 0.0], 'initial_layout positions: [x0, y0, x1, y1, ...], '
+          'one pair per agent [m, map]', -1e7, 1e7),
     Param('disturbance_alpha', 0.5, 'amplitude alpha of eq. 19 [m/s^2]', 0.0, 1e3),
     Param('disturbance_omega', 2.0, 'angular frequency omega of eq. 19 [rad/s]', 0.0, 1e4),
     Param('disturbance_random_phase', False, 'a random phase per agent instead of 0'),

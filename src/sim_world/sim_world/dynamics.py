@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Mapping
 
 import numpy as np
+
+from swarm_common.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,18 @@ def initial_positions(n: int, box: list[float], seed: int) -> np.ndarray:
     lo = np.array([box[0], box[1]], float)
     hi = np.array([box[2], box[3]], float)
     return lo + rng.random((n, 2)) * (hi - lo)
+
+
+def start_positions(n: int, world: Mapping[str, Any]) -> np.ndarray:
+    """The n agents' positions at t = 0 [m, map], (n, 2): initial_positions given one pair per
+    agent, or uniform in initial_box from the seed; ConfigError names a count that is wrong."""
+    if world['initial_layout'] == 'positions':
+        flat = list(world['initial_positions'])
+        if len(flat) != 2 * n:
+            raise ConfigError(f"parameter 'initial_positions' has {len(flat)} values: need "
+                              f'2 x agents = {2 * n} ([x0, y0, x1, y1, ...])')
+        return np.array(flat, float).reshape(n, 2)
+    return initial_positions(n, world['initial_box'], world['seed'])
 
 
 def disturbance_phases(n: int, seed: int, random_phase: bool) -> np.ndarray:

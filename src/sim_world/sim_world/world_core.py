@@ -15,7 +15,7 @@ from swarm_common.grid import Field
 from swarm_common.mission import spray_radius
 from swarm_common.timebase import NS
 from sim_world.dispersant import DoseLedger, DoseTotals
-from sim_world.dynamics import Disturbance, disturbance_phases, initial_positions, integrate
+from sim_world.dynamics import Disturbance, disturbance_phases, integrate, start_positions
 from sim_world.metrics import error_stats, swarm_coverage
 from uav_agent.voronoi import ccw_polygon
 
@@ -44,7 +44,7 @@ class WorldCore:
         self.dt_ns = int(round(NS / mission['control_rate']))
         self.dt = self.dt_ns / NS
         self.steps_total = int(round(world['duration'] * NS / self.dt_ns))
-        self.p = initial_positions(n, world['initial_box'], world['seed'])
+        self.p = start_positions(n, world)
         self.v = np.zeros((n, 2))
         self.phase = disturbance_phases(n, world['seed'], world['disturbance_random_phase'])
         self.dist = Disturbance(world['disturbance_alpha'], world['disturbance_omega'])

@@ -33,6 +33,28 @@ SPECS = [
     Param('grid_height', 200, 'grid rows [cells]', 1, 100000),
     Param('grid_resolution', 0.1, 'grid cell size [m/cell]', 1e-6, 1e5),
     Param('sigma_floor', 0.01, 'smallest Gaussian sigma, keeps age 0 finite [m]', 1e-6, 1e4),
+    # Forecast files (forecast.py): source netcdf_grid or opendrift instead of the analytic model.
+    Param('source', 'analytic', 'analytic (Lehr, eqs. 1-4), netcdf_grid (a CF-NetCDF time series '
+          'of a 2-D field) or opendrift (an OpenDrift trajectory file)',
+          choices=('analytic', 'netcdf_grid', 'opendrift')),
+    Param('input_file', '', 'forecast file of netcdf_grid / opendrift (a relative path is taken '
+          'from the scenario folder, then SPILL_ROOT)'),
+    Param('input_variable', '', 'netcdf_grid: the density variable, dims (time, y, x) [m] or '
+          '(time, lat, lon) [deg]'),
+    Param('units', '', "netcdf_grid: the variable's units if its attribute is missing or wrong: "
+          "m (thickness), kg m-2 (areal density, / rho_oil) or 1 (coverage, used as is)"),
+    Param('input_start', 0.0, 'file time of sim time 0, after the first time in the file [s]',
+          0.0, 1e9),
+    Param('outside_span', 'refuse', 'mission times beyond the file: refuse at start, or hold '
+          'the nearest frame', choices=('refuse', 'hold')),
+    Param('grid_from_input', True, "netcdf_grid: publish on the file's own grid (ENU-projected "
+          "for lat/lon); false: resample to grid_origin/width/height/resolution"),
+    Param('reference_from_input', True, 'lat/lon inputs: map origin at the centre of the '
+          'input (false: reference_lat / reference_lon)'),
+    Param('reference_lat', 0.0, 'latitude of the map origin (ENU, REP-103) [deg]', -89.9, 89.9),
+    Param('reference_lon', 0.0, 'longitude of the map origin [deg]', -180.0, 360.0),
+    Param('bandwidth', 0.0, 'opendrift: Gaussian smoothing of the binned particles, sigma '
+          '[m]; 0 = none', 0.0, 1e5),
 ]
 
 
@@ -82,6 +104,17 @@ class SpillModel:
     def age(self, t: float) -> float:
         """Spill age at sim time t [s]."""
         return self.age_at_start + t
+
+    geo = None  # the analytic model is given in the map frame
+
+    def describe(self) -> str:
+        return f'preset {self.preset.name}, {len(self.volumes)} source(s)'
+
+    def check_covers(self, workspace) -> None:
+        """The analytic field is defined everywhere; its grid is the scenario's choice."""
+
+    def check_duration(self, duration: float) -> None:
+        """The analytic model has no end."""
 
     def slicks_at(self, t: float) -> list[Slick]:
         """Every source's slick at sim time t [s]: axes eq. 2, area eq. 1, drift eq. 3."""

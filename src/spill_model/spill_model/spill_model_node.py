@@ -11,7 +11,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-from spill_model.model import SPECS, SpillModel
+from spill_model.model import SPECS
+from spill_model.source import spill_source
 from spill_model.thickness import Slick
 from swarm_common.mission import mission_specs
 from swarm_common.convert import field_to_msg, stamp_ns, time_msg
@@ -36,11 +37,13 @@ class SpillModelNode(Node):
     def __init__(self) -> None:
         super().__init__('spill_model',
                          parameter_overrides=[Parameter('use_sim_time', value=True)])
-        params = declare_parameters(self, SPECS + mission_specs('density_period'))
-        self.model = SpillModel.from_params(params)
+        params = declare_parameters(self, SPECS + mission_specs('density_period', 'workspace'))
+        self.model = spill_source(params)
+        self.model.check_covers(params['workspace'])
         self.period_s = params['density_period']
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
+        self.past_end = False
         self.sent = {'spill/density': 0, 'spill/state': 0}  # published, by topic
         self.density_pub = self.create_publisher(DensityField, 'spill/density', LATCHED)
         self.state_pub = self.create_publisher(SpillState, 'spill/state', LATCHED)
@@ -48,9 +51,8 @@ class SpillModelNode(Node):
         self.publish_boundary(0)
         g = self.model.grid
         self.get_logger().info(
-            f'spill_model ready: preset {self.model.preset.name}, {len(self.model.volumes)} '
-            f'source(s), grid {g.width}x{g.height} at {g.resolution} m, update period '
-            f'{self.period_s} s')
+            f'spill_model ready: {self.model.describe()}, grid {g.width}x{g.height} at '
+            f'{g.resolution} m from ({g.origin_x}, {g.origin_y}), update period {self.period_s} s')
 
     def on_clock(self, msg: Clock) -> None:
         b = boundary_ns(stamp_ns(msg.clock), self.period_ns)
@@ -59,6 +61,11 @@ class SpillModelNode(Node):
 
     def publish_boundary(self, b_ns: int) -> None:
         t = b_ns / NS
+        if getattr(self.model, 'beyond', None) is not None and self.model.beyond(t) and \
+                not self.past_end:
+            self.past_end = True
+            self.get_logger().error(f'sim time {t:.3f} s is past the end of the forecast file; '
+                                    f'holding its last frame (set outside_span: hold to mean it)')
         field = self.model.field_at(t)
         state = SpillState()
         state.header.stamp = time_msg(b_ns)

@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from sim_world.world_core import MetricsRow, WorldCore
-from spill_model.model import SpillModel
+from spill_model.source import SpillSource, spill_source
 from swarm_common.convert import field_from_msg, field_to_msg
 from swarm_common.grid import Field
 from swarm_common.mission import radio_divider
@@ -65,7 +65,7 @@ class RunRecord:
 class FieldSource:
     """The field valid at t: computed once per update boundary, passed through the message."""
 
-    def __init__(self, model: SpillModel, period_s: float) -> None:
+    def __init__(self, model: SpillSource, period_s: float) -> None:
         self.model = model
         self.period_ns = period_ns(period_s)
         self.boundary: int | None = None
@@ -98,7 +98,7 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     n = sc.mission['agents']
     world = WorldCore(n, sc.world, sc.mission)
     if fields is None:
-        fields = FieldSource(SpillModel.from_params(sc.spill), sc.mission['density_period'])
+        fields = FieldSource(spill_source(sc.spill), sc.mission['density_period'])
     cores = [AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission) for i in range(n)]
     divider = radio_divider(sc.mission['control_rate'], sc.mission['radio_rate'])
     rec = RunRecord(sc.name, n, sc.agent['controller'], sc.world['seed'])

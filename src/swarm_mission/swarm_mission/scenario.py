@@ -15,11 +15,12 @@ from typing import Any
 import yaml
 
 from spill_model.model import SPECS as SPILL_SPECS
-from spill_model.model import SpillModel
+from spill_model.source import spill_source
 from swarm_common.errors import ConfigError
 from swarm_common.mission import MISSION_SPECS, spray_radius
 from swarm_common.paramspec import resolve
 from sim_world.config import WORLD_SPECS
+from sim_world.dynamics import start_positions
 from uav_agent.config import AGENT_SPECS
 from uav_agent.voronoi import Cell, ccw_polygon
 
@@ -75,6 +76,7 @@ class Scenario:
     world: dict[str, Any]
     agent: dict[str, Any]
     raw: dict[str, Any] = field(repr=False, default_factory=dict)
+    geo_reference: dict[str, Any] | None = None  # the map origin of a lat/lon input
 
     def max_agents(self) -> int:
         """Agents the workspace can hold: one spray disc of radius h tan(angle/2) each."""
@@ -96,7 +98,20 @@ class Scenario:
                 'spray_flow_rate': self.mission['spray_flow_rate'],
                 'oil_threshold': self.world['oil_threshold'], 'dor': self.world['dor'],
                 'aircraft_swath_width': self.world['aircraft_swath_width'],
-                'scenario_file': str(self.path)}
+                'scenario_file': str(self.path), 'spill_source': self.spill['source'],
+                'geo_reference': self.geo_reference}
+
+
+def input_path(name: str, scenario: Path) -> str:
+    """An input file named relative to the scenario's folder, SPILL_ROOT or the working
+    directory (the first that has it), made absolute so every node finds it."""
+    if not name or Path(name).is_absolute():
+        return name
+    roots = [scenario.parent, Path(os.environ.get('SPILL_ROOT', os.getcwd())), Path.cwd()]
+    for root in roots:
+        if (root / name).is_file():
+            return str((root / name).resolve())
+    return str((Path.cwd() / name).resolve())
 
 
 def write_params(sc: Scenario, path: Path) -> None:
@@ -143,8 +158,16 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
                       resolve(AGENT_SPECS, sections[AGENT_KEY], AGENT_KEY), doc)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
+    sc.spill['input_file'] = input_path(sc.spill['input_file'], path)
     try:
-        SpillModel.from_params(sc.spill)  # cross-parameter checks of the spill node
+        src = spill_source(sc.spill)  # the spill node's own checks, and its file's
+        src.check_covers(sc.mission['workspace'])
+        src.check_duration(sc.world['duration'])
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+    sc.geo_reference = src.geo.as_dict() if src.geo is not None else None
+    try:
+        start_positions(sc.mission['agents'], sc.world)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     try:

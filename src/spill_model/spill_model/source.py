@@ -1,0 +1,43 @@
+"""Where the oil density comes from: the analytic Lehr model or a forecast file. Pure.
+
+`spill_source(params)` is what the spill node, the scenario loader and the reference simulator
+build; every source answers field_at(t), slicks_at(t), age(t), describe(), and the start-up
+checks check_covers(workspace) and check_duration(duration).
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping, Union
+
+from spill_model.forecast import FrameSeries, grid_forecast, particle_forecast
+from spill_model.model import MAX_GRID_CELLS, SpillModel
+from swarm_common.errors import ConfigError
+from swarm_common.grid import Grid
+
+SOURCES = ('analytic', 'netcdf_grid', 'opendrift')
+
+SpillSource = Union[SpillModel, FrameSeries]
+
+
+def scenario_grid(p: Mapping[str, Any]) -> Grid:
+    """The grid the parameters describe; ConfigError above the message size limit."""
+    cells = p['grid_width'] * p['grid_height']
+    if cells > MAX_GRID_CELLS:
+        raise ConfigError(f"parameters 'grid_width' x 'grid_height' = {cells} cells exceed "
+                          f'the limit of {MAX_GRID_CELLS} cells')
+    if len(p['grid_origin']) != 2:
+        raise ConfigError(f"parameter 'grid_origin' = {p['grid_origin']!r} must have 2 entries")
+    return Grid(float(p['grid_origin'][0]), float(p['grid_origin'][1]),
+                float(p['grid_resolution']), int(p['grid_width']), int(p['grid_height']))
+
+
+def spill_source(p: Mapping[str, Any]) -> SpillSource:
+    """The source named by p['source'], built and checked; ConfigError names what is wrong."""
+    if p['source'] == 'analytic':
+        return SpillModel.from_params(p)
+    grid = scenario_grid(p)
+    src = grid_forecast(p, grid) if p['source'] == 'netcdf_grid' else particle_forecast(p, grid)
+    if src.grid.width * src.grid.height > MAX_GRID_CELLS:
+        raise ConfigError(f"{p['input_file']}: its grid of {src.grid.width} x "
+                          f'{src.grid.height} cells exceeds the limit of {MAX_GRID_CELLS}; set '
+                          f'grid_from_input: false and a coarser scenario grid')
+    return src
