@@ -301,3 +301,43 @@ def test_a_mission_flies_a_generated_forecast_in_a_sea_with_negative_coordinates
     assert checked == 18
     info = json.loads((out / 'run_info.json').read_text())
     assert info['spill_source'] == 'netcdf_grid' and info['geo_reference'] is None
+
+
+def test_a_geojson_outline_is_a_uniform_slick_that_drifts_and_grows_by_lehr(tmp_path):
+    from pyproj import Geod
+    from spill_model.spreading import drift_velocity, lehr_axes, slick_area
+    ring = [[5.0, 60.0], [5.0004, 60.0], [5.0004, 60.0002], [5.0, 60.0002], [5.0, 60.0]]
+    gj = tmp_path / 'slick.geojson'
+    gj.write_text(json.dumps({'type': 'FeatureCollection', 'features': [
+        {'type': 'Feature', 'properties': {}, 'geometry': {'type': 'Polygon',
+                                                           'coordinates': [ring]}}]}))
+    p = resolve(SPECS, {'initial_slick': str(gj), 'initial_slick_volume': 0.02,
+                        'grid_origin': [-20.0, -20.0], 'grid_width': 400, 'grid_height': 400,
+                        'grid_resolution': 0.1}, 'spill_model')
+    src = spill_source(p)
+    f = src.field_at(0.0)
+    area, _ = Geod(ellps='WGS84').polygon_area_perimeter([r[0] for r in ring],
+                                                          [r[1] for r in ring])
+    # The outline's map area is its geodesic area; the grid holds the volume, uniformly.
+    assert src.outline.area == pytest.approx(abs(area), rel=1e-4)
+    assert f.data.sum() * f.grid.cell_area == pytest.approx(0.02, rel=1e-9)
+    assert f.data.max() == pytest.approx(0.02 / src.outline.area, rel=1e-9)
+    m, c0 = mass_and_centre(f)
+    np.testing.assert_allclose(c0, [0.0, 0.0], atol=0.05)  # the reference is its centroid
+    # 60 s later: drifted by eq. 3, grown to Lehr's area of the same volume, volume kept.
+    t = 60.0
+    g = src.field_at(t)
+    m1, c1 = mass_and_centre(g)
+    assert m1 == pytest.approx(0.02, rel=1e-9)
+    np.testing.assert_allclose(c1 - c0, drift_velocity(np.array(p['current']),
+                                                       np.array(p['wind'])) * t, atol=0.02)
+    wind = float(np.hypot(*p['wind']))
+    ratio = (slick_area(*lehr_axes(src.model.preset, 0.02, p['rho_water'], p['rho_oil'], wind,
+                                   p['spill_age_at_start'] + t)) /
+             slick_area(*lehr_axes(src.model.preset, 0.02, p['rho_water'], p['rho_oil'], wind,
+                                   p['spill_age_at_start'])))
+    assert src.outline_at(t).area == pytest.approx(src.outline.area * ratio, rel=1e-9)
+    bad = tmp_path / 'bad.geojson'
+    bad.write_text('{"type": "Point", "coordinates": [5, 60]}')
+    with pytest.raises(ConfigError, match=r"bad.geojson': no Polygon or MultiPolygon"):
+        spill_source({**p, 'initial_slick': str(bad)})

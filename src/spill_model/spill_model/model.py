@@ -53,6 +53,10 @@ SPECS = [
           'input (false: reference_lat / reference_lon)'),
     Param('reference_lat', 0.0, 'latitude of the map origin (ENU, REP-103) [deg]', -89.9, 89.9),
     Param('reference_lon', 0.0, 'longitude of the map origin [deg]', -180.0, 360.0),
+    Param('initial_slick', '', 'analytic: a GeoJSON outline (lon/lat, RFC 7946) of uniform '
+          'thickness instead of the point sources; it drifts by eq. 3 and grows by eq. 2'),
+    Param('initial_slick_volume', 100.0 * 0.158987294928, 'initial_slick: its oil volume '
+          '[m^3] (default 100 bbl, Table I)', 1e-12, 1e9),
     Param('bandwidth', 0.0, 'opendrift: Gaussian smoothing of the binned particles, sigma '
           '[m]; 0 = none', 0.0, 1e5),
 ]

@@ -10,12 +10,13 @@ from typing import Any, Mapping, Union
 
 from spill_model.forecast import FrameSeries, grid_forecast, particle_forecast
 from spill_model.model import MAX_GRID_CELLS, SpillModel
+from spill_model.polygon_slick import PolygonSlick, polygon_slick
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Grid
 
 SOURCES = ('analytic', 'netcdf_grid', 'opendrift')
 
-SpillSource = Union[SpillModel, FrameSeries]
+SpillSource = Union[SpillModel, FrameSeries, PolygonSlick]
 
 
 def scenario_grid(p: Mapping[str, Any]) -> Grid:
@@ -33,6 +34,8 @@ def scenario_grid(p: Mapping[str, Any]) -> Grid:
 def spill_source(p: Mapping[str, Any]) -> SpillSource:
     """The source named by p['source'], built and checked; ConfigError names what is wrong."""
     if p['source'] == 'analytic':
+        if p['initial_slick']:
+            return polygon_slick(p)
         return SpillModel.from_params(p)
     grid = scenario_grid(p)
     src = grid_forecast(p, grid) if p['source'] == 'netcdf_grid' else particle_forecast(p, grid)

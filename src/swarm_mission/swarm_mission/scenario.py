@@ -158,7 +158,8 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
                       resolve(AGENT_SPECS, sections[AGENT_KEY], AGENT_KEY), doc)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
-    sc.spill['input_file'] = input_path(sc.spill['input_file'], path)
+    for key in ('input_file', 'initial_slick'):
+        sc.spill[key] = input_path(sc.spill[key], path)
     try:
         src = spill_source(sc.spill)  # the spill node's own checks, and its file's
         src.check_covers(sc.mission['workspace'])
