@@ -341,3 +341,31 @@ def test_a_geojson_outline_is_a_uniform_slick_that_drifts_and_grows_by_lehr(tmp_
     bad.write_text('{"type": "Point", "coordinates": [5, 60]}')
     with pytest.raises(ConfigError, match=r"bad.geojson': no Polygon or MultiPolygon"):
         spill_source({**p, 'initial_slick': str(bad)})
+
+
+def test_the_spill_node_refuses_a_bad_forecast_at_start_and_flies_a_good_one(procs, ros,
+                                                                             tmp_path):
+    """The node itself (not only the scenario loader) names file, variable and problem."""
+    from coverage_msgs.msg import DensityField
+    from swarm_common.convert import field_from_msg
+    from swarm_common.qos import LATCHED
+    nc = bad_grid(tmp_path, name='f.nc')
+    ws = "workspace:=[-30.0, -10.0, 30.0, -10.0, 30.0, 20.0, -30.0, 20.0]"
+    common = ('-p', 'source:=netcdf_grid', '-p', f'input_file:={nc}', '-p', ws)
+    bad = procs.node('spill_model', 'spill_model', *common, '-p', 'input_variable:=oil',
+                     name='spill_bad')
+    assert bad.wait_exit(60.0) == 2, bad.output()
+    assert "f.nc: no variable 'oil'; it has: oil_thickness, time, x, y" in bad.output()
+    small = procs.node('spill_model', 'spill_model', *common[:4], '-p',
+                       'input_variable:=oil_thickness', '-p',
+                       'workspace:=[-31.0, -10.0, 30.0, -10.0, 30.0, 20.0, -31.0, 20.0]',
+                       name='spill_small')
+    assert small.wait_exit(60.0) == 2, small.output()
+    assert 'the grid does not cover the workspace' in small.output()
+    procs.node('spill_model', 'spill_model', *common, '-p', 'input_variable:=oil_thickness',
+               name='spill_good')
+    msg = ros.wait_for_message(DensityField, '/spill/density', LATCHED, timeout=30.0)
+    f = field_from_msg(msg)
+    assert (f.grid.origin_x, f.grid.origin_y, f.grid.width, f.grid.height) == (-30.0, -10.0,
+                                                                                120, 60)
+    assert msg.integral == pytest.approx(0.1, rel=1e-6)
