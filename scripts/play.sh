@@ -6,7 +6,9 @@ usage() { echo "usage: scripts/play.sh BAG [--rate X] [--topics T ...] [--loop] 
 (($# >= 1)) || usage
 bag=$1; shift
 [[ -f "$bag/metadata.yaml" ]] || { echo "play.sh: '$bag' is not a rosbag2 directory (no metadata.yaml)" >&2; exit 2; }
-args=(-p "bag:=$(cd "$bag" && pwd)")
+# A double-quoted YAML scalar: rcl parses -p values as YAML, and a path may hold ' #' or ': '.
+yq() { local s=${1//\\/\\\\}; s=${s//\"/\\\"}; printf '"%s"' "$s"; }
+args=(-p "bag:=$(yq "$(cd "$bag" && pwd)")")
 waits=()
 while (($#)); do
   case $1 in

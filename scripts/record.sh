@@ -7,7 +7,9 @@ set -euo pipefail
 (($# >= 1)) || { echo "usage: scripts/record.sh OUT_BAG [TOPIC...]" >&2; exit 2; }
 out=$1; shift
 [[ -e "$out" ]] && { echo "record.sh: '$out' already exists: choose a new directory" >&2; exit 2; }
-args=(-p "out:=$(cd "$(dirname "$out")" && pwd)/$(basename "$out")" -p "agents:=${AGENTS:-0}")
+# A double-quoted YAML scalar: rcl parses -p values as YAML, and a path may hold ' #' or ': '.
+yq() { local s=${1//\\/\\\\}; s=${s//\"/\\\"}; printf '"%s"' "$s"; }
+args=(-p "out:=$(yq "$(cd "$(dirname "$out")" && pwd)/$(basename "$out")")" -p "agents:=${AGENTS:-0}")
 if (($#)); then
   t=(); for x in "$@"; do t+=("\"$x\""); done
   args+=(-p "topics:=[$(IFS=,; echo "${t[*]}")]")

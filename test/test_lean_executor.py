@@ -115,3 +115,30 @@ def test_spill_executor_selects_rclpys_executor_and_refuses_unknown_values(conte
             make_executor(node)
     finally:
         node.destroy_node()
+
+
+def test_a_callback_that_raises_is_logged_and_the_node_lives_on(context):
+    node = rclpy.create_node('fragile', context=context)
+    tx = rclpy.create_node('fragile_tx', context=context)
+    try:
+        got: list[float] = []
+
+        def fragile(m: AccelStamped) -> None:
+            if m.accel.linear.x > 1e100:
+                raise OverflowError('a finite number too large for the geometry')
+            got.append(m.accel.linear.x)
+        node.create_subscription(AccelStamped, '/fragile/in', fragile, STREAM)
+        lean = LeanExecutor(node)
+        pub = tx.create_publisher(AccelStamped, '/fragile/in', STREAM)
+        wait_until(lambda: pub.get_subscription_count(), 20.0, 'match',
+                   poll=lambda dt: lean.spin_once(dt))
+        for x in (1.0, 1e160, 2.0):
+            m = AccelStamped()
+            m.accel.linear.x = x
+            pub.publish(m)
+        wait_until(lambda: len(got) == 2, 20.0, 'the two good messages',
+                   poll=lambda dt: lean.spin_once(dt))
+        assert got == [1.0, 2.0] and lean.errors == 1
+    finally:
+        tx.destroy_node()
+        node.destroy_node()

@@ -1,4 +1,6 @@
-"""mission.sh refuses bad arguments before starting anything, naming what was wrong."""
+"""mission.sh refuses bad arguments before starting anything, naming what was wrong, takes
+awkward paths, and fails a mission in which no agent flew."""
+import json
 import subprocess
 
 import pytest
@@ -14,6 +16,9 @@ from rosproc import ROOT
     (['--mode', 'fast'], "--mode 'fast'"),
     (['--duration', '-3'], '--duration -3'),
     (['--scenario', '/nonexistent/file.yaml'], 'does not exist'),
+    (['--set', 'workspace=[0,"a"]'], "parameter 'workspace' = [0, 'a'] has type mixed array"),
+    (['--set', 'initial_layout=positions'], "'initial_positions' has 2 values: need 2 x agents"),
+    (['--set', 'source=netcdf_grid'], "parameter 'input_file' is empty"),
 ])
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle):
     out = tmp_path / 'run'
@@ -49,3 +54,20 @@ def test_more_agents_than_the_workspace_holds_are_refused(tmp_path):
                        text=True, timeout=120)
     # 4 m^2 / (pi 0.268^2) = 17 spray discs.
     assert r.returncode == 2 and "'agents' = 20 exceeds the 17" in r.stderr, r.stderr
+
+
+def test_an_out_path_with_yaml_special_characters_is_kept_whole(procs, tmp_path):
+    from missions import run_mission
+    out = tmp_path / 'a #b: c'
+    run_mission(procs, out, '--agents', '2', '--duration', '1.0', '--rerun', 'off')
+    assert (out / 'bag' / 'metadata.yaml').is_file()
+    assert json.loads((out / 'summary.json').read_text())['steps'] == 50
+
+
+def test_a_mission_in_which_no_agent_flew_fails_and_says_why(procs, tmp_path):
+    out = tmp_path / 'none'
+    proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
+                        '--agents', '2', '--duration', '1.0', '--rerun', 'off', '--set',
+                        'start_timeout=0.1'], name='mission-none')
+    assert proc.wait_exit(120.0) == 1, proc.output()
+    assert 'no agent flew: none was ready within start_timeout = 0.1 s' in proc.output()

@@ -1,6 +1,8 @@
 """Parameters of the world (the `sim_world` section of a scenario). Pure."""
 from swarm_common.paramspec import Param
 
+NO_AGENT_FLEW = 3  # the world's exit code when no agent was ready within start_timeout
+
 WORLD_SPECS = [
     Param('mode', 'lockstep', 'lockstep (deterministic) or realtime (wall-clock timer)',
           choices=('lockstep', 'realtime')),

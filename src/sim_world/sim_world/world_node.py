@@ -31,7 +31,7 @@ from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM
 from swarm_common.timebase import NS, FieldBook, period_ns
 from swarm_common.wire import read_accel_stamped
-from sim_world.config import WORLD_SPECS
+from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
 from sim_world.world_core import MetricsRow, WorldCore
 
 RUNTIME_SPECS = [
@@ -75,6 +75,7 @@ class WorldNode(Node):
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
         self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0}
+        self.exit_code = 0
 
     # --- inputs ------------------------------------------------------------------------------
     @staticmethod
@@ -227,6 +228,8 @@ class WorldNode(Node):
     # --- the run -----------------------------------------------------------------------------
     def run(self) -> None:
         if not self.wait_for_agents():
+            if rclpy.ok():
+                self.exit_code = NO_AGENT_FLEW
             return
         self.wall_start = time.monotonic()
         if self.params['mode'] == 'lockstep':

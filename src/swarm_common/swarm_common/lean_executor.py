@@ -69,6 +69,7 @@ class LeanExecutor:
         check_rclpy()
         self.node = node
         self.context = node.context
+        self.errors = 0  # callbacks that raised
 
     def spin_once(self, timeout_sec: float | None = None) -> bool:
         """Wait up to timeout_sec [s] for work and do all of it; False once shut down."""
@@ -95,18 +96,30 @@ class LeanExecutor:
         for t in timers:
             if t.handle.pointer in ready_timers and t.handle.is_timer_ready():
                 t.handle.call_timer()
-                t.callback()
+                self._guarded(t.callback, (), 'a timer')
         for s in subs:
             if s.handle.pointer in ready_subs:
                 while True:
                     taken = s.handle.take_message(s.msg_type, s.raw)
                     if taken is None:
                         break
-                    s.callback(taken[0])
+                    self._guarded(s.callback, (taken[0],), s.topic_name)
         for srv in services:
             if srv.handle.pointer in ready_services:
-                self._serve(srv)
+                self._guarded(self._serve, (srv,), srv.srv_name)
         return True
+
+    def _guarded(self, fn, args: tuple, where: str) -> None:
+        """Run one callback; an exception is logged naming where, and the node lives on (a
+        node never dies of a message). Shutdown requests pass through."""
+        try:
+            fn(*args)
+        except (KeyboardInterrupt, SystemExit, ConfigError):
+            raise
+        except Exception as exc:  # noqa: BLE001 - isolation is the point
+            self.errors += 1
+            self.node.get_logger().error(f'{where}: callback raised {type(exc).__name__}: '
+                                         f'{exc}; the message is dropped, the node goes on')
 
     @staticmethod
     def _serve(srv) -> None:

@@ -32,7 +32,8 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     """Build the node with factory and spin it (or call its run() loop); return the exit code.
 
     A ConfigError at construction is printed naming the parameter and exits 2 before any topic
-    traffic, so a script sees a bad configuration at once.
+    traffic, so a script sees a bad configuration at once. A node with a run() loop may set
+    exit_code (the world: 3 when no agent ever flew).
     """
     rclpy.init(args=args)
     node = None
@@ -47,9 +48,9 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         node = factory()
         if hasattr(node, 'run'):
             node.run()
-        else:
-            executor = make_executor(node)
-            executor.spin()
+            return int(getattr(node, 'exit_code', 0))
+        executor = make_executor(node)
+        executor.spin()
     except ConfigError as exc:
         print(f'[{name}] configuration error: {exc}', file=sys.stderr, flush=True)
         return 2

@@ -48,7 +48,9 @@ def _kind(value: Any) -> str:
             return 'bool array'
         if value and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
             return 'integer array'
-        return 'double array'
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            return 'double array'
+        return 'mixed array'  # e.g. [0, "a"] or nested lists: no ROS parameter type
     return type(value).__name__
 
 

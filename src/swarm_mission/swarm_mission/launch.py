@@ -20,6 +20,13 @@ def exe(pkg: str, name: str) -> str:
     return str(install_dir() / pkg / 'lib' / pkg / name)
 
 
+def ros_param(name: str, value: str) -> str:
+    """A `-p name:=value` argument whose string value survives rcl's YAML parsing (a path
+    with ' #' or ': ' in it): a double-quoted YAML scalar, as JSON writes it."""
+    import json
+    return f'{name}:={json.dumps(value)}'
+
+
 class Process:
     """One child in its own process group; its output goes to a log file and is kept by line."""
 

@@ -13,8 +13,9 @@ import sys
 import time
 from pathlib import Path
 
+from sim_world.config import NO_AGENT_FLEW
 from swarm_mission.cli_args import parse_mission_args, run_dir
-from swarm_mission.launch import Process, cpu_report, exe, wait_for
+from swarm_mission.launch import Process, cpu_report, exe, ros_param, wait_for
 from swarm_mission.scenario import Scenario, write_params
 from swarm_tools.report import build_report
 
@@ -103,7 +104,8 @@ class Run:
         pf = ['--params-file', str(self.params)]
         lossy = sc.agent['radio_reliability'] == 'best_effort'
         rec = Process('recorder', [exe('swarm_tools', 'recorder'), '--ros-args', '-p',
-                                   f'out:={self.out / "bag"}', '-p', f'agents:={n}'] +
+                                   ros_param('out', str(self.out / 'bag')), '-p',
+                                   f'agents:={n}'] +
                       (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
         self.procs.append(rec)
         if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
@@ -144,6 +146,9 @@ class Run:
         if self.interrupted:
             print('[mission] interrupted: stopping every process', flush=True)
             return False
+        if world.popen.returncode == NO_AGENT_FLEW:
+            raise RuntimeError(f'no agent flew: none was ready within start_timeout = '
+                               f'{self.sc.world["start_timeout"]} s (agent logs in {self.logs})')
         if world.popen.returncode != 0:
             raise RuntimeError(f'sim_world exited with code {world.popen.returncode}:\n'
                                f'{world.tail()}')
