@@ -138,7 +138,10 @@ def test_kill9_one_then_three_of_ten_agents_in_lockstep(procs, ros, tmp_path):
 
 def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros, tmp_path):
     out = tmp_path / 'rt'
-    step_timeout = 1.0
+    # Above 1 s: when a process is SIGKILLed, Fast DDS's shared-memory transport may hold a
+    # writer up to its port health check (healthy_check_timeout_ms, 1000 ms) before it gives up
+    # on the dead reader, and every live agent writes to it; a 1 s timeout then sees them silent.
+    step_timeout = 2.0
     mission = start_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration',
                             '30', '--set', f'step_timeout={step_timeout}')
     pids = pids_of(out, mission)

@@ -28,7 +28,7 @@ from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED, STREAM
+from swarm_common.qos import LATCHED, STREAM, STREAM_OUT
 from swarm_common.timebase import NS, FieldBook, period_ns
 from swarm_common.wire import read_accel_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
@@ -57,10 +57,10 @@ class WorldNode(Node):
         self.last_cmd_wall: dict[int, float] = {}
         self.sprays: dict[int, tuple[int, bool]] = {}  # id -> (stamp, nozzle open)
         self.dose_stamp = -1
-        self.clock_pub = self.create_publisher(Clock, '/clock', STREAM)
-        self.metrics_pub = self.create_publisher(CoverageMetrics, '/world/metrics', STREAM)
+        self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_OUT)
+        self.metrics_pub = self.create_publisher(CoverageMetrics, '/world/metrics', STREAM_OUT)
         self.dose_pub = self.create_publisher(DensityField, '/world/dose', LATCHED)
-        self.odom_pubs = [self.create_publisher(Odometry, f'/uav_{i}/odom', STREAM)
+        self.odom_pubs = [self.create_publisher(Odometry, f'/uav_{i}/odom', STREAM_OUT)
                           for i in range(self.n)]
         # Raw both ways: odom bytes are patched templates, commands are read in place.
         self.odom_writers = [OdometryWriter(serialize_message(self.odom_template(i)))

@@ -13,6 +13,14 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 
+# What the stream publishers offer: the same, with a writer history of 2 s at 50 Hz. A reliable
+# KEEP_LAST writer keeps only `depth` samples for a reader that has not acknowledged them, so a
+# recorder starved of CPU for longer than depth / rate lost messages (25 of 1501 once with 20);
+# the subscribers keep depth 20, so a lagging realtime agent still skips to recent data.
+STREAM_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
 # The radio: every agent's beacon reaches every agent; depth covers a burst of one beacon per
 # agent per radio step for a few steps, so no beacon is overwritten before it is read.
 RADIO = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,

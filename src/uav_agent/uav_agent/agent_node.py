@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from coverage_msgs.msg import AgentState, AgentStatus, DensityField, SprayCommand
 from geometry_msgs.msg import AccelStamped, Point32
 from nav_msgs.msg import Odometry
@@ -21,7 +20,7 @@ from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED, RADIO, RADIO_BEST_EFFORT, STREAM
+from swarm_common.qos import LATCHED, RADIO, RADIO_BEST_EFFORT, STREAM, STREAM_OUT
 from swarm_common.timebase import NS, period_ns
 from swarm_common.wire import read_agent_state, read_odometry
 from uav_agent.config import AGENT_SPECS
@@ -62,9 +61,9 @@ class AgentNode(Node):
 
         radio = RADIO if p['radio_reliability'] == 'reliable' else RADIO_BEST_EFFORT
         self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', radio)
-        self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM)
+        self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM_OUT)
         # Early, so that the world has matched it before the first radio step's command.
-        self.spray_pub = self.create_publisher(SprayCommand, 'cmd_spray', STREAM)
+        self.spray_pub = self.create_publisher(SprayCommand, 'cmd_spray', STREAM_OUT)
         self.create_subscription(AgentState, '/swarm/states', self.on_beacon, radio, raw=True)
         self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
@@ -101,7 +100,7 @@ class AgentNode(Node):
         if not go:
             return
         self.ready_timer.cancel()
-        self.cmd_pub = self.create_publisher(AccelStamped, 'cmd_accel', STREAM)
+        self.cmd_pub = self.create_publisher(AccelStamped, 'cmd_accel', STREAM_OUT)
         self.get_logger().info(
             f'agent {self.id} ready ({self.params["controller"]}, {self.params["mode"]}); '
             f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard')
