@@ -141,9 +141,11 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
     # Above 1 s: when a process is SIGKILLed, Fast DDS's shared-memory transport may hold a
     # writer up to its port health check (healthy_check_timeout_ms, 1000 ms) before it gives up
     # on the dead reader, and every live agent writes to it; a 1 s timeout then sees them silent.
+    # The killed agent's last command is held until it is declared lost and its velocity stays
+    # (a double integrator): it drifts about 140 m away, so its successor gets time to return.
     step_timeout = 2.0
     mission = start_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration',
-                            '30', '--set', f'step_timeout={step_timeout}')
+                            '45', '--set', f'step_timeout={step_timeout}')
     pids = pids_of(out, mission)
     sim = SimWatch(ros)
     sim.wait_t(5.0)
