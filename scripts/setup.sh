@@ -11,9 +11,10 @@ die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
 # --- what the machine must have -------------------------------------------------------------
 pick_python() {
   local c
-  for c in ${PYTHON:-} python3.12 python3.11 python3.13 python3.10 python3; do
+  # 3.11 at least: the pinned netCDF4 and pyproj wheels (forecast inputs) start there.
+  for c in ${PYTHON:-} python3.12 python3.11 python3.13 python3; do
     if command -v "$c" >/dev/null 2>&1 &&
-       "$c" -c 'import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 13) else 1)' 2>/dev/null &&
+       "$c" -c 'import sys; sys.exit(0 if (3, 11) <= sys.version_info[:2] <= (3, 13) else 1)' 2>/dev/null &&
        "$c" -c 'import venv, ensurepip' 2>/dev/null; then
       command -v "$c"; return 0
     fi
@@ -28,7 +29,7 @@ command -v c++ >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 ||
 
 # --- venv and pinned requirements ------------------------------------------------------------
 if [[ ! -x "$VENV/bin/python" ]]; then
-  PY="$(pick_python)" || die "no usable Python: need CPython 3.10 to 3.13 with venv and ensurepip (Debian: apt-get install python3 python3-venv), or set PYTHON=/path/to/python3.X"
+  PY="$(pick_python)" || die "no usable Python: need CPython 3.11 to 3.13 with venv and ensurepip (Debian: apt-get install python3 python3-venv), or set PYTHON=/path/to/python3.X"
   say "creating $VENV with $PY ($("$PY" --version 2>&1))"
   "$PY" -m venv "$VENV"
 fi
