@@ -33,9 +33,12 @@ def test_record_play_record_gives_the_same_messages_in_the_same_order(procs, ros
     bridge.wait_for_line('rerun_bridge ready', 60.0)
     ros.wait(lambda: ros.node.count_subscribers('/uav_1/status') >= 2, 30.0,
              'recorder and bridge on the status topics')
+    # Every topic both the recorder and the bridge take (the bridge runs on sim time: /clock).
+    both = ('/clock', '/spill/density', '/world/dose', '/world/metrics', '/uav_0/status',
+            '/uav_1/status')
+    waits = [a for topic in both for a in ('--wait-for', f'{topic}=2')]
     play = procs.spawn(['bash', str(ROOT / 'scripts' / 'play.sh'), str(tmp_path / 'live' / 'bag'),
-                        '--rate', '1', '--wait-for', '/world/metrics=2', '--wait-for',
-                        '/uav_0/status=2', '--wait-for', '/uav_1/status=2'], name='player')
+                        '--rate', '1', *waits], name='player')
     assert play.wait_exit(120.0) == 0, play.output()
     clean, gone = rec.stop()
     assert clean and gone and rec.popen.returncode == 0, rec.output()
