@@ -62,6 +62,18 @@ SPECS = [
 ]
 
 
+def scenario_grid(p: Mapping[str, Any]) -> Grid:
+    """The grid the parameters describe; ConfigError above the message size limit."""
+    cells = p['grid_width'] * p['grid_height']
+    if cells > MAX_GRID_CELLS:
+        raise ConfigError(f"parameters 'grid_width' x 'grid_height' = {cells} cells exceed "
+                          f'the limit of {MAX_GRID_CELLS} cells')
+    if len(p['grid_origin']) != 2:
+        raise ConfigError(f"parameter 'grid_origin' = {p['grid_origin']!r} must have 2 entries")
+    return Grid(float(p['grid_origin'][0]), float(p['grid_origin'][1]),
+                float(p['grid_resolution']), int(p['grid_width']), int(p['grid_height']))
+
+
 @dataclass(frozen=True)
 class SpillModel:
     """K sources spreading by eq. 2 and drifting by eq. 3 from their mission-start positions."""
@@ -93,12 +105,7 @@ class SpillModel:
         if not p['rho_oil'] < p['rho_water']:
             raise ConfigError(f"parameter 'rho_oil' = {p['rho_oil']!r} must be below "
                               f"'rho_water' = {p['rho_water']!r}: oil denser than water sinks")
-        cells = p['grid_width'] * p['grid_height']
-        if cells > MAX_GRID_CELLS:
-            raise ConfigError(f"parameters 'grid_width' x 'grid_height' = {cells} cells exceed "
-                              f'the limit of {MAX_GRID_CELLS} cells')
-        grid = Grid(float(p['grid_origin'][0]), float(p['grid_origin'][1]),
-                    float(p['grid_resolution']), int(p['grid_width']), int(p['grid_height']))
+        grid = scenario_grid(p)
         return cls(PRESETS[p['preset']], np.column_stack([p['source_x'], p['source_y']]),
                    np.asarray(p['source_volumes'], float), float(p['rho_oil']),
                    float(p['rho_water']), np.asarray(p['current'], float),

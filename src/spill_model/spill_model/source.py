@@ -9,26 +9,13 @@ from __future__ import annotations
 from typing import Any, Mapping, Union
 
 from spill_model.forecast import FrameSeries, grid_forecast, particle_forecast
-from spill_model.model import MAX_GRID_CELLS, SpillModel
+from spill_model.model import MAX_GRID_CELLS, SpillModel, scenario_grid
 from spill_model.polygon_slick import PolygonSlick, polygon_slick
 from swarm_common.errors import ConfigError
-from swarm_common.grid import Grid
 
 SOURCES = ('analytic', 'netcdf_grid', 'opendrift')
 
 SpillSource = Union[SpillModel, FrameSeries, PolygonSlick]
-
-
-def scenario_grid(p: Mapping[str, Any]) -> Grid:
-    """The grid the parameters describe; ConfigError above the message size limit."""
-    cells = p['grid_width'] * p['grid_height']
-    if cells > MAX_GRID_CELLS:
-        raise ConfigError(f"parameters 'grid_width' x 'grid_height' = {cells} cells exceed "
-                          f'the limit of {MAX_GRID_CELLS} cells')
-    if len(p['grid_origin']) != 2:
-        raise ConfigError(f"parameter 'grid_origin' = {p['grid_origin']!r} must have 2 entries")
-    return Grid(float(p['grid_origin'][0]), float(p['grid_origin'][1]),
-                float(p['grid_resolution']), int(p['grid_width']), int(p['grid_height']))
 
 
 def spill_source(p: Mapping[str, Any]) -> SpillSource:
