@@ -29,7 +29,7 @@ def simulate(e0, v0, seconds, alpha=0.0, omega=2.0, gains=SmcGains()):
         filt.advance(c)
         times.append(k * T)
         errs.append(float(np.hypot(*p[0])))
-        p, v = integrate(p, v, out.u[None, :], k * T, T, Disturbance(alpha, omega), np.zeros(1), 4)
+        p, v, _ = integrate(p, v, out.u[None, :], k * T, T, Disturbance(alpha, omega), np.zeros(1), 4)
     return np.array(times), np.array(errs)
 
 
@@ -123,7 +123,7 @@ def test_convergence_flag_needs_the_hold_time_and_resets_on_an_excursion():
 
 def test_dynamics_match_the_closed_form_for_constant_input():
     p0, v0, u = np.array([[1.0, 2.0]]), np.array([[0.5, -1.0]]), np.array([[0.2, 0.3]])
-    p, v = integrate(p0, v0, u, 0.0, 3.0, Disturbance(0.0, 2.0), np.zeros(1), 7)
+    p, v, _ = integrate(p0, v0, u, 0.0, 3.0, Disturbance(0.0, 2.0), np.zeros(1), 7)
     np.testing.assert_allclose(p, p0 + v0 * 3 + 0.5 * u * 9, rtol=1e-12)
     np.testing.assert_allclose(v, v0 + u * 3, rtol=1e-12)
 
@@ -149,6 +149,6 @@ def test_dynamics_with_disturbance_match_a_fine_rk4_integration():
 
 
 def test_speed_bound_caps_the_speed():
-    p, v = integrate(np.zeros((1, 2)), np.zeros((1, 2)), np.array([[10.0, 0.0]]), 0.0, 1.0,
+    p, v, _ = integrate(np.zeros((1, 2)), np.zeros((1, 2)), np.array([[10.0, 0.0]]), 0.0, 1.0,
                      Disturbance(0.0, 1.0), np.zeros(1), 10, v_max=2.0)
     assert np.hypot(*v[0]) == pytest.approx(2.0)

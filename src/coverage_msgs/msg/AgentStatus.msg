@@ -4,7 +4,7 @@
 std_msgs/Header header
 # 0-based agent id
 uint32 agent_id
-# controller name: smc, lloyd, tvd
+# controller name: smc, smc_smooth, lloyd, tvd
 string controller
 # position p_i [m, map]
 geometry_msgs/Point position
@@ -26,7 +26,7 @@ geometry_msgs/Vector3 centroid_acceleration
 geometry_msgs/Vector3 error
 # sliding surface sigma_i of eq. 10, per axis [m/s]
 geometry_msgs/Vector3 sliding_surface
-# control input u_i [m/s^2, map]
+# acceleration command u_i of a double integrator [m/s^2, map]; zeros on a single integrator
 geometry_msgs/Vector3 control
 # cell cost H_i of eq. 6 with k = squared distance [field unit * m^4]
 float64 cell_cost
@@ -34,3 +34,9 @@ float64 cell_cost
 bool converged
 # the agent is spraying dispersant
 bool spraying
+# velocity command u_i of a single integrator [m/s, map]; zeros on a double integrator
+# (extension, 0.6.0)
+geometry_msgs/Vector3 velocity_command
+# the goal the controller tracks: the centroid projected into the buffered Voronoi cell (the
+# raw centroid when body_radius = 0) [m, map]
+geometry_msgs/Point goal

@@ -24,3 +24,8 @@ float64 dispersant_useful
 float64 real_time_factor
 # ids of the agents the world has declared lost and no longer waits for (extension, 0.2.0)
 uint32[] lost_agents
+# least distance between two live agents over the steps since the previous metrics message
+# (inf with fewer than two) [m] (extension, 0.6.0)
+float64 min_separation
+# (step, pair) instances with two live agents closer than 2 body_radius, cumulative [1]
+uint64 separation_violations

@@ -38,3 +38,41 @@ def error_stats(error_norms: np.ndarray) -> tuple[float, float]:
     if len(error_norms) == 0:
         return 0.0, 0.0
     return float(np.max(error_norms)), float(np.mean(error_norms))
+
+
+def pair_distances(positions: np.ndarray) -> np.ndarray:
+    """Distances of every unordered pair of rows of positions (N, 2) [m], (N (N - 1) / 2,)."""
+    n = len(positions)
+    if n < 2:
+        return np.zeros(0)
+    i, j = np.triu_indices(n, k=1)
+    d = positions[i] - positions[j]
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+@dataclass
+class SeparationLog:
+    """Minimum separation and body-disk overlaps of the live agents, one look per step."""
+
+    body_radius: float  # [m]; two UAVs overlap when closer than 2 body_radius
+    window_min: float = float('inf')  # since the last metrics row [m]
+    run_min: float = float('inf')  # over the run [m]
+    violations: int = 0  # (step, pair) with distance < 2 body_radius, cumulative
+    last_k: int = -1
+
+    def look(self, k: int, positions: np.ndarray) -> None:
+        """The truth at step k (once per step) [m]."""
+        if k == self.last_k:
+            return
+        self.last_k = k
+        d = pair_distances(positions)
+        if d.size:
+            m = float(d.min())
+            self.window_min = min(self.window_min, m)
+            self.run_min = min(self.run_min, m)
+            self.violations += int(np.count_nonzero(d < 2.0 * self.body_radius))
+
+    def take_window(self) -> float:
+        """The minimum since the last call (inf with fewer than two agents) [m]."""
+        m, self.window_min = self.window_min, float('inf')
+        return m

@@ -1,7 +1,8 @@
 """The world's ground truth and step, shared by the world node and the reference simulator. Pure.
 
-Holds every agent's (p, v), integrates eq. 19 under the commanded inputs (zero for a lost agent),
-and computes the swarm metrics from the truth. Times are integer nanoseconds so that every node
+Holds every agent's (p, v), integrates its vehicle (dynamics.py) under the commanded inputs
+(zero for a lost agent) after applying the vehicle's limits, and computes the swarm metrics from
+the truth. Times are integer nanoseconds so that every node
 of a run derives the same stamps.
 """
 from __future__ import annotations
@@ -15,8 +16,9 @@ from swarm_common.grid import Field
 from swarm_common.mission import spray_radius
 from swarm_common.timebase import NS
 from sim_world.dispersant import DoseLedger, DoseTotals
-from sim_world.dynamics import Disturbance, disturbance_phases, integrate, start_positions
-from sim_world.metrics import error_stats, swarm_coverage
+from sim_world.dynamics import (Disturbance, applied_command, disturbance_phases, integrate,
+                                integrate_first_order, start_positions, vehicle_of)
+from sim_world.metrics import SeparationLog, error_stats, swarm_coverage
 from uav_agent.voronoi import ccw_polygon
 
 
@@ -34,6 +36,8 @@ class MetricsRow:
     dispersant_useful: float = 0.0  # [m^3]
     real_time_factor: float = 0.0
     lost_agents: tuple[int, ...] = ()
+    min_separation: float = float('inf')  # least pair distance since the last row [m]
+    separation_violations: int = 0  # (step, pair) closer than 2 body_radius, cumulative
 
 
 class WorldCore:
@@ -50,6 +54,10 @@ class WorldCore:
         self.dist = Disturbance(world['disturbance_alpha'], world['disturbance_omega'])
         self.substeps = world['substeps']
         self.max_speed = world['max_speed']
+        self.vehicle = vehicle_of(mission, world)
+        self.a = np.zeros((n, 2))  # applied acceleration (lag state of the double integrator)
+        self.applied = np.zeros((n, 2))  # the last command after the vehicle's limits
+        self.separation = SeparationLog(mission['body_radius'])
         self.workspace = ccw_polygon(mission['workspace'])
         self.k = 0
         self.alive = set(range(n))
@@ -87,14 +95,26 @@ class WorldCore:
         return self.ledger.totals() if self.ledger is not None else DoseTotals()
 
     def apply(self, commands: Mapping[int, np.ndarray]) -> None:
-        """Integrate from t_k to t_{k+1}; agents without a command (lost) get u = 0."""
+        """Integrate from t_k to t_{k+1} under the applied commands (the vehicle's limits on
+        each); agents without a command (lost) get u = 0 (hover for a single integrator)."""
         u = np.zeros((self.n, 2))
         for i, ui in commands.items():
             if i in self.alive:
                 u[i] = ui
-        self.p, self.v = integrate(self.p, self.v, u, self.t_ns / NS, self.dt, self.dist,
-                                   self.phase, self.substeps, self.max_speed)
+        veh = self.vehicle
+        self.applied = applied_command(u, self.applied, veh, self.dt)
+        if veh.first_order:
+            self.p, self.v = integrate_first_order(self.p, self.v, self.applied, self.dt,
+                                                   veh.actuator_tau)
+        else:
+            self.p, self.v, self.a = integrate(self.p, self.v, self.applied, self.t_ns / NS,
+                                               self.dt, self.dist, self.phase, self.substeps,
+                                               self.max_speed, self.a, veh.actuator_tau)
         self.k += 1
+
+    def look_at_separation(self) -> None:
+        """Pair distances of the live agents at t_k, once per step."""
+        self.separation.look(self.k, self.p[sorted(self.alive)])
 
     def step(self, oil: Field, commands: Mapping[int, np.ndarray],
              spraying: set[int] | None = None) -> MetricsRow | None:
@@ -102,6 +122,7 @@ class WorldCore:
         metrics of the truth at t_k (on metrics steps, before this step's commands act), the
         nozzle states (None: held), deposition under the open nozzles at p(t_k), and the
         integration to t_{k+1}."""
+        self.look_at_separation()
         row = self.metrics(oil) if self.is_metrics_step() else None
         if spraying is not None:
             self.set_spraying(spraying)
@@ -111,6 +132,7 @@ class WorldCore:
 
     def metrics(self, field: Field) -> MetricsRow:
         """Coverage cost and tracking errors of the live agents, from the truth at t_k."""
+        self.look_at_separation()
         live = sorted(self.alive)
         cov = swarm_coverage({i: self.p[i] for i in live}, field, self.workspace)
         mx, mean = error_stats(cov.errors)
@@ -118,4 +140,5 @@ class WorldCore:
         d = self.dose_totals()
         return MetricsRow(self.k, self.t_ns / NS, len(live), cov.cost, mx, mean,
                           bool(self.spraying & self.alive), d.sprayed, d.on_oil, d.useful,
-                          lost_agents=lost)
+                          lost_agents=lost, min_separation=self.separation.take_window(),
+                          separation_violations=self.separation.violations)

@@ -14,7 +14,7 @@ from functools import partial
 import numpy as np
 import rclpy
 from coverage_msgs.msg import CoverageMetrics, DensityField, SprayCommand
-from geometry_msgs.msg import AccelStamped
+from geometry_msgs.msg import AccelStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
@@ -30,7 +30,7 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM, STREAM_OUT
 from swarm_common.timebase import NS, FieldBook, period_ns
-from swarm_common.wire import read_accel_stamped
+from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
 from sim_world.world_core import MetricsRow, WorldCore
 
@@ -46,7 +46,8 @@ class WorldNode(Node):
         super().__init__('sim_world')
         p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
-            'spray_angle', 'spray_flow_rate'))
+            'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
+            'body_radius'))
         self.params = p
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.dose_every = max(1, int(round(p['dose_period'] * p['control_rate'])))
@@ -65,7 +66,12 @@ class WorldNode(Node):
         # Raw both ways: odom bytes are patched templates, commands are read in place.
         self.odom_writers = [OdometryWriter(serialize_message(self.odom_template(i)))
                              for i in range(self.n)]
-        self.cmd_subs = [self.create_subscription(AccelStamped, f'/uav_{i}/cmd_accel',
+        # The command's type says what it means: an acceleration or a velocity (0.6.0).
+        kind, self.cmd_name = ((TwistStamped, 'cmd_vel') if self.core.vehicle.first_order
+                               else (AccelStamped, 'cmd_accel'))
+        self.read_cmd = read_twist_stamped if self.core.vehicle.first_order \
+            else read_accel_stamped
+        self.cmd_subs = [self.create_subscription(kind, f'/uav_{i}/{self.cmd_name}',
                                                   partial(self.on_cmd, i), STREAM, raw=True)
                          for i in range(self.n)]
         self.spray_subs = [self.create_subscription(SprayCommand, f'/uav_{i}/cmd_spray',
@@ -87,13 +93,14 @@ class WorldNode(Node):
 
     def on_cmd(self, i: int, data: bytes) -> None:
         try:
-            sec, nanosec, ux, uy = read_accel_stamped(data)
+            sec, nanosec, ux, uy = self.read_cmd(data)
         except Exception as exc:  # noqa: BLE001 - a corrupt command must not stop the world
-            self.get_logger().error(f'/uav_{i}/cmd_accel: dropped an undecodable message ({exc})')
+            self.get_logger().error(f'/uav_{i}/{self.cmd_name}: dropped an undecodable message '
+                                    f'({exc})')
             return
         if not (math.isfinite(ux) and math.isfinite(uy)):
-            self.get_logger().error(f'/uav_{i}/cmd_accel: dropped a command with non-finite '
-                                    f'accel.linear ({ux}, {uy})')
+            self.get_logger().error(f'/uav_{i}/{self.cmd_name}: dropped a command with non-finite '
+                                    f'linear ({ux}, {uy})')
             return
         self.cmds[i] = (sec * NS + nanosec, np.array([ux, uy]))
         self.last_cmd_wall[i] = time.monotonic()
@@ -167,6 +174,8 @@ class WorldNode(Node):
         m.dispersant_useful = row.dispersant_useful
         m.real_time_factor = (t_ns / NS) / wall if wall > 0 else 0.0
         m.lost_agents = list(row.lost_agents)
+        m.min_separation = row.min_separation
+        m.separation_violations = row.separation_violations
         self.metrics_pub.publish(m)
         self.sent['world/metrics'] += 1
 
@@ -270,7 +279,7 @@ class WorldNode(Node):
                 return all(answered(i) for i in core.alive)
             if not self.spin_until(have_all, self.params['step_timeout']) and rclpy.ok():
                 late = {i for i in core.alive if not answered(i)}
-                self.declare_lost(late, f'no cmd_accel{"/cmd_spray" if radio else ""} within '
+                self.declare_lost(late, f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
                                         f'{self.params["step_timeout"]} s')
             sprays = {i for i, (s, on) in self.sprays.items() if s == t_ns and on} if radio \
                 else None
@@ -290,7 +299,7 @@ class WorldNode(Node):
             stale = {i for i in core.alive
                      if now - self.last_cmd_wall.get(i, self.wall_start) > timeout}
             if stale:
-                self.declare_lost(stale, f'no cmd_accel within {timeout} s')
+                self.declare_lost(stale, f'no {self.cmd_name} within {timeout} s')
             next_tick += period
             self.spin_until(lambda: time.monotonic() >= next_tick,
                             max(0.0, next_tick - time.monotonic()))

@@ -78,7 +78,8 @@ _ACCEL = struct.Struct('<3d')
 
 
 def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
-    """(sec, nanosec, ax, ay) of a CDR little-endian AccelStamped; None if not that encoding."""
+    """(sec, nanosec, x, y) of linear in a CDR little-endian AccelStamped, or TwistStamped (the
+    same layout: header, then linear and angular Vector3); None if not that encoding."""
     h = _header(data)
     if h is None:
         return None

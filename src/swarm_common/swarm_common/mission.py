@@ -5,6 +5,8 @@ import math
 
 from swarm_common.paramspec import Param
 
+DYNAMICS = ('double_integrator', 'single_integrator')
+
 MISSION_SPECS = [
     Param('agents', 10, 'number of agents in the run; ids 0..agents-1', 1, 1000),
     Param('control_rate', 50.0, 'control steps per second; <= M/eps keeps eq. 18 stable [Hz]',
@@ -17,6 +19,20 @@ MISSION_SPECS = [
     Param('spray_height', 1.0, 'flight height h [m]', 0.01, 1000.0),
     Param('spray_angle', 30.0, 'full cone angle of the spray nozzle [deg]', 0.1, 179.0),
     Param('spray_flow_rate', 1e-4, 'dispersant flow of one spraying UAV [m^3/s]', 0.0, 1e3),
+    # The vehicle (0.6.0): the world integrates it, every agent plans for it.
+    Param('dynamics', 'double_integrator', 'vehicle model: double_integrator (eq. 19, the '
+          'command an acceleration on /uav_<i>/cmd_accel) or single_integrator (p_dot = u, the '
+          'command a velocity on /uav_<i>/cmd_vel)', choices=DYNAMICS),
+    # PX4 v1.14 mc_pos_control_params.c, MPC_ACC_HOR_MAX = 5 m/s^2 (the default horizontal
+    # acceleration limit of a PX4 multicopter); paper_table1 sets 0 for the paper's case.
+    Param('accel_limit', 5.0, 'bound on |commanded acceleration|, applied by the world to every '
+          'command and by each agent to its own; 0 = none [m/s^2]', 0.0, 1e4),
+    Param('actuator_tau', 0.0, 'first-order actuator lag: the applied acceleration (double '
+          'integrator) or velocity (single integrator) follows the command with this time '
+          'constant; 0 = ideal [s]', 0.0, 100.0),
+    Param('body_radius', 0.0, 'radius of the disk each UAV occupies; > 0 keeps every goal in the '
+          'buffered Voronoi cell (Zhou et al. 2017) and counts separation violations [m]',
+          0.0, 1e4),
 ]
 
 

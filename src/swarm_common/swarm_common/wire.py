@@ -1,4 +1,4 @@
-"""Decode the three hot streams from their raw bytes: the CDR fast path (cdr.py), and a full
+"""Decode the hot streams from their raw bytes: the CDR fast path (cdr.py), and a full
 deserialisation for any other encoding. Raises on bytes that are not the message at all; the
 caller logs and drops them (a node never dies of a message)."""
 from __future__ import annotations
@@ -30,6 +30,16 @@ def read_accel_stamped(data: bytes) -> tuple[int, int, float, float]:
     from geometry_msgs.msg import AccelStamped
     m = _deserialize(data, AccelStamped)
     return m.header.stamp.sec, m.header.stamp.nanosec, m.accel.linear.x, m.accel.linear.y
+
+
+def read_twist_stamped(data: bytes) -> tuple[int, int, float, float]:
+    """(sec, nanosec, vx, vy) of a geometry_msgs/TwistStamped."""
+    f = cdr.accel_stamped_fields(data)
+    if f is not None:
+        return f
+    from geometry_msgs.msg import TwistStamped
+    m = _deserialize(data, TwistStamped)
+    return m.header.stamp.sec, m.header.stamp.nanosec, m.twist.linear.x, m.twist.linear.y
 
 
 def read_agent_state(data: bytes) -> tuple:

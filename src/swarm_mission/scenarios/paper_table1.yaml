@@ -13,6 +13,11 @@
     spray_height: 1.0         # h [m]
     spray_angle: 30.0         # full cone [deg]; spray radius h tan(15 deg) = 0.268 m
     spray_flow_rate: 1.0e-4   # [m^3/s] per spraying UAV (6 L/min)
+    # The paper's vehicle: eq. 19's point mass, unbounded and ideal actuators, no body.
+    dynamics: double_integrator
+    accel_limit: 0.0          # [m/s^2], 0 = unbounded (the paper)
+    actuator_tau: 0.0         # [s], 0 = ideal
+    body_radius: 0.0          # [m], 0 = points (no buffered cells)
 
 spill_model:
   ros__parameters:

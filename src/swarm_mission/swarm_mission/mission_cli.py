@@ -105,7 +105,7 @@ class Run:
         lossy = sc.agent['radio_reliability'] == 'best_effort'
         rec = Process('recorder', [exe('swarm_tools', 'recorder'), '--ros-args', '-p',
                                    ros_param('out', str(self.out / 'bag')), '-p',
-                                   f'agents:={n}'] +
+                                   f'agents:={n}', '-p', f'dynamics:={sc.mission["dynamics"]}'] +
                       (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
         self.procs.append(rec)
         if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \

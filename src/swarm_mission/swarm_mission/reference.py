@@ -47,6 +47,7 @@ class RunRecord:
     spray_started_at: float | None = None  # first sim time any agent sprayed [s]
     spray_start_field: Field | None = None  # the field then (the aircraft baseline's slick)
     dose: Field | None = None  # the accumulated dose map at the end
+    command_unit: str = 'm/s^2'  # of controls: m/s^2, or m/s for a single integrator
 
     def run_data(self, duration: float) -> RunData:
         """The run folder's content (the same writer as a bag's report)."""
@@ -59,7 +60,9 @@ class RunRecord:
             spray_start_field=self.spray_start_field, dose=self.dose,
             final_field=self.snapshots[-1].field if self.snapshots else None, agents_lost=[],
             extra={'final_agent_errors_m': [float(e) for e in self.errors[-1]]
-                   if self.errors else []})
+                   if self.errors else []},
+            command_times=np.array(self.times), commands=np.array(self.controls).reshape(
+                len(self.times), self.agents, 2), command_unit=self.command_unit)
 
 
 class FieldSource:
@@ -102,6 +105,7 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     cores = [AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission) for i in range(n)]
     divider = radio_divider(sc.mission['control_rate'], sc.mission['radio_rate'])
     rec = RunRecord(sc.name, n, sc.agent['controller'], sc.world['seed'])
+    rec.command_unit = 'm/s' if world.vehicle.first_order else 'm/s^2'
     snaps = [min(round(t * NS / world.dt_ns), world.steps_total - 1)
              for t in snapshot_times(sc.world['duration'])]
     start = time.perf_counter()
@@ -148,6 +152,6 @@ def _record(rec: RunRecord, world: WorldCore, steps: dict[int, AgentStep], t: fl
                                    for i in range(n)]))
     rec.errors.append(np.array([np.hypot(*steps[i].error) if i in steps else np.nan
                                 for i in range(n)]))
-    rec.controls.append(np.array([steps[i].u if i in steps else [0.0, 0.0] for i in range(n)]))
+    rec.controls.append(np.array([steps[i].u if i in steps else [np.nan] * 2 for i in range(n)]))
     rec.converged.append(np.array([steps[i].converged if i in steps else False
                                    for i in range(n)]))

@@ -20,7 +20,7 @@ from swarm_common.errors import ConfigError
 from swarm_common.mission import MISSION_SPECS, spray_radius
 from swarm_common.paramspec import resolve
 from sim_world.config import WORLD_SPECS
-from sim_world.dynamics import start_positions
+from sim_world.dynamics import start_positions, vehicle_of
 from uav_agent.config import AGENT_SPECS
 from uav_agent.voronoi import Cell, ccw_polygon
 
@@ -94,7 +94,10 @@ class Scenario:
                 'controller': self.agent['controller'], 'mode': mode or self.world['mode'],
                 'seed': self.world['seed'], 'duration': self.world['duration'],
                 'workspace': self.mission['workspace'], 'tolerance': self.agent['tolerance'],
-                'spray_radius': self.spray_radius(),
+                'spray_radius': self.spray_radius(), 'dynamics': self.mission['dynamics'],
+                'accel_limit': self.mission['accel_limit'],
+                'body_radius': self.mission['body_radius'],
+                'control_rate': self.mission['control_rate'],
                 'spray_flow_rate': self.mission['spray_flow_rate'],
                 'oil_threshold': self.world['oil_threshold'], 'dor': self.world['dor'],
                 'aircraft_swath_width': self.world['aircraft_swath_width'],
@@ -169,6 +172,7 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     sc.geo_reference = src.geo.as_dict() if src.geo is not None else None
     try:
         start_positions(sc.mission['agents'], sc.world)
+        vehicle_of(sc.mission, sc.world)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     try:

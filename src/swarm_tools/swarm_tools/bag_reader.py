@@ -12,6 +12,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from swarm_common import cdr
 from swarm_common.convert import field_from_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field
@@ -68,17 +69,22 @@ class BagContent:
     doses: dict[float, Field] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
     odom: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
+    # id -> (stamp [s], x, y) of every cmd_accel [m/s^2] or cmd_vel [m/s] (commands=True)
+    commands: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
+    skipped: dict[str, int] = field(default_factory=dict)  # topic -> undecodable messages
     spray_starts: dict[int, float | None] = field(default_factory=dict)  # id -> first open [s]
     first_clock_ns: int | None = None
     last_clock_ns: int | None = None
     last_clock_s: float = 0.0
 
 
-def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagContent:
+def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
+             commands: bool = False) -> BagContent:
     """Metrics, per-agent status series, density fields and per-topic counts of a run's bag.
 
     Only the topics asked for are decoded (a paper run holds ~400 000 odom, command and beacon
-    messages that a report does not need); counts come from the bag's index.
+    messages that a report does not need); counts come from the bag's index. Commands are read
+    straight from their CDR bytes (cdr.py), the one fast path the nodes use.
     """
     out = BagContent()
     wanted = {'/world/metrics'}
@@ -100,10 +106,21 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
         for c in reader.connections:
             a = AGENT_TOPIC_RE.match(c.topic)
             if c.topic in wanted or (a and (a.group(2) in ('status', 'cmd_spray') or
-                                            (odom and a.group(2) == 'odom'))):
+                                            (odom and a.group(2) == 'odom') or
+                                            (commands and a.group(2) in ('cmd_accel',
+                                                                         'cmd_vel')))):
                 conns.append(c)
         for conn, ts, raw in reader.messages(connections=conns):
             topic = conn.topic
+            m = AGENT_TOPIC_RE.match(topic)
+            if m and m.group(2) in ('cmd_accel', 'cmd_vel'):
+                f = cdr.accel_stamped_fields(bytes(raw))
+                if f is None:
+                    out.skipped[topic] = out.skipped.get(topic, 0) + 1
+                else:
+                    out.commands.setdefault(int(m.group(1)), []).append(
+                        (f[0] + f[1] / NS, f[2], f[3]))
+                continue
             msg = reader.deserialize(raw, conn.msgtype)
             if topic == '/world/metrics':
                 out.metrics.append(msg)
@@ -129,7 +146,9 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False) -> BagCont
                     s.positions.append((msg.position.x, msg.position.y))
                     s.centroids.append((msg.centroid.x, msg.centroid.y))
                     s.errors.append(float(np.hypot(msg.error.x, msg.error.y)))
-                    s.controls.append((msg.control.x, msg.control.y))
+                    vc = getattr(msg, 'velocity_command', None)  # 0.6.0 on
+                    first = vc is not None and (vc.x != 0.0 or vc.y != 0.0)
+                    s.controls.append((vc.x, vc.y) if first else (msg.control.x, msg.control.y))
                     s.cells.append(np.array([[p.x, p.y] for p in msg.cell.points], float))
                     s.neighbours.append([int(j) for j in msg.neighbours])
                     s.converged.append(bool(msg.converged))

@@ -16,6 +16,9 @@ CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose')
 AGENT_TOPICS = {'odom': 'nav_msgs/msg/Odometry', 'cmd_accel': 'geometry_msgs/msg/AccelStamped',
                 'status': 'coverage_msgs/msg/AgentStatus',
                 'cmd_spray': 'coverage_msgs/msg/SprayCommand'}
+# The command topic of each vehicle model (0.6.0): its type says what the command means.
+COMMAND_TOPICS = {'double_integrator': ('cmd_accel', 'geometry_msgs/msg/AccelStamped'),
+                  'single_integrator': ('cmd_vel', 'geometry_msgs/msg/TwistStamped')}
 GLOBAL_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/spill/density': 'coverage_msgs/msg/DensityField',
@@ -24,24 +27,32 @@ GLOBAL_TOPICS = {
     '/world/metrics': 'coverage_msgs/msg/CoverageMetrics',
     '/world/dose': 'coverage_msgs/msg/DensityField',
 }
-AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_spray|status)$')
+AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_vel|cmd_spray|status)$')
 
 
-def contract_topics(agents: int) -> dict[str, str]:
+def agent_topics(dynamics: str = 'double_integrator') -> dict[str, str]:
+    """The per-agent contract topics (name -> type) of a run with this vehicle model."""
+    name, typ = COMMAND_TOPICS[dynamics]
+    out = {k: v for k, v in AGENT_TOPICS.items() if k != 'cmd_accel'}
+    out[name] = typ
+    return out
+
+
+def contract_topics(agents: int, dynamics: str = 'double_integrator') -> dict[str, str]:
     """Every contract topic of a run with agents UAVs -> its type name."""
     out = dict(GLOBAL_TOPICS)
     for i in range(agents):
-        for name, typ in AGENT_TOPICS.items():
+        for name, typ in agent_topics(dynamics).items():
             out[f'/uav_{i}/{name}'] = typ
     return out
 
 
-def expected_publishers(agents: int) -> dict[str, int]:
+def expected_publishers(agents: int, dynamics: str = 'double_integrator') -> dict[str, int]:
     """Publishers each contract topic has once a run of agents UAVs is ready to start."""
     out = {'/clock': 1, '/spill/density': 1, '/spill/state': 1, '/swarm/states': agents,
            '/world/metrics': 1, '/world/dose': 1}
     for i in range(agents):
-        for name in AGENT_TOPICS:
+        for name in agent_topics(dynamics):
             out[f'/uav_{i}/{name}'] = 1
     return out
 

@@ -23,7 +23,8 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from std_msgs.msg import Empty
 
-from swarm_tools.bag_types import CONTRACT_LATCHED, contract_topics, expected_publishers, typestore
+from swarm_tools.bag_types import (COMMAND_TOPICS, CONTRACT_LATCHED, contract_topics,
+                                   expected_publishers, typestore)
 
 SPECS = [
     Param('out', '', 'bag directory to create (must not exist)'),
@@ -31,6 +32,8 @@ SPECS = [
     Param('topics', [''], 'extra topics, or regular expressions, to record; [""] = contract only'),
     Param('best_effort', [''], 'topics whose publishers are best effort (e.g. /swarm/states with '
           'radio_reliability best_effort): subscribed best effort before they appear'),
+    Param('dynamics', 'double_integrator', 'vehicle model of the run: which command topic '
+          '(cmd_accel or cmd_vel) each agent has', choices=tuple(COMMAND_TOPICS)),
     Param('discover_period', 0.2, 'wall period of topic discovery [s]', 0.01, 60.0),
 ]
 
@@ -81,12 +84,12 @@ class RecorderNode(Node):
         self.conns: dict[str, object] = {}
         self.subs = []
         self.counts: dict[str, int] = {}
-        self.wanted = contract_topics(p['agents']) if p['agents'] else {}
+        self.wanted = contract_topics(p['agents'], p['dynamics']) if p['agents'] else {}
         self.patterns = [re.compile(t) for t in p['topics'] if t]
         self.best_effort = {t for t in p['best_effort'] if t}
         self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|world/\w+|'
-                                      r'uav_\d+/(odom|cmd_accel|cmd_spray|status))$')
-        self.expected = expected_publishers(p['agents']) if p['agents'] else {}
+                                      r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status))$')
+        self.expected = expected_publishers(p['agents'], p['dynamics']) if p['agents'] else {}
         self.by_topic = {}
         for topic, typ in self.wanted.items():
             self.subscribe(topic, typ)

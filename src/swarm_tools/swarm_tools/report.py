@@ -19,7 +19,9 @@ def metrics_rows(content: BagContent) -> list[MetricsRow]:
     return [MetricsRow(int(m.step), stamp_s(m.header), int(m.agents_alive), m.coverage_cost,
                        m.max_tracking_error, m.mean_tracking_error, bool(m.spraying),
                        m.dispersant_sprayed, m.dispersant_on_oil, m.dispersant_useful,
-                       m.real_time_factor, tuple(int(i) for i in m.lost_agents))
+                       m.real_time_factor, tuple(int(i) for i in m.lost_agents),
+                       getattr(m, 'min_separation', float('inf')),
+                       int(getattr(m, 'separation_violations', 0)))
             for m in content.metrics]
 
 
@@ -57,6 +59,18 @@ def snapshots(content: BagContent, fields: FieldBook[Field], times: np.ndarray, 
     return out
 
 
+def command_series(content: BagContent, ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps (K,) [s], commands (K, N, 2)) of every recorded command; NaN where an agent sent
+    none at a stamp (a later duplicate of a stamp replaces the earlier)."""
+    stamps = sorted({t for i in ids for t, _, _ in content.commands.get(i, [])})
+    index = {t: k for k, t in enumerate(stamps)}
+    out = np.full((len(stamps), len(ids), 2), np.nan)
+    for col, i in enumerate(ids):
+        for t, x, y in content.commands.get(i, []):
+            out[index[t], col] = (x, y)
+    return np.array(stamps), out
+
+
 def run_data(content: BagContent, info: dict[str, Any],
              wall_time_s: float | None = None) -> RunData:
     """The run folder's content from a bag's."""
@@ -67,6 +81,7 @@ def run_data(content: BagContent, info: dict[str, Any],
     if wall_time_s is None and content.first_clock_ns is not None:
         wall_time_s = (content.last_clock_ns - content.first_clock_ns) / 1e9
     final = rows[-1] if rows else None
+    cmd_t, cmds = command_series(content, ids)
     starts = [t for t in content.spray_starts.values() if t is not None]
     spray_t = min(starts) if starts else next((r.t for r in rows if r.spraying), None)
     duration = float(info.get('duration', content.last_clock_s))
@@ -88,14 +103,17 @@ def run_data(content: BagContent, info: dict[str, Any],
         agents_lost=list(final.lost_agents) if final else [],
         extra={'spray_started_by_agent_s': {str(i): content.spray_starts[i]
                                             for i in sorted(content.spray_starts)},
-               'messages': content.counts})
+               'messages': content.counts},
+        command_times=cmd_t if content.commands else None,
+        commands=cmds if content.commands else None,
+        command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2')
 
 
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
                  wall_time_s: float | None = None) -> dict[str, Any]:
     """Write metrics.csv, summary.json and figures/ into out from the bag; return the summary."""
     info = dict(info or {})
-    content = read_bag(bag)
+    content = read_bag(bag, commands=True)
     ids = sorted(content.agents)
     info.setdefault('scenario', bag.parent.name)
     info.setdefault('agents', len(ids))

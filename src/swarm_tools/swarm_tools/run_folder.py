@@ -15,6 +15,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from swarm_common.grid import Field
+from swarm_tools.chattering import chattering
 from sim_world.config import WORLD_SPECS
 from sim_world.dispersant import DoseTotals, aircraft_pass
 from sim_world.world_core import MetricsRow
@@ -58,6 +59,9 @@ class RunData:
     final_field: Field | None  # the density at the end
     agents_lost: list[int]
     extra: dict[str, Any] = field(default_factory=dict)  # more summary.json entries
+    command_times: np.ndarray | None = None  # stamps of every control step's command [s], (K,)
+    commands: np.ndarray | None = None  # every agent's command then, (K, N, 2); NaN = none
+    command_unit: str = 'm/s^2'  # m/s^2 (cmd_accel) or m/s (cmd_vel)
 
 METRICS_COLUMNS = [f.name for f in fields(MetricsRow)]
 
@@ -131,6 +135,22 @@ def aircraft_baseline(spray_start_field: Field | None, sprayed: float,
             'swath_width_m': p['aircraft_swath_width']}
 
 
+def vehicle_summary(run: RunData, info: dict[str, Any]) -> dict[str, Any]:
+    """summary.json's vehicle entries: separation (from the metrics rows) and chattering (from
+    every command, over the steady window: from the convergence time on, else the second half)."""
+    sep = [r.min_separation for r in run.metrics if math.isfinite(r.min_separation)]
+    out: dict[str, Any] = {
+        'dynamics': info.get('dynamics', 'double_integrator'),
+        'body_radius_m': info.get('body_radius', 0.0),
+        'min_separation_m': min(sep) if sep else None,
+        'separation_violations': run.metrics[-1].separation_violations if run.metrics else 0}
+    if run.commands is not None and run.command_times is not None and len(run.command_times):
+        t = run.command_times
+        since = run.converged_at_s if run.converged_at_s is not None else float(t[len(t) // 2])
+        out['chattering'] = chattering(t, run.commands, since, run.command_unit)
+    return out
+
+
 def write_summary(data: dict[str, Any], path: Path) -> None:
     def clean(v: Any) -> Any:
         if isinstance(v, float) and not math.isfinite(v):
@@ -171,6 +191,7 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
                    converged_at_s=run.converged_at_s,
                    spray_started_at_s=run.spray_started_at_s, final=final,
                    agents_lost=run.agents_lost, aircraft=aircraft, **run.extra)
+    data.update(vehicle_summary(run, info))
     write_summary(data, out / 'summary.json')
     fig = out / 'figures'
     fig.mkdir(exist_ok=True)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 
 from coverage_msgs.msg import AgentState, AgentStatus, DensityField, SprayCommand
-from geometry_msgs.msg import AccelStamped, Point32
+from geometry_msgs.msg import AccelStamped, Point32, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -39,7 +39,8 @@ class AgentNode(Node):
     def __init__(self) -> None:
         super().__init__('uav_agent', parameter_overrides=[Parameter('use_sim_time', value=True)])
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + mission_specs(
-            'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace'))
+            'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
+            'accel_limit', 'body_radius'))
         self.id = p['agent_id']
         self.n = p['agents']
         if self.id >= self.n:
@@ -47,6 +48,9 @@ class AgentNode(Node):
                               f"for 'agents' = {self.n}")
         self.params = p
         self.core = AgentCore(self.id, p, p)
+        # The command's type says what it means (0.6.0): a velocity or an acceleration.
+        self.cmd_type, self.cmd_name = ((TwistStamped, 'cmd_vel') if self.core.first_order
+                                        else (AccelStamped, 'cmd_accel'))
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.status_every = max(1, int(round(p['control_rate'] / p['status_rate'])))
         self.proto = AgentProtocol(self.id, self.n, int(round(NS / p['control_rate'])),
@@ -56,7 +60,7 @@ class AgentNode(Node):
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0
-        self.sent = {'cmd_accel': 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
+        self.sent = {self.cmd_name: 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         radio = RADIO if p['radio_reliability'] == 'reliable' else RADIO_BEST_EFFORT
@@ -70,7 +74,7 @@ class AgentNode(Node):
         self.create_subscription(Odometry, 'odom', self.on_odom, STREAM, raw=True)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         self.gate = JoinGate(self.id, self.now_s(), p['ready_timeout'], p['join_listen'],
-                             p['peer_timeout'])
+                             p['peer_timeout'], self.cmd_name)
         self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall)
         self.timeout_timer = self.create_timer(0.1, self.check_timeouts, clock=self.wall)
 
@@ -95,12 +99,12 @@ class AgentNode(Node):
                      self.count_publishers('/swarm/states') >= self.n)
         go = self.gate.may_fly(self.now_s(), heard_all, bool(self.proto.book.fields),
                                self.proto.radio.impostors,
-                               self.count_publishers(f'/uav_{self.id}/cmd_accel'))
+                               self.count_publishers(f'/uav_{self.id}/{self.cmd_name}'))
         self.log_notes(self.gate.notes)
         if not go:
             return
         self.ready_timer.cancel()
-        self.cmd_pub = self.create_publisher(AccelStamped, 'cmd_accel', STREAM_OUT)
+        self.cmd_pub = self.create_publisher(self.cmd_type, self.cmd_name, STREAM_OUT)
         self.get_logger().info(
             f'agent {self.id} ready ({self.params["controller"]}, {self.params["mode"]}); '
             f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard')
@@ -176,12 +180,13 @@ class AgentNode(Node):
         self.proto.done(s.k)
 
     def publish_cmd(self, t_ns: int, ux: float, uy: float) -> None:
-        cmd = AccelStamped()
+        cmd = self.cmd_type()
         cmd.header.stamp = time_msg(t_ns)
         cmd.header.frame_id = 'map'
-        cmd.accel.linear.x, cmd.accel.linear.y = ux, uy
+        linear = cmd.twist.linear if self.core.first_order else cmd.accel.linear
+        linear.x, linear.y = ux, uy
         self.cmd_pub.publish(cmd)
-        self.sent['cmd_accel'] += 1
+        self.sent[self.cmd_name] += 1
 
     def publish_spray(self, t_ns: int) -> None:
         cmd = SprayCommand()
@@ -231,7 +236,9 @@ class AgentNode(Node):
         m.centroid_acceleration.x, m.centroid_acceleration.y = map(float, s.centroid_acceleration)
         m.error.x, m.error.y = map(float, s.error)
         m.sliding_surface.x, m.sliding_surface.y = map(float, s.sliding_surface)
-        m.control.x, m.control.y = map(float, s.u)
+        command = m.velocity_command if self.core.first_order else m.control
+        command.x, command.y = map(float, s.u)
+        m.goal.x, m.goal.y = map(float, s.goal)
         m.cell_cost = float(s.cell_cost)
         m.converged = bool(s.converged)
         m.spraying = bool(s.spraying)

@@ -1,7 +1,7 @@
 """Parameters of one agent (the `/**/uav_agent` section of a scenario). Pure."""
 from swarm_common.paramspec import Param
 
-CONTROLLERS = ('smc', 'lloyd', 'tvd')
+CONTROLLERS = ('smc', 'smc_smooth', 'lloyd', 'tvd')
 
 AGENT_SPECS = [
     Param('agent_id', 0, "this agent's 0-based id; its namespace is /uav_<id>", 0, 999),
@@ -12,12 +12,20 @@ AGENT_SPECS = [
     Param('delta', 1e-4, 'regularisation of |z1|^(-1/2) in eq. 11 [m]', 1e-12, 1.0),
     Param('lambda_margin', 1.0, 'delta_lambda of eq. 12, lambda = beta + delta_lambda',
           0.0, 1e3),
-    Param('accel_max', 0.0, 'bound on |u|, 0 = none [m/s^2]', 0.0, 1e4),
+    Param('accel_max', 0.0, "this agent's own bound on |u| on top of the mission's "
+          'accel_limit, 0 = none [m/s^2]', 0.0, 1e4),
     Param('xi', 1.0, 'damping ratio xi of the eq. 17 filter [1]', 1e-3, 100.0),
     Param('theta', 5.0, 'natural frequency theta of the eq. 17 filter [rad/s]', 1e-3, 1e4),
     Param('tolerance', 0.1, 'tracking error below which the agent counts as converged [m]',
           1e-9, 1e6),
     Param('hold_time', 2.0, 'time the error must stay below tolerance [s]', 0.0, 1e6),
+    # smc_smooth (super_twisting.py): Levant's gains k1 = 1.5 sqrt(L), k2 = 1.1 L with L = 2.
+    Param('sta_k1', 2.12, 'smc_smooth: super-twisting gain k1 [m^(1/2)/s^2]', 0.0, 1e4),
+    Param('sta_k2', 2.2, 'smc_smooth: super-twisting gain k2 [m/s^3]', 0.0, 1e4),
+    Param('z1_layer', 0.01, 'smc_smooth: boundary layer on z1 of the sliding surface [m]',
+          1e-9, 1e4),
+    Param('lloyd_kappa', 1.0, 'lloyd on a single integrator: gain of p_dot = kappa (C - p) '
+          '[1/s]', 0.0, 1e4),
     Param('lloyd_kp', 1.0, 'lloyd: proportional gain [1/s^2]', 0.0, 1e4),
     Param('lloyd_kd', 2.0, 'lloyd: derivative gain [1/s]', 0.0, 1e4),
     Param('tvd_kappa', 1.0, 'tvd: gain kappa toward the centroid [1/s]', 0.0, 1e4),

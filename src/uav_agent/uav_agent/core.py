@@ -16,27 +16,51 @@ import numpy as np
 from swarm_common.grid import Field
 from uav_agent.centroid_filter import CentroidFilter
 from uav_agent.controllers import (Controller, LloydController, NeighbourTerms, Observation,
-                                   SlidingModeController, TvdController)
+                                   SlidingModeController, SmoothSlidingModeController,
+                                   TvdController)
 from uav_agent.convergence import ConvergenceMonitor
 from uav_agent.integrals import CellMoments, cell_moments
 from uav_agent.lockstep import Beacon
 from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying
 from uav_agent.tvd import centroid_jacobians, centroid_rate
 from uav_agent.sliding_mode import SmcGains
-from uav_agent.voronoi import Cell, ccw_polygon, closest_point_in_polygon, voronoi_cell
+from uav_agent.super_twisting import StaGains
+from uav_agent.voronoi import (Cell, buffered_cell, ccw_polygon, closest_point_in_polygon,
+                               inside_polygon, voronoi_cell)
 
 
 UNKNOWN_ERROR = 1e9  # beacon tracking_error before the first step [m]
 
 
-def make_controller(p: Mapping[str, Any]) -> Controller:
-    """The controller named by p['controller'] with its gains from p."""
+def accel_bound(p: Mapping[str, Any], mission: Mapping[str, Any]) -> float:
+    """The tighter of the agent's accel_max and the mission's accel_limit (0 = none) [m/s^2]."""
+    bounds = [b for b in (p['accel_max'], mission['accel_limit']) if b > 0.0]
+    return min(bounds) if bounds else 0.0
+
+
+def make_controller(p: Mapping[str, Any], mission: Mapping[str, Any]) -> Controller:
+    """The controller named by p['controller'] with its gains from p, in the form of the
+    mission's vehicle (an acceleration or a velocity command)."""
+    first = mission['dynamics'] == 'single_integrator'
+    a = accel_bound(p, mission)
     if p['controller'] == 'lloyd':
-        return LloydController(p['lloyd_kp'], p['lloyd_kd'], p['accel_max'])
+        return LloydController(p['lloyd_kp'], p['lloyd_kd'], a, first, p['lloyd_kappa'])
     if p['controller'] == 'tvd':
-        return TvdController(p['tvd_kappa'], p['tvd_kv'], p['accel_max'])
+        return TvdController(p['tvd_kappa'], p['tvd_kv'], a, first)
+    if p['controller'] == 'smc_smooth':
+        return SmoothSlidingModeController(
+            StaGains(p['beta'], p['sta_k1'], p['sta_k2'], p['z1_layer']),
+            1.0 / mission['control_rate'], a, first)
     return SlidingModeController(SmcGains(p['beta'], p['m_gain'], p['eps'], p['delta'],
-                                          p['lambda_margin'], p['accel_max']))
+                                          p['lambda_margin'], a), first)
+
+
+def braking_margin(body_radius: float, velocity: np.ndarray, accel: float) -> float:
+    """body_radius + |v|^2 / (2 a): the retraction that leaves room to stop inside the cell
+    (a double integrator braking at a [m/s^2]; no braking term when a = 0) [m]."""
+    if accel <= 0.0:
+        return body_radius
+    return body_radius + float(velocity[0] ** 2 + velocity[1] ** 2) / (2.0 * accel)
 
 
 @dataclass(frozen=True)
@@ -54,11 +78,12 @@ class AgentStep:
     centroid_acceleration: np.ndarray
     error: np.ndarray
     sliding_surface: np.ndarray
-    u: np.ndarray
+    u: np.ndarray  # the command: [m/s^2] (double integrator) or [m/s] (single integrator)
     cell_cost: float
     converged: bool
     spraying: bool
     tvd_b: np.ndarray  # what the controller shares with its neighbours (TVD b_i) [m/s]
+    goal: np.ndarray  # the centroid kept in the buffered cell (= centroid with no body) [m]
 
 
 class AgentCore:
@@ -68,7 +93,11 @@ class AgentCore:
         self.workspace = ccw_polygon(mission['workspace'])
         self.period = 1.0 / mission['control_rate']
         self.filter = CentroidFilter(params['xi'], params['theta'], self.period)
-        self.controller = make_controller(params)
+        self.controller = make_controller(params, mission)
+        self.first_order = self.controller.first_order
+        self.body_radius = float(mission['body_radius'])
+        self.accel = accel_bound(params, mission)
+        self._buffered: tuple[float, np.ndarray] | None = None  # (margin, cell) of this cell
         self.monitor = ConvergenceMonitor(params['tolerance'], params['hold_time'])
         self.cell: Cell | None = None
         self.field: Field | None = None
@@ -92,6 +121,7 @@ class AgentCore:
         self.own_generator = np.asarray(position, float)
         self._moments = None
         self._terms = None
+        self._buffered = None
         return self.cell
 
     def hear(self, t: float, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
@@ -151,6 +181,57 @@ class AgentCore:
         jac, rate = self._terms
         return NeighbourTerms(jac, rate, self.neighbour_b, self.agent_id)
 
+    def buffered(self, margin: float) -> np.ndarray:
+        """The current cell retracted by margin [m] (cached per cell and margin)."""
+        if self._buffered is None or self._buffered[0] != margin:
+            self._buffered = (margin, buffered_cell(self.cell, self.own_generator,
+                                                    self.generators, self.agent_id, margin))
+        return self._buffered[1]
+
+    def safe_goal(self, centroid: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The centroid projected into the buffered cell (Zhou et al. 2017): retracted by the
+        body radius plus, for the double integrator, the braking distance at this speed;
+        the plain buffer, then the cell itself, when a larger retraction leaves nothing."""
+        margins = [self.body_radius]
+        if not self.first_order:
+            margins.insert(0, braking_margin(self.body_radius, velocity, self.accel))
+        for m in margins:
+            cell = self.buffered(m)
+            if len(cell) >= 3:
+                return closest_point_in_polygon(centroid, cell)
+        return centroid
+
+    def safe_velocity(self, position: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """A velocity command whose held step ends in the buffered cell, so that the whole
+        step (a segment between two points of a convex set) stays in it [m/s]."""
+        cell = self.buffered(self.body_radius)
+        if len(cell) < 3:
+            return u
+        end = closest_point_in_polygon(position + u * self.period, cell)
+        return (end - position) / self.period
+
+    def safe_acceleration(self, position: np.ndarray, velocity: np.ndarray,
+                          u: np.ndarray) -> np.ndarray:
+        """Keep a double integrator able to stop inside its buffered cell: if, after one step
+        under u, the position or the stopping point p + v |v| / (2 a) would leave the cell,
+        brake at a along -v instead (the stopping point then stays put, and the braking path
+        is the segment to it). Only with an acceleration bound a, and only from inside the
+        cell (from outside, the goal inside it pulls the agent in) [m/s^2]."""
+        a = self.accel
+        cell = self.buffered(self.body_radius)
+        if a <= 0.0 or len(cell) < 3 or not inside_polygon(position, cell):
+            return u
+        h = self.period
+        p1 = position + velocity * h + 0.5 * u * h * h
+        v1 = velocity + u * h
+        stop = p1 + v1 * (float(np.hypot(v1[0], v1[1])) / (2.0 * a))
+        if inside_polygon(p1, cell) and inside_polygon(stop, cell):
+            return u
+        speed = float(np.hypot(velocity[0], velocity[1]))
+        if speed <= a * h:
+            return -velocity / h  # at rest by the end of this step
+        return -a * velocity / speed
+
     def step(self, t: float, position: np.ndarray, velocity: np.ndarray) -> AgentStep:
         """Centroid, filter, control law and convergence flag for this control step."""
         p = np.asarray(position, float)
@@ -161,14 +242,19 @@ class AgentCore:
             c = closest_point_in_polygon(p, self.workspace)
         else:
             c = mom.centroid()
-        cf, dcf, ddcf = self.filter.estimate(c)
+        safe = self.body_radius > 0.0 and self.cell is not None and not self.cell.empty
+        goal = self.safe_goal(c, v) if safe else c
+        cf, dcf, ddcf = self.filter.estimate(goal)
         terms = self.neighbour_terms() if self.controller.needs_terms else None
-        out = self.controller.control(Observation(t, p, v, c, cf, dcf, ddcf, terms))
+        out = self.controller.control(Observation(t, p, v, goal, cf, dcf, ddcf, terms))
+        u = out.u
+        if safe:
+            u = self.safe_velocity(p, u) if self.first_order else self.safe_acceleration(p, v, u)
         self.last_tvd_b = out.tvd_b
-        self.filter.advance(c)
+        self.filter.advance(goal)
         err = float(np.hypot(out.error[0], out.error[1]))
         self.last_error_norm = err
         self.converged = self.monitor.update(t, err)
         return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, out.error,
-                         out.sliding_surface, out.u, mom.cost(p), self.converged, self.spraying,
-                         out.tvd_b)
+                         out.sliding_surface, u, mom.cost(p), self.converged, self.spraying,
+                         out.tvd_b, goal)

@@ -185,11 +185,13 @@ class AgentProtocol:
 class JoinGate:
     """When a starting agent may fly: it has a field, has heard every peer (or waited
     ready_timeout), has listened join_listen more (a twin shows itself by its beacons), and,
-    if its cmd_accel topic already has a publisher, has listened peer_timeout for a twin."""
+    if its command topic (cmd_accel or cmd_vel) already has a publisher, has listened
+    peer_timeout for a twin."""
 
     def __init__(self, agent_id: int, started: float, ready_timeout: float, join_listen: float,
-                 peer_timeout: float) -> None:
+                 peer_timeout: float, command: str = 'cmd_accel') -> None:
         self.agent_id = agent_id
+        self.command = command
         self.started = started  # wall [s]
         self.ready_timeout = ready_timeout
         self.join_listen = join_listen
@@ -200,7 +202,7 @@ class JoinGate:
 
     def may_fly(self, now: float, heard_all: bool, have_field: bool, impostors: int,
                 cmd_publishers: int) -> bool:
-        """True once the agent may create its cmd_accel publisher; ConfigError for a twin."""
+        """True once the agent may create its command publisher; ConfigError for a twin."""
         if impostors:
             raise ConfigError(f'agent_id {self.agent_id} is already in use: {impostors} '
                               f'beacon(s) on /swarm/states carry agent_id {self.agent_id}; '
@@ -217,7 +219,7 @@ class JoinGate:
             if self.twin_since is None:
                 self.twin_since = now
                 self.notes.append(('warning', f'agent {self.agent_id}: /uav_{self.agent_id}/'
-                                              f'cmd_accel already has a publisher; listening '
+                                              f'{self.command} already has a publisher; listening '
                                               f'{self.peer_timeout} s for beacons with my id '
                                               f'before flying'))
             if now - self.twin_since < self.peer_timeout:

@@ -168,3 +168,40 @@ def closest_point_in_polygon(point: np.ndarray, polygon: np.ndarray) -> np.ndarr
     s = np.clip(((p - a) * e).sum(axis=1) / (e * e).sum(axis=1), 0.0, 1.0)
     candidates = a + s[:, None] * e
     return candidates[np.argmin(((candidates - p) ** 2).sum(axis=1))]
+
+
+def buffered_cell(cell: Cell, own: np.ndarray, generators: Mapping[int, np.ndarray],
+                  agent_id: int, margin: float) -> np.ndarray:
+    """V_i with every bisector retracted toward p_i by margin [m]: the buffered Voronoi cell of
+    Zhou, Wang, Bandyopadhyay and Schwager (IEEE RA-L 2(3), 2017, eq. 3). Two agents inside
+    their own buffered cells (built from the same positions) are at least 2 margin apart.
+    CCW vertices (M, 2) [m]; fewer than 3 rows when nothing is left."""
+    if cell.empty:
+        return cell.vertices
+    px, py = float(own[0]), float(own[1])
+    verts = [(float(x), float(y)) for x, y in cell.vertices]
+    labels = list(cell.edge_labels)
+    order = sorted((float(np.hypot(q[0] - px, q[1] - py)), j, q) for j, q in generators.items()
+                   if j != agent_id)
+    for dist, j, q in order:
+        if not verts:
+            break
+        reach = max(math.hypot(x - px, y - py) for x, y in verts)
+        if 0.5 * dist - margin > reach:
+            break  # this retracted bisector, and every farther one, misses the cell
+        if dist <= _COINCIDENT:
+            continue  # no direction to retract along: the Voronoi tie-break already split them
+        nx, ny = (q[0] - px) / dist, (q[1] - py) / dist
+        offset = nx * 0.5 * (px + q[0]) + ny * 0.5 * (py + q[1]) - margin
+        verts, labels = clip_half_plane(verts, labels, nx, ny, offset, j)
+    return np.array(verts, float).reshape(-1, 2)
+
+
+def inside_polygon(point: np.ndarray, polygon: np.ndarray, tol: float = 1e-9) -> bool:
+    """True when point is in the convex CCW polygon, up to tol [m] outside its edges."""
+    if len(polygon) < 3:
+        return False
+    a = polygon
+    e = np.roll(polygon, -1, axis=0) - a
+    cross = e[:, 0] * (point[1] - a[:, 1]) - e[:, 1] * (point[0] - a[:, 0])
+    return bool(np.all(cross >= -tol * np.hypot(e[:, 0], e[:, 1])))
