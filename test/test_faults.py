@@ -207,3 +207,44 @@ def test_lockstep_with_a_lossy_radio_degrades_by_timeouts_not_deadlock(procs, tm
     assert drops > 0  # the timeouts did the work
     # 20 radio steps, each waiting at most peer_timeout: bounded, not stuck.
     assert time.monotonic() - start < 200.0
+
+
+def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path):
+    """SIGKILL of mission.sh (no handler runs): every node it started gets SIGTERM from the
+    kernel (PR_SET_PDEATHSIG) and exits, so none is left to take over the next run on the
+    domain; the recorder still closes a readable bag."""
+    out = tmp_path / 'orphans'
+    mission = start_mission(procs, out, '--agents', '2', '--duration', '120')
+    pids = pids_of(out, mission)
+    world_log = out / 'logs' / 'sim_world.log'
+    wait_until(lambda: world_log.is_file() and 'starting lockstep run' in world_log.read_text(),
+               120.0, 'the world to start')
+    os.kill(mission.popen.pid, signal.SIGKILL)  # bash exec'd the launcher: the same pid
+
+    def alive(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        try:  # a zombie is dead: its parent (the killed launcher) is gone, init reaps it
+            with open(f'/proc/{pid}/stat') as fh:
+                return fh.read().split(')')[-1].split()[0] != 'Z'
+        except FileNotFoundError:
+            return False
+    wait_until(lambda: not any(alive(p) for p in pids.values()), 60.0,
+               f'the nodes {pids} to exit after their launcher')
+    assert read_bag(out / 'bag', keep_fields=False).counts.get('/clock', 0) > 0
+
+
+def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path):
+    """The recorder cannot write (its max_bytes stands in for a full disk): it closes the bag
+    with what it holds, names the error and exits 4; mission.sh exits 1 naming the loss."""
+    out = tmp_path / 'lost'
+    mission = start_mission(procs, out, '--agents', '2', '--duration', '30',
+                            '--max-bag-bytes', '3000000')
+    assert mission.wait_exit(300.0) == 1
+    text = mission.output()
+    assert 'the recording was lost (recorder exit code 4)' in text, text[-3000:]
+    rec = (out / 'logs' / 'recorder.log').read_text()
+    assert 'recording lost: writing' in rec and 'max_bytes = 3000000 reached' in rec
+    assert read_bag(out / 'bag', keep_fields=False).counts.get('/clock', 0) > 0

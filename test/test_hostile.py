@@ -74,6 +74,14 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     radio.publish(beacon(99, 0.1, 5.0, 5.0))
     radio.publish(beacon(0, 0.1, 3.25, 4.5))  # claims agent 0's id at a past step
     radio.publish(b'\x00\x01\x00\x00garbage')  # not an AgentState at all
+    # Issue 16's radio attacks: a finite 1e160 position (it overflowed the geometry and killed
+    # three agents), and forged future beacons of agent 1 that would pre-empt its own.
+    radio.publish(beacon(1, 0.2, 1e160, 1e160))
+    ahead = math.ceil((sim.t() + 2.0) * 10.0) / 10.0  # a radio step 2 s ahead
+    for k in range(5):
+        b = beacon(1, ahead + 0.1 * k, 2.0, 2.0)
+        b.spraying = True
+        radio.publish(b)
     a = AccelStamped()
     a.header.stamp = time_msg(10 ** 9)
     a.accel.linear.x = INF
@@ -89,7 +97,10 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
                                                         r'not finite'),
                         (density(2, 2, [0, 0, 0, 0]), r'/spill/density: data is all zero'),
                         (density(0, 0, []), r'/spill/density: info.width x info.height = 0x0 '
-                                            r'has no cells')):
+                                            r'has no cells'),
+                        # A valid field on another grid: it used to crash the world's ledger.
+                        (density(2, 2, [0, 0, 0, 1e-3]), r"/spill/density: dropped a field on "
+                                                          r"grid .* not the run's")):
         field.publish(bad)
         for log in readers:
             log_line(log, needle)
@@ -103,6 +114,11 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
                       r'not finite')
         log_line(log, r'dropped a beacon from agent_id 99, not in this run')
         log_line(log, r'/swarm/states: dropped an undecodable beacon')
+        if i != 1:
+            log_line(log, r'dropped a beacon of agent 1 at t = 0.200 s: position \(1e\+160, '
+                          r'1e\+160\) is outside')
+            log_line(log, r'dropped a beacon of agent 1 at t = [0-9.]+ s: header.stamp is more '
+                          r'than one radio period after my newest odometry')
     world = logs / 'sim_world.log'
     log_line(world, r'/uav_1/cmd_accel: dropped a command with non-finite accel.linear')
     log_line(world, r'/uav_1/cmd_accel: dropped an undecodable message')

@@ -19,6 +19,10 @@ from rosproc import ROOT
     (['--set', 'workspace=[0,"a"]'], "parameter 'workspace' = [0, 'a'] has type mixed array"),
     (['--set', 'initial_layout=positions'], "'initial_positions' has 2 values: need 2 x agents"),
     (['--set', 'source=netcdf_grid'], "parameter 'input_file' is empty"),
+    (['--set', 'initial_box=[1,2]'], "parameter 'initial_box' needs 4 values"),
+    (['--set', 'tolerance='], "parameter 'tolerance' = None has type NoneType"),
+    (['--set', 'dynamics=single_integrator'], "'disturbance_alpha' = 0.5 is the acceleration"),
+    (['--controller', 'smc_smooth', '--set', 'sta_k2=-1'], "'sta_k2' = -1.0 is outside"),
 ])
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle):
     out = tmp_path / 'run'

@@ -18,7 +18,7 @@ from uav_agent.config import AGENT_SPECS
 from uav_agent.core import UNKNOWN_ERROR, AgentCore
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields
-from uav_agent.radio import BeaconFields
+from uav_agent.radio import BeaconBounds, BeaconFields
 
 DT = 20_000_000  # 50 Hz [ns]
 SECOND = NS
@@ -64,6 +64,56 @@ def test_the_field_valid_at_t_is_the_one_stamped_at_its_boundary():
 
 
 # --- radio intake -------------------------------------------------------------------------------
+def bounded(accel: float = 5.0) -> AgentProtocol:
+    ws = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])
+    return AgentProtocol(0, 3, DT, 5, period_ns(1.0), True, 5.0, 1.0, 0.0,
+                         BeaconBounds.of_workspace(ws, 5 * DT, accel))
+
+
+def test_beacons_outside_what_the_run_can_hold_are_dropped_and_named():
+    """The attacks of issue 16 on the radio: a finite 1e160 position two seconds ahead, a beacon
+    far in the future, one between radio steps, and a jump no multirotor makes."""
+    pr = bounded()
+    pr.odometry(odom(10 * 5 * DT))  # the agent is at t = 1 s
+    t = 10 * 5 * DT
+    cases = {'outside [-20, 40] x [-20, 40]': beacon_fields(1, t, x=1e160, y=1e160),
+             'more than one radio period after my newest odometry':
+                 beacon_fields(1, t + 20 * 5 * DT),
+             'not a radio step': beacon_fields(1, t + DT)}
+    for words, f in cases.items():
+        got = pr.beacon(f)
+        assert got.beacon is None and words in got.problem, (words, got.problem)
+    assert pr.book.missing_beacons(t) == {0, 1, 2}
+    # One radio period ahead is where a legitimate peer can be: taken.
+    assert pr.beacon(beacon_fields(1, t + 5 * DT)).beacon is not None
+    # Plausibility: from rest, A = 2 x 5 + 2 = 12 m/s^2 allows 0.06 m in 0.1 s: 0.1 m is too
+    # far, 0.05 m is not.
+    assert pr.beacon(beacon_fields(2, t, x=5.0)).beacon is not None
+    pr.odometry(odom(t + 5 * DT))
+    got = pr.beacon(beacon_fields(2, t + 5 * DT, x=5.1))
+    assert got.beacon is None and 'further than accel_limit 5.0 m/s^2 allows' in got.problem
+    assert pr.beacon(beacon_fields(2, t + 5 * DT, x=5.05)).beacon is not None
+    # Without an acceleration bound (the paper's unbounded case) no motion is implausible.
+    pr = bounded(accel=0.0)
+    pr.odometry(odom(t))
+    assert pr.beacon(beacon_fields(2, t, x=5.0)).beacon is not None
+    pr.odometry(odom(t + 5 * DT))
+    assert pr.beacon(beacon_fields(2, t + 5 * DT, x=15.0)).beacon is not None
+
+
+def test_beacons_heard_before_the_first_odometry_are_kept_only_within_its_window():
+    """A restarted agent hears its peers before its first odometry: it keeps them (it cannot
+    judge a stamp yet) but forgets, on the first odometry, what lies beyond one radio period."""
+    pr = bounded()
+    t = 40 * 5 * DT
+    assert pr.beacon(beacon_fields(1, t)).beacon is not None
+    assert pr.beacon(beacon_fields(2, t + 1000 * 5 * DT)).beacon is not None
+    pr.odometry(odom(t))
+    assert set(pr.book.beacons) == {t}
+    assert 2 not in pr.book.latest
+
+
+
 def test_radio_intake_files_good_beacons_and_names_what_is_wrong_with_bad_ones():
     pr = protocol()
     assert pr.beacon(beacon_fields(1, 0)).beacon is not None
@@ -240,3 +290,13 @@ def test_world_step_reports_the_state_at_t_k_sprays_there_and_integrates_exactly
     assert w.dose_totals().sprayed == pytest.approx(2 * mission['spray_flow_rate'] * dt)
     w.step(oil(), u, spraying=set())
     assert w.dose_totals().sprayed == pytest.approx(2 * mission['spray_flow_rate'] * dt)
+
+
+def test_log_throttle_lets_one_line_of_each_kind_through_per_period():
+    from swarm_common.throttle import LogThrottle
+    th = LogThrottle(1.0)
+    assert th('dropped a beacon of agent 1 at t = 3.100 s: too far', 0.0) is not None
+    assert th('dropped a beacon of agent 2 at t = 3.200 s: too far', 0.5) is None  # same kind
+    assert th('dropped a beacon of agent 1 at t = 3.300 s: not finite', 0.6) is not None
+    line = th('dropped a beacon of agent 1 at t = 4.100 s: too far', 1.2)
+    assert line.endswith('(1 more like it held back)')

@@ -247,3 +247,56 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     want['/swarm/states'] = beacons
     assert sum(counts[f'/uav_{i}/odom'] for i in range(10)) == world['odom']
     assert {t: counts.get(t) for t in want} == want
+
+
+VEHICLES = {
+    # The first-order robot with a lagging actuator and bodies: cmd_vel on the wire.
+    'single': ('smc_smooth', {'dynamics': 'single_integrator', 'actuator_tau': 0.15,
+                              'accel_limit': 4.0, 'body_radius': 0.3,
+                              'disturbance_alpha': 0.0}),
+    # The paper's point mass with a real multirotor's bound and lag, and bodies.
+    'double': ('smc', {'dynamics': 'double_integrator', 'actuator_tau': 0.15,
+                       'accel_limit': 2.0, 'body_radius': 0.3}),
+}
+
+
+@pytest.mark.parametrize('vehicle', sorted(VEHICLES))
+def test_real_vehicles_fly_the_nodes_equal_to_the_reference(procs, tmp_path, vehicle):
+    """Every vehicle feature on (dynamics, accel_limit, actuator lag, buffered cells): lockstep
+    nodes equal the reference bit for bit; the bag holds the command on the topic of its
+    meaning, every recorded command within accel_limit; summary.json has the separation and
+    chattering entries."""
+    controller, sets = VEHICLES[vehicle]
+    out = tmp_path / vehicle
+    run_mission(procs, out, '--agents', '4', '--duration', '3.0', '--seed', '5',
+                '--controller', controller, *[a for k, v in sets.items()
+                                              for a in ('--set', f'{k}={v}')])
+    mission = {k: v for k, v in sets.items() if k != 'disturbance_alpha'}
+    world = {'duration': 3.0, 'seed': 5}
+    if 'disturbance_alpha' in sets:
+        world['disturbance_alpha'] = sets['disturbance_alpha']
+    sc = load_scenario('paper_table1', {'/**': {'agents': 4, **mission}, 'sim_world': world,
+                                        '/**/uav_agent': {'controller': controller}})
+    ref, rec = reference_positions(sc)
+    got = odom_trajectories(out / 'bag')
+    for i in range(4):
+        np.testing.assert_array_equal(got[i][:150, 1:], ref[:, i, :])
+    c = read_bag(out / 'bag', keep_fields=False, commands=True)
+    name = 'cmd_vel' if vehicle == 'single' else 'cmd_accel'
+    assert all(c.counts.get(f'/uav_{i}/{name}', 0) >= 150 for i in range(4)), c.counts
+    other = 'cmd_accel' if vehicle == 'single' else 'cmd_vel'
+    assert not any(f'/uav_{i}/{other}' in c.counts for i in range(4))
+    if vehicle == 'double':
+        u = np.array([(x, y) for rows in c.commands.values() for _, x, y in rows])
+        assert len(u) >= 600
+        assert np.max(np.hypot(u[:, 0], u[:, 1])) <= sets['accel_limit'] * (1 + 1e-12)
+        assert np.max(np.hypot(u[:, 0], u[:, 1])) > 0.9 * sets['accel_limit']  # it binds
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['dynamics'] == sets['dynamics']
+    assert summary['body_radius_m'] == 0.3
+    assert summary['min_separation_m'] == pytest.approx(
+        min(m.min_separation for m in rec.metrics), rel=1e-12)
+    assert summary['separation_violations'] == rec.metrics[-1].separation_violations
+    ch = summary['chattering']
+    assert ch['command_unit'] == ('m/s' if vehicle == 'single' else 'm/s^2')
+    assert len(ch['agents']) == 4 and ch['mean_total_variation_per_s'] > 0.0

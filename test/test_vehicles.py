@@ -162,8 +162,9 @@ def clustered(n: int, spacing: float) -> list[float]:
                                                 ('double_integrator', 'lloyd')])
 def test_a_clustered_start_with_bodies_ends_without_a_violation(dynamics, controller):
     """Ten UAVs of radius 0.3 m start 0.7 m apart (0.1 m of clearance): with buffered cells no
-    pair ever comes closer than 0.6 m. The single integrator never leaves its buffered cell of
-    the last radio step (checked against an independent construction); the double integrator
+    pair ever comes closer than 0.6 m. The ideal single integrator (no rate limit, no lag: the
+    case of the guarantee) never leaves its buffered cell of the last radio step (checked
+    against an independent construction); the double integrator
     (accel_limit 5 m/s^2, braking margin and stopping-point filter, the paper's disturbance on)
     is measured to stay clear in this scenario too."""
     r = 0.3
@@ -173,6 +174,7 @@ def test_a_clustered_start_with_bodies_ends_without_a_violation(dynamics, contro
             AGENT: {'controller': controller}}
     if dynamics == 'single_integrator':
         over[WORLD]['disturbance_alpha'] = 0.0
+        over[MISSION]['accel_limit'] = 0.0
     sc = load_scenario('paper_table1', over)
     rec = run_reference(sc)
     assert rec.metrics[-1].separation_violations == 0

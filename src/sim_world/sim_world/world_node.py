@@ -1,8 +1,8 @@
-"""sim_world node: owns /clock and the ground truth, integrates eq. 19, publishes metrics.
+"""sim_world node: owns /clock and the ground truth, integrates the vehicles, publishes metrics.
 
-lockstep: publish /clock and every odom at t_k, wait for every live agent's cmd_accel stamped
-t_k (an agent silent for step_timeout is declared lost and held at zero input), integrate to
-t_{k+1}. realtime: a wall-clock timer integrates with the latest commands (zero-order hold).
+lockstep: publish /clock and every odom at t_k, wait for every live agent's command stamped
+t_k (cmd_accel, or cmd_vel for a single integrator; an agent silent for step_timeout is
+declared lost and held at zero input), integrate to t_{k+1}. realtime: a wall-clock timer integrates with the latest commands (zero-order hold).
 The world never computes a control input; the math is in WorldCore.
 """
 from __future__ import annotations
@@ -29,6 +29,7 @@ from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM, STREAM_OUT
+from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, FieldBook, period_ns
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
@@ -82,6 +83,7 @@ class WorldNode(Node):
         self.wall_start = 0.0
         self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0}
         self.exit_code = 0
+        self.throttle = LogThrottle(1.0)
 
     # --- inputs ------------------------------------------------------------------------------
     @staticmethod
@@ -121,6 +123,14 @@ class WorldNode(Node):
             f = density_from_msg(msg)
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
+            return
+        held = self.fields.newest()
+        if held is not None and f.grid != held.grid:
+            # The dose ledger and every metric live on the run's one grid.
+            line = self.throttle(f"/spill/density: dropped a field on grid {f.grid}, not the "
+                                 f"run's {held.grid}", time.monotonic())
+            if line is not None:
+                self.get_logger().error(line)
             return
         stamp = stamp_ns(msg.header.stamp)
         self.fields.add(stamp, f)

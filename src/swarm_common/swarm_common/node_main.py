@@ -28,13 +28,34 @@ def make_executor(node: Node):
     return LeanExecutor(node)
 
 
+LAUNCHER_ENV = 'SPILL_LAUNCHER_PID'  # set by mission.sh for the processes it starts
+
+
+def die_with_launcher() -> None:
+    """Under a launcher (SPILL_LAUNCHER_PID = its pid, our parent): ask the kernel for SIGTERM
+    when it dies (prctl PR_SET_PDEATHSIG), so a SIGKILLed mission.sh leaves no node behind to
+    take over the next run; if it is already gone, terminate now."""
+    want = os.environ.get(LAUNCHER_ENV)
+    if not want or not sys.platform.startswith('linux'):
+        return
+    import ctypes
+    import signal
+    pr_set_pdeathsig = 1  # <linux/prctl.h>
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+    if str(os.getppid()) != want:  # the launcher died before the prctl: nobody would signal
+        print(f'[node] launcher {want} is gone; exiting', file=sys.stderr, flush=True)
+        sys.exit(1)
+
+
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Build the node with factory and spin it (or call its run() loop); return the exit code.
 
     A ConfigError at construction is printed naming the parameter and exits 2 before any topic
     traffic, so a script sees a bad configuration at once. A node with a run() loop may set
-    exit_code (the world: 3 when no agent ever flew).
+    exit_code (the world: 3 when no agent ever flew); so may a spinning node that shuts the
+    context down (the recorder: 4 when it could not write the bag).
     """
+    die_with_launcher()
     rclpy.init(args=args)
     node = None
     profile_dir = os.environ.get('SPILL_PROFILE_DIR')
@@ -51,6 +72,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
             return int(getattr(node, 'exit_code', 0))
         executor = make_executor(node)
         executor.spin()
+        return int(getattr(node, 'exit_code', 0))
     except ConfigError as exc:
         print(f'[{name}] configuration error: {exc}', file=sys.stderr, flush=True)
         return 2

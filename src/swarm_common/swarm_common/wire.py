@@ -22,24 +22,25 @@ def read_odometry(data: bytes) -> tuple[int, int, float, float, float, float]:
     return m.header.stamp.sec, m.header.stamp.nanosec, pos.x, pos.y, vel.x, vel.y
 
 
-def read_accel_stamped(data: bytes) -> tuple[int, int, float, float]:
-    """(sec, nanosec, ax, ay) of a geometry_msgs/AccelStamped."""
+def _stamped_linear(data: bytes, type_name: str, part: str) -> tuple[int, int, float, float]:
+    """(sec, nanosec, x, y) of the linear part of a geometry_msgs Accel- or TwistStamped."""
     f = cdr.accel_stamped_fields(data)
     if f is not None:
         return f
-    from geometry_msgs.msg import AccelStamped
-    m = _deserialize(data, AccelStamped)
-    return m.header.stamp.sec, m.header.stamp.nanosec, m.accel.linear.x, m.accel.linear.y
+    import geometry_msgs.msg
+    m = _deserialize(data, getattr(geometry_msgs.msg, type_name))
+    linear = getattr(m, part).linear
+    return m.header.stamp.sec, m.header.stamp.nanosec, linear.x, linear.y
+
+
+def read_accel_stamped(data: bytes) -> tuple[int, int, float, float]:
+    """(sec, nanosec, ax, ay) of a geometry_msgs/AccelStamped."""
+    return _stamped_linear(data, 'AccelStamped', 'accel')
 
 
 def read_twist_stamped(data: bytes) -> tuple[int, int, float, float]:
     """(sec, nanosec, vx, vy) of a geometry_msgs/TwistStamped."""
-    f = cdr.accel_stamped_fields(data)
-    if f is not None:
-        return f
-    from geometry_msgs.msg import TwistStamped
-    m = _deserialize(data, TwistStamped)
-    return m.header.stamp.sec, m.header.stamp.nanosec, m.twist.linear.x, m.twist.linear.y
+    return _stamped_linear(data, 'TwistStamped', 'twist')
 
 
 def read_agent_state(data: bytes) -> tuple:

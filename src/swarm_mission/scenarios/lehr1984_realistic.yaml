@@ -1,7 +1,8 @@
 # A spill at real scale: Lehr et al. (1984) spreading in its own units (V in bbl, U in knots,
 # t in minutes), a 2 km x 2 km sea, 10 UAVs flying at 30 m with a 90 deg spray cone (30 m
 # radius), bounded speed and acceleration. 100 bbl, 10 min old at mission start, 5 m/s wind
-# toward north-east, 0.2 m/s current toward north.
+# toward north-east, 0.2 m/s current toward north. The vehicle is a large spraying multirotor
+# (DJI Agras T30 class) under a PX4 / ArduPilot position controller.
 /**:
   ros__parameters:
     agents: 10
@@ -12,6 +13,16 @@
     spray_height: 30.0        # [m]
     spray_angle: 90.0         # [deg]
     spray_flow_rate: 1.0e-3   # [m^3/s] per spraying UAV (60 L/min)
+    dynamics: double_integrator
+    # PX4 v1.14 mc_pos_control_params.c: MPC_ACC_HOR_MAX = 5 m/s^2.
+    accel_limit: 5.0          # [m/s^2]
+    # ArduPilot AC_AttitudeControl.cpp: AC_ATTITUDE_CONTROL_INPUT_TC_DEFAULT = 0.15 s for Copter,
+    # the time constant with which the attitude (hence horizontal acceleration) follows its
+    # set-point.
+    actuator_tau: 0.15        # [s]
+    # DJI Agras T30 specifications (dji.com/t30/specs): 2858 x 2685 mm with arms and propellers
+    # unfolded, so a circle of radius sqrt(1.429^2 + 1.343^2) = 1.96 m holds the airframe.
+    body_radius: 2.0          # [m]
 
 spill_model:
   ros__parameters:
@@ -39,7 +50,7 @@ sim_world:
     disturbance_omega: 2.0
     disturbance_random_phase: true
     substeps: 4
-    max_speed: 15.0                   # [m/s]
+    max_speed: 7.0                    # [m/s] DJI Agras T30: max operating flight speed 7 m/s
     duration: 900.0                   # [s]
     metrics_rate: 2.0
     start_timeout: 120.0

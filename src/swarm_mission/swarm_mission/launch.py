@@ -20,6 +20,29 @@ def exe(pkg: str, name: str) -> str:
     return str(install_dir() / pkg / 'lib' / pkg / name)
 
 
+DOMAINS = range(150, 230)  # ROS_DOMAIN_IDs mission.sh picks from (Fast DDS allows 0..232)
+
+
+def claim_free_domain(domains: range = DOMAINS):
+    """(domain id, lock) of a ROS_DOMAIN_ID that no other mission.sh of this machine holds: an
+    exclusive flock on a file per id, kept for the run and released by the kernel when the
+    launcher ends, however it ends (its nodes die with it, node_main.die_with_launcher)."""
+    import fcntl
+    import tempfile
+    root = Path(os.environ.get('XDG_RUNTIME_DIR') or tempfile.gettempdir()) / 'spill-swarm'
+    root.mkdir(parents=True, exist_ok=True)
+    for d in domains:
+        fh = open(root / f'domain-{d}.lock', 'w')
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.close()
+            continue
+        return d, fh
+    raise RuntimeError(f'every ROS_DOMAIN_ID in {domains.start}..{domains.stop - 1} is held by '
+                       f'another mission.sh; set ROS_DOMAIN_ID')
+
+
 def ros_param(name: str, value: str) -> str:
     """A `-p name:=value` argument whose string value survives rcl's YAML parsing (a path
     with ' #' or ': ' in it): a double-quoted YAML scalar, as JSON writes it."""

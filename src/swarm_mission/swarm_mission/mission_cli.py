@@ -15,7 +15,9 @@ from pathlib import Path
 
 from sim_world.config import NO_AGENT_FLEW
 from swarm_mission.cli_args import parse_mission_args, run_dir
-from swarm_mission.launch import Process, cpu_report, exe, ros_param, wait_for
+from swarm_common.node_main import LAUNCHER_ENV
+from swarm_mission.launch import Process, claim_free_domain, cpu_report, exe, ros_param, wait_for
+from swarm_tools.recorder import RECORDING_LOST
 from swarm_mission.scenario import Scenario, write_params
 from swarm_tools.report import build_report
 
@@ -37,12 +39,15 @@ class Progress:
         self.exec = SingleThreadedExecutor(context=self.ctx)
         self.exec.add_node(self.node)
         self.last = None
+        self.last_advance = time.monotonic()  # wall time sim time last moved on [s]
         self.node.create_subscription(CoverageMetrics, '/world/metrics', self.on_metrics, STREAM)
         self.sc = sc
         self.tty = sys.stdout.isatty()
         self.next_print = 0.0
 
     def on_metrics(self, msg) -> None:
+        if self.last is None or msg.step > self.last.step:
+            self.last_advance = time.monotonic()
         self.last = msg
 
     def spin(self, seconds: float) -> None:
@@ -88,9 +93,12 @@ class Run:
         self.env = dict(os.environ)
         self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self.env['PYTHONUNBUFFERED'] = '1'
+        self.env[LAUNCHER_ENV] = str(os.getpid())  # the nodes die with this process
         self.procs: list[Process] = []
         self.world: Process | None = None
         self.interrupted = False
+        self.recording_failed: str | None = None
+        self.max_bag_bytes = 0  # the recorder's max_bytes (0 = no limit)
 
     def prepare(self) -> None:
         """The run folder with params.yaml and run_info.json, before any process starts."""
@@ -105,7 +113,8 @@ class Run:
         lossy = sc.agent['radio_reliability'] == 'best_effort'
         rec = Process('recorder', [exe('swarm_tools', 'recorder'), '--ros-args', '-p',
                                    ros_param('out', str(self.out / 'bag')), '-p',
-                                   f'agents:={n}', '-p', f'dynamics:={sc.mission["dynamics"]}'] +
+                                   f'agents:={n}', '-p', f'dynamics:={sc.mission["dynamics"]}',
+                                   '-p', f'max_bytes:={self.max_bag_bytes}'] +
                       (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
         self.procs.append(rec)
         if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
@@ -128,12 +137,24 @@ class Run:
         """Show progress until the world exits; True if it completed the mission."""
         world = self.world
         gone: set[str] = set()
+        w = self.sc.world
+        # Longest legitimate silence of /world/metrics: start-up, then a lost agent's timeouts.
+        hang_s = w['start_timeout'] + 3.0 * w['step_timeout'] + 30.0
         while world.running and not self.interrupted:
             progress.spin(0.5)
             progress.show()
+            stuck = time.monotonic() - progress.last_advance
+            if stuck > hang_s:
+                at = progress.last.header.stamp.sec if progress.last is not None else 0
+                raise RuntimeError(f'the mission hung: sim time has not advanced past {at} s for '
+                                   f'{stuck:.0f} s of wall time (start_timeout + 3 step_timeout '
+                                   f'+ 30 s = {hang_s:.0f} s); logs in {self.logs}')
             for p in self.procs:
                 if p is world or p.running or p.name in gone:
                     continue
+                if p.name == 'recorder' and p.popen.returncode == RECORDING_LOST:
+                    raise RuntimeError(f'the recording was lost (recorder exit code '
+                                       f'{RECORDING_LOST}):\n{p.tail(3)}')
                 if not p.name.startswith('uav_'):
                     raise RuntimeError(f'{p.name} exited with code {p.popen.returncode} '
                                        f'during the run:\n{p.tail()}')
@@ -165,8 +186,10 @@ class Run:
             p.stop(10.0)
         for p in self.procs:
             if p.name == 'recorder':
-                p.stop(60.0)
+                code = p.stop(60.0)
                 print(f'[mission] {p.tail(1)}', flush=True)
+                if code not in (0, None, -signal.SIGINT):
+                    self.recording_failed = f'the recorder exited with code {code}'
         return cpu
 
     def report(self, wall: float, cpu: dict, rerun: str) -> dict:
@@ -201,14 +224,31 @@ def main(argv: list[str] | None = None) -> None:
         ap.add_argument('--rerun', default='save', choices=('save', 'spawn', 'off'),
                         help='Rerun recording of the run: save mission.rrd (default), also '
                         'spawn a viewer, or off')
+        ap.add_argument('--max-bag-bytes', type=int, default=0, metavar='N',
+                        help='fail the run (exit 1) once the bag would grow past N bytes of '
+                        'messages, like on a full disk (default 0: no limit)')
     args, sc = parse_mission_args('mission.sh', __doc__, argv, rerun_option)
+    if args.max_bag_bytes < 0:
+        print(f'mission.sh: --max-bag-bytes {args.max_bag_bytes}: must be >= 0', file=sys.stderr)
+        sys.exit(2)
     out = run_dir(args, sc, Path(os.environ.get('SPILL_ROOT', os.getcwd())))
     if out.exists() and any(out.iterdir()):
         print(f"mission.sh: --out '{out}' exists and is not empty: choose a new folder",
               file=sys.stderr)
         sys.exit(2)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain_lock = None  # held (open) for the whole run
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        try:
+            domain, domain_lock = claim_free_domain()
+        except RuntimeError as exc:
+            print(f'mission.sh: {exc}', file=sys.stderr)
+            sys.exit(2)
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        print(f'[mission] ROS_DOMAIN_ID={domain} (a free one; set ROS_DOMAIN_ID to choose)',
+              flush=True)
     run = Run(sc, out)
+    run.max_bag_bytes = args.max_bag_bytes
     run.prepare()
 
     def on_signal(signum, frame):  # noqa: ARG001
@@ -233,4 +273,9 @@ def main(argv: list[str] | None = None) -> None:
         cpu = run.stop()
     data = run.report(time.monotonic() - wall0, cpu, args.rerun)
     print_summary(out, data)
+    if run.recording_failed and ok:
+        print(f'[mission] ERROR: {run.recording_failed}: the bag may be incomplete',
+              file=sys.stderr, flush=True)
+        ok = False
+    del domain_lock
     sys.exit(0 if ok else 1)

@@ -170,6 +170,8 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     sc.geo_reference = src.geo.as_dict() if src.geo is not None else None
+    if len(sc.world['initial_box']) != 4:
+        raise ConfigError(f"{path}: parameter 'initial_box' needs 4 values [xmin, ymin, xmax, ymax]")
     try:
         start_positions(sc.mission['agents'], sc.world)
         vehicle_of(sc.mission, sc.world)
@@ -179,8 +181,6 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
         ccw_polygon(sc.mission['workspace'])
     except ValueError as exc:
         raise ConfigError(f"{path}: parameter 'workspace': {exc}") from None
-    if len(sc.world['initial_box']) != 4:
-        raise ConfigError(f"{path}: parameter 'initial_box' needs 4 values [xmin, ymin, xmax, ymax]")
     ratio = sc.mission['control_rate'] / sc.mission['radio_rate']
     if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
         raise ConfigError(f"{path}: 'radio_rate' = {sc.mission['radio_rate']} must divide "

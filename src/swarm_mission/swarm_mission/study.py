@@ -1,7 +1,8 @@
 """study: the paper's SMC against the Lloyd and TVD-D1 baselines, as a table anyone can regenerate.
 
-For each condition (the paper scenario; the disturbance off; the drift doubled) and each seed,
-every controller flies the same mission: same initial positions, same disturbance, same spill.
+For each condition (the paper scenario; the disturbance off; the drift doubled; a real
+vehicle's limits: accel_limit, actuator lag and bodies in buffered cells; the first-order robot
+of the coverage literature) and each seed, every controller flies the same mission: same initial positions, same disturbance, same spill.
 Runs go through the in-process reference simulator by default, which a lockstep run of the
 nodes equals to the last bit (test_runtime), so the study takes minutes instead of hours;
 `--runtime nodes` flies every run through mission.sh instead (statistics then come from the
@@ -22,12 +23,16 @@ from typing import Any
 
 import numpy as np
 
+from swarm_tools.chattering import chattering
 from swarm_tools.run_folder import aircraft_baseline, first_all_converged
 from swarm_mission.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
                                 load_scenario)
 from uav_agent.config import CONTROLLERS
 
-CONDITIONS = ('paper', 'no disturbance', 'drift x2')
+CONDITIONS = ('paper', 'no disturbance', 'drift x2', 'vehicle limits', 'single integrator')
+# A real multirotor's limits (the sources are in lehr1984_realistic.yaml: PX4's 5 m/s^2,
+# ArduPilot's 0.15 s attitude time constant), bodies of 0.3 m radius at the paper's scale.
+VEHICLE_LIMITS = {'accel_limit': 5.0, 'actuator_tau': 0.15, 'body_radius': 0.3}
 
 
 def condition_overrides(sc: Scenario, condition: str) -> dict[str, dict[str, Any]]:
@@ -39,26 +44,37 @@ def condition_overrides(sc: Scenario, condition: str) -> dict[str, dict[str, Any
     if condition == 'drift x2':
         return {SPILL_KEY: {'current': [2.0 * v for v in sc.spill['current']],
                             'wind': [2.0 * v for v in sc.spill['wind']]}}
+    if condition == 'vehicle limits':
+        return {MISSION_KEY: dict(VEHICLE_LIMITS)}
+    if condition == 'single integrator':
+        return {MISSION_KEY: {'dynamics': 'single_integrator', 'body_radius': 0.3},
+                WORLD_KEY: {'disturbance_alpha': 0.0}}
     raise ValueError(f'unknown condition {condition!r}; known: {", ".join(CONDITIONS)}')
 
 
 def run_stats(times: np.ndarray, errors: np.ndarray, controls: np.ndarray, dt: float,
               converged_at: float | None, costs: np.ndarray) -> dict[str, float | None]:
-    """Convergence time, steady tracking error, coverage cost and control effort of one run.
+    """Convergence time, steady tracking error, coverage cost, control effort and chattering
+    of one run.
 
-    errors (T, N) [m] and controls (T, N, 2) [m/s^2] sampled every dt [s]; steady = from the
-    convergence time on (or the second half of the run if the swarm never converged); effort =
-    integral of |u_i|^2 dt averaged over agents [m^2/s^3].
+    errors (T, N) [m] and controls (T, N, 2) [m/s^2, or m/s on a single integrator] sampled
+    every dt [s]; steady = from the convergence time on (or the second half of the run if the
+    swarm never converged); effort = integral of |u_i|^2 dt averaged over agents [m^2/s^3];
+    chattering (chattering.py) over the steady window.
     """
-    steady = times >= (converged_at if converged_at is not None else times[len(times) // 2])
+    since = converged_at if converged_at is not None else times[len(times) // 2]
+    steady = times >= since
     e = errors[steady]
     e = e[np.isfinite(e)]
     effort = float(np.nansum(controls ** 2) * dt / max(1, controls.shape[1]))
+    ch = chattering(times, controls, since, '')
     return {'converged_at_s': converged_at,
             'steady_rms_error_m': float(np.sqrt(np.mean(e ** 2))) if e.size else None,
             'steady_max_error_m': float(np.max(e)) if e.size else None,
             'final_cost': float(costs[-1]), 'mean_cost': float(np.mean(costs)),
-            'control_effort': effort}
+            'control_effort': effort,
+            'total_variation_per_s': ch['mean_total_variation_per_s'],
+            'reversals_per_s': ch['mean_reversals_per_s']}
 
 
 def wasted(sprayed: float, on_oil: float) -> float | None:
@@ -73,7 +89,7 @@ def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
     over = condition_overrides(base, condition)
     over.setdefault(WORLD_KEY, {}).update({'seed': seed, 'duration': duration})
     over.setdefault(AGENT_KEY, {})['controller'] = controller
-    over[MISSION_KEY] = {'agents': agents}
+    over.setdefault(MISSION_KEY, {})['agents'] = agents
     sc = load_scenario(scenario, over)
     start = time.perf_counter()
     rec = run_reference(sc)
@@ -90,6 +106,8 @@ def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
            'wasted_fraction': wasted(last.dispersant_sprayed, last.dispersant_on_oil),
            'aircraft_wasted_fraction': air['wasted_fraction'] if air else None,
            'useful_m3': last.dispersant_useful, 'sprayed_m3': last.dispersant_sprayed,
+           'min_separation_m': min(m.min_separation for m in rec.metrics),
+           'separation_violations': last.separation_violations,
            'cost_t': [m.t for m in rec.metrics][::10], 'cost': costs[::10].tolist(),
            'wall_s': time.perf_counter() - start}
     return out
@@ -124,8 +142,13 @@ def nodes_run(job: tuple[str, str, str, int, float, int], work: Path, domain: in
     costs = np.array([r.coverage_cost for r in rows])
     dt = float(times[1] - times[0]) if len(times) > 1 else 0.1
     d, air = summary['dispersant'], summary.get('aircraft_baseline') or {}
+    ch = summary.get('chattering') or {}  # from every recorded command, not the 10 Hz status
     return {'condition': condition, 'controller': controller, 'seed': seed,
             **run_stats(times, errors, controls, dt, summary['converged_at_s'], costs),
+            'total_variation_per_s': ch.get('mean_total_variation_per_s'),
+            'reversals_per_s': ch.get('mean_reversals_per_s'),
+            'min_separation_m': summary.get('min_separation_m'),
+            'separation_violations': summary.get('separation_violations'),
             'spray_started_at_s': summary['spray_started_at_s'],
             'wasted_fraction': d['wasted_fraction'],
             'aircraft_wasted_fraction': air.get('wasted_fraction'),
@@ -151,6 +174,10 @@ COLUMNS = [('converge [s]', 'converged_at_s', '.1f', 'never'),
            ('steady max err [m]', 'steady_max_error_m', '.4f', '-'),
            ('final H', 'final_cost', '.3f', '-'), ('mean H', 'mean_cost', '.3f', '-'),
            ('effort [m²/s³]', 'control_effort', '.1f', '-'),
+           ('cmd TV [/s]', 'total_variation_per_s', '.2f', '-'),
+           ('cmd reversals [1/s]', 'reversals_per_s', '.1f', '-'),
+           ('min sep [m]', 'min_separation_m', '.3f', '-'),
+           ('sep violations', 'separation_violations', '.0f', '-'),
            ('wasted (swarm)', 'wasted_fraction', '.3f', 'no spray'),
            ('wasted (aircraft)', 'aircraft_wasted_fraction', '.3f', 'no spray')]
 
@@ -168,7 +195,12 @@ def markdown_table(runs: list[dict[str, Any]], seeds: list[int]) -> str:
             lines.append(f'| {cond} | {ctl} | ' + ' | '.join(cells) + ' |')
     lines.append('')
     lines.append(f'Mean ± standard deviation over seeds {", ".join(map(str, seeds))}; '
-                 'steady = from the time every agent has converged on.')
+                 'steady = from the time every agent has converged on. Commands are '
+                 'accelerations [m/s²] except under "single integrator", where they are '
+                 'velocities [m/s] (effort then [m²/s], TV [m/s²]); cmd TV = total variation of '
+                 'the command per second, cmd reversals = sign changes of its increments per '
+                 'second (both axes), over the steady window; sep violations = (step, pair) '
+                 'closer than 2 body_radius (bodies only in the last two conditions).')
     return '\n'.join(lines) + '\n'
 
 

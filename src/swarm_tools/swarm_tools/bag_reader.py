@@ -78,6 +78,22 @@ class BagContent:
     last_clock_s: float = 0.0
 
 
+def implausible(topic: str, msg: Any, agent_topic: Any, last_clock_s: float) -> str | None:
+    """Why a decoded message cannot be what the run's own nodes sent on topic, or None: an
+    agent id that is not the topic's, or a stamp that is not finite or lies after the run's
+    last /clock (inf: no /clock recorded), so that a process on the domain cannot rewrite the
+    report through the bag."""
+    header = getattr(msg, 'header', None)
+    if header is not None:
+        t = stamp_s(header)
+        if not (0.0 <= t <= last_clock_s + 1e-9):
+            return f'header.stamp {t} s is outside the run (0 .. {last_clock_s} s)'
+    if agent_topic is not None and hasattr(msg, 'agent_id'):
+        if int(msg.agent_id) != int(agent_topic.group(1)):
+            return f'agent_id {msg.agent_id} on the topic of agent {agent_topic.group(1)}'
+    return None
+
+
 def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
              commands: bool = False) -> BagContent:
     """Metrics, per-agent status series, density fields and per-topic counts of a run's bag.
@@ -121,7 +137,19 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
                     out.commands.setdefault(int(m.group(1)), []).append(
                         (f[0] + f[1] / NS, f[2], f[3]))
                 continue
-            msg = reader.deserialize(raw, conn.msgtype)
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+            except Exception:  # noqa: BLE001 - a rogue or truncated message: skip and count it
+                out.skipped[topic] = out.skipped.get(topic, 0) + 1
+                continue
+            why = implausible(topic, msg, m, out.last_clock_s if out.first_clock_ns is not None
+                              else float('inf'))
+            if why is not None:
+                out.skipped[topic] = out.skipped.get(topic, 0) + 1
+                if out.skipped[topic] == 1:
+                    print(f'[bag] skipped a message on {topic}: {why} (counted in '
+                          f"summary.json's bag_skipped)", file=sys.stderr)
+                continue
             if topic == '/world/metrics':
                 out.metrics.append(msg)
             elif topic == '/spill/density':

@@ -6,11 +6,13 @@ clock]; the sim time is in every header and in /clock. SIGINT/SIGTERM close the 
 """
 from __future__ import annotations
 
+import errno
 import importlib
 import re
 import time
 from pathlib import Path
 
+import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -26,6 +28,8 @@ from std_msgs.msg import Empty
 from swarm_tools.bag_types import (COMMAND_TOPICS, CONTRACT_LATCHED, contract_topics,
                                    expected_publishers, typestore)
 
+RECORDING_LOST = 4  # the recorder's exit code when it could not write the bag
+
 SPECS = [
     Param('out', '', 'bag directory to create (must not exist)'),
     Param('agents', 0, 'subscribe to the contract topics of this many agents at once', 0, 1000),
@@ -34,6 +38,8 @@ SPECS = [
           'radio_reliability best_effort): subscribed best effort before they appear'),
     Param('dynamics', 'double_integrator', 'vehicle model of the run: which command topic '
           '(cmd_accel or cmd_vel) each agent has', choices=tuple(COMMAND_TOPICS)),
+    Param('max_bytes', 0, 'refuse to grow the bag past this many message bytes: the recording '
+          'then fails like on a full disk (0 = no limit) [bytes]', 0, 2 ** 62),
     Param('discover_period', 0.2, 'wall period of topic discovery [s]', 0.01, 60.0),
 ]
 
@@ -81,6 +87,10 @@ class RecorderNode(Node):
         self.writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.out = out
+        self.max_bytes = p['max_bytes']
+        self.bytes = 0
+        self.failed = self.closed = False
+        self.exit_code = 0
         self.conns: dict[str, object] = {}
         self.subs = []
         self.counts: dict[str, int] = {}
@@ -132,11 +142,40 @@ class RecorderNode(Node):
         self.by_topic[topic] = sub
 
     def on_message(self, topic: str, data: bytes) -> None:
-        self.writer.write(self.conns[topic], time.time_ns(), data)
+        if self.failed:
+            return
+        try:
+            if self.max_bytes and self.bytes + len(data) > self.max_bytes:
+                raise OSError(errno.ENOSPC, f'max_bytes = {self.max_bytes} reached')
+            self.writer.write(self.conns[topic], time.time_ns(), data)
+        except OSError as exc:
+            self.fail(f'writing {topic} to {self.out}: {exc}')
+            return
+        self.bytes += len(data)
         self.counts[topic] += 1
 
+    def fail(self, why: str) -> None:
+        """A write error (a full disk): close the bag with what it holds, say why, and end the
+        process with RECORDING_LOST so that the mission fails instead of going on unrecorded."""
+        self.failed = True
+        self.exit_code = RECORDING_LOST
+        self.get_logger().error(f'recording lost: {why}; closing the bag with the '
+                                f'{sum(self.counts.values())} messages written')
+        self.close()
+        rclpy.try_shutdown()
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self.writer.close()
+        except OSError as exc:
+            self.exit_code = RECORDING_LOST
+            self.get_logger().error(f'closing {self.out} failed: {exc}')
+
     def destroy_node(self) -> None:
-        self.writer.close()
+        self.close()
         total = sum(self.counts.values())
         lines = ', '.join(f'{t}: {c}' for t, c in sorted(self.counts.items()) if c)
         print(f'[recorder] closed {self.out}: {total} messages ({lines})', flush=True)

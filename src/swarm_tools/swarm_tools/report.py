@@ -103,7 +103,7 @@ def run_data(content: BagContent, info: dict[str, Any],
         agents_lost=list(final.lost_agents) if final else [],
         extra={'spray_started_by_agent_s': {str(i): content.spray_starts[i]
                                             for i in sorted(content.spray_starts)},
-               'messages': content.counts},
+               'messages': content.counts, 'bag_skipped': content.skipped},
         command_times=cmd_t if content.commands else None,
         commands=cmds if content.commands else None,
         command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2')

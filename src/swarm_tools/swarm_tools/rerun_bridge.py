@@ -23,6 +23,7 @@ SPECS = [
     Param('out', '', '.rrd file to write; "" = none'),
     Param('spawn', False, 'also stream to a spawned Rerun viewer'),
     Param('spray_radius', 0.268, 'actuation circle radius h tan(angle / 2) [m]', 0.0, 1e4),
+    Param('body_radius', 0.0, 'UAV body radius to draw, 0 = none [m]', 0.0, 1e4),
     Param('agents', 0, 'subscribe to the status of this many agents at once (others are '
           'discovered)', 0, 1000),
 ]
@@ -38,7 +39,7 @@ class RerunBridge(Node):
             raise ConfigError("parameters 'out' and 'spawn': give a file, a viewer or both")
         out = Path(p['out']) if p['out'] else None
         self.log = RerunLogger(open_recording(out, p['spawn'], 'rerun_bridge'),
-                               p['spray_radius'])
+                               p['spray_radius'], p['body_radius'])
         self.log.live = True
         self.create_subscription(DensityField, '/spill/density', self.log.on_density, LATCHED)
         self.create_subscription(DensityField, '/world/dose', self.log.on_dose, LATCHED)

@@ -8,6 +8,7 @@ with y growing downward (Rerun's image convention); the image is placed accordin
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -34,9 +35,11 @@ def _colour(i: int) -> tuple[int, int, int]:
 class RerunLogger:
     """Logs density, metrics and agent statuses (rclpy or rosbags messages alike) to Rerun."""
 
-    def __init__(self, rec: rr.RecordingStream, spray_radius: float) -> None:
+    def __init__(self, rec: rr.RecordingStream, spray_radius: float,
+                 body_radius: float = 0.0) -> None:
         self.rec = rec
         self.radius = spray_radius
+        self.body_radius = body_radius  # [m]; > 0 draws each UAV's disk
         self.cmap = matplotlib.colormaps['inferno']
         self.trails: dict[int, deque] = {}
         self.series: dict[str, tuple[list[float], list[Any]]] = {}
@@ -87,6 +90,9 @@ class RerunLogger:
         self.sample('plots/max_tracking_error', t, msg.max_tracking_error)
         for name in ('sprayed', 'on_oil', 'useful'):
             self.sample(f'plots/dispersant/{name}', t, getattr(msg, f'dispersant_{name}'))
+        sep = getattr(msg, 'min_separation', math.inf)  # 0.6.0 on
+        if math.isfinite(sep):
+            self.sample('plots/min_separation', t, sep)
 
     def on_status(self, msg: Any) -> None:
         t = stamp_s(msg.header)
@@ -108,6 +114,12 @@ class RerunLogger:
         rec.set_time('sim_time', duration=t)
         rec.log('map/agents', rr.Points2D(pos, radii=0.08, colors=cols,
                                           labels=[str(i) for i in ids]))
+        if self.body_radius > 0.0:
+            rec.log('map/bodies', rr.LineStrips2D([_circle(p, self.body_radius) for p in pos],
+                                                  colors=cols, radii=0.01))
+        if all(hasattr(m, 'goal') for m in msgs):
+            rec.log('map/goals', rr.Points2D([(m.goal.x, m.goal.y) for m in msgs], radii=0.04,
+                                             colors=[(255, 0, 255)]))
         strips = [[[q.x, q.y] for q in m.cell.points] for m in msgs]
         rec.log('map/cells', rr.LineStrips2D([c + c[:1] for c in strips if c], radii=0.02,
                                              colors=[c for c, st in zip(cols, strips) if st]))
@@ -127,8 +139,13 @@ class RerunLogger:
         for i, m in zip(ids, msgs):
             self.sample(f'plots/tracking_error/uav_{i}', t,
                         float(np.hypot(m.error.x, m.error.y)))
-            self.sample(f'plots/control/uav_{i}/x', t, m.control.x)
-            self.sample(f'plots/control/uav_{i}/y', t, m.control.y)
+            vc = getattr(m, 'velocity_command', None)
+            if vc is not None and (vc.x != 0.0 or vc.y != 0.0):  # a single integrator's
+                self.sample(f'plots/velocity_command/uav_{i}/x', t, vc.x)
+                self.sample(f'plots/velocity_command/uav_{i}/y', t, vc.y)
+            else:
+                self.sample(f'plots/control/uav_{i}/x', t, m.control.x)
+                self.sample(f'plots/control/uav_{i}/y', t, m.control.y)
         self.pending.clear()
 
     def finish(self) -> None:
@@ -157,7 +174,7 @@ def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
     """Write out (an .rrd file) from the bag; also stream to a spawned viewer when spawn."""
     info = info or {}
     log = RerunLogger(open_recording(out, spawn, str(bag.resolve())),
-                      float(info.get('spray_radius', 0.27)))
+                      float(info.get('spray_radius', 0.27)), float(info.get('body_radius', 0.0)))
     topics = ['/spill/density', '/world/dose', '/world/metrics'] + [
         f'/uav_{i}/status' for i in range(1000)]
     for topic, _, msg in iter_messages(bag, topics):

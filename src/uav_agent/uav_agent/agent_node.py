@@ -21,13 +21,14 @@ from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, RADIO, RADIO_BEST_EFFORT, STREAM, STREAM_OUT
+from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, period_ns
 from swarm_common.wire import read_agent_state, read_odometry
 from uav_agent.config import AGENT_SPECS
 from uav_agent.core import AgentCore, AgentStep
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, StepInputs
-from uav_agent.radio import BeaconFields
+from uav_agent.radio import BeaconBounds, BeaconFields
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -56,12 +57,17 @@ class AgentNode(Node):
         self.proto = AgentProtocol(self.id, self.n, int(round(NS / p['control_rate'])),
                                    self.divider, period_ns(p['density_period']),
                                    p['mode'] == 'lockstep', p['peer_timeout'],
-                                   p['stale_timeout'], p['radio_drop_fraction'])
+                                   p['stale_timeout'], p['radio_drop_fraction'],
+                                   BeaconBounds.of_workspace(
+                                       self.core.workspace,
+                                       self.divider * int(round(NS / p['control_rate'])),
+                                       self.core.accel))
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0
         self.sent = {self.cmd_name: 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.throttle = LogThrottle(1.0)
 
         radio = RADIO if p['radio_reliability'] == 'reliable' else RADIO_BEST_EFFORT
         self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', radio)
@@ -81,6 +87,12 @@ class AgentNode(Node):
     def now_s(self) -> float:
         """Wall (steady) time [s]: the protocol's timeouts are wall-clock waits."""
         return self.wall.now().nanoseconds / NS
+
+    def log_error(self, text: str) -> None:
+        """A dropped message, throttled per kind (a flood must not drown the log)."""
+        line = self.throttle(text, self.now_s())
+        if line is not None:
+            self.get_logger().error(line)
 
     def log_notes(self, notes: list[tuple[str, str]]) -> None:
         log = self.get_logger()
@@ -116,7 +128,10 @@ class AgentNode(Node):
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
             return
-        self.proto.field(stamp_ns(msg.header.stamp), f)
+        problem = self.proto.field(stamp_ns(msg.header.stamp), f)
+        if problem is not None:
+            self.log_error(problem)
+            return
         self.try_step()
 
     def on_beacon(self, data: bytes) -> None:
@@ -127,7 +142,7 @@ class AgentNode(Node):
             return
         got = self.proto.beacon(fields)
         if got.problem is not None:
-            self.get_logger().error(got.problem)
+            self.log_error(got.problem)
         if got.beacon is not None:
             self.try_step()
 

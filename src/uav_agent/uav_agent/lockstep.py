@@ -70,6 +70,12 @@ class LockstepBook:
     def drop(self, ids: set[int]) -> None:
         self.peers -= ids - {self.agent_id}
 
+    def forget_after(self, limit_ns: int) -> None:
+        """Forget beacons stamped after limit_ns [ns] (heard before the agent knew the time)."""
+        for s in [s for s in self.beacons if s > limit_ns]:
+            del self.beacons[s]
+        self.latest = {i: b for i, b in self.latest.items() if b.stamp_ns <= limit_ns}
+
     def prune(self, before_ns: int) -> None:
         """Forget beacons older than before_ns and all but the newest field at or before it."""
         for s in [s for s in self.beacons if s < before_ns]:

@@ -17,7 +17,7 @@ from swarm_common.errors import ConfigError
 from swarm_common.grid import Field
 from swarm_common.timebase import NS
 from uav_agent.lockstep import Beacon, LockstepBook
-from uav_agent.radio import BeaconFields, Intake, RadioIntake
+from uav_agent.radio import BeaconBounds, BeaconFields, Intake, RadioIntake
 
 
 class OdometryFields(NamedTuple):
@@ -49,7 +49,8 @@ class StepInputs:
 class AgentProtocol:
     def __init__(self, agent_id: int, agents: int, dt_ns: int, divider: int,
                  field_period_ns: int, lockstep: bool, peer_timeout: float,
-                 stale_timeout: float, drop_fraction: float = 0.0) -> None:
+                 stale_timeout: float, drop_fraction: float = 0.0,
+                 bounds: BeaconBounds | None = None) -> None:
         self.agent_id = agent_id
         self.dt_ns = dt_ns
         self.divider = divider
@@ -57,7 +58,7 @@ class AgentProtocol:
         self.peer_timeout = peer_timeout  # wall [s]
         self.stale_ns = int(stale_timeout * NS)  # sim [ns]
         self.book = LockstepBook(agent_id, set(range(agents)), field_period_ns)
-        self.radio = RadioIntake(agent_id, agents, drop_fraction)
+        self.radio = RadioIntake(agent_id, agents, drop_fraction, bounds)
         self.pending: tuple[np.ndarray, np.ndarray] | None = None  # (p, v) of step pending_k
         self.pending_k = -1
         self.broadcast_k = -1
@@ -78,13 +79,24 @@ class AgentProtocol:
         self.pending = (np.array([f.px, f.py]), np.array([f.vx, f.vy]))
         self.pending_k = t // self.dt_ns
         self.waiting_since = None
+        if self.radio.now_ns is None or t > self.radio.now_ns:
+            first = self.radio.now_ns is None
+            self.radio.now_ns = t
+            if first and self.radio.bounds is not None:
+                # Heard before I knew the time: keep what a legitimate peer could have sent.
+                self.book.forget_after(t + self.radio.bounds.radio_period_ns)
         return None
 
     def beacon(self, f: BeaconFields) -> Intake:
         return self.radio.receive(f, self.book)
 
-    def field(self, stamp_ns: int, f: Field) -> None:
+    def field(self, stamp_ns: int, f: Field) -> str | None:
+        """File a field; the reason it was refused (a grid other than the run's), or None."""
+        held = self.book.fields.newest()
+        if held is not None and f.grid != held.grid:
+            return f"/spill/density: dropped a field on grid {f.grid}, not the run's {held.grid}"
         self.book.add_field(stamp_ns, f)
+        return None
 
     # --- the step ----------------------------------------------------------------------------
     def is_radio(self, k: int) -> bool:

@@ -2,9 +2,13 @@
 
 In order: count it and apply the fault injection's drop (`radio_drop_fraction`, seeded by the
 agent id, so a lossy lockstep run is reproducible); refuse an id outside the run, non-finite
-numbers, a beacon with this agent's own id that it did not send (an impostor or a twin), and a
-second, different beacon of one id and stamp (the first one stays). What passes is filed in the
-lockstep book. Every refusal comes back as a sentence naming the topic and the field.
+numbers, a stamp that is not a radio step or lies more than one radio period after this
+agent's newest odometry (no agent of the run can be there yet), a position outside the
+workspace grown by its own size or a speed no vehicle of the run reaches, motion since the
+sender's last beacon that its acceleration bound does not allow, a beacon with this agent's
+own id that it did not send (an impostor or a twin), and a second, different beacon of one id
+and stamp (the first one stays). What passes is filed in the lockstep book. Every refusal
+comes back as a sentence naming the topic and the field.
 """
 from __future__ import annotations
 
@@ -39,6 +43,38 @@ class BeaconFields(NamedTuple):
 
 
 @dataclass(frozen=True)
+class BeaconBounds:
+    """What a legitimate beacon of this run can hold."""
+
+    box: tuple[float, float, float, float]  # workspace bounding box grown by a margin [m]
+    radio_period_ns: int  # beacons are stamped at multiples of it, at most one ahead [ns]
+    accel: float = 0.0  # acceleration bound of the run's vehicles, 0 = none [m/s^2]
+    speed: float = 0.0  # speed no vehicle of the run exceeds, 0 = none [m/s]
+
+    @staticmethod
+    def of_workspace(workspace: np.ndarray, radio_period_ns: int, accel: float = 0.0,
+                     speed: float = 0.0) -> 'BeaconBounds':
+        """The workspace's box grown on every side by its larger side (a UAV can start, or be
+        blown, outside G, but not a workspace away)."""
+        lo, hi = workspace.min(axis=0), workspace.max(axis=0)
+        m = float(max(hi - lo))
+        return BeaconBounds((float(lo[0]) - m, float(lo[1]) - m, float(hi[0]) + m,
+                             float(hi[1]) + m), radio_period_ns, accel, speed)
+
+    def plausible_motion(self, dt: float, p0: np.ndarray, v0: np.ndarray, p: np.ndarray,
+                         v: np.ndarray) -> bool:
+        """|v - v0| <= A dt and |p - p0 - v0 dt| <= A dt^2 / 2 with A = 2 accel + 2 m/s^2 (the
+        speed clip can double the applied acceleration; 2 m/s^2 holds an unmodelled
+        disturbance like eq. 19's 0.5); always True without an acceleration bound."""
+        if self.accel <= 0.0 or dt <= 0.0:
+            return True
+        a = 2.0 * self.accel + 2.0
+        dv = float(np.hypot(*(v - v0)))
+        dp = float(np.hypot(*(p - p0 - v0 * dt)))
+        return dv <= a * dt + 1e-6 and dp <= 0.5 * a * dt * dt + 1e-6
+
+
+@dataclass(frozen=True)
 class Intake:
     """What became of one beacon: filed (beacon set), dropped with a reason, or dropped quietly."""
 
@@ -47,10 +83,14 @@ class Intake:
 
 
 class RadioIntake:
-    def __init__(self, agent_id: int, agents: int, drop_fraction: float = 0.0) -> None:
+    def __init__(self, agent_id: int, agents: int, drop_fraction: float = 0.0,
+                 bounds: BeaconBounds | None = None) -> None:
         self.agent_id = agent_id
         self.agents = agents
         self.drop_fraction = drop_fraction
+        self.bounds = bounds
+        self.now_ns: int | None = None  # this agent's newest odometry stamp [ns]
+        self.last: dict[int, Beacon] = {}  # each sender's last accepted beacon
         self.rng = np.random.default_rng(1000 + agent_id)
         self.own_sent: dict[int, tuple[float, float]] = {}  # stamp [ns] -> own beacon position
         self.impostors = 0  # beacons heard with my id that I did not send
@@ -79,6 +119,10 @@ class RadioIntake:
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: '
                                   f'position/velocity/tracking_error/tvd_b not finite')
         stamp = f.sec * NS + f.nanosec
+        problem = self.out_of_bounds(f, stamp)
+        if problem is not None:
+            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid} at t = '
+                                  f'{stamp / NS:.3f} s: {problem}')
         if aid == self.agent_id:
             if self.own_sent.get(stamp) != (f.px, f.py):
                 self.impostors += 1
@@ -88,8 +132,37 @@ class RadioIntake:
             return Intake()  # my own beacon, in the book already
         b = Beacon(aid, stamp, np.array([f.px, f.py]), np.array([f.vx, f.vy]),
                    f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]))
+        prev = self.last.get(aid)
+        if self.bounds is not None and prev is not None and stamp > prev.stamp_ns and \
+                not self.bounds.plausible_motion((stamp - prev.stamp_ns) / NS, prev.position,
+                                                 prev.velocity, b.position, b.velocity):
+            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid} at t = '
+                                  f'{stamp / NS:.3f} s: position/velocity moved from '
+                                  f'({prev.position[0]:.3f}, {prev.position[1]:.3f}) at '
+                                  f'{prev.stamp_ns / NS:.3f} s further than accel_limit '
+                                  f'{self.bounds.accel} m/s^2 allows')
         if not book.add_beacon(b):
             return Intake(problem=f'{TOPIC}: dropped a second, different beacon of agent_id '
                                   f'{aid} at t = {stamp / NS:.3f} s (two agents claim id '
                                   f'{aid}); keeping the first')
+        if prev is None or stamp > prev.stamp_ns:
+            self.last[aid] = b
         return Intake(beacon=b)
+
+    def out_of_bounds(self, f: BeaconFields, stamp: int) -> str | None:
+        """Why a beacon's stamp, position or velocity cannot be a legitimate one; or None."""
+        b = self.bounds
+        if b is None:
+            return None
+        if stamp % b.radio_period_ns != 0:
+            return f'header.stamp {stamp} ns is not a radio step (multiple of {b.radio_period_ns} ns)'
+        if self.now_ns is not None and stamp > self.now_ns + b.radio_period_ns:
+            return (f'header.stamp is more than one radio period after my newest odometry '
+                    f'({self.now_ns / NS:.3f} s)')
+        xmin, ymin, xmax, ymax = b.box
+        if not (xmin <= f.px <= xmax and ymin <= f.py <= ymax):
+            return (f'position ({f.px:.6g}, {f.py:.6g}) is outside [{xmin:g}, {xmax:g}] x '
+                    f'[{ymin:g}, {ymax:g}] (the workspace and a margin)')
+        if b.speed > 0.0 and math.hypot(f.vx, f.vy) > b.speed:
+            return f'velocity ({f.vx:.6g}, {f.vy:.6g}) is faster than {b.speed:g} m/s'
+        return None
