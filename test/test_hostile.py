@@ -96,11 +96,13 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
                         (density(2, 2, [NAN, 0, 0, 1]), r'/spill/density: data\[0\] = nan is '
                                                         r'not finite'),
                         (density(2, 2, [0, 0, 0, 0]), r'/spill/density: data is all zero'),
-                        (density(0, 0, []), r'/spill/density: info.width x info.height = 0x0 '
-                                            r'has no cells'),
                         # A valid field on another grid: it used to crash the world's ledger.
+                        # (Not last: the topic is latched, and a late joiner such as the twin
+                        # below would take its grid for the run's.)
                         (density(2, 2, [0, 0, 0, 1e-3]), r"/spill/density: dropped a field on "
-                                                          r"grid .* not the run's")):
+                                                          r"grid .* not the run's"),
+                        (density(0, 0, []), r'/spill/density: info.width x info.height = 0x0 '
+                                            r'has no cells')):
         field.publish(bad)
         for log in readers:
             log_line(log, needle)

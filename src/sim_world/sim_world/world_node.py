@@ -101,8 +101,9 @@ class WorldNode(Node):
                                     f'({exc})')
             return
         if not (math.isfinite(ux) and math.isfinite(uy)):
+            part = 'twist' if self.core.vehicle.first_order else 'accel'
             self.get_logger().error(f'/uav_{i}/{self.cmd_name}: dropped a command with non-finite '
-                                    f'linear ({ux}, {uy})')
+                                    f'{part}.linear ({ux}, {uy})')
             return
         self.cmds[i] = (sec * NS + nanosec, np.array([ux, uy]))
         self.last_cmd_wall[i] = time.monotonic()

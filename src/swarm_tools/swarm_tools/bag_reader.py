@@ -2,6 +2,7 @@
 bag (an empty typestore), so neither rclpy nor the project's message packages are needed. Pure."""
 from __future__ import annotations
 
+import math
 import sys
 
 from dataclasses import dataclass, field
@@ -130,8 +131,11 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
             topic = conn.topic
             m = AGENT_TOPIC_RE.match(topic)
             if m and m.group(2) in ('cmd_accel', 'cmd_vel'):
-                f = cdr.accel_stamped_fields(bytes(raw))
-                if f is None:
+                try:
+                    f = cdr.accel_stamped_fields(bytes(raw))
+                except Exception:  # noqa: BLE001 - truncated bytes: skipped and counted
+                    f = None
+                if f is None or not (math.isfinite(f[2]) and math.isfinite(f[3])):
                     out.skipped[topic] = out.skipped.get(topic, 0) + 1
                 else:
                     out.commands.setdefault(int(m.group(1)), []).append(
