@@ -57,7 +57,9 @@ def make_controller(p: Mapping[str, Any], mission: Mapping[str, Any]) -> Control
 
 def braking_margin(body_radius: float, velocity: np.ndarray, accel: float) -> float:
     """body_radius + |v|^2 / (2 a): the retraction that leaves room to stop inside the cell
-    (a double integrator braking at a [m/s^2]; no braking term when a = 0) [m]."""
+    (a double integrator braking at a [m/s^2]; no braking term when a = 0) [m]. Exact, not
+    rounded: a goal that jumps as the margin crosses a rounding step excites the controller
+    (rounding up to 1 cm gave 53 overlaps instead of 0 in test_vehicles' clustered start)."""
     if accel <= 0.0:
         return body_radius
     return body_radius + float(velocity[0] ** 2 + velocity[1] ** 2) / (2.0 * accel)
@@ -97,7 +99,7 @@ class AgentCore:
         self.first_order = self.controller.first_order
         self.body_radius = float(mission['body_radius'])
         self.accel = accel_bound(params, mission)
-        self._buffered: tuple[float, np.ndarray] | None = None  # (margin, cell) of this cell
+        self._buffered: dict[float, np.ndarray] = {}  # margin -> buffered cell of this cell
         self.monitor = ConvergenceMonitor(params['tolerance'], params['hold_time'])
         self.cell: Cell | None = None
         self.field: Field | None = None
@@ -121,7 +123,7 @@ class AgentCore:
         self.own_generator = np.asarray(position, float)
         self._moments = None
         self._terms = None
-        self._buffered = None
+        self._buffered = {}
         return self.cell
 
     def hear(self, t: float, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
@@ -183,10 +185,12 @@ class AgentCore:
 
     def buffered(self, margin: float) -> np.ndarray:
         """The current cell retracted by margin [m] (cached per cell and margin)."""
-        if self._buffered is None or self._buffered[0] != margin:
-            self._buffered = (margin, buffered_cell(self.cell, self.own_generator,
-                                                    self.generators, self.agent_id, margin))
-        return self._buffered[1]
+        cell = self._buffered.get(margin)
+        if cell is None:
+            cell = buffered_cell(self.cell, self.own_generator, self.generators, self.agent_id,
+                                 margin)
+            self._buffered[margin] = cell
+        return cell
 
     def safe_goal(self, centroid: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """The centroid projected into the buffered cell (Zhou et al. 2017): retracted by the

@@ -91,6 +91,8 @@ def clip_half_plane(verts: list[tuple[float, float]], labels: list[int], nx: flo
     if m == 0:
         return out, out_labels
     d = [nx * x + ny * y - offset for x, y in verts]
+    if max(d) <= 0.0:
+        return verts, labels  # the line misses the polygon: nothing to cut
     for k in range(m):
         x0, y0 = verts[k]
         x1, y1 = verts[(k + 1) % m]
@@ -157,17 +159,32 @@ def voronoi_cell(agent_id: int, position: np.ndarray, neighbours: Mapping[int, n
 
 
 def closest_point_in_polygon(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """The point itself if inside the convex CCW polygon, else the nearest boundary point [m]."""
-    p = np.asarray(point, float)
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    e = b - a
-    cross = e[:, 0] * (p[1] - a[:, 1]) - e[:, 1] * (p[0] - a[:, 0])
-    if np.all(cross >= 0.0):
-        return p.copy()
-    s = np.clip(((p - a) * e).sum(axis=1) / (e * e).sum(axis=1), 0.0, 1.0)
-    candidates = a + s[:, None] * e
-    return candidates[np.argmin(((candidates - p) ** 2).sum(axis=1))]
+    """The point itself if inside the convex CCW polygon, else the nearest boundary point [m].
+
+    Plain floats: polygons here have a handful of vertices, where numpy's per-call overhead
+    is most of the cost (it runs at every control step with buffered cells)."""
+    px, py = float(point[0]), float(point[1])
+    pts = polygon.tolist()
+    m = len(pts)
+    edges = []
+    inside = True
+    for k in range(m):
+        ax, ay = pts[k]
+        bx, by = pts[(k + 1) % m]
+        ex, ey = bx - ax, by - ay
+        edges.append((ax, ay, ex, ey))
+        if ex * (py - ay) - ey * (px - ax) < 0.0:
+            inside = False
+    if inside:
+        return np.array([px, py])
+    best, bx_, by_ = math.inf, px, py
+    for ax, ay, ex, ey in edges:
+        s = min(1.0, max(0.0, ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)))
+        cx, cy = ax + s * ex, ay + s * ey
+        d = (cx - px) ** 2 + (cy - py) ** 2
+        if d < best:
+            best, bx_, by_ = d, cx, cy
+    return np.array([bx_, by_])
 
 
 def buffered_cell(cell: Cell, own: np.ndarray, generators: Mapping[int, np.ndarray],
@@ -199,9 +216,15 @@ def buffered_cell(cell: Cell, own: np.ndarray, generators: Mapping[int, np.ndarr
 
 def inside_polygon(point: np.ndarray, polygon: np.ndarray, tol: float = 1e-9) -> bool:
     """True when point is in the convex CCW polygon, up to tol [m] outside its edges."""
-    if len(polygon) < 3:
+    m = len(polygon)
+    if m < 3:
         return False
-    a = polygon
-    e = np.roll(polygon, -1, axis=0) - a
-    cross = e[:, 0] * (point[1] - a[:, 1]) - e[:, 1] * (point[0] - a[:, 0])
-    return bool(np.all(cross >= -tol * np.hypot(e[:, 0], e[:, 1])))
+    px, py = float(point[0]), float(point[1])
+    pts = polygon.tolist()
+    for k in range(m):
+        ax, ay = pts[k]
+        bx, by = pts[(k + 1) % m]
+        ex, ey = bx - ax, by - ay
+        if ex * (py - ay) - ey * (px - ax) < -tol * math.hypot(ex, ey):
+            return False
+    return True
