@@ -300,3 +300,15 @@ def test_log_throttle_lets_one_line_of_each_kind_through_per_period():
     assert th('dropped a beacon of agent 1 at t = 3.300 s: not finite', 0.6) is not None
     line = th('dropped a beacon of agent 1 at t = 4.100 s: too far', 1.2)
     assert line.endswith('(1 more like it held back)')
+
+
+def test_an_odometry_of_a_step_already_computed_is_refused():
+    """A repeated or stale odometry must not run a done step again (the filter would advance
+    twice and the world would get a second command of a stamp)."""
+    pr = protocol()
+    assert pr.odometry(odom(5 * DT)) is None
+    pr.done(5)
+    got = pr.odometry(odom(5 * DT))
+    assert got is not None and 'a step already computed' in got and pr.pending is None
+    assert 'a step already computed' in pr.odometry(odom(2 * DT))
+    assert pr.odometry(odom(6 * DT)) is None and pr.pending_k == 6

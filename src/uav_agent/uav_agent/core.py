@@ -25,8 +25,9 @@ from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying
 from uav_agent.tvd import centroid_jacobians, centroid_rate
 from uav_agent.sliding_mode import SmcGains
 from uav_agent.super_twisting import StaGains
+from uav_agent.safety import braking_margin, goal_in_buffer, stopping_filter, velocity_in_buffer
 from uav_agent.voronoi import (Cell, buffered_cell, ccw_polygon, closest_point_in_polygon,
-                               inside_polygon, voronoi_cell)
+                               voronoi_cell)
 
 
 UNKNOWN_ERROR = 1e9  # beacon tracking_error before the first step [m]
@@ -53,16 +54,6 @@ def make_controller(p: Mapping[str, Any], mission: Mapping[str, Any]) -> Control
             1.0 / mission['control_rate'], a, first)
     return SlidingModeController(SmcGains(p['beta'], p['m_gain'], p['eps'], p['delta'],
                                           p['lambda_margin'], a), first)
-
-
-def braking_margin(body_radius: float, velocity: np.ndarray, accel: float) -> float:
-    """body_radius + |v|^2 / (2 a): the retraction that leaves room to stop inside the cell
-    (a double integrator braking at a [m/s^2]; no braking term when a = 0) [m]. Exact, not
-    rounded: a goal that jumps as the margin crosses a rounding step excites the controller
-    (rounding up to 1 cm gave 53 overlaps instead of 0 in test_vehicles' clustered start)."""
-    if accel <= 0.0:
-        return body_radius
-    return body_radius + float(velocity[0] ** 2 + velocity[1] ** 2) / (2.0 * accel)
 
 
 @dataclass(frozen=True)
@@ -193,48 +184,11 @@ class AgentCore:
         return cell
 
     def safe_goal(self, centroid: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """The centroid projected into the buffered cell (Zhou et al. 2017): retracted by the
-        body radius plus, for the double integrator, the braking distance at this speed;
-        the plain buffer, then the cell itself, when a larger retraction leaves nothing."""
+        """The centroid kept in the buffered cell (safety.goal_in_buffer) [m]."""
         margins = [self.body_radius]
         if not self.first_order:
             margins.insert(0, braking_margin(self.body_radius, velocity, self.accel))
-        for m in margins:
-            cell = self.buffered(m)
-            if len(cell) >= 3:
-                return closest_point_in_polygon(centroid, cell)
-        return centroid
-
-    def safe_velocity(self, position: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """A velocity command whose held step ends in the buffered cell, so that the whole
-        step (a segment between two points of a convex set) stays in it [m/s]."""
-        cell = self.buffered(self.body_radius)
-        if len(cell) < 3:
-            return u
-        end = closest_point_in_polygon(position + u * self.period, cell)
-        return (end - position) / self.period
-
-    def safe_acceleration(self, position: np.ndarray, velocity: np.ndarray,
-                          u: np.ndarray) -> np.ndarray:
-        """Keep a double integrator able to stop inside its buffered cell: if, after one step
-        under u, the position or the stopping point p + v |v| / (2 a) would leave the cell,
-        brake at a along -v instead (the stopping point then stays put, and the braking path
-        is the segment to it). Only with an acceleration bound a, and only from inside the
-        cell (from outside, the goal inside it pulls the agent in) [m/s^2]."""
-        a = self.accel
-        cell = self.buffered(self.body_radius)
-        if a <= 0.0 or len(cell) < 3 or not inside_polygon(position, cell):
-            return u
-        h = self.period
-        p1 = position + velocity * h + 0.5 * u * h * h
-        v1 = velocity + u * h
-        stop = p1 + v1 * (float(np.hypot(v1[0], v1[1])) / (2.0 * a))
-        if inside_polygon(p1, cell) and inside_polygon(stop, cell):
-            return u
-        speed = float(np.hypot(velocity[0], velocity[1]))
-        if speed <= a * h:
-            return -velocity / h  # at rest by the end of this step
-        return -a * velocity / speed
+        return goal_in_buffer(centroid, [self.buffered(m) for m in margins])
 
     def step(self, t: float, position: np.ndarray, velocity: np.ndarray) -> AgentStep:
         """Centroid, filter, control law and convergence flag for this control step."""
@@ -253,7 +207,9 @@ class AgentCore:
         out = self.controller.control(Observation(t, p, v, goal, cf, dcf, ddcf, terms))
         u = out.u
         if safe:
-            u = self.safe_velocity(p, u) if self.first_order else self.safe_acceleration(p, v, u)
+            cell = self.buffered(self.body_radius)
+            u = (velocity_in_buffer(p, u, cell, self.period) if self.first_order else
+                 stopping_filter(p, v, u, cell, self.accel, self.period))
         self.last_tvd_b = out.tvd_b
         self.filter.advance(goal)
         err = float(np.hypot(out.error[0], out.error[1]))

@@ -61,6 +61,7 @@ class AgentProtocol:
         self.radio = RadioIntake(agent_id, agents, drop_fraction, bounds)
         self.pending: tuple[np.ndarray, np.ndarray] | None = None  # (p, v) of step pending_k
         self.pending_k = -1
+        self.done_k = -1  # the last step this agent computed
         self.broadcast_k = -1
         self.waiting_since: float | None = None  # wall time step pending_k started waiting [s]
         self.stale: set[int] = set()  # realtime: peers whose newest beacon is too old
@@ -76,6 +77,11 @@ class AgentProtocol:
         if t % self.dt_ns != 0:
             return (f'odom: dropped a message stamped {t} ns, not a multiple of the control '
                     f'period {self.dt_ns} ns')
+        if t // self.dt_ns <= self.done_k:
+            # A repeated or stale odometry: computing a done step again would advance the
+            # centroid filter twice and send a second command for a stamp the world holds.
+            return (f'odom: dropped a message stamped {t / NS:.3f} s, a step already computed '
+                    f'(the last was {self.done_k * self.dt_ns / NS:.3f} s)')
         self.pending = (np.array([f.px, f.py]), np.array([f.vx, f.vy]))
         self.pending_k = t // self.dt_ns
         self.waiting_since = None
@@ -150,6 +156,7 @@ class AgentProtocol:
         """Step k ran: forget its inputs and everything older."""
         self.pending = None
         self.waiting_since = None
+        self.done_k = max(self.done_k, k)
         self.book.prune(k * self.dt_ns)
 
     def fresh_beacons(self, t_ns: int) -> dict[int, Beacon]:
