@@ -13,6 +13,7 @@ import pytest
 from coverage_msgs.msg import AgentState, DensityField, SprayCommand
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 
 from missions import odom_trajectories
 from swarm_mission.reference import run_reference
@@ -58,6 +59,8 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     cmd = node.create_publisher(AccelStamped, '/uav_1/cmd_accel', STREAM)
     spray = node.create_publisher(SprayCommand, '/uav_1/cmd_spray', STREAM)
     field = node.create_publisher(DensityField, '/spill/density', LATCHED)
+    # A second /clock publisher (it never publishes: the world must name it, not fight it).
+    rival = node.create_publisher(Clock, '/clock', STREAM)
     for pub in (odom, radio, cmd, spray, field):
         ros.wait(lambda pub=pub: pub.get_subscription_count() > 0, 30.0, pub.topic_name)
     # A twin: a second agent process with agent_id 1 while agent 1 flies.
@@ -125,6 +128,9 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     log_line(world, r'/uav_1/cmd_accel: dropped a command with non-finite accel.linear')
     log_line(world, r'/uav_1/cmd_accel: dropped an undecodable message')
     log_line(world, r'/uav_1/cmd_spray: dropped a command with agent_id 2')
+    log_line(world, r'/clock has 2 publishers \(.*\): another process publishes what only '
+                    r'this world should')
+    node.destroy_publisher(rival)
     assert twin.wait_exit(60.0) == 2, twin.output()
     assert 'agent_id 1 is already in use' in twin.output()
     assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]

@@ -104,3 +104,23 @@ def test_recorder_killed_with_sigterm_leaves_a_readable_bag(procs, ros, tmp_path
         n = sum(1 for c, _, _ in r.messages() if c.topic == '/swarm/states')
     assert 0 < n <= 300
     assert f'/swarm/states: {n}' in rec.output()
+
+
+def test_the_recorder_refuses_topics_of_agents_outside_the_run(procs, ros, tmp_path):
+    """Any process can create /uav_<n>/... for any n: a recorder told the run's agents records
+    theirs and names (once) what it leaves out, so discovery stays bounded."""
+    from nav_msgs.msg import Odometry
+    from swarm_common.qos import STREAM
+    rogue = ros.node.create_publisher(Odometry, '/uav_9/odom', STREAM)
+    rec = procs.node('swarm_tools', 'recorder', '-p', f'out:={tmp_path / "bag"}',
+                     '-p', 'agents:=1', '-p', 'discover_period:=0.05', name='recorder')
+    rec.wait_for_line(r'not recording /uav_9/odom: agent id 9 is not in this run \(agents = 1\)',
+                      60.0)
+    ros.wait(lambda: rogue.get_subscription_count() == 0 and
+             ros.node.count_subscribers('/uav_0/odom') == 1, 10.0, 'the recorder subscribed')
+    clean, gone = rec.stop()
+    assert clean and gone, rec.output()
+    with Reader(tmp_path / 'bag') as r:
+        topics = {c.topic for c in r.connections}
+    assert '/uav_0/odom' in topics and '/uav_9/odom' not in topics
+    assert rec.output().count('not recording /uav_9/odom') == 1

@@ -84,6 +84,8 @@ class WorldNode(Node):
         self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0}
         self.exit_code = 0
         self.throttle = LogThrottle(1.0)
+        self.next_rival_check = 0.0
+        self.rivals: dict[str, list[str]] = {}
 
     # --- inputs ------------------------------------------------------------------------------
     @staticmethod
@@ -138,6 +140,27 @@ class WorldNode(Node):
         self.fields.prune(max(self.fields.fields))
 
     # --- loop helpers ------------------------------------------------------------------------
+    def check_rivals(self) -> None:
+        """Once a second of wall time: name any other publisher of the topics only the world
+        publishes (/clock, /world/metrics, /world/dose, every odom): a leftover world of an
+        earlier run or a process posing as this one. Logged when the set changes."""
+        now = time.monotonic()
+        if now < self.next_rival_check:
+            return
+        self.next_rival_check = now + 1.0
+        topics = ['/clock', '/world/metrics', '/world/dose'] + [p.topic_name
+                                                               for p in self.odom_pubs]
+        rivals = {}
+        for t in topics:
+            if self.count_publishers(t) > 1:
+                rivals[t] = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                                   for i in self.get_publishers_info_by_topic(t))
+        if rivals != self.rivals:
+            self.rivals = rivals
+            for t, who in rivals.items():
+                self.get_logger().error(f'{t} has {len(who)} publishers ({", ".join(who)}): '
+                                        f'another process publishes what only this world should')
+
     def spin_until(self, cond, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         while not cond():
@@ -278,6 +301,7 @@ class WorldNode(Node):
         core = self.core
         while not core.done and rclpy.ok():
             t_ns = core.t_ns
+            self.check_rivals()
             self.publish_state()
 
             radio = core.k % self.divider == 0
@@ -301,6 +325,7 @@ class WorldNode(Node):
         period = core.dt
         next_tick = time.monotonic()
         while not core.done and rclpy.ok():
+            self.check_rivals()
             self.publish_state()
             # Take what arrived first: a stall of the world itself (a publish blocked by a dead
             # reader's transport) must not make every agent look silent.

@@ -25,8 +25,8 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from std_msgs.msg import Empty
 
-from swarm_tools.bag_types import (COMMAND_TOPICS, CONTRACT_LATCHED, contract_topics,
-                                   expected_publishers, typestore)
+from swarm_tools.bag_types import (AGENT_TOPIC_RE, COMMAND_TOPICS, CONTRACT_LATCHED,
+                                   contract_topics, expected_publishers, typestore)
 
 RECORDING_LOST = 4  # the recorder's exit code when it could not write the bag
 
@@ -40,6 +40,8 @@ SPECS = [
           '(cmd_accel or cmd_vel) each agent has', choices=tuple(COMMAND_TOPICS)),
     Param('max_bytes', 0, 'refuse to grow the bag past this many message bytes: the recording '
           'then fails like on a full disk (0 = no limit) [bytes]', 0, 2 ** 62),
+    Param('max_topics', 2000, 'record at most this many topics (discovery is bounded: any '
+          'process on the domain can create topics)', 1, 100000),
     Param('discover_period', 0.2, 'wall period of topic discovery [s]', 0.01, 60.0),
 ]
 
@@ -88,6 +90,8 @@ class RecorderNode(Node):
         self.writer.open()
         self.out = out
         self.max_bytes = p['max_bytes']
+        self.max_topics = p['max_topics']
+        self.agents = p['agents']
         self.bytes = 0
         self.failed = self.closed = False
         self.exit_code = 0
@@ -120,8 +124,25 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self.conns or not types:
                 continue
-            if self.contract_re.match(topic) or any(rx.fullmatch(topic) for rx in self.patterns):
-                self.subscribe(topic, types[0])
+            if not (self.contract_re.match(topic) or
+                    any(rx.fullmatch(topic) for rx in self.patterns)):
+                continue
+            why = self.unwanted(topic)
+            if why is not None:
+                self.conns[topic] = None  # refused once, named once
+                self.get_logger().warning(f'not recording {topic}: {why}')
+                continue
+            self.subscribe(topic, types[0])
+
+    def unwanted(self, topic: str) -> str | None:
+        """Why a discovered topic is not recorded: an agent id beyond the run's (any process
+        can create /uav_<n>/odom for any n), or the max_topics bound reached."""
+        m = AGENT_TOPIC_RE.match(topic)
+        if m and self.agents and int(m.group(1)) >= self.agents:
+            return f'agent id {m.group(1)} is not in this run (agents = {self.agents})'
+        if len([c for c in self.conns.values() if c is not None]) >= self.max_topics:
+            return f'max_topics = {self.max_topics} topics are recorded already'
+        return None
 
     def subscribe(self, topic: str, type_name: str) -> None:
         try:
