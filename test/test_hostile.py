@@ -130,6 +130,9 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     log_line(world, r'/uav_1/cmd_spray: dropped a command with agent_id 2')
     log_line(world, r'/clock has 2 publishers \(.*\): another process publishes what only '
                     r'this world should')
+    # One /clock 10^6 s ahead (the spill model jumped there and the run hung): dropped.
+    rival.publish(Clock(clock=time_msg(10 ** 15)))
+    log_line(logs / 'spill_model.log', r'/clock: dropped a stamp of 1000000.000 s')
     node.destroy_publisher(rival)
     assert twin.wait_exit(60.0) == 2, twin.output()
     assert 'agent_id 1 is already in use' in twin.output()

@@ -25,11 +25,18 @@ def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, 
     assert stamp_ns(fields[0].header.stamp) == 0
     clock = ros.node.create_publisher(Clock, '/clock', STREAM)
     ros.wait(lambda: clock.get_subscription_count() > 0, 20.0, 'spill_model on /clock')
-    clock.publish(Clock(clock=time_msg(1_700_000_000)))  # t = 1.7 s -> boundary 1.5 s
+    # A /clock far ahead is not the world's: dropped and named, no field published for it.
+    clock.publish(Clock(clock=time_msg(10 ** 15)))
+    proc.wait_for_line(r'/clock: dropped a stamp of 1000000.000 s, more than 2 update periods '
+                       r'after the last boundary 0.000 s', 20.0)
+    for t_ns in (400_000_000, 900_000_000, 1_200_000_000, 1_700_000_000):  # a world's steps
+        clock.publish(Clock(clock=time_msg(t_ns)))  # 1.7 s -> boundary 1.5 s
     ros.wait(lambda: any(stamp_ns(f.header.stamp) == 1_500_000_000 for f in fields), 20.0,
              'the field of boundary 1.5 s')
     ros.wait(lambda: any(stamp_ns(s.header.stamp) == 1_500_000_000 for s in states), 20.0,
              'the state of boundary 1.5 s')
+    assert sorted({stamp_ns(f.header.stamp) for f in fields}) == [0, 500_000_000, 1_000_000_000,
+                                                                   1_500_000_000]
     over = {'grid_width': 120, 'grid_height': 100, 'grid_resolution': 0.2,
             'source_x': [7.0, 15.0], 'source_y': [5.0, 12.0], 'source_volumes': [2.0, 1.0]}
     model = SpillModel.from_params(resolve(SPECS, over, 'spill_model'))

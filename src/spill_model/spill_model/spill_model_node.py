@@ -6,6 +6,9 @@ lockstep agent waiting for the field of step k never waits longer than one /cloc
 """
 from __future__ import annotations
 
+import math
+import time
+
 from coverage_msgs.msg import DensityField, SpillSlick, SpillState
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -16,6 +19,7 @@ from spill_model.source import spill_source
 from spill_model.thickness import Slick
 from swarm_common.mission import mission_specs
 from swarm_common.convert import field_to_msg, stamp_ns, time_msg
+from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
@@ -37,12 +41,16 @@ class SpillModelNode(Node):
     def __init__(self) -> None:
         super().__init__('spill_model',
                          parameter_overrides=[Parameter('use_sim_time', value=True)])
-        params = declare_parameters(self, SPECS + mission_specs('density_period', 'workspace'))
+        params = declare_parameters(self, SPECS + mission_specs('density_period', 'workspace',
+                                                                'control_rate'))
         self.model = spill_source(params)
         self.model.check_covers(params['workspace'])
         self.period_s = params['density_period']
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
+        # Boundaries one /clock step of the world can cross: a later stamp is not the world's.
+        self.reach = 1 + math.ceil(period_ns(1.0 / params['control_rate']) / self.period_ns)
+        self.throttle = LogThrottle(1.0)
         self.past_end = False
         self.sent = {'spill/density': 0, 'spill/state': 0}  # published, by topic
         self.density_pub = self.create_publisher(DensityField, 'spill/density', LATCHED)
@@ -55,9 +63,25 @@ class SpillModelNode(Node):
             f'{g.resolution} m from ({g.origin_x}, {g.origin_y}), update period {self.period_s} s')
 
     def on_clock(self, msg: Clock) -> None:
-        b = boundary_ns(stamp_ns(msg.clock), self.period_ns)
-        if self.last_boundary is None or b > self.last_boundary:
+        """Publish every boundary up to the one /clock reached. A stamp more boundaries ahead
+        than one world step can cross is dropped: it is not the world's (it used to make this
+        node jump ahead and the run hang waiting for the fields it skipped)."""
+        t = stamp_ns(msg.clock)
+        b = boundary_ns(t, self.period_ns)
+        last = self.last_boundary
+        if last is None:
             self.publish_boundary(b)
+            return
+        if b > last + self.reach * self.period_ns:
+            line = self.throttle(f'/clock: dropped a stamp of {t / NS:.3f} s, more than '
+                                 f'{self.reach} update periods after the last boundary '
+                                 f'{last / NS:.3f} s', time.monotonic())
+            if line is not None:
+                self.get_logger().error(line)
+            return
+        while last < b:  # a field is a function of its boundary: publishing each is harmless
+            last += self.period_ns
+            self.publish_boundary(last)
 
     def publish_boundary(self, b_ns: int) -> None:
         t = b_ns / NS
