@@ -123,7 +123,7 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
             log_line(log, r'dropped a beacon of agent 1 at t = 0.200 s: position \(1e\+160, '
                           r'1e\+160\) is outside')
             log_line(log, r'dropped a beacon of agent 1 at t = [0-9.]+ s: header.stamp is more '
-                          r'than one radio period after my newest odometry')
+                          r'than 0.1 s after my newest odometry')
     world = logs / 'sim_world.log'
     log_line(world, r'/uav_1/cmd_accel: dropped a command with non-finite accel.linear')
     log_line(world, r'/uav_1/cmd_accel: dropped an undecodable message')

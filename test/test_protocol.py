@@ -76,8 +76,8 @@ def test_beacons_outside_what_the_run_can_hold_are_dropped_and_named():
     pr = bounded()
     pr.odometry(odom(10 * 5 * DT))  # the agent is at t = 1 s
     t = 10 * 5 * DT
-    cases = {'outside [-20, 40] x [-20, 40]': beacon_fields(1, t, x=1e160, y=1e160),
-             'more than one radio period after my newest odometry':
+    cases = {'outside [-10000, 10020] x [-10000, 10020]': beacon_fields(1, t, x=1e160, y=1e160),
+             'more than 0.1 s after my newest odometry':
                  beacon_fields(1, t + 20 * 5 * DT),
              'not a radio step': beacon_fields(1, t + DT)}
     for words, f in cases.items():

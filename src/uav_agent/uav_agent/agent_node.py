@@ -58,10 +58,7 @@ class AgentNode(Node):
                                    self.divider, period_ns(p['density_period']),
                                    p['mode'] == 'lockstep', p['peer_timeout'],
                                    p['stale_timeout'], p['radio_drop_fraction'],
-                                   BeaconBounds.of_workspace(
-                                       self.core.workspace,
-                                       self.divider * int(round(NS / p['control_rate'])),
-                                       self.core.accel))
+                                   self.beacon_bounds())
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0
@@ -83,6 +80,16 @@ class AgentNode(Node):
                              p['peer_timeout'], self.cmd_name)
         self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall)
         self.timeout_timer = self.create_timer(0.1, self.check_timeouts, clock=self.wall)
+
+    def beacon_bounds(self) -> BeaconBounds:
+        """What a peer's beacon can hold (radio.py): in realtime a receiver may fall behind its
+        peers (a transport stall), so a beacon may lead its newest odometry by two
+        stale_timeouts more than the radio period."""
+        p = self.params
+        radio_ns = self.divider * int(round(NS / p['control_rate']))
+        ahead = 0 if p['mode'] == 'lockstep' else radio_ns + int(2 * p['stale_timeout'] * NS)
+        return BeaconBounds.of_workspace(self.core.workspace, radio_ns, self.core.accel,
+                                         ahead_ns=ahead)
 
     def now_s(self) -> float:
         """Wall (steady) time [s]: the protocol's timeouts are wall-clock waits."""

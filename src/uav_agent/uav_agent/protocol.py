@@ -90,7 +90,7 @@ class AgentProtocol:
             self.radio.now_ns = t
             if first and self.radio.bounds is not None:
                 # Heard before I knew the time: keep what a legitimate peer could have sent.
-                self.book.forget_after(t + self.radio.bounds.radio_period_ns)
+                self.book.forget_after(t + self.radio.bounds.window_ns)
         return None
 
     def beacon(self, f: BeaconFields) -> Intake:

@@ -3,8 +3,9 @@
 In order: count it and apply the fault injection's drop (`radio_drop_fraction`, seeded by the
 agent id, so a lossy lockstep run is reproducible); refuse an id outside the run, non-finite
 numbers, a stamp that is not a radio step or lies more than one radio period after this
-agent's newest odometry (no agent of the run can be there yet), a position outside the
-workspace grown by its own size or a speed no vehicle of the run reaches, motion since the
+agent's newest odometry (in lockstep no agent of the run can be there yet; realtime allows
+two stale_timeouts more, for a receiver that fell behind), a position absurdly far outside
+the workspace or a speed no vehicle of the run reaches, motion since the
 sender's last beacon that its acceleration bound does not allow, a beacon with this agent's
 own id that it did not send (an impostor or a twin), and a second, different beacon of one id
 and stamp (the first one stays). What passes is filed in the lockstep book. Every refusal
@@ -47,19 +48,25 @@ class BeaconBounds:
     """What a legitimate beacon of this run can hold."""
 
     box: tuple[float, float, float, float]  # workspace bounding box grown by a margin [m]
-    radio_period_ns: int  # beacons are stamped at multiples of it, at most one ahead [ns]
+    radio_period_ns: int  # beacons are stamped at multiples of it [ns]
     accel: float = 0.0  # acceleration bound of the run's vehicles, 0 = none [m/s^2]
     speed: float = 0.0  # speed no vehicle of the run exceeds, 0 = none [m/s]
+    ahead_ns: int = 0  # how far past my newest odometry a peer can be (0: one radio period)
 
     @staticmethod
     def of_workspace(workspace: np.ndarray, radio_period_ns: int, accel: float = 0.0,
-                     speed: float = 0.0) -> 'BeaconBounds':
-        """The workspace's box grown on every side by its larger side (a UAV can start, or be
-        blown, outside G, but not a workspace away)."""
+                     speed: float = 0.0, ahead_ns: int = 0) -> 'BeaconBounds':
+        """The workspace's box grown on every side by 100 times its larger side, at least
+        10 km: a UAV can start, or drift in a fault, far outside G (the realtime kill test
+        sees 140 m outside a 20 m sea), but not at 1e160 m, where the geometry overflows."""
         lo, hi = workspace.min(axis=0), workspace.max(axis=0)
-        m = float(max(hi - lo))
+        m = max(100.0 * float(max(hi - lo)), 1e4)
         return BeaconBounds((float(lo[0]) - m, float(lo[1]) - m, float(hi[0]) + m,
-                             float(hi[1]) + m), radio_period_ns, accel, speed)
+                             float(hi[1]) + m), radio_period_ns, accel, speed, ahead_ns)
+
+    @property
+    def window_ns(self) -> int:
+        return self.ahead_ns if self.ahead_ns > 0 else self.radio_period_ns
 
     def plausible_motion(self, dt: float, p0: np.ndarray, v0: np.ndarray, p: np.ndarray,
                          v: np.ndarray) -> bool:
@@ -156,8 +163,8 @@ class RadioIntake:
             return None
         if stamp % b.radio_period_ns != 0:
             return f'header.stamp {stamp} ns is not a radio step (multiple of {b.radio_period_ns} ns)'
-        if self.now_ns is not None and stamp > self.now_ns + b.radio_period_ns:
-            return (f'header.stamp is more than one radio period after my newest odometry '
+        if self.now_ns is not None and stamp > self.now_ns + b.window_ns:
+            return (f'header.stamp is more than {b.window_ns / NS:g} s after my newest odometry '
                     f'({self.now_ns / NS:.3f} s)')
         xmin, ymin, xmax, ymax = b.box
         if not (xmin <= f.px <= xmax and ymin <= f.py <= ymax):
