@@ -53,7 +53,6 @@ class WorldCore:
         self.phase = disturbance_phases(n, world['seed'], world['disturbance_random_phase'])
         self.dist = Disturbance(world['disturbance_alpha'], world['disturbance_omega'])
         self.substeps = world['substeps']
-        self.max_speed = world['max_speed']
         self.vehicle = vehicle_of(mission, world)
         self.a = np.zeros((n, 2))  # applied acceleration (lag state of the double integrator)
         self.applied = np.zeros((n, 2))  # the last command after the vehicle's limits
@@ -109,7 +108,7 @@ class WorldCore:
         else:
             self.p, self.v, self.a = integrate(self.p, self.v, self.applied, self.t_ns / NS,
                                                self.dt, self.dist, self.phase, self.substeps,
-                                               self.max_speed, self.a, veh.actuator_tau)
+                                               veh.max_speed, self.a, veh.actuator_tau)
         self.k += 1
 
     def look_at_separation(self) -> None:

@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from swarm_common.cdr import OdometryWriter
 from swarm_common.convert import density_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
-from swarm_common.grid import Field
+from swarm_common.grid import Field, other_grid
 from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
@@ -127,11 +127,9 @@ class WorldNode(Node):
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
             return
-        held = self.fields.newest()
-        if held is not None and f.grid != held.grid:
-            # The dose ledger and every metric live on the run's one grid.
-            line = self.throttle(f"/spill/density: dropped a field on grid {f.grid}, not the "
-                                 f"run's {held.grid}", time.monotonic())
+        problem = other_grid(self.fields.newest(), f)
+        if problem is not None:
+            line = self.throttle(problem, time.monotonic())
             if line is not None:
                 self.get_logger().error(line)
             return

@@ -68,3 +68,11 @@ class Field:
     def integral(self) -> float:
         """Sum of data times cell area [unit * m^2]."""
         return float(self.data.sum() * self.grid.cell_area)
+
+
+def other_grid(held: 'Field | None', f: 'Field', topic: str = '/spill/density') -> str | None:
+    """Why f cannot join a run whose fields are on held's grid (every metric, the dose ledger
+    and the agents' cells live on the run's one grid), or None."""
+    if held is not None and f.grid != held.grid:
+        return f"{topic}: dropped a field on grid {f.grid}, not the run's {held.grid}"
+    return None

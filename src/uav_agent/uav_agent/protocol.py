@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from swarm_common.errors import ConfigError
-from swarm_common.grid import Field
+from swarm_common.grid import Field, other_grid
 from swarm_common.timebase import NS
 from uav_agent.lockstep import Beacon, LockstepBook
 from uav_agent.radio import BeaconBounds, BeaconFields, Intake, RadioIntake
@@ -98,11 +98,10 @@ class AgentProtocol:
 
     def field(self, stamp_ns: int, f: Field) -> str | None:
         """File a field; the reason it was refused (a grid other than the run's), or None."""
-        held = self.book.fields.newest()
-        if held is not None and f.grid != held.grid:
-            return f"/spill/density: dropped a field on grid {f.grid}, not the run's {held.grid}"
-        self.book.add_field(stamp_ns, f)
-        return None
+        problem = other_grid(self.book.fields.newest(), f)
+        if problem is None:
+            self.book.add_field(stamp_ns, f)
+        return problem
 
     # --- the step ----------------------------------------------------------------------------
     def is_radio(self, k: int) -> bool:
