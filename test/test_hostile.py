@@ -1,7 +1,9 @@
 """Hostile and broken input: each bad message is logged, named and dropped; nothing else changes.
 
 A lockstep run is deterministic, so "nothing is lost" is checked to the last bit: a mission that
-received every bad message below flies exactly the reference trajectories.
+received every bad message below flies exactly the reference trajectories. Two attackers: an
+insider holding the run key (a buggy node: its messages pass the code and meet the bounds) and
+an outsider without it, who plays the well-formed, in-bound forgeries that only the code stops.
 """
 from __future__ import annotations
 
@@ -10,12 +12,13 @@ import math
 
 import numpy as np
 import pytest
-from coverage_msgs.msg import AgentState, DensityField, SprayCommand
-from geometry_msgs.msg import AccelStamped
-from nav_msgs.msg import Odometry
+from coverage_msgs.msg import (AgentState, AuthAccelStamped, AuthClock, AuthOdometry,
+                               DensityField, SprayCommand)
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from missions import odom_trajectories
+from sealing import key_args, publish_sealed, run_auth
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 from spill_model.model import SpillModel
@@ -53,44 +56,51 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
                             '--seed', str(seed))
     sim = SimWatch(ros)
     sim.wait_t(1.0)
+    auth = run_auth(out)  # the insider's key
+
+    def sealed(pub, msg) -> None:
+        publish_sealed(pub, auth, msg)
     node = ros.node
-    odom = node.create_publisher(Odometry, '/uav_0/odom', STREAM)
+    odom = node.create_publisher(AuthOdometry, '/uav_0/odom', STREAM)
     radio = node.create_publisher(AgentState, '/swarm/states', RADIO)
-    cmd = node.create_publisher(AccelStamped, '/uav_1/cmd_accel', STREAM)
+    cmd = node.create_publisher(AuthAccelStamped, '/uav_1/cmd_accel', STREAM)
+    cmd0 = node.create_publisher(AuthAccelStamped, '/uav_0/cmd_accel', STREAM)
     spray = node.create_publisher(SprayCommand, '/uav_1/cmd_spray', STREAM)
     field = node.create_publisher(DensityField, '/spill/density', LATCHED)
-    # A second /clock publisher (it never publishes: the world must name it, not fight it).
+    tick = node.create_publisher(AuthClock, '/world/clock', STREAM)
+    # A second /clock publisher: the world must name it, not fight it; no node acts on it.
     rival = node.create_publisher(Clock, '/clock', STREAM)
-    for pub in (odom, radio, cmd, spray, field):
+    for pub in (odom, radio, cmd, cmd0, spray, field, tick):
         ros.wait(lambda pub=pub: pub.get_subscription_count() > 0, 30.0, pub.topic_name)
     # A twin: a second agent process with agent_id 1 while agent 1 flies.
     twin = procs.node('uav_agent', 'uav_agent', '--params-file', str(out / 'params.yaml'),
                       '-r', '__ns:=/uav_1', '-p', 'agent_id:=1', name='twin_uav_1')
-    o = Odometry()
-    o.header.stamp = time_msg(1000 * 10 ** 9)  # far ahead: never a step of this run
-    o.pose.pose.position.x = NAN
-    odom.publish(o)
-    o = Odometry()
-    o.header.stamp = time_msg(1000 * 10 ** 9 + 3_000_000)  # not a multiple of 20 ms
-    odom.publish(o)
-    radio.publish(beacon(1, 0.1, NAN, 1.0))
-    radio.publish(beacon(99, 0.1, 5.0, 5.0))
-    radio.publish(beacon(0, 0.1, 3.25, 4.5))  # claims agent 0's id at a past step
-    radio.publish(b'\x00\x01\x00\x00garbage')  # not an AgentState at all
+    o = AuthOdometry()
+    o.odometry.header.stamp = time_msg(1000 * 10 ** 9)  # far ahead: never a step of this run
+    o.odometry.pose.pose.position.x = NAN
+    sealed(odom, o)
+    o = AuthOdometry()
+    o.odometry.header.stamp = time_msg(1000 * 10 ** 9 + 3_000_000)  # not a multiple of 20 ms
+    sealed(odom, o)
+    sealed(radio, beacon(1, 0.1, NAN, 1.0))
+    sealed(radio, beacon(99, 0.1, 5.0, 5.0))
+    sealed(radio, beacon(0, 0.1, 3.25, 4.5))  # claims agent 0's id at a past step
+    # Not an AgentState at all (sealed bytes a multiple of 4 long: DDS pads others on the wire).
+    sealed(radio, b'\x00\x01\x00\x00garbage!' + bytes(16))
     # Issue 16's radio attacks: a finite 1e160 position (it overflowed the geometry and killed
     # three agents), and forged future beacons of agent 1 that would pre-empt its own.
-    radio.publish(beacon(1, 0.2, 1e160, 1e160))
+    sealed(radio, beacon(1, 0.2, 1e160, 1e160))
     ahead = math.ceil((sim.t() + 2.0) * 10.0) / 10.0  # a radio step 2 s ahead
     for k in range(5):
         b = beacon(1, ahead + 0.1 * k, 2.0, 2.0)
         b.spraying = True
-        radio.publish(b)
-    a = AccelStamped()
-    a.header.stamp = time_msg(10 ** 9)
-    a.accel.linear.x = INF
-    cmd.publish(a)
-    cmd.publish(b'\x00\x01\x00\x00\x01')
-    spray.publish(SprayCommand(agent_id=2, spraying=True))
+        sealed(radio, b)
+    a = AuthAccelStamped()
+    a.command.header.stamp = time_msg(10 ** 9)
+    a.command.accel.linear.x = INF
+    sealed(cmd, a)
+    sealed(cmd, b'\x00\x01\x00\x00\x01\x00\x00\x00' + bytes(16))
+    sealed(spray, SprayCommand(agent_id=2, spraying=True))
     logs = out / 'logs'
     readers = [logs / f'uav_{i}.log' for i in range(n)] + [logs / 'sim_world.log']
     # The field topic keeps one message (depth 1): one bad field at a time, each seen by all.
@@ -106,7 +116,7 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
                                                           r"grid .* not the run's"),
                         (density(0, 0, []), r'/spill/density: info.width x info.height = 0x0 '
                                             r'has no cells')):
-        field.publish(bad)
+        sealed(field, bad)
         for log in readers:
             log_line(log, needle)
     log_line(logs / 'uav_0.log', r'odom: dropped a message with a non-finite pose.pose.position')
@@ -130,10 +140,13 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     log_line(world, r'/uav_1/cmd_spray: dropped a command with agent_id 2')
     log_line(world, r'/clock has 2 publishers \(.*\): another process publishes what only '
                     r'this world should')
-    # One /clock 10^6 s ahead (the spill model jumped there and the run hung): dropped.
+    # A clock 10^6 s ahead (the spill model jumped there and the run hung): dropped; a plain
+    # /clock there moves no node's decisions.
+    sealed(tick, AuthClock(clock=Clock(clock=time_msg(10 ** 15))))
+    log_line(logs / 'spill_model.log', r'/world/clock: dropped a stamp of 1000000.000 s')
     rival.publish(Clock(clock=time_msg(10 ** 15)))
-    log_line(logs / 'spill_model.log', r'/clock: dropped a stamp of 1000000.000 s')
     node.destroy_publisher(rival)
+    outsider(ros, sim, out, radio, cmd, cmd0, spray, field, tick, odom)
     assert twin.wait_exit(60.0) == 2, twin.output()
     assert 'agent_id 1 is already in use' in twin.output()
     assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
@@ -149,6 +162,74 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
         np.testing.assert_array_equal(rows[:len(ref), 1:], ref[:, i, :])
     for i in range(n):
         assert f'agent {i}: published' in (logs / f'uav_{i}.log').read_text()
+    refused = {name: refusals((logs / f'{name}.log').read_text())
+               for name in ('sim_world', 'spill_model', 'uav_0', 'uav_1', 'uav_2')}
+    assert refused['sim_world'].keys() == {'/uav_0/cmd_accel', '/uav_1/cmd_accel',
+                                           '/uav_1/cmd_spray', '/spill/density'}, refused
+    assert refused['spill_model'] == {'/world/clock': 1}
+    for i in range(n):
+        assert {'/swarm/states', '/spill/density'} <= refused[f'uav_{i}'].keys(), refused
+        assert refused[f'uav_{i}']['/swarm/states'] == 2  # no code; another run's
+    assert '/uav_0/odom' in refused['uav_0']
+
+
+def refusals(log: str) -> dict[str, int]:
+    """topic -> messages refused for their code, from a node's closing line."""
+    import re
+    m = re.search(r'refused (\d+) unauthenticated message\(s\): (.*)', log)
+    if m is None:
+        return {}
+    return {t: int(c) for t, c in re.findall(r'(\S+) (\d+)', m.group(2))}
+
+
+def outsider(ros, sim, out, radio, cmd, cmd0, spray, field, tick, odom) -> None:
+    """Issue 16's well-formed forgeries inside every bound, without the run key: the next radio
+    stamp's beacon of agent 1 spraying elsewhere, 20 huge commands of agent 0 at the stamps
+    now, a spray command of agent 1, a clock within a step, agent 0's next odometry, a field on
+    the run's grid, and genuine messages copied onto another agent's topic. Each is named."""
+    logs = out / 'logs'
+    t = sim.t()
+    k = int(round(t * 50))
+    next_radio = (math.floor(t * 10) + 1) / 10
+    b = beacon(1, next_radio, 5.0, 5.0)
+    b.spraying = True
+    radio.publish(b)  # no code at all
+    other_run = key_args(out.parent / 'other_run')[1]
+    radio.publish(other_run.topic('/swarm/states').seal(serialize_message(b)))
+    for j in range(20):
+        a = AuthAccelStamped()
+        a.command.header.stamp = time_msg((k + j) * 20_000_000)
+        a.command.accel.linear.x = 1e6
+        cmd0.publish(a)
+    s = SprayCommand(agent_id=1, spraying=True)
+    s.header.stamp = time_msg(int(round(next_radio * 1e9)))
+    spray.publish(s)
+    tick.publish(AuthClock(clock=Clock(clock=time_msg(k * 20_000_000 + 10_000_000))))
+    o = AuthOdometry()
+    o.odometry.header.stamp = time_msg((k + 1) * 20_000_000)
+    o.odometry.pose.pose.position.x = o.odometry.pose.pose.position.y = 9.0
+    odom.publish(o)
+    real = ros.wait_for_message(DensityField, '/spill/density', LATCHED,
+                                lambda m: len(m.data) == m.info.width * m.info.height > 4)
+    real.data = [0.0] * (len(real.data) - 1) + [1.0]  # all the oil in one corner cell
+    field.publish(real)
+    # Genuine messages of agent 0, copied onto agent 1's topic and onto the radio.
+    got: list[bytes] = []
+    sub = ros.node.create_subscription(AuthAccelStamped, '/uav_0/cmd_accel', got.append, STREAM,
+                                       raw=True)
+    ros.wait(lambda: got, 20.0, "a genuine /uav_0/cmd_accel")
+    ros.node.destroy_subscription(sub)
+    cmd.publish(got[-1])
+    for i in range(3):
+        log = logs / f'uav_{i}.log'
+        log_line(log, r'/swarm/states: dropped an unauthenticated message \(it carries no code')
+        log_line(log, r'/spill/density: dropped an unauthenticated message')
+    log_line(logs / 'uav_0.log', r'/uav_0/odom: dropped an unauthenticated message')
+    world = logs / 'sim_world.log'
+    log_line(world, r'/uav_0/cmd_accel: dropped an unauthenticated message \(it carries no code')
+    log_line(world, r'/uav_1/cmd_spray: dropped an unauthenticated message')
+    log_line(world, r'/uav_1/cmd_accel: dropped an unauthenticated message \(its code is wrong')
+    log_line(logs / 'spill_model.log', r'/world/clock: dropped an unauthenticated message')
 
 
 # --- the same inputs at the level of the pure modules -----------------------------------------

@@ -18,6 +18,7 @@ import pytest
 from missions import odom_trajectories
 from rosproc import NODE_SH, ROOT, wait_until
 from swarm_tools.bag_reader import read_bag
+from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import write_params
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
@@ -86,7 +87,7 @@ def test_two_hosts_fly_as_one_then_split_and_re_merge(procs, hosts, tmp_path):
                                                       'step_timeout': 2.0},
                                         '/**/uav_agent': {'peer_timeout': 1.0}})
     params = tmp_path / 'params.yaml'
-    write_params(sc, params)
+    write_params(sc, params, run_auth_params(tmp_path))
     pf = ('--params-file', str(params))
     probe = procs.spawn(in_ns(a, sys.executable, str(ROOT / 'test' / 'metrics_probe.py')),
                         name='probe', env=SUBNET)

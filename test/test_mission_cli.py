@@ -23,6 +23,9 @@ from rosproc import ROOT
     (['--set', 'tolerance='], "parameter 'tolerance' = None has type NoneType"),
     (['--set', 'dynamics=single_integrator'], "'disturbance_alpha' = 0.5 is the acceleration"),
     (['--controller', 'smc_smooth', '--set', 'sta_k2=-1'], "'sta_k2' = -1.0 is outside"),
+    (['--key-file', '/nonexistent/run.key'], "--key-file: parameter 'auth_key_file' = "
+                                             "'/nonexistent/run.key': cannot read it"),
+    (['--key-file', str(ROOT / 'README.md')], 'chmod 600'),
 ])
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle):
     out = tmp_path / 'run'

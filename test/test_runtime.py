@@ -10,6 +10,7 @@ from coverage_msgs.msg import AgentStatus
 
 from missions import odom_trajectories, run_mission
 from swarm_tools.bag_reader import read_bag
+from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import write_params
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
@@ -144,7 +145,7 @@ def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(p
     sc = load_scenario('paper_table1', {'/**': {'agents': 3}, 'sim_world': {'duration': 2.0},
                                         '/**/uav_agent': {'peer_timeout': 0.5}})
     params = tmp_path / 'params.yaml'
-    write_params(sc, params)
+    write_params(sc, params, run_auth_params(tmp_path))
     # A value in the shared file would win over -p (rcl's precedence with a /** section): the
     # fault goes in a section of agent 2's own, which is more specific than /**/uav_agent.
     mute = tmp_path / 'mute_uav_2.yaml'

@@ -2,8 +2,10 @@
 parameters stop the node with a non-zero exit naming the parameter."""
 import numpy as np
 import pytest
-from coverage_msgs.msg import DensityField, SpillState
+from coverage_msgs.msg import AuthClock, DensityField, SpillState
 from rosgraph_msgs.msg import Clock
+
+from sealing import key_args, publish_sealed
 
 from spill_model.model import SPECS, SpillModel
 from swarm_common.convert import field_from_msg, stamp_ns, time_msg
@@ -15,22 +17,32 @@ ARGS = ('-p', 'grid_width:=120', '-p', 'grid_height:=100', '-p', 'grid_resolutio
         '-p', 'source_volumes:=[2.0, 1.0]')
 
 
-def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, ros):
-    proc = procs.node('spill_model', 'spill_model', *ARGS)
+def tick(t_ns: int) -> AuthClock:
+    return AuthClock(clock=Clock(clock=time_msg(t_ns)))
+
+
+def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, ros, tmp_path):
+    keys, auth = key_args(tmp_path)
+    proc = procs.node('spill_model', 'spill_model', *ARGS, *keys)
     proc.wait_for_line('spill_model ready', 30.0)
     fields = ros.collect(DensityField, '/spill/density', LATCHED)
     states = ros.collect(SpillState, '/spill/state', LATCHED)
     # Latched: boundary 0 arrives without any /clock.
     ros.wait(lambda: fields and states, 20.0, 'the latched field of boundary 0')
     assert stamp_ns(fields[0].header.stamp) == 0
-    clock = ros.node.create_publisher(Clock, '/clock', STREAM)
-    ros.wait(lambda: clock.get_subscription_count() > 0, 20.0, 'spill_model on /clock')
-    # A /clock far ahead is not the world's: dropped and named, no field published for it.
-    clock.publish(Clock(clock=time_msg(10 ** 15)))
-    proc.wait_for_line(r'/clock: dropped a stamp of 1000000.000 s, more than 2 update periods '
-                       r'after the last boundary 0.000 s', 20.0)
+    clock = ros.node.create_publisher(AuthClock, '/world/clock', STREAM)
+    ros.wait(lambda: clock.get_subscription_count() > 0, 20.0, 'spill_model on /world/clock')
+    # A clock without the run's code moves nothing; the plain /clock is not even heard.
+    clock.publish(tick(1_000_000_000))
+    proc.wait_for_line(r'/world/clock: dropped an unauthenticated message \(it carries no '
+                       r'code', 20.0)
+    ros.node.create_publisher(Clock, '/clock', STREAM).publish(Clock(clock=time_msg(10 ** 9)))
+    # A sealed clock far ahead is not the world's step: dropped and named, no field for it.
+    publish_sealed(clock, auth, tick(10 ** 15))
+    proc.wait_for_line(r'/world/clock: dropped a stamp of 1000000.000 s, more than 2 update '
+                       r'periods after the last boundary 0.000 s', 20.0)
     for t_ns in (400_000_000, 900_000_000, 1_200_000_000, 1_700_000_000):  # a world's steps
-        clock.publish(Clock(clock=time_msg(t_ns)))  # 1.7 s -> boundary 1.5 s
+        publish_sealed(clock, auth, tick(t_ns))  # 1.7 s -> boundary 1.5 s
     ros.wait(lambda: any(stamp_ns(f.header.stamp) == 1_500_000_000 for f in fields), 20.0,
              'the field of boundary 1.5 s')
     ros.wait(lambda: any(stamp_ns(s.header.stamp) == 1_500_000_000 for s in states), 20.0,
@@ -60,6 +72,22 @@ def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, 
     late = ros.collect(DensityField, '/spill/density', LATCHED)
     ros.wait(lambda: late, 20.0, 'the latched field for a late subscriber')
     assert stamp_ns(late[-1].header.stamp) == 1_500_000_000
+    # What it publishes carries the run's code for its topic, and no other key's or topic's.
+    raw: list[bytes] = []
+    ros.node.create_subscription(DensityField, '/spill/density', raw.append, LATCHED, raw=True)
+    ros.wait(lambda: raw, 20.0, 'the latched field, raw')
+    assert auth.topic('/spill/density').check(raw[-1])
+    assert not auth.topic('/world/dose').check(raw[-1])
+    assert not key_args(tmp_path / 'other')[1].topic('/spill/density').check(raw[-1])
+
+
+def test_a_key_file_open_to_others_is_refused_naming_it(procs, tmp_path):
+    key = tmp_path / 'open.key'
+    key.write_text('ab' * 32 + '\n')
+    key.chmod(0o644)
+    proc = procs.node('spill_model', 'spill_model', '-p', f'auth_key_file:={key}')
+    assert proc.wait_exit(30.0) == 2
+    assert "parameter 'auth_key_file'" in proc.output() and 'chmod 600' in proc.output()
 
 
 @pytest.mark.parametrize('arg,name', [

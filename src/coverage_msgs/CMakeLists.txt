@@ -6,6 +6,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
+find_package(rosgraph_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DensityField.msg"
@@ -15,7 +16,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AgentStatus.msg"
   "msg/CoverageMetrics.msg"
   "msg/SprayCommand.msg"
-  DEPENDENCIES std_msgs geometry_msgs nav_msgs
+  "msg/AuthOdometry.msg"
+  "msg/AuthAccelStamped.msg"
+  "msg/AuthTwistStamped.msg"
+  "msg/AuthClock.msg"
+  DEPENDENCIES std_msgs geometry_msgs nav_msgs rosgraph_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -13,13 +13,14 @@ from functools import partial
 
 import numpy as np
 import rclpy
-from coverage_msgs.msg import CoverageMetrics, DensityField, SprayCommand
-from geometry_msgs.msg import AccelStamped, TwistStamped
+from coverage_msgs.msg import (AuthAccelStamped, AuthClock, AuthOdometry, AuthTwistStamped,
+                               CoverageMetrics, DensityField, SprayCommand)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 
+from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.cdr import OdometryWriter
 from swarm_common.convert import density_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
@@ -29,6 +30,7 @@ from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM, STREAM_OUT
+from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, FieldBook, period_ns
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
@@ -45,10 +47,14 @@ RUNTIME_SPECS = [
 class WorldNode(Node):
     def __init__(self) -> None:
         super().__init__('sim_world')
-        p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + mission_specs(
+        p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
             'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
             'body_radius'))
+        auth = RunAuth.from_params(p)
+        if not auth.on:
+            self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
+                                      'any process on the domain can steer this run')
         self.params = p
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.dose_every = max(1, int(round(p['dose_period'] * p['control_rate'])))
@@ -59,26 +65,32 @@ class WorldNode(Node):
         self.last_cmd_wall: dict[int, float] = {}
         self.sprays: dict[int, tuple[int, bool]] = {}  # id -> (stamp, nozzle open)
         self.dose_stamp = -1
+        # /clock is rclpy's time source and the tools'; the spill model acts on /world/clock,
+        # the same time with the run's code (0.7.0).
         self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_OUT)
-        self.metrics_pub = self.create_publisher(CoverageMetrics, '/world/metrics', STREAM_OUT)
-        self.dose_pub = self.create_publisher(DensityField, '/world/dose', LATCHED)
-        self.odom_pubs = [self.create_publisher(Odometry, f'/uav_{i}/odom', STREAM_OUT)
+        self.tick_pub = SealedPublisher(self, AuthClock, '/world/clock', STREAM_OUT, auth)
+        self.metrics_pub = SealedPublisher(self, CoverageMetrics, '/world/metrics', STREAM_OUT,
+                                           auth)
+        self.dose_pub = SealedPublisher(self, DensityField, '/world/dose', LATCHED, auth)
+        self.odom_pubs = [SealedPublisher(self, AuthOdometry, f'/uav_{i}/odom', STREAM_OUT, auth)
                           for i in range(self.n)]
         # Raw both ways: odom bytes are patched templates, commands are read in place.
-        self.odom_writers = [OdometryWriter(serialize_message(self.odom_template(i)))
-                             for i in range(self.n)]
+        self.odom_writers = [OdometryWriter(serialize_message(
+            AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
         # The command's type says what it means: an acceleration or a velocity (0.6.0).
-        kind, self.cmd_name = ((TwistStamped, 'cmd_vel') if self.core.vehicle.first_order
-                               else (AccelStamped, 'cmd_accel'))
+        kind, self.cmd_name = ((AuthTwistStamped, 'cmd_vel') if self.core.vehicle.first_order
+                               else (AuthAccelStamped, 'cmd_accel'))
         self.read_cmd = read_twist_stamped if self.core.vehicle.first_order \
             else read_accel_stamped
-        self.cmd_subs = [self.create_subscription(kind, f'/uav_{i}/{self.cmd_name}',
-                                                  partial(self.on_cmd, i), STREAM, raw=True)
-                         for i in range(self.n)]
-        self.spray_subs = [self.create_subscription(SprayCommand, f'/uav_{i}/cmd_spray',
-                                                    partial(self.on_spray, i), STREAM)
-                           for i in range(self.n)]
-        self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
+        self.forgeries = Forgeries(self)
+        self.cmd_subs = [sealed_subscription(self, kind, f'/uav_{i}/{self.cmd_name}',
+                                             partial(self.on_cmd, i), STREAM, auth,
+                                             self.forgeries) for i in range(self.n)]
+        self.spray_subs = [sealed_subscription(self, SprayCommand, f'/uav_{i}/cmd_spray',
+                                               partial(self.on_spray, i), STREAM, auth,
+                                               self.forgeries) for i in range(self.n)]
+        sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED, auth,
+                            self.forgeries)
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
         self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0}
@@ -114,14 +126,16 @@ class WorldNode(Node):
                                    f'commanding it again')
             self.core.alive.add(i)
 
-    def on_spray(self, i: int, msg: SprayCommand) -> None:
+    def on_spray(self, i: int, data: bytes) -> None:
+        msg = deserialize_message(data, SprayCommand)
         if msg.agent_id != i:
             self.get_logger().error(f'/uav_{i}/cmd_spray: dropped a command with agent_id '
                                     f'{msg.agent_id} on agent {i}\'s topic')
             return
         self.sprays[i] = (stamp_ns(msg.header.stamp), bool(msg.spraying))
 
-    def on_density(self, msg: DensityField) -> None:
+    def on_density(self, data: bytes) -> None:
+        msg = deserialize_message(data, DensityField)
         try:
             f = density_from_msg(msg)
         except BadMessage as exc:
@@ -129,9 +143,7 @@ class WorldNode(Node):
             return
         problem = other_grid(self.fields.newest(), f)
         if problem is not None:
-            line = self.throttle(problem, time.monotonic())
-            if line is not None:
-                self.get_logger().error(line)
+            self.throttle.log(self.get_logger().error, problem, time.monotonic())
             return
         stamp = stamp_ns(msg.header.stamp)
         self.fields.add(stamp, f)
@@ -146,7 +158,7 @@ class WorldNode(Node):
         if now < self.next_rival_check:
             return
         self.next_rival_check = now + 1.0
-        topics = ['/clock', '/world/metrics', '/world/dose'] + [p.topic_name
+        topics = ['/clock', '/world/clock', '/world/metrics', '/world/dose'] + [p.topic_name
                                                                for p in self.odom_pubs]
         rivals = {}
         for t in topics:
@@ -172,12 +184,13 @@ class WorldNode(Node):
         t_ns = self.core.t_ns
         stamp = time_msg(t_ns)
         self.clock_pub.publish(Clock(clock=stamp))
+        self.tick_pub.publish(AuthClock(clock=Clock(clock=stamp)))
         self.sent['clock'] += 1
         self.sent['odom'] += self.n
         sec, nanosec = stamp.sec, stamp.nanosec
         p, v = self.core.p, self.core.v
         for i in range(self.n):
-            self.odom_pubs[i].publish(self.odom_writers[i].bytes_for(
+            self.odom_pubs[i].publish_bytes(self.odom_writers[i].bytes_for(
                 sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
 
     def field_now(self) -> Field:
@@ -339,6 +352,11 @@ class WorldNode(Node):
                             max(0.0, next_tick - time.monotonic()))
             self.world_step({i: u for i, (s, u) in self.cmds.items()},
                             {i for i, (s, on) in self.sprays.items() if on})
+
+
+    def destroy_node(self) -> None:
+        self.forgeries.log_summary()
+        super().destroy_node()
 
 
 def main(args=None) -> None:

@@ -1,7 +1,8 @@
-"""spill_model node: publishes /spill/density and /spill/state at every update boundary of /clock.
+"""spill_model node: publishes /spill/density and /spill/state at every update boundary of the
+world's authenticated clock (/world/clock).
 
 The field valid at sim time t is the one stamped boundary(t) = floor(t / period) * period; it is
-published as soon as /clock reaches the boundary (and boundary 0 at start), latched, so that a
+published as soon as the clock reaches the boundary (and boundary 0 at start), latched, so that a
 lockstep agent waiting for the field of step k never waits longer than one /clock delivery.
 """
 from __future__ import annotations
@@ -9,14 +10,15 @@ from __future__ import annotations
 import math
 import time
 
-from coverage_msgs.msg import DensityField, SpillSlick, SpillState
+from coverage_msgs.msg import AuthClock, DensityField, SpillSlick, SpillState
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
+from rclpy.serialization import deserialize_message
 
 from spill_model.model import SPECS
 from spill_model.source import spill_source
 from spill_model.thickness import Slick
+from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.mission import mission_specs
 from swarm_common.convert import field_to_msg, stamp_ns, time_msg
 from swarm_common.throttle import LogThrottle
@@ -24,6 +26,7 @@ from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.qos import LATCHED, STREAM
+from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 
 
 def slick_to_msg(s: Slick) -> SpillSlick:
@@ -41,8 +44,12 @@ class SpillModelNode(Node):
     def __init__(self) -> None:
         super().__init__('spill_model',
                          parameter_overrides=[Parameter('use_sim_time', value=True)])
-        params = declare_parameters(self, SPECS + mission_specs('density_period', 'workspace',
-                                                                'control_rate'))
+        params = declare_parameters(self, SPECS + AUTH_SPECS + mission_specs(
+            'density_period', 'workspace', 'control_rate'))
+        auth = RunAuth.from_params(params)
+        if not auth.on:
+            self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
+                                      'any process on the domain can move this spill in time')
         self.model = spill_source(params)
         self.model.check_covers(params['workspace'])
         self.period_s = params['density_period']
@@ -53,31 +60,33 @@ class SpillModelNode(Node):
         self.throttle = LogThrottle(1.0)
         self.past_end = False
         self.sent = {'spill/density': 0, 'spill/state': 0}  # published, by topic
-        self.density_pub = self.create_publisher(DensityField, 'spill/density', LATCHED)
-        self.state_pub = self.create_publisher(SpillState, 'spill/state', LATCHED)
-        self.create_subscription(Clock, '/clock', self.on_clock, STREAM)
+        self.density_pub = SealedPublisher(self, DensityField, 'spill/density', LATCHED, auth)
+        self.state_pub = SealedPublisher(self, SpillState, 'spill/state', LATCHED, auth)
+        # Not /clock: any process can publish a plain Clock (0.7.0).
+        self.forgeries = Forgeries(self)
+        sealed_subscription(self, AuthClock, '/world/clock', self.on_clock, STREAM, auth,
+                            self.forgeries)
         self.publish_boundary(0)
         g = self.model.grid
         self.get_logger().info(
             f'spill_model ready: {self.model.describe()}, grid {g.width}x{g.height} at '
             f'{g.resolution} m from ({g.origin_x}, {g.origin_y}), update period {self.period_s} s')
 
-    def on_clock(self, msg: Clock) -> None:
+    def on_clock(self, data: bytes) -> None:
         """Publish every boundary up to the one /clock reached. A stamp more boundaries ahead
         than one world step can cross is dropped: it is not the world's (it used to make this
         node jump ahead and the run hang waiting for the fields it skipped)."""
-        t = stamp_ns(msg.clock)
+        t = stamp_ns(deserialize_message(data, AuthClock).clock.clock)
         b = boundary_ns(t, self.period_ns)
         last = self.last_boundary
         if last is None:
             self.publish_boundary(b)
             return
         if b > last + self.reach * self.period_ns:
-            line = self.throttle(f'/clock: dropped a stamp of {t / NS:.3f} s, more than '
-                                 f'{self.reach} update periods after the last boundary '
-                                 f'{last / NS:.3f} s', time.monotonic())
-            if line is not None:
-                self.get_logger().error(line)
+            self.throttle.log(self.get_logger().error,
+                              f'/world/clock: dropped a stamp of {t / NS:.3f} s, more than '
+                              f'{self.reach} update periods after the last boundary '
+                              f'{last / NS:.3f} s', time.monotonic())
             return
         while last < b:  # a field is a function of its boundary: publishing each is harmless
             last += self.period_ns
@@ -105,6 +114,7 @@ class SpillModelNode(Node):
     def destroy_node(self) -> None:
         self.get_logger().info('spill_model: published ' + ', '.join(
             f'{t} {n}' for t, n in self.sent.items()))
+        self.forgeries.log_summary()
         super().destroy_node()
 
 

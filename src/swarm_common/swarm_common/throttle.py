@@ -28,3 +28,9 @@ class LogThrottle:
         self.last[kind] = now
         held = self.held.pop(kind, 0)
         return text + (f' ({held} more like it held back)' if held else '')
+
+    def log(self, emit, text: str, now: float) -> None:
+        """Pass the throttled line (if any) to emit, e.g. a logger's error method."""
+        line = self(text, now)
+        if line is not None:
+            emit(line)

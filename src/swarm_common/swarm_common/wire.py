@@ -12,34 +12,36 @@ def _deserialize(data: bytes, msg_type):
 
 
 def read_odometry(data: bytes) -> tuple[int, int, float, float, float, float]:
-    """(sec, nanosec, px, py, vx, vy) of a nav_msgs/Odometry."""
+    """(sec, nanosec, px, py, vx, vy) of a coverage_msgs/AuthOdometry (a nav_msgs/Odometry
+    first, so the fast path reads it as one)."""
     f = cdr.odometry_fields(data)
     if f is not None:
         return f
-    from nav_msgs.msg import Odometry
-    m = _deserialize(data, Odometry)
+    from coverage_msgs.msg import AuthOdometry
+    m = _deserialize(data, AuthOdometry).odometry
     pos, vel = m.pose.pose.position, m.twist.twist.linear
     return m.header.stamp.sec, m.header.stamp.nanosec, pos.x, pos.y, vel.x, vel.y
 
 
 def _stamped_linear(data: bytes, type_name: str, part: str) -> tuple[int, int, float, float]:
-    """(sec, nanosec, x, y) of the linear part of a geometry_msgs Accel- or TwistStamped."""
+    """(sec, nanosec, x, y) of the linear part of a coverage_msgs/AuthAccelStamped or
+    AuthTwistStamped (the geometry_msgs message first)."""
     f = cdr.accel_stamped_fields(data)
     if f is not None:
         return f
-    import geometry_msgs.msg
-    m = _deserialize(data, getattr(geometry_msgs.msg, type_name))
+    import coverage_msgs.msg
+    m = _deserialize(data, getattr(coverage_msgs.msg, 'Auth' + type_name)).command
     linear = getattr(m, part).linear
     return m.header.stamp.sec, m.header.stamp.nanosec, linear.x, linear.y
 
 
 def read_accel_stamped(data: bytes) -> tuple[int, int, float, float]:
-    """(sec, nanosec, ax, ay) of a geometry_msgs/AccelStamped."""
+    """(sec, nanosec, ax, ay) of a command on cmd_accel."""
     return _stamped_linear(data, 'AccelStamped', 'accel')
 
 
 def read_twist_stamped(data: bytes) -> tuple[int, int, float, float]:
-    """(sec, nanosec, vx, vy) of a geometry_msgs/TwistStamped."""
+    """(sec, nanosec, vx, vy) of a command on cmd_vel."""
     return _stamped_linear(data, 'TwistStamped', 'twist')
 
 

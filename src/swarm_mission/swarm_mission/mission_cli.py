@@ -15,6 +15,8 @@ from pathlib import Path
 
 from sim_world.config import NO_AGENT_FLEW
 from swarm_mission.cli_args import parse_mission_args, run_dir
+from swarm_common.auth import RunAuth, read_key_file, run_auth_params
+from swarm_common.errors import ConfigError
 from swarm_common.node_main import LAUNCHER_ENV
 from swarm_mission.launch import Process, claim_free_domain, cpu_report, exe, ros_param, wait_for
 from swarm_tools.recorder import RECORDING_LOST
@@ -23,9 +25,10 @@ from swarm_tools.report import build_report
 
 
 class Progress:
-    """Reads /world/metrics with a private rclpy context and prints one progress line."""
+    """Reads /world/metrics with a private rclpy context and prints one progress line; in an
+    authenticated run only the world's own metrics (a forged one could hide a hang)."""
 
-    def __init__(self, sc: Scenario) -> None:
+    def __init__(self, sc: Scenario, auth: RunAuth) -> None:
         import rclpy
         from coverage_msgs.msg import CoverageMetrics
         from rclpy.context import Context
@@ -40,12 +43,19 @@ class Progress:
         self.exec.add_node(self.node)
         self.last = None
         self.last_advance = time.monotonic()  # wall time sim time last moved on [s]
-        self.node.create_subscription(CoverageMetrics, '/world/metrics', self.on_metrics, STREAM)
+        self.seal = auth.topic('/world/metrics')
+        self.node.create_subscription(CoverageMetrics, '/world/metrics', self.on_metrics, STREAM,
+                                      raw=True)
         self.sc = sc
         self.tty = sys.stdout.isatty()
         self.next_print = 0.0
 
-    def on_metrics(self, msg) -> None:
+    def on_metrics(self, data: bytes) -> None:
+        from coverage_msgs.msg import CoverageMetrics
+        from rclpy.serialization import deserialize_message
+        if not self.seal.check(data):
+            return
+        msg = deserialize_message(data, CoverageMetrics)
         if self.last is None or msg.step > self.last.step:
             self.last_advance = time.monotonic()
         self.last = msg
@@ -99,11 +109,14 @@ class Run:
         self.interrupted = False
         self.recording_failed: str | None = None
         self.max_bag_bytes = 0  # the recorder's max_bytes (0 = no limit)
+        self.key_file: str | None = None  # the user's master key (None: a new one per run)
 
     def prepare(self) -> None:
         """The run folder with params.yaml and run_info.json, before any process starts."""
         self.logs.mkdir(parents=True, exist_ok=True)
-        write_params(self.sc, self.params)
+        auth = run_auth_params(self.out, self.key_file)
+        write_params(self.sc, self.params, auth)
+        self.auth = RunAuth.from_params(auth)
         (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
 
     def start(self) -> None:
@@ -224,6 +237,9 @@ def main(argv: list[str] | None = None) -> None:
         ap.add_argument('--rerun', default='save', choices=('save', 'spawn', 'off'),
                         help='Rerun recording of the run: save mission.rrd (default), also '
                         'spawn a viewer, or off')
+        ap.add_argument('--key-file', metavar='FILE',
+                        help='master key of the run (64 hex digits, mode 600), for runs whose '
+                        'nodes span several hosts; default: a new key in the run folder')
         ap.add_argument('--max-bag-bytes', type=int, default=0, metavar='N',
                         help='fail the run (exit 1) once the bag would grow past N bytes of '
                         'messages, like on a full disk (default 0: no limit)')
@@ -231,6 +247,12 @@ def main(argv: list[str] | None = None) -> None:
     if args.max_bag_bytes < 0:
         print(f'mission.sh: --max-bag-bytes {args.max_bag_bytes}: must be >= 0', file=sys.stderr)
         sys.exit(2)
+    if args.key_file is not None:
+        try:
+            read_key_file(args.key_file)
+        except ConfigError as exc:
+            print(f'mission.sh: --key-file: {exc}', file=sys.stderr)
+            sys.exit(2)
     out = run_dir(args, sc, Path(os.environ.get('SPILL_ROOT', os.getcwd())))
     if out.exists() and any(out.iterdir()):
         print(f"mission.sh: --out '{out}' exists and is not empty: choose a new folder",
@@ -249,6 +271,7 @@ def main(argv: list[str] | None = None) -> None:
               flush=True)
     run = Run(sc, out)
     run.max_bag_bytes = args.max_bag_bytes
+    run.key_file = args.key_file
     run.prepare()
 
     def on_signal(signum, frame):  # noqa: ARG001
@@ -263,7 +286,7 @@ def main(argv: list[str] | None = None) -> None:
     ok = False
     try:
         run.start()
-        progress = Progress(sc)
+        progress = Progress(sc, run.auth)
         ok = run.watch(progress)
     except RuntimeError as exc:
         print(f'\n[mission] ERROR: {exc}', file=sys.stderr, flush=True)

@@ -10,7 +10,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import yaml
 
@@ -117,10 +117,11 @@ def input_path(name: str, scenario: Path) -> str:
     return str((Path.cwd() / name).resolve())
 
 
-def write_params(sc: Scenario, path: Path) -> None:
-    """The effective parameters of every node, explicit, in one ROS 2 params file."""
+def write_params(sc: Scenario, path: Path, auth: Mapping[str, str] | None = None) -> None:
+    """The effective parameters of every node, explicit, in one ROS 2 params file; auth (the
+    run's auth_key_file and run_id, auth.run_auth_params) goes to every node."""
     doc = {
-        MISSION_KEY: {'ros__parameters': dict(sc.mission)},
+        MISSION_KEY: {'ros__parameters': {**sc.mission, **(auth or {})}},
         SPILL_KEY: {'ros__parameters': dict(sc.spill)},
         WORLD_KEY: {'ros__parameters': dict(sc.world)},
         AGENT_KEY: {'ros__parameters': {**sc.agent, 'mode': sc.world['mode']}},

@@ -10,12 +10,14 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
+import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from swarm_common import cdr
+from swarm_common.auth import RunAuth
 from swarm_common.convert import field_from_msg
-from swarm_common.errors import BadMessage
+from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.grid import Field
 from swarm_common.timebase import NS
 from swarm_tools.bag_types import AGENT_TOPIC_RE
@@ -31,6 +33,24 @@ def iter_messages(bag: Path, topics: list[str] | None = None) -> Iterator[tuple[
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         for conn, ts, raw in reader.messages(connections=conns):
             yield conn.topic, ts, reader.deserialize(raw, conn.msgtype)
+
+
+def run_auth(bag: Path) -> RunAuth | None:
+    """The run key of the run folder holding bag (its params.yaml names the key file and the
+    run id), so that the reader takes only messages the run's nodes sealed; None when the run
+    was not authenticated or the key is not at hand (said once)."""
+    params = Path(bag).parent / 'params.yaml'
+    try:
+        mission = yaml.safe_load(params.read_text())['/**']['ros__parameters']
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
+    if not isinstance(mission, dict) or not mission.get('auth_key_file'):
+        return None
+    try:
+        return RunAuth.from_params(mission)
+    except ConfigError as exc:
+        print(f'[bag] messages not authenticated: {exc}', file=sys.stderr)
+        return None
 
 
 def open_bag(bag: Path) -> AnyReader:
@@ -101,9 +121,13 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
 
     Only the topics asked for are decoded (a paper run holds ~400 000 odom, command and beacon
     messages that a report does not need); counts come from the bag's index. Commands are read
-    straight from their CDR bytes (cdr.py), the one fast path the nodes use.
+    straight from their CDR bytes (cdr.py), the one fast path the nodes use. In an
+    authenticated run a message without the run's code is skipped and counted, as the nodes
+    dropped it.
     """
     out = BagContent()
+    auth = run_auth(bag)
+    seals: dict[str, Any] = {}
     wanted = {'/world/metrics'}
     if keep_fields:
         wanted |= {'/spill/density', '/world/dose'}
@@ -119,6 +143,15 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
         if last_raw is not None:
             m = reader.deserialize(last_raw, 'rosgraph_msgs/msg/Clock')
             out.last_clock_s = m.clock.sec + m.clock.nanosec / NS
+        # The run's end from the world's sealed clock (0.7.0) where there is one: a plain
+        # /clock can come from any process.
+        sealed = [c for c in reader.connections if c.topic == '/world/clock']
+        seal = auth.topic('/world/clock') if auth is not None and sealed else None
+        ends = [m.clock.clock for _, _, raw in reader.messages(connections=sealed)
+                if seal is None or seal.check(bytes(raw))
+                for m in (reader.deserialize(raw, 'coverage_msgs/msg/AuthClock'),)]
+        if ends:
+            out.last_clock_s = max(c.sec + c.nanosec / NS for c in ends)
         conns = []
         for c in reader.connections:
             a = AGENT_TOPIC_RE.match(c.topic)
@@ -129,6 +162,15 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
                 conns.append(c)
         for conn, ts, raw in reader.messages(connections=conns):
             topic = conn.topic
+            if auth is not None:
+                seal = seals.get(topic) or seals.setdefault(topic, auth.topic(topic))
+                if not seal.check(bytes(raw)):
+                    out.skipped[topic] = out.skipped.get(topic, 0) + 1
+                    if out.skipped[topic] == 1:
+                        print(f'[bag] skipped a message on {topic}: it does not carry the '
+                              f"run's code (counted in summary.json's bag_skipped)",
+                              file=sys.stderr)
+                    continue
             m = AGENT_TOPIC_RE.match(topic)
             if m and m.group(2) in ('cmd_accel', 'cmd_vel'):
                 try:
@@ -146,6 +188,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
             except Exception:  # noqa: BLE001 - a rogue or truncated message: skip and count it
                 out.skipped[topic] = out.skipped.get(topic, 0) + 1
                 continue
+            msg = getattr(msg, 'odometry', msg)  # AuthOdometry (0.7.0) or a plain Odometry
             why = implausible(topic, msg, m, out.last_clock_s if out.first_clock_ns is not None
                               else float('inf'))
             if why is not None:

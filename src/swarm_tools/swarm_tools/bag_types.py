@@ -13,14 +13,16 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose')
-AGENT_TOPICS = {'odom': 'nav_msgs/msg/Odometry', 'cmd_accel': 'geometry_msgs/msg/AccelStamped',
+AGENT_TOPICS = {'odom': 'coverage_msgs/msg/AuthOdometry',
+                'cmd_accel': 'coverage_msgs/msg/AuthAccelStamped',
                 'status': 'coverage_msgs/msg/AgentStatus',
                 'cmd_spray': 'coverage_msgs/msg/SprayCommand'}
 # The command topic of each vehicle model (0.6.0): its type says what the command means.
-COMMAND_TOPICS = {'double_integrator': ('cmd_accel', 'geometry_msgs/msg/AccelStamped'),
-                  'single_integrator': ('cmd_vel', 'geometry_msgs/msg/TwistStamped')}
+COMMAND_TOPICS = {'double_integrator': ('cmd_accel', 'coverage_msgs/msg/AuthAccelStamped'),
+                  'single_integrator': ('cmd_vel', 'coverage_msgs/msg/AuthTwistStamped')}
 GLOBAL_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
+    '/world/clock': 'coverage_msgs/msg/AuthClock',
     '/spill/density': 'coverage_msgs/msg/DensityField',
     '/spill/state': 'coverage_msgs/msg/SpillState',
     '/swarm/states': 'coverage_msgs/msg/AgentState',
@@ -49,7 +51,7 @@ def contract_topics(agents: int, dynamics: str = 'double_integrator') -> dict[st
 
 def expected_publishers(agents: int, dynamics: str = 'double_integrator') -> dict[str, int]:
     """Publishers each contract topic has once a run of agents UAVs is ready to start."""
-    out = {'/clock': 1, '/spill/density': 1, '/spill/state': 1, '/swarm/states': agents,
+    out = {'/clock': 1, '/world/clock': 1, '/spill/density': 1, '/spill/state': 1, '/swarm/states': agents,
            '/world/metrics': 1, '/world/dose': 1}
     for i in range(agents):
         for name in agent_topics(dynamics):

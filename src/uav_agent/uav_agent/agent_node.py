@@ -7,13 +7,15 @@ from __future__ import annotations
 
 import time
 
-from coverage_msgs.msg import AgentState, AgentStatus, DensityField, SprayCommand
-from geometry_msgs.msg import AccelStamped, Point32, TwistStamped
-from nav_msgs.msg import Odometry
+from coverage_msgs.msg import (AgentState, AgentStatus, AuthAccelStamped, AuthOdometry,
+                               AuthTwistStamped, DensityField, SprayCommand)
+from geometry_msgs.msg import Point32
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
+from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.convert import density_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.mission import mission_specs, radio_divider
@@ -21,6 +23,7 @@ from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, RADIO, RADIO_BEST_EFFORT, STREAM, STREAM_OUT
+from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, period_ns
 from swarm_common.wire import read_agent_state, read_odometry
@@ -39,7 +42,7 @@ RUNTIME_SPECS = [
 class AgentNode(Node):
     def __init__(self) -> None:
         super().__init__('uav_agent', parameter_overrides=[Parameter('use_sim_time', value=True)])
-        p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + mission_specs(
+        p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
             'accel_limit', 'body_radius'))
         self.id = p['agent_id']
@@ -48,10 +51,14 @@ class AgentNode(Node):
             raise ConfigError(f"parameter 'agent_id' = {self.id} is outside [0, {self.n - 1}] "
                               f"for 'agents' = {self.n}")
         self.params = p
+        self.auth = RunAuth.from_params(p)
+        if not self.auth.on:
+            self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
+                                      'any process on the domain can steer this agent')
         self.core = AgentCore(self.id, p, p)
         # The command's type says what it means (0.6.0): a velocity or an acceleration.
-        self.cmd_type, self.cmd_name = ((TwistStamped, 'cmd_vel') if self.core.first_order
-                                        else (AccelStamped, 'cmd_accel'))
+        self.cmd_type, self.cmd_name = ((AuthTwistStamped, 'cmd_vel') if self.core.first_order
+                                        else (AuthAccelStamped, 'cmd_accel'))
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.status_every = max(1, int(round(p['control_rate'] / p['status_rate'])))
         self.proto = AgentProtocol(self.id, self.n, int(round(NS / p['control_rate'])),
@@ -67,14 +74,19 @@ class AgentNode(Node):
         self.throttle = LogThrottle(1.0)
 
         radio = RADIO if p['radio_reliability'] == 'reliable' else RADIO_BEST_EFFORT
-        self.beacon_pub = self.create_publisher(AgentState, '/swarm/states', radio)
-        self.status_pub = self.create_publisher(AgentStatus, 'status', STREAM_OUT)
+        auth = self.auth
+        self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio, auth)
+        self.status_pub = SealedPublisher(self, AgentStatus, 'status', STREAM_OUT, auth)
         # Early, so that the world has matched it before the first radio step's command.
-        self.spray_pub = self.create_publisher(SprayCommand, 'cmd_spray', STREAM_OUT)
-        self.create_subscription(AgentState, '/swarm/states', self.on_beacon, radio, raw=True)
-        self.create_subscription(DensityField, '/spill/density', self.on_density, LATCHED)
+        self.spray_pub = SealedPublisher(self, SprayCommand, 'cmd_spray', STREAM_OUT, auth)
+        self.forgeries = Forgeries(self)
+        sealed_subscription(self, AgentState, '/swarm/states', self.on_beacon, radio, auth,
+                            self.forgeries)
+        sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED, auth,
+                            self.forgeries)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
-        self.create_subscription(Odometry, 'odom', self.on_odom, STREAM, raw=True)
+        sealed_subscription(self, AuthOdometry, 'odom', self.on_odom, STREAM, auth,
+                            self.forgeries)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         self.gate = JoinGate(self.id, self.now_s(), p['ready_timeout'], p['join_listen'],
                              p['peer_timeout'], self.cmd_name)
@@ -97,9 +109,7 @@ class AgentNode(Node):
 
     def log_error(self, text: str) -> None:
         """A dropped message, throttled per kind (a flood must not drown the log)."""
-        line = self.throttle(text, self.now_s())
-        if line is not None:
-            self.get_logger().error(line)
+        self.throttle.log(self.get_logger().error, text, self.now_s())
 
     def log_notes(self, notes: list[tuple[str, str]]) -> None:
         log = self.get_logger()
@@ -116,20 +126,23 @@ class AgentNode(Node):
     def check_ready(self) -> None:
         heard_all = (self.beacon_pub.get_subscription_count() >= self.n and
                      self.count_publishers('/swarm/states') >= self.n)
+        # Authenticated, a publisher on my command topic cannot command me (the world drops
+        # what lacks the run's code); a twin holding the key shows itself by its beacons.
+        rivals = 0 if self.auth.on else self.count_publishers(f'/uav_{self.id}/{self.cmd_name}')
         go = self.gate.may_fly(self.now_s(), heard_all, bool(self.proto.book.fields),
-                               self.proto.radio.impostors,
-                               self.count_publishers(f'/uav_{self.id}/{self.cmd_name}'))
+                               self.proto.radio.impostors, rivals)
         self.log_notes(self.gate.notes)
         if not go:
             return
         self.ready_timer.cancel()
-        self.cmd_pub = self.create_publisher(self.cmd_type, self.cmd_name, STREAM_OUT)
+        self.cmd_pub = SealedPublisher(self, self.cmd_type, self.cmd_name, STREAM_OUT, self.auth)
         self.get_logger().info(
             f'agent {self.id} ready ({self.params["controller"]}, {self.params["mode"]}); '
             f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard')
 
     # --- inputs ----------------------------------------------------------------------------
-    def on_density(self, msg: DensityField) -> None:
+    def on_density(self, data: bytes) -> None:
+        msg = deserialize_message(data, DensityField)
         try:
             f = density_from_msg(msg)
         except BadMessage as exc:
@@ -202,12 +215,13 @@ class AgentNode(Node):
         self.proto.done(s.k)
 
     def publish_cmd(self, t_ns: int, ux: float, uy: float) -> None:
-        cmd = self.cmd_type()
+        msg = self.cmd_type()
+        cmd = msg.command
         cmd.header.stamp = time_msg(t_ns)
         cmd.header.frame_id = 'map'
         linear = cmd.twist.linear if self.core.first_order else cmd.accel.linear
         linear.x, linear.y = ux, uy
-        self.cmd_pub.publish(cmd)
+        self.cmd_pub.publish(msg)
         self.sent[self.cmd_name] += 1
 
     def publish_spray(self, t_ns: int) -> None:
@@ -276,6 +290,7 @@ class AgentNode(Node):
         if self.steps:
             self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
                                    f'{1e3 * self.compute_s / self.steps:.3f} ms/step')
+        self.forgeries.log_summary()
         super().destroy_node()
 
 

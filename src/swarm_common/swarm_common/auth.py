@@ -1,0 +1,144 @@
+"""Message authentication with a per-run key (issue 16). Pure (no rclpy).
+
+Every project message ends in a 16-byte `mac` (four uint32, so it ends 4-byte aligned): keyed BLAKE2b (RFC 7693, a MAC by design, about
+2 us for a beacon here against 4 us for HMAC-SHA256) under the run key, over the topic name and
+the message's CDR bytes before the code. The topic is in the input so that a genuine message
+copied onto another topic (agent 0's command onto /uav_1/cmd_accel) is refused; the stamp is in
+the bytes, and the receivers' stamp windows refuse a genuine message replayed at another step.
+
+The run key is derived from a master key (a 0600 file: made per run in the run folder by
+mission.sh, or one the user provides for a multi-host run) and the run's id, so a message of an
+earlier run under the same master key is refused too. Every holder of the key is trusted alike:
+one shared key cannot tell agent 1 from agent 2 (that needs per-node keys or signatures).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import secrets
+import stat
+from pathlib import Path
+
+from swarm_common.errors import ConfigError
+from swarm_common.paramspec import Param
+
+MAC_BYTES = 16
+KEY_BYTES = 32
+_ZERO = bytes(MAC_BYTES)
+
+AUTH_SPECS = [
+    Param('auth_key_file', '', 'master key of the run, 64 hex digits in a file only its owner '
+          'can read; empty: messages are not authenticated (any process on the domain can '
+          'steer the node)'),
+    Param('run_id', '', 'id of the run, mixed into the key so that messages of another run are '
+          'refused'),
+]
+
+
+def write_key_file(path: Path) -> Path:
+    """A new random master key in a file created 0600 (never readable by others, not even
+    for an instant); refuses to overwrite."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, 'w') as f:
+        f.write(secrets.token_hex(KEY_BYTES) + '\n')
+    return path
+
+
+def new_run_id() -> str:
+    return secrets.token_hex(8)
+
+
+def run_auth_params(folder: Path, key_file: str | Path | None = None) -> dict[str, str]:
+    """auth_key_file and run_id for a new run: the user's key file (checked), or a new key in
+    folder/auth.key."""
+    if key_file is None:
+        path = write_key_file(Path(folder) / 'auth.key')
+    else:
+        path = Path(key_file)
+        read_key_file(path)
+    return {'auth_key_file': str(path.resolve()), 'run_id': new_run_id()}
+
+
+def read_key_file(path: str | Path) -> bytes:
+    """The master key in path; ConfigError naming the file if it is missing, malformed, or
+    readable by group or others (as ssh refuses such a private key)."""
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode
+        text = p.read_text().strip()
+    except OSError as exc:
+        raise ConfigError(f"parameter 'auth_key_file' = {str(p)!r}: cannot read it ({exc})"
+                          ) from None
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise ConfigError(f"parameter 'auth_key_file' = {str(p)!r}: the key file is open to "
+                          f"group or others (mode {stat.S_IMODE(mode):o}); chmod 600 it")
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b''
+    if len(key) != KEY_BYTES:
+        raise ConfigError(f"parameter 'auth_key_file' = {str(p)!r}: expected {2 * KEY_BYTES} "
+                          f'hex digits on one line')
+    return key
+
+
+class TopicSeal:
+    """Seal and check the messages of one topic."""
+
+    def __init__(self, run_key: bytes | None, topic: str) -> None:
+        self.topic = topic
+        self.base = None if run_key is None else hashlib.blake2b(
+            topic.encode() + b'\0', key=run_key, digest_size=MAC_BYTES)
+
+    @property
+    def on(self) -> bool:
+        return self.base is not None
+
+    def code(self, data: bytes) -> bytes:
+        h = self.base.copy()
+        h.update(memoryview(data)[:len(data) - MAC_BYTES])
+        return h.digest()
+
+    def seal(self, data: bytes) -> bytes:
+        """data (serialised, its mac field last) with the code written in; unchanged when off."""
+        if self.base is None:
+            return data
+        if len(data) < 4 + MAC_BYTES:
+            raise ValueError(f'{self.topic}: {len(data)} bytes cannot hold a message and its mac')
+        return b''.join((memoryview(data)[:len(data) - MAC_BYTES], self.code(data)))
+
+    def check(self, data: bytes) -> bool:
+        """True if data carries this topic's code under the run key (always, when off)."""
+        if self.base is None:
+            return True
+        if len(data) < 4 + MAC_BYTES:
+            return False
+        return secrets.compare_digest(self.code(data), data[-MAC_BYTES:])
+
+
+class RunAuth:
+    """The run key, or none (authentication off); hands out a TopicSeal per topic."""
+
+    def __init__(self, master: bytes | None, run_id: str = '') -> None:
+        self.key = None if master is None else hashlib.blake2b(
+            run_id.encode(), key=master, digest_size=32, person=b'spill-swarm run').digest()
+
+    @property
+    def on(self) -> bool:
+        return self.key is not None
+
+    def topic(self, name: str) -> TopicSeal:
+        return TopicSeal(self.key, name)
+
+    @classmethod
+    def from_params(cls, p: dict) -> 'RunAuth':
+        """From the auth_key_file and run_id parameters; ConfigError names a bad key file."""
+        path = p.get('auth_key_file', '')
+        if not path:
+            return cls(None)
+        return cls(read_key_file(path), p.get('run_id', ''))
+
+
+def unsealed(data: bytes) -> bool:
+    """True when data's mac field is all zeros (sent by an unauthenticated node)."""
+    return data[-MAC_BYTES:] == _ZERO

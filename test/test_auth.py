@@ -1,0 +1,116 @@
+"""Message authentication (swarm_common/auth.py), without DDS: what a code covers, which keys
+and files are refused. The code is checked against keyed BLAKE2b computed here from its
+definition (RFC 7693 keyed mode over topic, NUL and the bytes before the code)."""
+from __future__ import annotations
+
+import hashlib
+import os
+
+import pytest
+from coverage_msgs.msg import AgentState, AuthAccelStamped, AuthOdometry, SprayCommand
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+
+from swarm_common import cdr
+from swarm_common.auth import MAC_BYTES, RunAuth, read_key_file, run_auth_params, unsealed
+from swarm_common.errors import ConfigError
+
+MASTER = bytes(range(32))
+
+
+def beacon_bytes(x: float = 3.5) -> bytes:
+    m = AgentState(agent_id=2, spraying=True)
+    m.position.x = x
+    return serialize_message(m)
+
+
+def test_the_code_is_keyed_blake2b_of_topic_and_body_under_the_run_key():
+    auth = RunAuth(MASTER, 'run-1')
+    run_key = hashlib.blake2b(b'run-1', key=MASTER, digest_size=32,
+                              person=b'spill-swarm run').digest()
+    data = auth.topic('/swarm/states').seal(beacon_bytes())
+    want = hashlib.blake2b(b'/swarm/states\0' + data[:-MAC_BYTES], key=run_key,
+                           digest_size=MAC_BYTES).digest()
+    assert data[-MAC_BYTES:] == want
+    assert data[:-MAC_BYTES] == beacon_bytes()[:-MAC_BYTES]  # nothing else is touched
+
+
+def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
+    # Fast DDS pads a payload to 4 bytes on the wire without flagging it (seen: 41 -> 44), so
+    # a code that did not end 4-aligned could not be found. Every sealed type, every frame id
+    # length mod 4, and the variable-length strings and arrays.
+    import coverage_msgs.msg as cm
+    sealed = [getattr(cm, n) for n in dir(cm) if hasattr(getattr(cm, n), 'get_fields_and_field_types')
+              and 'mac' in getattr(cm, n).get_fields_and_field_types()]
+    assert len(sealed) == 10
+    for typ in sealed:
+        for frame in ('', 'm', 'ma', 'map'):
+            m = typ()
+            inner = next((getattr(m, f) for f in ('odometry', 'command', 'clock')
+                          if hasattr(m, f)), m)
+            if hasattr(inner, 'header'):
+                inner.header.frame_id = frame
+            for name in ('controller', 'quantity', 'unit'):
+                if hasattr(m, name):
+                    setattr(m, name, frame)
+            if hasattr(m, 'neighbours'):
+                m.neighbours = list(range(len(frame)))
+            assert len(serialize_message(m)) % 4 == 0, (typ.__name__, frame)
+
+
+def test_a_changed_byte_another_topic_run_or_key_is_refused():
+    auth = RunAuth(MASTER, 'run-1')
+    seal = auth.topic('/uav_0/cmd_accel')
+    data = seal.seal(serialize_message(AuthAccelStamped()))
+    assert seal.check(data)
+    for i in range(len(data)):
+        bad = bytearray(data)
+        bad[i] ^= 0x01
+        assert not seal.check(bytes(bad)), i
+    assert not auth.topic('/uav_1/cmd_accel').check(data)  # a genuine command, another agent
+    assert not RunAuth(MASTER, 'run-2').topic('/uav_0/cmd_accel').check(data)  # another run
+    assert not RunAuth(bytes(32), 'run-1').topic('/uav_0/cmd_accel').check(data)
+    assert not seal.check(data[:-1]) and not seal.check(b'\x00\x01\x00\x00')
+    assert unsealed(serialize_message(AuthAccelStamped())) and not unsealed(data)
+
+
+def test_without_a_key_nothing_is_checked_or_changed():
+    off = RunAuth(None).topic('/swarm/states')
+    assert not off.on and off.check(b'anything') and off.seal(beacon_bytes()) == beacon_bytes()
+
+
+def test_the_wrapped_standard_messages_read_like_the_plain_ones():
+    o = Odometry()
+    o.header.stamp.sec, o.header.stamp.nanosec = 12, 340_000_000
+    o.header.frame_id, o.child_frame_id = 'map', 'uav_3/base_link'
+    o.pose.pose.position.x, o.pose.pose.position.y = 1.25, -7.5
+    o.twist.twist.linear.x, o.twist.twist.linear.y = 0.5, 2.0
+    plain, wrapped = serialize_message(o), serialize_message(AuthOdometry(odometry=o))
+    assert cdr.odometry_fields(wrapped) == cdr.odometry_fields(plain) == \
+        (12, 340_000_000, 1.25, -7.5, 0.5, 2.0)
+    assert len(wrapped) == len(plain) + MAC_BYTES  # plain ends 8-aligned: the code follows
+    a = AccelStamped()
+    a.accel.linear.x, a.accel.linear.y = -3.0, 4.0
+    assert cdr.accel_stamped_fields(serialize_message(AuthAccelStamped(command=a)))[2:] == \
+        (-3.0, 4.0)
+
+
+def test_key_files_are_made_private_and_bad_ones_refused_naming_the_file(tmp_path):
+    p = run_auth_params(tmp_path)
+    key = tmp_path / 'auth.key'
+    assert p['auth_key_file'] == str(key.resolve()) and len(p['run_id']) == 16
+    assert os.stat(key).st_mode & 0o777 == 0o600 and len(read_key_file(key)) == 32
+    assert run_auth_params(tmp_path / '..' / tmp_path.name, key)['run_id'] != p['run_id']
+    with pytest.raises(FileExistsError):
+        run_auth_params(tmp_path)  # never overwrites a key
+    key.chmod(0o640)
+    with pytest.raises(ConfigError, match=r"'auth_key_file' = .*auth.key.*chmod 600"):
+        read_key_file(key)
+    short = tmp_path / 'short.key'
+    short.write_text('abcd\n')
+    short.chmod(0o600)
+    with pytest.raises(ConfigError, match='expected 64 hex digits'):
+        read_key_file(short)
+    with pytest.raises(ConfigError, match='cannot read it'):
+        read_key_file(tmp_path / 'missing.key')
