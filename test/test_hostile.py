@@ -52,6 +52,9 @@ def density(width: int, height: int, data) -> DensityField:
 def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, ros, tmp_path):
     out = tmp_path / 'hostile'
     n, duration, seed = 3, 30.0, 4  # long enough that the twin below meets a running swarm
+    # A publisher on agent 0's command topic before it starts: it used to wait peer_timeout
+    # for a twin and be declared lost at t = 0; authenticated, it need not wait.
+    cmd0 = ros.node.create_publisher(AuthAccelStamped, '/uav_0/cmd_accel', STREAM)
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
                             '--seed', str(seed))
     sim = SimWatch(ros)
@@ -64,7 +67,6 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     odom = node.create_publisher(AuthOdometry, '/uav_0/odom', STREAM)
     radio = node.create_publisher(AgentState, '/swarm/states', RADIO)
     cmd = node.create_publisher(AuthAccelStamped, '/uav_1/cmd_accel', STREAM)
-    cmd0 = node.create_publisher(AuthAccelStamped, '/uav_0/cmd_accel', STREAM)
     spray = node.create_publisher(SprayCommand, '/uav_1/cmd_spray', STREAM)
     field = node.create_publisher(DensityField, '/spill/density', LATCHED)
     tick = node.create_publisher(AuthClock, '/world/clock', STREAM)
@@ -162,6 +164,7 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
         np.testing.assert_array_equal(rows[:len(ref), 1:], ref[:, i, :])
     for i in range(n):
         assert f'agent {i}: published' in (logs / f'uav_{i}.log').read_text()
+    assert 'already has a publisher' not in (logs / 'uav_0.log').read_text()
     refused = {name: refusals((logs / f'{name}.log').read_text())
                for name in ('sim_world', 'spill_model', 'uav_0', 'uav_1', 'uav_2')}
     assert refused['sim_world'].keys() == {'/uav_0/cmd_accel', '/uav_1/cmd_accel',

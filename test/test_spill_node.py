@@ -37,7 +37,9 @@ def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, 
     proc.wait_for_line(r'/world/clock: dropped an unauthenticated message \(it carries no '
                        r'code', 20.0)
     ros.node.create_publisher(Clock, '/clock', STREAM).publish(Clock(clock=time_msg(10 ** 9)))
-    # A sealed clock far ahead is not the world's step: dropped and named, no field for it.
+    # After a first clock, a sealed clock far ahead is not the world's step: dropped and
+    # named, no field for it.
+    publish_sealed(clock, auth, tick(100_000_000))
     publish_sealed(clock, auth, tick(10 ** 15))
     proc.wait_for_line(r'/world/clock: dropped a stamp of 1000000.000 s, more than 2 update '
                        r'periods after the last boundary 0.000 s', 20.0)
@@ -79,6 +81,22 @@ def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, 
     assert auth.topic('/spill/density').check(raw[-1])
     assert not auth.topic('/world/dose').check(raw[-1])
     assert not key_args(tmp_path / 'other')[1].topic('/spill/density').check(raw[-1])
+
+
+def test_a_spill_model_started_mid_run_joins_at_the_first_clock(procs, ros, tmp_path):
+    keys, auth = key_args(tmp_path)
+    proc = procs.node('spill_model', 'spill_model', *ARGS, *keys)
+    proc.wait_for_line('spill_model ready', 30.0)
+    fields = ros.collect(DensityField, '/spill/density', LATCHED)
+    clock = ros.node.create_publisher(AuthClock, '/world/clock', STREAM)
+    ros.wait(lambda: clock.get_subscription_count() > 0, 20.0, 'spill_model on /world/clock')
+    publish_sealed(clock, auth, tick(100_200_000_000))  # the run is at 100.2 s already
+    proc.wait_for_line(r'joined the run at sim time 100.200 s', 20.0)
+    ros.wait(lambda: any(stamp_ns(f.header.stamp) == 100 * 10 ** 9 for f in fields), 20.0,
+             'the field of boundary 100 s')
+    publish_sealed(clock, auth, tick(100_700_000_000))  # and follows it from there
+    ros.wait(lambda: any(stamp_ns(f.header.stamp) == 100_500_000_000 for f in fields), 20.0,
+             'the field of boundary 100.5 s')
 
 
 def test_a_key_file_open_to_others_is_refused_naming_it(procs, tmp_path):

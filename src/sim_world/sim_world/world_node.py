@@ -32,7 +32,7 @@ from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, STREAM, STREAM_OUT
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
-from swarm_common.timebase import NS, FieldBook, period_ns
+from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
 from sim_world.world_core import MetricsRow, WorldCore
@@ -61,12 +61,16 @@ class WorldNode(Node):
         self.n = p['agents']
         self.core = WorldCore(self.n, p, p)
         self.fields: FieldBook[Field] = FieldBook(period_ns(p['density_period']), keep=2)
+        self.field_period_ns = period_ns(p['density_period'])
+        self.ticked = -1  # the field boundary of the last /world/clock [ns]
         self.cmds: dict[int, tuple[int, np.ndarray]] = {}  # id -> (stamp, u)
         self.last_cmd_wall: dict[int, float] = {}
         self.sprays: dict[int, tuple[int, bool]] = {}  # id -> (stamp, nozzle open)
         self.dose_stamp = -1
         # /clock is rclpy's time source and the tools'; the spill model acts on /world/clock,
-        # the same time with the run's code (0.7.0).
+        # the same time with the run's code (0.7.0), sent only when the spill model has work:
+        # at the first step of each density period, and at the end (one message a period, not
+        # one a step: an extra delivery per step cost about 5 % of the lockstep step).
         self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_OUT)
         self.tick_pub = SealedPublisher(self, AuthClock, '/world/clock', STREAM_OUT, auth)
         self.metrics_pub = SealedPublisher(self, CoverageMetrics, '/world/metrics', STREAM_OUT,
@@ -180,11 +184,14 @@ class WorldNode(Node):
             self.executor_.spin_once(timeout_sec=min(left, 0.05))
         return True
 
-    def publish_state(self) -> None:
+    def publish_state(self, last: bool = False) -> None:
         t_ns = self.core.t_ns
         stamp = time_msg(t_ns)
         self.clock_pub.publish(Clock(clock=stamp))
-        self.tick_pub.publish(AuthClock(clock=Clock(clock=stamp)))
+        b = boundary_ns(t_ns, self.field_period_ns)
+        if b != self.ticked or last:
+            self.ticked = b
+            self.tick_pub.publish(AuthClock(clock=Clock(clock=stamp)))
         self.sent['clock'] += 1
         self.sent['odom'] += self.n
         sec, nanosec = stamp.sec, stamp.nanosec
@@ -291,7 +298,7 @@ class WorldNode(Node):
         else:
             self.run_realtime()
         if rclpy.ok():
-            self.publish_state()
+            self.publish_state(last=True)
             self.publish_metrics(self.core.metrics(self.field_now()))
             self.publish_dose()
             wall = time.monotonic() - self.wall_start

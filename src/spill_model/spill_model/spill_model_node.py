@@ -55,6 +55,7 @@ class SpillModelNode(Node):
         self.period_s = params['density_period']
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
+        self.heard_clock = False  # a first clock may be far ahead: this node joined a run late
         # Boundaries one /clock step of the world can cross: a later stamp is not the world's.
         self.reach = 1 + math.ceil(period_ns(1.0 / params['control_rate']) / self.period_ns)
         self.throttle = LogThrottle(1.0)
@@ -73,15 +74,22 @@ class SpillModelNode(Node):
             f'{g.resolution} m from ({g.origin_x}, {g.origin_y}), update period {self.period_s} s')
 
     def on_clock(self, data: bytes) -> None:
-        """Publish every boundary up to the one /clock reached. A stamp more boundaries ahead
-        than one world step can cross is dropped: it is not the world's (it used to make this
-        node jump ahead and the run hang waiting for the fields it skipped)."""
+        """Publish every boundary up to the one the world's clock reached. After the first
+        clock, a stamp more boundaries ahead than one world step can cross is dropped: it is
+        not the world's (it used to make this node jump ahead and the run hang waiting for the
+        fields it skipped)."""
         t = stamp_ns(deserialize_message(data, AuthClock).clock.clock)
         b = boundary_ns(t, self.period_ns)
         last = self.last_boundary
-        if last is None:
+        if last is None or (not self.heard_clock and b > last):
+            # Started before the run or joining it late (a restarted spill model): the field
+            # of the world's time now, whatever it is; only later clocks are held to the reach.
+            self.heard_clock = True
+            if last is not None and b > last + self.reach * self.period_ns:
+                self.get_logger().info(f'joined the run at sim time {t / NS:.3f} s')
             self.publish_boundary(b)
             return
+        self.heard_clock = True
         if b > last + self.reach * self.period_ns:
             self.throttle.log(self.get_logger().error,
                               f'/world/clock: dropped a stamp of {t / NS:.3f} s, more than '

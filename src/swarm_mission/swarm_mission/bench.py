@@ -20,20 +20,24 @@ import numpy as np
 
 from swarm_mission.launch import Process, cpu_report, exe, wait_for
 from swarm_mission.reference import run_reference
+from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import load_scenario, write_params
 
 
 def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
-                     domain: int, executor: str = 'lean') -> dict:
-    """One lockstep run without the recorder; wall time per step from the world's log."""
+                     domain: int, executor: str = 'lean', auth: bool = True,
+                     tag_extra: str = '') -> dict:
+    """One lockstep run without the recorder; wall time per step from the world's log.
+    Authenticated, as mission.sh runs, unless auth is False."""
     sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
                                         'sim_world': {'duration': sim_s, 'metrics_rate': 1.0},
                                         '/**/uav_agent': {'null_agent': null}})
-    tag = f'n{n}-r{radio:g}-{"null" if null else "real"}-{executor}'
+    tag = (f'n{n}-r{radio:g}-{"null" if null else "real"}-{executor}'
+           f'{"" if auth else "-noauth"}{tag_extra}')
     d = work / tag
     (d / 'logs').mkdir(parents=True, exist_ok=True)
     params = d / 'params.yaml'
-    write_params(sc, params)
+    write_params(sc, params, run_auth_params(d) if auth else None)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1',
                SPILL_EXECUTOR=executor)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -135,6 +139,23 @@ def executor_us_per_message(kind: str, domain: int, bursts: int = 300, burst: in
         rclpy.try_shutdown(context=ctx)
 
 
+def auth_cost(args, work: Path, pairs: int = 3) -> None:
+    """Lockstep step time with and without message authentication (issue 16's budget: at
+    most 10 % more), in interleaved pairs so that a change of machine load hits both."""
+    for n, radio in ((10, 10.0), (10, 50.0)):
+        on, off = [], []
+        for k in range(pairs):
+            on.append(distributed_step(n, radio, False, args.sim, work, args.domain,
+                                       tag_extra=f'-{k}')['step_ms'])
+            off.append(distributed_step(n, radio, False, args.sim, work, args.domain,
+                                        auth=False, tag_extra=f'-{k}')['step_ms'])
+        a, b = float(np.median(on)), float(np.median(off))
+        print(f'authentication, N={n} radio {radio:g} Hz: {a:.2f} ms/step sealed, {b:.2f} '
+              f'unauthenticated (medians of {pairs}: {", ".join(f"{x:.2f}" for x in on)} / '
+              f'{", ".join(f"{x:.2f}" for x in off)}); sealed / unauthenticated {a / b:.3f}x, '
+              f'budget 1.10x', flush=True)
+
+
 def paper_mission(work: Path, domain: int) -> dict:
     out = work / 'paper'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
@@ -157,6 +178,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--work', default='/tmp/spill-swarm-bench')
     ap.add_argument('--executor-only', action='store_true',
                     help='only the core call and executor measurements')
+    ap.add_argument('--auth-only', action='store_true',
+                    help='only the core, executor and authentication-cost measurements')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
@@ -170,6 +193,9 @@ def main(argv: list[str] | None = None) -> None:
               f'Odometry (lean), {single:.0f} us (rclpy SingleThreadedExecutor): single / lean '
               f'{single / lean:.1f}x', flush=True)
     if args.executor_only:
+        return
+    auth_cost(args, work)
+    if args.auth_only:
         return
     lean_run = distributed_step(10, 10.0, False, args.sim, work, args.domain)
     single_run = distributed_step(10, 10.0, False, args.sim, work, args.domain, 'single')
