@@ -83,3 +83,36 @@ def test_agent_state_fields_match_rclpy(frame, aid):
     m.tvd_b.x, m.tvd_b.y, m.tvd_b.z = -0.75, 2.5, 1.0
     assert agent_state_fields(serialize_message(m)) == (12, 340_000_000, aid, 1.25, -3.5, 0.5,
                                                         -0.25, 0.0625, True, False, -0.75, 2.5)
+
+
+@pytest.mark.parametrize('frame', ['', 'm', 'map', 'abcdefg'])
+def test_command_and_beacon_writers_decode_to_the_messages_they_stand_for(frame):
+    from coverage_msgs.msg import AgentState, AuthAccelStamped, AuthTwistStamped
+    from rclpy.serialization import deserialize_message
+
+    from swarm_common.auth import RunAuth
+    from swarm_common.cdr import AgentStateWriter, StampedLinearWriter
+    seal = RunAuth(bytes(32), 'r').topic('/uav_0/cmd_accel')
+    for typ, part in ((AuthAccelStamped, 'accel'), (AuthTwistStamped, 'twist')):
+        t = typ()
+        t.command.header.frame_id = frame
+        w = StampedLinearWriter(serialize_message(t))
+        data = seal.seal_buffer(w.patch(41, 980_000_000, -1e-300, 7.5))
+        got = deserialize_message(data, typ).command
+        assert (got.header.stamp.sec, got.header.stamp.nanosec, got.header.frame_id) == \
+            (41, 980_000_000, frame)
+        lin = getattr(got, part).linear
+        assert (lin.x, lin.y, lin.z) == (-1e-300, 7.5, 0.0)
+        assert seal.check(data)
+    t = AgentState()
+    t.header.frame_id = frame
+    w = AgentStateWriter(serialize_message(t))
+    data = bytes(w.patch(3, 100_000_000, 4_000_000_000, 1.5, -2.5, 0.25, 3e8, 0.001, True, False,
+                         -4.0, 5.0))
+    m = deserialize_message(data, AgentState)
+    assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.agent_id) == \
+        (3, 100_000_000, frame, 4_000_000_000)
+    assert (m.position.x, m.position.y, m.position.z, m.velocity.x, m.velocity.y) == \
+        (1.5, -2.5, 0.0, 0.25, 3e8)
+    assert (m.tracking_error, m.converged, m.spraying, m.tvd_b.x, m.tvd_b.y) == \
+        (0.001, True, False, -4.0, 5.0)

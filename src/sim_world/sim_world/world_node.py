@@ -197,7 +197,7 @@ class WorldNode(Node):
         sec, nanosec = stamp.sec, stamp.nanosec
         p, v = self.core.p, self.core.v
         for i in range(self.n):
-            self.odom_pubs[i].publish_bytes(self.odom_writers[i].bytes_for(
+            self.odom_pubs[i].publish_buffer(self.odom_writers[i].patch(
                 sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
 
     def field_now(self) -> Field:

@@ -107,6 +107,13 @@ class TopicSeal:
             raise ValueError(f'{self.topic}: {len(data)} bytes cannot hold a message and its mac')
         return b''.join((memoryview(data)[:len(data) - MAC_BYTES], self.code(data)))
 
+    def seal_buffer(self, buf: bytearray) -> bytes:
+        """The bytes of buf (a serialised message being patched in place) with the code
+        written into its last 16 bytes; one copy fewer than seal()."""
+        if self.base is not None:
+            buf[-MAC_BYTES:] = self.code(buf)
+        return bytes(buf)
+
     def check(self, data: bytes) -> bool:
         """True if data carries this topic's code under the run key (always, when off)."""
         if self.base is None:

@@ -66,12 +66,17 @@ class OdometryWriter:
         self.buf = bytearray(template)
         self.pos_off, self.vel_off = _odometry_offsets(template)
 
-    def bytes_for(self, sec: int, nanosec: int, px: float, py: float, vx: float,
-                  vy: float) -> bytes:
+    def patch(self, sec: int, nanosec: int, px: float, py: float, vx: float,
+              vy: float) -> bytearray:
+        """The template with these values written in (the buffer itself: seal or copy it)."""
         _STAMP.pack_into(self.buf, 4, sec, nanosec)
         struct.pack_into('<2d', self.buf, self.pos_off, px, py)
         struct.pack_into('<2d', self.buf, self.vel_off, vx, vy)
-        return bytes(self.buf)
+        return self.buf
+
+    def bytes_for(self, sec: int, nanosec: int, px: float, py: float, vx: float,
+                  vy: float) -> bytes:
+        return bytes(self.patch(sec, nanosec, px, py, vx, vy))
 
 
 _ACCEL = struct.Struct('<3d')
@@ -109,3 +114,47 @@ def agent_state_fields(data: bytes) -> tuple | None:
     px, py, _, vx, vy, _, err, conv, spray = _BEACON.unpack_from(body, off)
     bx, by, _ = _BEACON_B.unpack_from(body, off + _BEACON.size)
     return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by
+
+
+def _template(template: bytes) -> tuple[bytearray, int]:
+    """(a copy of template, offset in the whole buffer just past header.frame_id)."""
+    h = _header(template)
+    if h is None:
+        raise ValueError('template must be little-endian CDR')
+    return bytearray(template), 4 + h[3]
+
+
+class StampedLinearWriter:
+    """Serialised command for one agent: an (Auth)AccelStamped or (Auth)TwistStamped template
+    (its frame id set), patched per step with the stamp and linear x, y. Building and
+    serialising the message in Python cost about 15 us a step more than this (bench)."""
+
+    def __init__(self, template: bytes) -> None:
+        self.buf, off = _template(template)
+        self.lin_off = 4 + _align(off - 4, 8)
+
+    def patch(self, sec: int, nanosec: int, x: float, y: float) -> bytearray:
+        _STAMP.pack_into(self.buf, 4, sec, nanosec)
+        struct.pack_into('<2d', self.buf, self.lin_off, x, y)
+        return self.buf
+
+
+class AgentStateWriter:
+    """Serialised beacon (coverage_msgs/AgentState template with its frame id), patched per
+    radio step; the layout agent_state_fields reads."""
+
+    def __init__(self, template: bytes) -> None:
+        self.buf, off = _template(template)
+        self.id_off = 4 + _align(off - 4, 4)
+        self.vec_off = 4 + _align(self.id_off, 8)
+        self.b_off = self.vec_off + _BEACON.size + 6  # '<6x3d': tvd_b after the bools' padding
+
+    def patch(self, sec: int, nanosec: int, agent_id: int, px: float, py: float, vx: float,
+              vy: float, tracking_error: float, converged: bool, spraying: bool, bx: float,
+              by: float) -> bytearray:
+        _STAMP.pack_into(self.buf, 4, sec, nanosec)
+        _U32.pack_into(self.buf, self.id_off, agent_id)
+        _BEACON.pack_into(self.buf, self.vec_off, px, py, 0.0, vx, vy, 0.0, tracking_error,
+                          converged, spraying)
+        struct.pack_into('<3d', self.buf, self.b_off, bx, by, 0.0)
+        return self.buf

@@ -30,6 +30,10 @@ class SealedPublisher:
         """Publish a serialised message (its mac field last), sealed."""
         self.pub.publish(self.seal.seal(data))
 
+    def publish_buffer(self, buf: bytearray) -> None:
+        """Publish a patched template (cdr.py writers), sealed in place."""
+        self.pub.publish(self.seal.seal_buffer(buf))
+
     def get_subscription_count(self) -> int:
         return self.pub.get_subscription_count()
 

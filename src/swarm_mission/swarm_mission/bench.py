@@ -139,7 +139,7 @@ def executor_us_per_message(kind: str, domain: int, bursts: int = 300, burst: in
         rclpy.try_shutdown(context=ctx)
 
 
-def auth_cost(args, work: Path, pairs: int = 3) -> None:
+def auth_cost(args, work: Path, pairs: int = 5) -> None:
     """Lockstep step time with and without message authentication (issue 16's budget: at
     most 10 % more), in interleaved pairs so that a change of machine load hits both."""
     for n, radio in ((10, 10.0), (10, 50.0)):

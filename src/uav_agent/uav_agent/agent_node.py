@@ -13,9 +13,10 @@ from geometry_msgs.msg import Point32
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from swarm_common.auth import AUTH_SPECS, RunAuth
+from swarm_common.cdr import AgentStateWriter, StampedLinearWriter
 from swarm_common.convert import density_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.mission import mission_specs, radio_divider
@@ -59,6 +60,9 @@ class AgentNode(Node):
         # The command's type says what it means (0.6.0): a velocity or an acceleration.
         self.cmd_type, self.cmd_name = ((AuthTwistStamped, 'cmd_vel') if self.core.first_order
                                         else (AuthAccelStamped, 'cmd_accel'))
+        # Commands and beacons go out as patched templates (cdr.py), sealed in place.
+        self.cmd_writer = StampedLinearWriter(serialize_message(self.template(self.cmd_type())))
+        self.beacon_writer = AgentStateWriter(serialize_message(self.template(AgentState())))
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.status_every = max(1, int(round(p['control_rate'] / p['status_rate'])))
         self.proto = AgentProtocol(self.id, self.n, int(round(NS / p['control_rate'])),
@@ -102,6 +106,12 @@ class AgentNode(Node):
         ahead = 0 if p['mode'] == 'lockstep' else radio_ns + int(2 * p['stale_timeout'] * NS)
         return BeaconBounds.of_workspace(self.core.workspace, radio_ns, self.core.accel,
                                          ahead_ns=ahead)
+
+    @staticmethod
+    def template(msg):
+        """msg with its frame id (map) set, the command's inside its wrapper."""
+        getattr(msg, 'command', msg).header.frame_id = 'map'
+        return msg
 
     def now_s(self) -> float:
         """Wall (steady) time [s]: the protocol's timeouts are wall-clock waits."""
@@ -215,13 +225,8 @@ class AgentNode(Node):
         self.proto.done(s.k)
 
     def publish_cmd(self, t_ns: int, ux: float, uy: float) -> None:
-        msg = self.cmd_type()
-        cmd = msg.command
-        cmd.header.stamp = time_msg(t_ns)
-        cmd.header.frame_id = 'map'
-        linear = cmd.twist.linear if self.core.first_order else cmd.accel.linear
-        linear.x, linear.y = ux, uy
-        self.cmd_pub.publish(msg)
+        sec, nanosec = divmod(t_ns, NS)
+        self.cmd_pub.publish_buffer(self.cmd_writer.patch(sec, nanosec, ux, uy))
         self.sent[self.cmd_name] += 1
 
     def publish_spray(self, t_ns: int) -> None:
@@ -237,17 +242,11 @@ class AgentNode(Node):
         self.proto.own_beacon(b)
         if self.params['radio_mute']:
             return
-        msg = AgentState()
-        msg.header.stamp = time_msg(b.stamp_ns)
-        msg.header.frame_id = 'map'
-        msg.agent_id = self.id
-        msg.position.x, msg.position.y = float(b.position[0]), float(b.position[1])
-        msg.velocity.x, msg.velocity.y = float(b.velocity[0]), float(b.velocity[1])
-        msg.tracking_error = float(b.tracking_error)
-        msg.converged = bool(b.converged)
-        msg.spraying = bool(b.spraying)
-        msg.tvd_b.x, msg.tvd_b.y = float(b.tvd_b[0]), float(b.tvd_b[1])
-        self.beacon_pub.publish(msg)
+        sec, nanosec = divmod(b.stamp_ns, NS)
+        self.beacon_pub.publish_buffer(self.beacon_writer.patch(
+            sec, nanosec, self.id, float(b.position[0]), float(b.position[1]),
+            float(b.velocity[0]), float(b.velocity[1]), float(b.tracking_error),
+            bool(b.converged), bool(b.spraying), float(b.tvd_b[0]), float(b.tvd_b[1])))
         self.sent['swarm/states'] += 1
 
     def check_timeouts(self) -> None:
