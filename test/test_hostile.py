@@ -165,6 +165,10 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     for i in range(n):
         assert f'agent {i}: published' in (logs / f'uav_{i}.log').read_text()
     assert 'already has a publisher' not in (logs / 'uav_0.log').read_text()
+    # The recorder took the forgeries too; the report skipped them (and counted them).
+    skipped = summary['bag_skipped']
+    for topic in ('/uav_0/cmd_accel', '/uav_1/cmd_accel', '/uav_1/cmd_spray'):
+        assert skipped.get(topic, 0) >= 1, skipped
     refused = {name: refusals((logs / f'{name}.log').read_text())
                for name in ('sim_world', 'spill_model', 'uav_0', 'uav_1', 'uav_2')}
     assert refused['sim_world'].keys() == {'/uav_0/cmd_accel', '/uav_1/cmd_accel',
