@@ -155,6 +155,9 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     # Nothing else stopped or changed: every agent flew the reference trajectory to the bit.
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['agents_lost'] == [] and summary['steps'] == int(duration * 50)
+    # Issue 14's timing split: start-up, and the steps alone (faster than the whole run).
+    assert 0.0 < summary['startup_wall_s'] < summary['wall_time_s']
+    assert summary['stepping_real_time_factor'] > summary['real_time_factor'] > 0.0
     sc = load_scenario('paper_table1', {'/**': {'agents': n},
                                         'sim_world': {'duration': duration, 'seed': seed}})
     ref = np.array(run_reference(sc).positions)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import sys
 import time
@@ -22,6 +23,7 @@ from swarm_mission.launch import Process, claim_free_domain, cpu_report, exe, ro
 from swarm_tools.recorder import RECORDING_LOST
 from swarm_mission.scenario import Scenario, write_params
 from swarm_tools.report import build_report
+from swarm_tools.run_folder import write_summary
 
 
 class Progress:
@@ -121,6 +123,7 @@ class Run:
 
     def start(self) -> None:
         """Recorder first (and ready), then the spill model, the agents and the world."""
+        self.launched = time.time()  # epoch [s], as the nodes' log stamps
         sc, n, logs, env = self.sc, self.sc.mission['agents'], self.logs, self.env
         pf = ['--params-file', str(self.params)]
         lossy = sc.agent['radio_reliability'] == 'best_effort'
@@ -212,6 +215,8 @@ class Run:
             print('[mission] no bag was written', file=sys.stderr)
             sys.exit(1)
         data = build_report(out / 'bag', out, self.info, wall_time_s=wall)
+        data.update(self.timing())
+        write_summary(data, out / 'summary.json')
         (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
         if rerun != 'off':
             from swarm_tools.rerun_export import export_rrd
@@ -219,10 +224,27 @@ class Run:
         return data
 
 
+    def timing(self) -> dict[str, float | None]:
+        """startup_wall_s (launch to the world's first step), stepping_wall_s and
+        stepping_real_time_factor (the steps alone), from the world's log; None where the
+        world did not get that far."""
+        log = (self.logs / 'sim_world.log')
+        text = log.read_text(errors='replace') if log.is_file() else ''
+        start = re.search(r'\[INFO\] \[(\d+\.\d+)\] \[sim_world\]: world: \d+ agents ready', text)
+        done = re.search(r'mission complete: \d+ steps, sim ([\d.]+) s in ([\d.]+) s wall', text)
+        launched = getattr(self, 'launched', None)
+        sim, wall = (float(done.group(1)), float(done.group(2))) if done else (None, None)
+        return {'startup_wall_s': float(start.group(1)) - launched if start and launched
+                else None,
+                'stepping_wall_s': wall,
+                'stepping_real_time_factor': sim / wall if done and wall > 0 else None}
+
+
 def print_summary(out: Path, data: dict) -> None:
     print(f'[mission] run folder: {out}')
     for key in ('scenario', 'agents', 'controller', 'mode', 'sim_time_s', 'wall_time_s',
-                'real_time_factor', 'steps', 'converged_at_s', 'final_coverage_cost',
+                'real_time_factor', 'startup_wall_s', 'stepping_real_time_factor', 'steps',
+                'converged_at_s', 'final_coverage_cost',
                 'final_max_tracking_error_m', 'agents_lost', 'spray_started_at_s'):
         print(f'  {key}: {data.get(key)}')
     for who, d in (('swarm', data.get('dispersant')), ('aircraft', data.get('aircraft_baseline'))):
