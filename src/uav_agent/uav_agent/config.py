@@ -44,6 +44,14 @@ AGENT_SPECS = [
     Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
     Param('radio_drop_fraction', 0.0, 'fault injection: drop this fraction of received beacons '
           '(seeded by agent_id)', 0.0, 1.0),
+    Param('radio_burst_good_s', 0.0, 'fault injection, Gilbert-Elliott burst loss per link: '
+          'mean time in the good state [s]; 0 = no burst loss', 0.0, 1e6),
+    Param('radio_burst_bad_s', 0.5, 'Gilbert-Elliott: mean time in the bad state [s]',
+          0.0, 1e6),
+    Param('radio_burst_loss_good', 0.0, 'Gilbert-Elliott: loss probability in the good state',
+          0.0, 1.0),
+    Param('radio_burst_loss_bad', 1.0, 'Gilbert-Elliott: loss probability in the bad state',
+          0.0, 1.0),
     Param('radio_reliability', 'reliable', '/swarm/states QoS: reliable, or best_effort (a lossy '
           'radio that never retransmits; realtime mode); every agent of a run must agree',
           choices=('reliable', 'best_effort')),

@@ -16,6 +16,7 @@ import numpy as np
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, other_grid
 from swarm_common.timebase import NS
+from uav_agent.link_loss import LinkLoss
 from uav_agent.lockstep import Beacon, LockstepBook
 from uav_agent.radio import BeaconBounds, BeaconFields, Intake, RadioIntake
 
@@ -50,7 +51,7 @@ class AgentProtocol:
     def __init__(self, agent_id: int, agents: int, dt_ns: int, divider: int,
                  field_period_ns: int, lockstep: bool, peer_timeout: float,
                  stale_timeout: float, drop_fraction: float = 0.0,
-                 bounds: BeaconBounds | None = None) -> None:
+                 bounds: BeaconBounds | None = None, bursts: LinkLoss | None = None) -> None:
         self.agent_id = agent_id
         self.dt_ns = dt_ns
         self.divider = divider
@@ -58,7 +59,7 @@ class AgentProtocol:
         self.peer_timeout = peer_timeout  # wall [s]
         self.stale_ns = int(stale_timeout * NS)  # sim [ns]
         self.book = LockstepBook(agent_id, set(range(agents)), field_period_ns)
-        self.radio = RadioIntake(agent_id, agents, drop_fraction, bounds)
+        self.radio = RadioIntake(agent_id, agents, drop_fraction, bounds, bursts)
         self.pending: tuple[np.ndarray, np.ndarray] | None = None  # (p, v) of step pending_k
         self.pending_k = -1
         self.done_k = -1  # the last step this agent computed

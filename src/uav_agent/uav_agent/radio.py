@@ -1,7 +1,8 @@
 """Radio intake: what one agent does with a beacon it hears on /swarm/states. Pure.
 
 In order: count it and apply the fault injection's drop (`radio_drop_fraction`, seeded by the
-agent id, so a lossy lockstep run is reproducible); refuse an id outside the run, non-finite
+agent id, so a lossy lockstep run is reproducible, and the Gilbert-Elliott bursts of
+link_loss.py); refuse an id outside the run, non-finite
 numbers, a stamp that is not a radio step or lies more than one radio period after this
 agent's newest odometry (in lockstep no agent of the run can be there yet; realtime allows
 two stale_timeouts more, for a receiver that fell behind), a position absurdly far outside
@@ -20,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from swarm_common.timebase import NS
+from uav_agent.link_loss import LinkLoss
 from uav_agent.lockstep import Beacon, LockstepBook
 
 TOPIC = '/swarm/states'
@@ -91,10 +93,11 @@ class Intake:
 
 class RadioIntake:
     def __init__(self, agent_id: int, agents: int, drop_fraction: float = 0.0,
-                 bounds: BeaconBounds | None = None) -> None:
+                 bounds: BeaconBounds | None = None, bursts: LinkLoss | None = None) -> None:
         self.agent_id = agent_id
         self.agents = agents
         self.drop_fraction = drop_fraction
+        self.bursts = bursts  # Gilbert-Elliott loss per link, or None
         self.bounds = bounds
         self.now_ns: int | None = None  # this agent's newest odometry stamp [ns]
         self.last: dict[int, Beacon] = {}  # each sender's last accepted beacon
@@ -115,7 +118,8 @@ class RadioIntake:
         aid = f.agent_id
         if aid != self.agent_id:
             self.heard += 1
-            if self.drop_fraction > 0.0 and self.rng.random() < self.drop_fraction:
+            if (self.drop_fraction > 0.0 and self.rng.random() < self.drop_fraction) or (
+                    self.bursts is not None and aid < self.agents and self.bursts.lost(aid)):
                 self.dropped += 1
                 return Intake()
         if aid >= self.agents:

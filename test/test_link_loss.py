@@ -1,0 +1,69 @@
+"""Gilbert-Elliott burst loss (uav_agent/link_loss.py) against the chain's known statistics:
+the stationary loss pi_G h_G + pi_B h_B and geometric sojourns with the configured means."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uav_agent.link_loss import GilbertElliott, LinkLoss
+from uav_agent.lockstep import LockstepBook
+from uav_agent.radio import BeaconFields, RadioIntake
+
+
+def losses(model: GilbertElliott, n: int, receiver: int = 0, sender: int = 1) -> np.ndarray:
+    link = LinkLoss(model, receiver)
+    return np.array([link.lost(sender) for _ in range(n)])
+
+
+def runs(x: np.ndarray, value: bool) -> np.ndarray:
+    """Lengths of the maximal runs of value in x."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([False], x == value, [False])).astype(int)))
+    return edges[1::2] - edges[::2]
+
+
+def test_the_long_run_loss_is_the_chains_stationary_loss():
+    m = GilbertElliott(good_periods=20.0, bad_periods=5.0, loss_good=0.05, loss_bad=0.8)
+    # pi_B = (1/20) / (1/20 + 1/5) = 0.2, so 0.8 * 0.05 + 0.2 * 0.8 = 0.2
+    assert m.stationary_loss() == pytest.approx(0.2, rel=1e-12)
+    assert losses(m, 200_000).mean() == pytest.approx(0.2, abs=0.012)
+
+
+def test_bursts_and_gaps_are_geometric_with_the_configured_means():
+    m = GilbertElliott(good_periods=20.0, bad_periods=5.0, loss_good=0.0, loss_bad=1.0)
+    x = losses(m, 200_000)
+    lost, heard = runs(x, True), runs(x, False)
+    assert lost.mean() == pytest.approx(5.0, rel=0.05)
+    assert heard.mean() == pytest.approx(20.0, rel=0.05)
+    # Geometric: P(run >= k + 1 | run >= k) = 1 - 1/5 whatever k (no memory).
+    for k in (1, 3, 6):
+        assert (lost >= k + 1).sum() / (lost >= k).sum() == pytest.approx(0.8, abs=0.03)
+
+
+def test_links_are_seeded_by_the_pair_and_independent():
+    m = GilbertElliott(10.0, 3.0, 0.0, 1.0)
+    a, b = losses(m, 20_000, 0, 1), losses(m, 20_000, 0, 1)
+    assert np.array_equal(a, b)  # reproducible
+    c, d = losses(m, 20_000, 0, 2), losses(m, 20_000, 1, 0)
+    for other in (c, d):
+        assert not np.array_equal(a, other)
+        assert abs(np.corrcoef(a, other)[0, 1]) < 0.05
+
+
+def test_durations_in_seconds_become_radio_periods_of_at_least_one():
+    m = GilbertElliott.of_seconds(2.0, 0.5, 0.01, 0.9, radio_rate=10.0)
+    assert (m.good_periods, m.bad_periods) == (20.0, 5.0)
+    assert GilbertElliott.of_seconds(0.01, 0.01, 0, 1, 10.0).bad_periods == 1.0
+
+
+def test_the_radio_intake_drops_by_link_and_keeps_no_link_for_ids_outside_the_run():
+    intake = RadioIntake(0, 3, bursts=LinkLoss(GilbertElliott(1.0, 1e9, 0.0, 1.0), 0))
+    book = LockstepBook(0, {0, 1, 2}, 10 ** 9)
+    # good_periods = 1: the first beacon of a link is heard, the chain then stays bad.
+    for k in range(4):
+        got = intake.receive(BeaconFields(0, k * 100_000_000, 1, 5.0, 5.0, 0.0, 0.0, 0.1,
+                                          False, False, 0.0, 0.0), book)
+        assert (got.beacon is not None) == (k == 0)
+    assert intake.dropped == 3
+    intake.receive(BeaconFields(0, 0, 99, 5.0, 5.0, 0.0, 0.0, 0.1, False, False, 0.0, 0.0),
+                   book)
+    assert set(intake.bursts.links) == {1}
