@@ -256,8 +256,9 @@ VEHICLES = {
                               'accel_limit': 4.0, 'body_radius': 0.3,
                               'disturbance_alpha': 0.0}),
     # The paper's point mass with a real multirotor's bound and lag, and bodies.
+    # ... and a range-limited radio (issue 14): r-limited cells, waits for peers in reach only.
     'double': ('smc', {'dynamics': 'double_integrator', 'actuator_tau': 0.15,
-                       'accel_limit': 2.0, 'body_radius': 0.3}),
+                       'accel_limit': 2.0, 'body_radius': 0.3, 'radio_range': 8.0}),
 }
 
 

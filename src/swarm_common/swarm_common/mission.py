@@ -30,6 +30,10 @@ MISSION_SPECS = [
     Param('actuator_tau', 0.0, 'first-order actuator lag: the applied acceleration (double '
           'integrator) or velocity (single integrator) follows the command with this time '
           'constant; 0 = ideal [s]', 0.0, 100.0),
+    # Issue 14: a real radio does not reach every peer.
+    Param('radio_range', 0.0, 'range of the inter-UAV radio: an agent uses only beacons sent '
+          'from within it, and its cell is the r-limited Voronoi cell, V_i within the disk of '
+          'radius r/2 about p_i (Cortes, Martinez, Bullo 2005); 0 = unlimited [m]', 0.0, 1e7),
     Param('body_radius', 0.0, 'radius of the disk each UAV occupies; > 0 keeps every goal in the '
           'buffered Voronoi cell (Zhou et al. 2017) and counts separation violations [m]',
           0.0, 1e4),

@@ -46,7 +46,7 @@ class AgentNode(Node):
         super().__init__('uav_agent', parameter_overrides=[Parameter('use_sim_time', value=True)])
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
-            'accel_limit', 'body_radius'))
+            'accel_limit', 'body_radius', 'radio_range'))
         self.id = p['agent_id']
         self.n = p['agents']
         if self.id >= self.n:
@@ -70,7 +70,7 @@ class AgentNode(Node):
                                    self.divider, period_ns(p['density_period']),
                                    p['mode'] == 'lockstep', p['peer_timeout'],
                                    p['stale_timeout'], p['radio_drop_fraction'],
-                                   self.beacon_bounds(), self.burst_loss())
+                                   self.beacon_bounds(), self.burst_loss(), p['radio_range'])
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0

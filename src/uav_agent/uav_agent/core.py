@@ -89,6 +89,7 @@ class AgentCore:
         self.controller = make_controller(params, mission)
         self.first_order = self.controller.first_order
         self.body_radius = float(mission['body_radius'])
+        self.radio_range = float(mission.get('radio_range', 0.0))  # 0 = unlimited [m]
         self.accel = accel_bound(params, mission)
         self._buffered: dict[float, np.ndarray] = {}  # margin -> buffered cell of this cell
         self.monitor = ConvergenceMonitor(params['tolerance'], params['hold_time'])
@@ -107,9 +108,22 @@ class AgentCore:
         self.spray_deadline = float(params['spray_deadline'])
         self.last_error_norm = float('inf')
 
+    def in_range(self, position: np.ndarray, beacons: Mapping[int, Beacon]
+                 ) -> dict[int, Beacon]:
+        """The beacons this agent's radio hears from position: all, or those sent from within
+        radio_range (the model is applied at the receiver, at the beacons' stamp)."""
+        if self.radio_range <= 0.0:
+            return dict(beacons)
+        r2 = self.radio_range ** 2
+        px, py = float(position[0]), float(position[1])
+        return {i: b for i, b in beacons.items() if i == self.agent_id or
+                (float(b.position[0]) - px) ** 2 + (float(b.position[1]) - py) ** 2 <= r2}
+
     def update_cell(self, position: np.ndarray, neighbours: Mapping[int, np.ndarray]) -> Cell:
-        """Rebuild V_i from this radio step's beacon positions (own beacon included)."""
-        self.cell = voronoi_cell(self.agent_id, position, neighbours, self.workspace)
+        """Rebuild V_i from this radio step's beacon positions (own beacon included); the
+        r-limited cell when the radio has a range."""
+        self.cell = voronoi_cell(self.agent_id, position, neighbours, self.workspace,
+                                 0.5 * self.radio_range)
         self.generators = {j: np.asarray(q, float) for j, q in neighbours.items()}
         self.own_generator = np.asarray(position, float)
         self._moments = None
@@ -120,7 +134,9 @@ class AgentCore:
     def hear(self, t: float, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
         """A radio step: the cell from the beacon positions, the spray agreement from their
         flags (latched) and the neighbours' TVD-D1 b_j; this agent counts at position with its
-        own flags, whatever its own entry in beacons says."""
+        own flags, whatever its own entry in beacons says. Beacons from beyond radio_range are
+        not heard: they enter neither the cell nor the vote."""
+        beacons = self.in_range(position, beacons)
         positions = {i: b.position for i, b in beacons.items()}
         positions[self.agent_id] = position
         cell = self.update_cell(position, positions)
@@ -135,6 +151,7 @@ class AgentCore:
     def rebuild_cell(self, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
         """The cell from these beacons' positions alone (no vote, no b_j): a first step that is
         not a radio step."""
+        beacons = self.in_range(position, beacons)
         return self.update_cell(position, {**{i: b.position for i, b in beacons.items()},
                                            self.agent_id: position})
 

@@ -51,7 +51,8 @@ class AgentProtocol:
     def __init__(self, agent_id: int, agents: int, dt_ns: int, divider: int,
                  field_period_ns: int, lockstep: bool, peer_timeout: float,
                  stale_timeout: float, drop_fraction: float = 0.0,
-                 bounds: BeaconBounds | None = None, bursts: LinkLoss | None = None) -> None:
+                 bounds: BeaconBounds | None = None, bursts: LinkLoss | None = None,
+                 radio_range: float = 0.0) -> None:
         self.agent_id = agent_id
         self.dt_ns = dt_ns
         self.divider = divider
@@ -60,6 +61,7 @@ class AgentProtocol:
         self.stale_ns = int(stale_timeout * NS)  # sim [ns]
         self.book = LockstepBook(agent_id, set(range(agents)), field_period_ns)
         self.radio = RadioIntake(agent_id, agents, drop_fraction, bounds, bursts)
+        self.radio_range = radio_range  # [m], 0 = unlimited
         self.pending: tuple[np.ndarray, np.ndarray] | None = None  # (p, v) of step pending_k
         self.pending_k = -1
         self.done_k = -1  # the last step this agent computed
@@ -133,7 +135,7 @@ class AgentProtocol:
         if self.waiting_since is None:
             self.waiting_since = now
         if self.lockstep:
-            if radio and self.book.missing_beacons(t_ns):
+            if radio and self.awaited(t_ns, p):
                 return None
             f = self.book.fields.at(t_ns)
             if f is None:
@@ -151,6 +153,28 @@ class AgentProtocol:
             return None
         beacons = self.fresh_beacons(t_ns) if radio or not have_cell else None
         return StepInputs(k, t_ns, p, v, radio, f, beacons)
+
+    def awaited(self, t_ns: int, position: np.ndarray) -> set[int]:
+        """The live peers whose beacon of t_ns this agent at position still waits for: all that
+        are missing, or with a radio range only those that may be within it (a peer whose
+        last beacon lies farther than the range plus how far it can have moved since cannot
+        be heard, so waiting for it would cost time for nothing; every agent beacons at every
+        radio step, so a peer that is awaited always answers)."""
+        missing = self.book.missing_beacons(t_ns)
+        bounds = self.radio.bounds
+        if not missing or self.radio_range <= 0.0 or bounds is None or bounds.accel <= 0.0:
+            return missing
+        out = set()
+        for j in missing:
+            b = self.book.latest.get(j)
+            if b is None or b.stamp_ns >= t_ns:
+                out.add(j)
+                continue
+            gap = math.hypot(float(b.position[0]) - float(position[0]),
+                             float(b.position[1]) - float(position[1]))
+            if gap <= self.radio_range + bounds.reach((t_ns - b.stamp_ns) / NS, b.velocity):
+                out.add(j)
+        return out
 
     def done(self, k: int) -> None:
         """Step k ran: forget its inputs and everything older."""
@@ -184,7 +208,7 @@ class AgentProtocol:
         if waited < self.peer_timeout:
             return False
         t_ns = self.pending_k * self.dt_ns
-        missing = self.book.missing_beacons(t_ns) if self.is_radio(self.pending_k) else set()
+        missing = self.awaited(t_ns, self.pending[0]) if self.is_radio(self.pending_k) else set()
         if missing:
             self.notes.append(('warning', f'agent {self.agent_id}: no beacon of t = '
                                           f'{t_ns / NS:.3f} s from agent(s) {sorted(missing)} '

@@ -70,6 +70,17 @@ class BeaconBounds:
     def window_ns(self) -> int:
         return self.ahead_ns if self.ahead_ns > 0 else self.radio_period_ns
 
+    @property
+    def motion_accel(self) -> float:
+        """The acceleration a peer's motion may show, A = 2 accel + 2 m/s^2 (see
+        plausible_motion); inf without an acceleration bound [m/s^2]."""
+        return 2.0 * self.accel + 2.0 if self.accel > 0.0 else math.inf
+
+    def reach(self, dt: float, v0: np.ndarray) -> float:
+        """How far a peer last seen with velocity v0 can be dt later: |v0| dt + A dt^2 / 2
+        (a farther beacon is refused as implausible) [m]."""
+        return float(np.hypot(*v0)) * dt + 0.5 * self.motion_accel * dt * dt
+
     def plausible_motion(self, dt: float, p0: np.ndarray, v0: np.ndarray, p: np.ndarray,
                          v: np.ndarray) -> bool:
         """|v - v0| <= A dt and |p - p0 - v0 dt| <= A dt^2 / 2 with A = 2 accel + 2 m/s^2 (the
@@ -77,7 +88,7 @@ class BeaconBounds:
         disturbance like eq. 19's 0.5); always True without an acceleration bound."""
         if self.accel <= 0.0 or dt <= 0.0:
             return True
-        a = 2.0 * self.accel + 2.0
+        a = self.motion_accel
         dv = float(np.hypot(*(v - v0)))
         dp = float(np.hypot(*(p - p0 - v0 * dt)))
         return dv <= a * dt + 1e-6 and dp <= 0.5 * a * dt * dt + 1e-6

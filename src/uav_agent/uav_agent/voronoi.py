@@ -18,6 +18,11 @@ from typing import Mapping
 import numpy as np
 
 WORKSPACE_EDGE = -1  # edge label of a workspace boundary edge
+RANGE_EDGE = -2  # edge label of the radio range's disk (an r-limited cell)
+# Sides of the polygon standing for the range disk: its area is the disk's to 0.16 %.
+DISK_SIDES = 64
+_DISK = [(math.cos(2.0 * math.pi * k / DISK_SIDES), math.sin(2.0 * math.pi * k / DISK_SIDES))
+         for k in range(DISK_SIDES)]
 _COINCIDENT = 1e-12  # [m] two generators closer than this are treated as one point
 _GOLDEN = math.pi * (3.0 - math.sqrt(5.0))
 JITTER = 1e-9  # [m] id-dependent displacement of every generator
@@ -33,7 +38,7 @@ class Cell:
     @property
     def neighbours(self) -> list[int]:
         """Ids of the agents whose bisectors bound the cell, ascending."""
-        return sorted({lab for lab in self.edge_labels if lab != WORKSPACE_EDGE})
+        return sorted({lab for lab in self.edge_labels if lab >= 0})
 
     @property
     def empty(self) -> bool:
@@ -131,12 +136,35 @@ def generator(agent_id: int, position) -> tuple[float, float]:
             float(position[1]) + JITTER * math.sin(phi))
 
 
+def disk_in_workspace(center: np.ndarray, radius: float, workspace: np.ndarray
+                      ) -> tuple[list[tuple[float, float]], list[int]]:
+    """The disk of radius about center (a regular DISK_SIDES-gon inscribed in it, edges
+    labelled RANGE_EDGE) clipped to a convex CCW workspace."""
+    cx, cy = float(center[0]), float(center[1])
+    verts = [(cx + radius * c, cy + radius * s) for c, s in _DISK]
+    labels = [RANGE_EDGE] * len(verts)
+    m = len(workspace)
+    for k in range(m):
+        ax, ay = float(workspace[k][0]), float(workspace[k][1])
+        bx, by = float(workspace[(k + 1) % m][0]), float(workspace[(k + 1) % m][1])
+        nx, ny = by - ay, ax - bx  # outward normal of a CCW edge
+        verts, labels = clip_half_plane(verts, labels, nx, ny, nx * ax + ny * ay,
+                                        WORKSPACE_EDGE)
+    return verts, labels
+
+
 def voronoi_cell(agent_id: int, position: np.ndarray, neighbours: Mapping[int, np.ndarray],
-                 workspace: np.ndarray) -> Cell:
-    """Cell V_i of agent_id at position among neighbours {id: position} in a convex CCW workspace."""
+                 workspace: np.ndarray, radius: float = 0.0) -> Cell:
+    """Cell V_i of agent_id at position among neighbours {id: position} in a convex CCW
+    workspace; with radius > 0 the r-limited cell V_i within the disk of that radius about
+    position (Cortes, Martinez, Bullo 2005, r = 2 radius): a neighbour farther than r cannot
+    bound it."""
     px, py = generator(agent_id, position)
-    verts = [(float(x), float(y)) for x, y in workspace]
-    labels = [WORKSPACE_EDGE] * len(verts)
+    if radius > 0.0:
+        verts, labels = disk_in_workspace(position, radius, workspace)
+    else:
+        verts = [(float(x), float(y)) for x, y in workspace]
+        labels = [WORKSPACE_EDGE] * len(verts)
     gens = [(j, generator(j, q)) for j, q in neighbours.items() if j != agent_id]
     order = sorted(((qx - px) ** 2 + (qy - py) ** 2, j, (qx, qy)) for j, (qx, qy) in gens)
     for dist2, j, q in order:
