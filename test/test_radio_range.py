@@ -94,3 +94,12 @@ def test_a_lockstep_agent_waits_only_for_the_peers_that_can_be_in_range():
     # Without a range, or without an acceleration bound (the paper's case), it waits for all.
     assert waiting(0.0, 5.0) == {1, 2}
     assert waiting(6.0, 0.0) == {1, 2}
+
+
+def test_radio_graph_components_count_the_groups_linked_within_range():
+    from sim_world.metrics import radio_components
+    p = np.array([[0.0, 0.0], [5.0, 0.0], [10.0, 0.0], [30.0, 0.0], [30.0, 5.5]])
+    assert radio_components(p, 6.0) == 2  # 0-1-2 chained, 3-4
+    assert radio_components(p, 5.0) == 3  # 0-1-2 at exactly the range, 3 and 4 apart
+    assert radio_components(p, 4.0) == 5
+    assert radio_components(p, 0.0) == 1 and radio_components(p[:0], 6.0) == 0

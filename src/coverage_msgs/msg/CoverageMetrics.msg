@@ -29,6 +29,9 @@ uint32[] lost_agents
 float64 min_separation
 # (step, pair) instances with two live agents closer than 2 body_radius, cumulative [1]
 uint64 separation_violations
+# connected components of the radio graph of the live agents (linked within radio_range; 1
+# with an unlimited radio) [1] (extension, 0.7.0)
+uint32 radio_components
 # message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:

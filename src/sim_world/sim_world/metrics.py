@@ -50,6 +50,26 @@ def pair_distances(positions: np.ndarray) -> np.ndarray:
     return np.hypot(d[:, 0], d[:, 1])
 
 
+def radio_components(positions: np.ndarray, radio_range: float) -> int:
+    """Connected components of the radio graph: agents (M, 2) [m] linked when within
+    radio_range [m] of each other (0 = unlimited: one component for any agent) [1]."""
+    m = len(positions)
+    if m == 0 or radio_range <= 0.0:
+        return min(m, 1)
+    parent = list(range(m))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+    d = np.hypot(positions[:, None, 0] - positions[None, :, 0],
+                 positions[:, None, 1] - positions[None, :, 1])
+    for i, j in zip(*np.nonzero(np.triu(d <= radio_range, k=1))):
+        parent[root(int(i))] = root(int(j))
+    return len({root(i) for i in range(m)})
+
+
 @dataclass
 class SeparationLog:
     """Minimum separation and body-disk overlaps of the live agents, one look per step."""

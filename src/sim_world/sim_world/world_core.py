@@ -18,7 +18,7 @@ from swarm_common.timebase import NS
 from sim_world.dispersant import DoseLedger, DoseTotals
 from sim_world.dynamics import (Disturbance, applied_command, disturbance_phases, integrate,
                                 integrate_first_order, start_positions, vehicle_of)
-from sim_world.metrics import SeparationLog, error_stats, swarm_coverage
+from sim_world.metrics import SeparationLog, error_stats, radio_components, swarm_coverage
 from uav_agent.voronoi import ccw_polygon
 
 
@@ -38,6 +38,7 @@ class MetricsRow:
     lost_agents: tuple[int, ...] = ()
     min_separation: float = float('inf')  # least pair distance since the last row [m]
     separation_violations: int = 0  # (step, pair) closer than 2 body_radius, cumulative
+    radio_components: int = 1  # connected components of the radio graph at t_k (issue 14)
 
 
 class WorldCore:
@@ -58,6 +59,7 @@ class WorldCore:
         self.applied = np.zeros((n, 2))  # the last command after the vehicle's limits
         self.separation = SeparationLog(mission['body_radius'])
         self.workspace = ccw_polygon(mission['workspace'])
+        self.radio_range = float(mission.get('radio_range', 0.0))  # [m], 0 = unlimited
         self.k = 0
         self.alive = set(range(n))
         self.metrics_every = max(1, int(round(mission['control_rate'] / world['metrics_rate'])))
@@ -140,4 +142,5 @@ class WorldCore:
         return MetricsRow(self.k, self.t_ns / NS, len(live), cov.cost, mx, mean,
                           bool(self.spraying & self.alive), d.sprayed, d.on_oil, d.useful,
                           lost_agents=lost, min_separation=self.separation.take_window(),
-                          separation_violations=self.separation.violations)
+                          separation_violations=self.separation.violations,
+                          radio_components=radio_components(self.p[live], self.radio_range))

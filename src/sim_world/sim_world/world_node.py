@@ -50,7 +50,7 @@ class WorldNode(Node):
         p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
             'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
-            'body_radius'))
+            'body_radius', 'radio_range'))
         auth = RunAuth.from_params(p)
         if not auth.on:
             self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
@@ -228,6 +228,7 @@ class WorldNode(Node):
         m.lost_agents = list(row.lost_agents)
         m.min_separation = row.min_separation
         m.separation_violations = row.separation_violations
+        m.radio_components = row.radio_components
         self.metrics_pub.publish(m)
         self.sent['world/metrics'] += 1
 

@@ -21,7 +21,8 @@ def metrics_rows(content: BagContent) -> list[MetricsRow]:
                        m.dispersant_sprayed, m.dispersant_on_oil, m.dispersant_useful,
                        m.real_time_factor, tuple(int(i) for i in m.lost_agents),
                        getattr(m, 'min_separation', float('inf')),
-                       int(getattr(m, 'separation_violations', 0)))
+                       int(getattr(m, 'separation_violations', 0)),
+                       int(getattr(m, 'radio_components', 1)))
             for m in content.metrics]
 
 
