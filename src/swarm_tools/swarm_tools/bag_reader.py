@@ -144,14 +144,17 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
             m = reader.deserialize(last_raw, 'rosgraph_msgs/msg/Clock')
             out.last_clock_s = m.clock.sec + m.clock.nanosec / NS
         # The run's end from the world's sealed clock (0.7.0) where there is one: a plain
-        # /clock can come from any process.
+        # /clock can come from any process. The last one recorded, as for /clock: the world
+        # sends it at the end (a key holder's stray clock mid-run is not the end).
         sealed = [c for c in reader.connections if c.topic == '/world/clock']
         seal = auth.topic('/world/clock') if auth is not None and sealed else None
-        ends = [m.clock.clock for _, _, raw in reader.messages(connections=sealed)
-                if seal is None or seal.check(bytes(raw))
-                for m in (reader.deserialize(raw, 'coverage_msgs/msg/AuthClock'),)]
-        if ends:
-            out.last_clock_s = max(c.sec + c.nanosec / NS for c in ends)
+        end = None
+        for _, _, raw in reader.messages(connections=sealed):
+            if seal is None or seal.check(bytes(raw)):
+                end = raw
+        if end is not None:
+            c = reader.deserialize(end, 'coverage_msgs/msg/AuthClock').clock.clock
+            out.last_clock_s = c.sec + c.nanosec / NS
         conns = []
         for c in reader.connections:
             a = AGENT_TOPIC_RE.match(c.topic)
