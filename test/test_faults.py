@@ -153,7 +153,8 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
     noticed = sim.wait_alive(3)
     assert noticed - killed_at < step_timeout + 2.0
     for i in (0, 2, 3):  # peers stop hearing it after stale_timeout of sim time
-        log_line(out / 'logs' / f'uav_{i}.log', r'no beacon from agent\(s\) \[1\] for')
+        # [1], or [1, 2] when a transport stall after the SIGKILL held a live peer too.
+        log_line(out / 'logs' / f'uav_{i}.log', r'no beacon from agent\(s\) \[[\d, ]*\b1\b')
     sim.wait_t(sim.t() + 4.0)  # the three cover without it for a while
     again = procs.node('uav_agent', 'uav_agent', '--params-file', str(out / 'params.yaml'),
                        '-r', '__ns:=/uav_1', '-p', 'agent_id:=1', name='uav_1_again',
@@ -165,7 +166,8 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
     assert summary['agents_lost'] == []  # lost, then back
     log_line(out / 'logs' / 'sim_world.log', r'agent 1 is back')
     for i in (0, 2, 3):
-        log_line(out / 'logs' / f'uav_{i}.log', r'agent\(s\) \[1\] heard again')
+        log_line(out / 'logs' / f'uav_{i}.log',
+                 r'agent\(s\) \[[\d, ]*\b1\b[\d, ]*\] heard again')
     # Realtime cells come from each agent's own current position and its peers' newest beacons
     # (up to a radio period old, more on a loaded machine): they tile to the distance flown
     # meanwhile, about 0.5 % of the area here, not to the last bit as in lockstep.

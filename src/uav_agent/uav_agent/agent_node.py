@@ -146,9 +146,10 @@ class AgentNode(Node):
     def check_ready(self) -> None:
         heard_all = (self.beacon_pub.get_subscription_count() >= self.n and
                      self.count_publishers('/swarm/states') >= self.n)
-        # Authenticated, a publisher on my command topic cannot command me (the world drops
-        # what lacks the run's code); a twin holding the key shows itself by its beacons.
-        rivals = 0 if self.auth.on else self.count_publishers(f'/uav_{self.id}/{self.cmd_name}')
+        # A publisher on my command topic: even authenticated it may be a twin holding the key,
+        # and its beacons, which tell, can take longer than join_listen to arrive (a CI run
+        # saw a twin fly when it did not wait), so listen peer_timeout first.
+        rivals = self.count_publishers(f'/uav_{self.id}/{self.cmd_name}')
         go = self.gate.may_fly(self.now_s(), heard_all, bool(self.proto.book.fields),
                                self.proto.radio.impostors, rivals)
         self.log_notes(self.gate.notes)
