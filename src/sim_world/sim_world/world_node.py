@@ -29,7 +29,7 @@ from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED, STREAM, STREAM_OUT
+from swarm_common.qos import LATCHED, LATCHED_IN, STREAM, STREAM_OUT
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
@@ -93,7 +93,8 @@ class WorldNode(Node):
         self.spray_subs = [sealed_subscription(self, SprayCommand, f'/uav_{i}/cmd_spray',
                                                partial(self.on_spray, i), STREAM, auth,
                                                self.forgeries) for i in range(self.n)]
-        sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED, auth,
+        sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
+                            auth,
                             self.forgeries)
         self.executor_ = make_executor(self)
         self.wall_start = 0.0

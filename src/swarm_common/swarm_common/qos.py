@@ -7,6 +7,15 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+# What the nodes that act on a latched field read it with: the same durability (so a late
+# joiner still gets the current field), but a reader queue of 16. With depth 1 a second writer
+# on the topic (a rogue one, even without the run's key) could overwrite the genuine field in
+# the reader's queue before the node took it: a CI run lost the field of t = 4 s that way and
+# stalled. Fields come once per density period, so 16 are never reached by the genuine writer.
+LATCHED_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 # Per-step streams (odom, cmd_accel, status, metrics): reliable, because a lockstep step waits for
 # each of them by stamp and a dropped one would cost a timeout.
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,

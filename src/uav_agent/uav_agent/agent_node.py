@@ -23,7 +23,7 @@ from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED, RADIO, RADIO_BEST_EFFORT, STREAM, STREAM_OUT
+from swarm_common.qos import LATCHED_IN, RADIO, RADIO_BEST_EFFORT, STREAM, STREAM_OUT
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, period_ns
@@ -87,7 +87,8 @@ class AgentNode(Node):
         self.forgeries = Forgeries(self)
         sealed_subscription(self, AgentState, '/swarm/states', self.on_beacon, radio, auth,
                             self.forgeries)
-        sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED, auth,
+        sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
+                            auth,
                             self.forgeries)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
         sealed_subscription(self, AuthOdometry, 'odom', self.on_odom, STREAM, auth,
