@@ -26,10 +26,6 @@ class SealedPublisher:
         else:
             self.pub.publish(msg)
 
-    def publish_bytes(self, data: bytes) -> None:
-        """Publish a serialised message (its mac field last), sealed."""
-        self.pub.publish(self.seal.seal(data))
-
     def publish_buffer(self, buf: bytearray) -> None:
         """Publish a patched template (cdr.py writers), sealed in place."""
         self.pub.publish(self.seal.seal_buffer(buf))
