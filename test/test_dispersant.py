@@ -131,8 +131,12 @@ def test_agreement_rule():
 
 
 def test_paper_scenario_swarm_wastes_less_than_the_aircraft():
-    """60 s of the paper mission in the reference: agents converge, spray, and beat the baseline."""
-    sc = load_scenario('paper_table1', {'sim_world': {'duration': 60.0}})
+    """60 s of the paper mission in the reference: agents converge, spray, and beat the baseline.
+    The paper's own setting: the oil stays (removal off) and a nozzle opens over any water, so
+    every agent sprays from the start."""
+    sc = load_scenario('paper_table1', {'sim_world': {'duration': 60.0},
+                                        '/**': {'removal': False},
+                                        '/**/uav_agent': {'nozzle_threshold': 0.0}})
     rec = run_reference(sc)
     m = rec.metrics[-1]
     assert rec.spray_started_at is not None and rec.spray_started_at < 30.0

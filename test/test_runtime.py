@@ -18,6 +18,9 @@ from swarm_common.qos import STREAM
 from uav_agent.voronoi import ccw_polygon
 
 
+ON_SLICK = [4.0, 3.0, 8.0, 7.0]  # [m] inside the paper slick (centre (6, 5), R = 4.8 m)
+
+
 def reference_positions(sc):
     rec = run_reference(sc)
     return np.array(rec.positions), rec
@@ -26,15 +29,17 @@ def reference_positions(sc):
 def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     """N = 4, 200 steps: every odom position equals the reference's; a second run is identical.
 
-    The spray deadline (2 s) starts the dispersant phase mid-run, so deposition and the spray
-    agreement are part of the comparison.
+    The spray deadline (2 s) starts the dispersant phase mid-run over the slick, so deposition,
+    the nozzle rule, the spray agreement and the removal of oil (the paper scenario's default)
+    are part of the comparison.
     """
-    args = ('--agents', '4', '--duration', '4.0', '--seed', '7', '--set', 'spray_deadline=2.0')
+    args = ('--agents', '4', '--duration', '4.0', '--seed', '7', '--set', 'spray_deadline=2.0',
+            '--set', f'initial_box={ON_SLICK}')
     run_mission(procs, tmp_path / 'a', *args)
     run_mission(procs, tmp_path / 'b', *args)
-    sc = load_scenario('paper_table1', {'/**': {'agents': 4}, 'sim_world': {'duration': 4.0,
-                                                                             'seed': 7},
-                                        '/**/uav_agent': {'spray_deadline': 2.0}})
+    sc = load_scenario('paper_table1', {'/**': {'agents': 4}, 'sim_world': {
+        'duration': 4.0, 'seed': 7, 'initial_box': ON_SLICK},
+        '/**/uav_agent': {'spray_deadline': 2.0}})
     ref, rec = reference_positions(sc)
     a = odom_trajectories(tmp_path / 'a' / 'bag')
     b = odom_trajectories(tmp_path / 'b' / 'bag')
@@ -62,11 +67,23 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     assert rec.spray_started_at == 2.0
     assert summary['spray_started_by_agent_s'] == {str(i): 2.0 for i in range(4)}
     assert summary['spray_started_at_s'] == 2.0
-    # 2 s of 4 agents at the flow rate, all of it in the dose map (the disc stays on the grid).
+    # 2 s of 4 agents at the flow rate (every one over oil thicker than the nozzle threshold),
+    # all of it in the dose map (the disc stays on the grid).
     want_v = sc.mission['spray_flow_rate'] * 2.0 * 4
     assert summary['dispersant']['sprayed_m3'] == pytest.approx(want_v, rel=1e-9)
-    dose = read_bag(tmp_path / 'a' / 'bag').doses
+    content = read_bag(tmp_path / 'a' / 'bag')
+    dose = content.doses
     assert dose[max(dose)].integral() == pytest.approx(want_v, rel=1e-9)
+    # Removal: the deposits of [2, 3) and [3, 4) s left the surface before the fields of 3 and
+    # 4 s, each cell giving min(oil, 0.5 x 20 x dispersant): all of it here (thick oil).
+    c = summary['cleaning']
+    assert c['removal'] is True and c['dispersant_used_m3'] == pytest.approx(want_v, rel=1e-9)
+    assert c['dispersed_m3'] == pytest.approx(10.0 * want_v, rel=1e-9)
+    assert c['released_m3'] == pytest.approx(c['surface_m3'] + c['dispersed_m3'] +
+                                             c['left_grid_m3'], rel=1e-9)
+    assert content.fields[4.0].integral() == pytest.approx(c['surface_m3'], rel=1e-12)
+    assert [(t, x.dispersed) for t, x in content.cleaning] == [(t, x.dispersed)
+                                                               for t, x in rec.cleaning]
     assert summary['steps'] == 200 and summary['agents'] == 4 and summary['agents_lost'] == []
     # The bag holds exactly the messages the publishers say they sent (counted in the nodes).
     counts = summary['messages']
@@ -76,6 +93,7 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     assert sum(counts[f'/uav_{i}/odom'] for i in range(4)) == world['odom'] == 4 * 201
     assert counts['/world/metrics'] == world['world/metrics']
     assert counts['/world/dose'] == world['world/dose'] >= 1
+    assert counts['/world/deposits'] == world['world/deposits'] == 4  # boundaries 1..4 s
     beacons = 0
     for i in range(4):
         sent = _published(logs / f'uav_{i}.log')

@@ -3,6 +3,7 @@ project(coverage_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
@@ -20,7 +21,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AuthAccelStamped.msg"
   "msg/AuthTwistStamped.msg"
   "msg/AuthClock.msg"
-  DEPENDENCIES std_msgs geometry_msgs nav_msgs rosgraph_msgs
+  "msg/SprayDeposits.msg"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs rosgraph_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

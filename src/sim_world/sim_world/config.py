@@ -26,6 +26,11 @@ WORLD_SPECS = [
           0.0, 1e3),
     Param('dor', 20.0, 'dispersant-to-oil ratio 1 : DOR; a cell uses thickness / DOR [1]',
           1e-3, 1e6),
+    # Holder, Conmy, Venosa 2015 (J. Environ. Prot. 6:628, doi:10.4236/jep.2015.66057): Corexit
+    # 9500 in EPA's Baffled Flask Test dispersed 3.4 % to 93 % of 23 crude oils at 15 C; 0.5 is
+    # the middle of that range, not a property of any one oil.
+    Param('dispersant_effectiveness', 0.5, 'share of the DOR a deposit achieves: dispersant D '
+          'on a cell disperses min(oil, effectiveness x DOR x D) (removal on) [1]', 0.0, 1.0),
     Param('aircraft_swath_width', 1.0, 'baseline aircraft: width of one spray swath [m]',
           1e-6, 1e6),
     Param('dose_period', 10.0, 'sim time between /world/dose maps (and one at the end) [s]',

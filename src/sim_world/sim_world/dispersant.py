@@ -73,6 +73,19 @@ def disc_footprint(grid: Grid, center: np.ndarray, radius: float) -> Footprint:
 
 
 @dataclass(frozen=True)
+class Deposits:
+    """Dispersant landed on the grid over one density period: flat cells (row * width + col,
+    ascending) and the volume on each [m^3] (SprayDeposits)."""
+
+    cells: np.ndarray  # (K,) uint32
+    volumes: np.ndarray  # (K,) [m^3]
+
+    @classmethod
+    def none(cls) -> 'Deposits':
+        return cls(np.zeros(0, np.uint32), np.zeros(0))
+
+
+@dataclass(frozen=True)
 class DoseTotals:
     """Cumulative dispersant accounting [m^3]."""
 
@@ -108,6 +121,7 @@ class DoseLedger:
         self.threshold = threshold  # oil thickness above which a cell counts as oil [m]
         self.dor = dor  # dispersant-to-oil ratio 1 : dor [1]
         self.dose = np.zeros((grid.height, grid.width))  # [m^3/m^2]
+        self.landed = np.zeros((grid.height, grid.width))  # since the last take_landed [m^3]
         self.sprayed = self.on_oil = self.useful = 0.0
 
     def deposit(self, center: np.ndarray, radius: float, volume: float, oil: Field) -> None:
@@ -127,6 +141,15 @@ class DoseLedger:
         self.on_oil += float(dv[oily].sum())
         self.useful += float(np.minimum(dv, need)[oily].sum())
         self.dose[rs, cs] += dv / area
+        self.landed[rs, cs] += dv
+
+    def take_landed(self) -> 'Deposits':
+        """What landed since the last call, per cell (the removal's input), and start over."""
+        flat = self.landed.ravel()
+        cells = np.flatnonzero(flat)
+        out = Deposits(cells.astype(np.uint32), flat[cells].copy())
+        self.landed = np.zeros_like(self.landed)
+        return out
 
     def totals(self) -> DoseTotals:
         return DoseTotals(self.sprayed, self.on_oil, self.useful)

@@ -15,7 +15,7 @@ import numpy as np
 from swarm_common.grid import Field
 from swarm_common.mission import spray_radius
 from swarm_common.timebase import NS
-from sim_world.dispersant import DoseLedger, DoseTotals
+from sim_world.dispersant import Deposits, DoseLedger, DoseTotals
 from sim_world.dynamics import (Disturbance, applied_command, disturbance_phases, integrate,
                                 integrate_first_order, start_positions, vehicle_of)
 from sim_world.metrics import SeparationLog, error_stats, radio_components, swarm_coverage
@@ -66,6 +66,9 @@ class WorldCore:
         self.spray_radius = spray_radius(mission['spray_height'], mission['spray_angle'])
         self.flow_rate = mission['spray_flow_rate']
         self.oil_threshold, self.dor = world['oil_threshold'], world['dor']
+        self.removal = bool(mission.get('removal', False))
+        # Oil dispersed per dispersant volume (SprayDeposits.oil_per_dispersant) [m^3/m^3].
+        self.oil_per_dispersant = float(world.get('dispersant_effectiveness', 0.5)) * self.dor
         self.spraying: set[int] = set()  # agents whose nozzle is open from t_k on (held)
         self.ledger: DoseLedger | None = None  # created on the first field (its grid)
 
@@ -91,6 +94,10 @@ class WorldCore:
         volume = self.flow_rate * self.dt
         for i in sorted(self.spraying & self.alive):
             self.ledger.deposit(self.p[i], self.spray_radius, volume, oil)
+
+    def take_deposits(self) -> Deposits:
+        """The dispersant landed since the last call (one density period's), per cell."""
+        return self.ledger.take_landed() if self.ledger is not None else Deposits.none()
 
     def dose_totals(self) -> DoseTotals:
         return self.ledger.totals() if self.ledger is not None else DoseTotals()

@@ -14,7 +14,7 @@ from functools import partial
 import numpy as np
 import rclpy
 from coverage_msgs.msg import (AuthAccelStamped, AuthClock, AuthOdometry, AuthTwistStamped,
-                               CoverageMetrics, DensityField, SprayCommand)
+                               CoverageMetrics, DensityField, SprayCommand, SprayDeposits)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -22,7 +22,8 @@ from rosgraph_msgs.msg import Clock
 
 from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.cdr import OdometryWriter
-from swarm_common.convert import density_from_msg, field_to_msg, stamp_ns, time_msg
+from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_msg, stamp_ns,
+                                   time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
 from swarm_common.mission import mission_specs, radio_divider
@@ -50,7 +51,7 @@ class WorldNode(Node):
         p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
             'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
-            'body_radius', 'radio_range'))
+            'body_radius', 'radio_range', 'removal'))
         auth = RunAuth.from_params(p)
         if not auth.on:
             self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
@@ -73,6 +74,10 @@ class WorldNode(Node):
         # one a step: an extra delivery per step cost about 5 % of the lockstep step).
         self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_OUT)
         self.tick_pub = SealedPublisher(self, AuthClock, '/world/clock', STREAM_OUT, auth)
+        # Removal on (issue 15): what landed in each density period, sent just before the
+        # clock of the next; the spill model acts on it instead of the clock.
+        self.deposits_pub = SealedPublisher(self, SprayDeposits, '/world/deposits', STREAM_OUT,
+                                            auth) if self.core.removal else None
         self.metrics_pub = SealedPublisher(self, CoverageMetrics, '/world/metrics', STREAM_OUT,
                                            auth)
         self.dose_pub = SealedPublisher(self, DensityField, '/world/dose', LATCHED, auth)
@@ -98,7 +103,8 @@ class WorldNode(Node):
                             self.forgeries)
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
-        self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0}
+        self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0,
+                     'world/deposits': 0}
         self.exit_code = 0
         self.throttle = LogThrottle(1.0)
         self.next_rival_check = 0.0
@@ -191,6 +197,8 @@ class WorldNode(Node):
         self.clock_pub.publish(Clock(clock=stamp))
         b = boundary_ns(t_ns, self.field_period_ns)
         if b != self.ticked or last:
+            if b != self.ticked and self.deposits_pub is not None:
+                self.publish_deposits(max(self.ticked, 0), b)
             self.ticked = b
             self.tick_pub.publish(AuthClock(clock=Clock(clock=stamp)))
         self.sent['clock'] += 1
@@ -200,6 +208,16 @@ class WorldNode(Node):
         for i in range(self.n):
             self.odom_pubs[i].publish_buffer(self.odom_writers[i].patch(
                 sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
+
+    def publish_deposits(self, start_ns: int, b_ns: int) -> None:
+        """The dispersant landed in [start, b) (WorldCore.take_deposits), stamped b."""
+        d = self.core.take_deposits()
+        if b_ns == 0:
+            return  # the field of boundary 0 has no period before it
+        grid = self.fields.newest().grid
+        self.deposits_pub.publish(deposits_to_msg(d.cells, d.volumes, grid,
+                                                  self.core.oil_per_dispersant, start_ns, b_ns))
+        self.sent['world/deposits'] += 1
 
     def field_now(self) -> Field:
         """The field valid at t_k, waited for up to step_timeout; else the newest held."""
@@ -268,7 +286,10 @@ class WorldNode(Node):
             have = ready()
             recorder_ok = (not self.params['wait_for_recorder'] or
                            self.count_publishers('/recorder/ready') > 0)
-            if len(have) == self.n and self.fields and recorder_ok:
+            # The deposits are volatile: the spill model must hear the first one.
+            spill_ok = self.deposits_pub is None or \
+                self.deposits_pub.get_subscription_count() > 0
+            if len(have) == self.n and self.fields and recorder_ok and spill_ok:
                 break
             if time.monotonic() > deadline:
                 missing = set(range(self.n)) - have
@@ -281,6 +302,7 @@ class WorldNode(Node):
             if time.monotonic() > next_note:
                 self.get_logger().info(f'waiting for agents {sorted(set(range(self.n)) - have)}'
                                        f'{"" if self.fields else " and the spill field"}'
+                                       f'{"" if spill_ok else " and the spill model"}'
                                        f'{"" if recorder_ok else " and the recorder"}')
                 next_note += 5.0
             self.executor_.spin_once(timeout_sec=0.05)

@@ -11,6 +11,7 @@ from typing import Any, Mapping, Union
 from spill_model.forecast import FrameSeries, grid_forecast, particle_forecast
 from spill_model.model import MAX_GRID_CELLS, SpillModel, scenario_grid
 from spill_model.polygon_slick import PolygonSlick, polygon_slick
+from spill_model.surface_oil import SurfaceOil
 from swarm_common.errors import ConfigError
 
 SOURCES = ('analytic', 'netcdf_grid', 'opendrift')
@@ -31,3 +32,15 @@ def spill_source(p: Mapping[str, Any]) -> SpillSource:
                           f'{src.grid.height} cells exceeds the limit of {MAX_GRID_CELLS}; set '
                           f'grid_from_input: false and a coarser scenario grid')
     return src
+
+
+def surface_oil_of(model: SpillSource, p: Mapping[str, Any]) -> SurfaceOil:
+    """The remaining surface oil of a run with removal on; ConfigError for a source that
+    cannot carry it (only the analytic point sources move as known Lagrangian maps)."""
+    if not isinstance(model, SpillModel):
+        what = 'an initial_slick outline' if isinstance(model, PolygonSlick) else \
+            f"source {p['source']}"
+        raise ConfigError(f"parameter 'removal' is true but the spill is {what}: removal "
+                          f'needs the analytic point sources (source: analytic, no '
+                          f'initial_slick); set removal: false')
+    return SurfaceOil(model, p['removal_cells'])

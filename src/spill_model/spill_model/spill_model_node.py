@@ -1,5 +1,7 @@
 """spill_model node: publishes /spill/density and /spill/state at every update boundary of the
-world's authenticated clock (/world/clock).
+world's authenticated clock (/world/clock), or with removal on (issue 15) of the world's
+deposits (/world/deposits, sent at the same instants): the oil they disperse leaves the surface
+before the field of their stamp is published.
 
 The field valid at sim time t is the one stamped boundary(t) = floor(t / period) * period; it is
 published as soon as the clock reaches the boundary (and boundary 0 at start), latched, so that a
@@ -10,17 +12,19 @@ from __future__ import annotations
 import math
 import time
 
-from coverage_msgs.msg import AuthClock, DensityField, SpillSlick, SpillState
+from coverage_msgs.msg import AuthClock, DensityField, SpillSlick, SpillState, SprayDeposits
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
 from spill_model.model import SPECS
-from spill_model.source import spill_source
+from spill_model.source import spill_source, surface_oil_of
+from spill_model.surface_oil import CleaningTotals, cleaning_totals
 from spill_model.thickness import Slick
 from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.mission import mission_specs
-from swarm_common.convert import field_to_msg, stamp_ns, time_msg
+from swarm_common.convert import deposits_from_msg, field_to_msg, stamp_ns, time_msg
+from swarm_common.errors import BadMessage
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_common.node_main import exit_with, run_node
@@ -40,18 +44,26 @@ def slick_to_msg(s: Slick) -> SpillSlick:
     return msg
 
 
+def cleaning_to_msg(state: SpillState, c: CleaningTotals, removal: bool) -> None:
+    state.released, state.surface, state.dispersed = c.released, c.surface, c.dispersed
+    state.left_grid, state.dispersant_applied = c.left_grid, c.dispersant_applied
+    state.removal = removal
+
+
 class SpillModelNode(Node):
     def __init__(self) -> None:
         super().__init__('spill_model',
                          parameter_overrides=[Parameter('use_sim_time', value=True)])
         params = declare_parameters(self, SPECS + AUTH_SPECS + mission_specs(
-            'density_period', 'workspace', 'control_rate'))
+            'density_period', 'workspace', 'control_rate', 'removal'))
         auth = RunAuth.from_params(params)
         if not auth.on:
             self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
                                       'any process on the domain can move this spill in time')
         self.model = spill_source(params)
         self.model.check_covers(params['workspace'])
+        self.surface = surface_oil_of(self.model, params) if params['removal'] else None
+        self.joined_at: float | None = None  # sim time a late start (restart) joined at [s]
         self.period_s = params['density_period']
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
@@ -65,40 +77,88 @@ class SpillModelNode(Node):
         self.state_pub = SealedPublisher(self, SpillState, 'spill/state', LATCHED, auth)
         # Not /clock: any process can publish a plain Clock (0.7.0).
         self.forgeries = Forgeries(self)
-        sealed_subscription(self, AuthClock, '/world/clock', self.on_clock, STREAM, auth,
-                            self.forgeries)
+        if self.surface is None:
+            sealed_subscription(self, AuthClock, '/world/clock', self.on_clock, STREAM, auth,
+                                self.forgeries)
+        else:  # the deposits are the clock: a field published before them would miss them
+            sealed_subscription(self, SprayDeposits, '/world/deposits', self.on_deposits,
+                                STREAM, auth, self.forgeries)
         self.publish_boundary(0)
         g = self.model.grid
         self.get_logger().info(
             f'spill_model ready: {self.model.describe()}, grid {g.width}x{g.height} at '
-            f'{g.resolution} m from ({g.origin_x}, {g.origin_y}), update period {self.period_s} s')
+            f'{g.resolution} m from ({g.origin_x}, {g.origin_y}), update period {self.period_s} s'
+            f'{", removal on" if self.surface is not None else ""}')
 
     def on_clock(self, data: bytes) -> None:
-        """Publish every boundary up to the one the world's clock reached. After the first
-        clock, a stamp more boundaries ahead than one world step can cross is dropped: it is
-        not the world's (it used to make this node jump ahead and the run hang waiting for the
-        fields it skipped)."""
+        """The world's clock reached t: publish every boundary up to boundary(t)."""
         t = stamp_ns(deserialize_message(data, AuthClock).clock.clock)
-        b = boundary_ns(t, self.period_ns)
+        b = self.admit('/world/clock', t)
+        if b is None:
+            return
         last = self.last_boundary
-        if last is None or (not self.heard_clock and b > last):
-            # Started before the run or joining it late (a restarted spill model): the field
-            # of the world's time now, whatever it is; only later clocks are held to the reach.
-            self.heard_clock = True
-            if last is not None and b > last + self.reach * self.period_ns:
-                self.get_logger().info(f'joined the run at sim time {t / NS:.3f} s')
-            self.publish_boundary(b)
-            return
-        self.heard_clock = True
-        if b > last + self.reach * self.period_ns:
-            self.throttle.log(self.get_logger().error,
-                              f'/world/clock: dropped a stamp of {t / NS:.3f} s, more than '
-                              f'{self.reach} update periods after the last boundary '
-                              f'{last / NS:.3f} s', time.monotonic())
-            return
         while last < b:  # a field is a function of its boundary: publishing each is harmless
             last += self.period_ns
             self.publish_boundary(last)
+
+    def on_deposits(self, data: bytes) -> None:
+        """Removal on: the deposits of the period ending at their stamp leave the oil they
+        disperse, then the field of that stamp is published. A stamp not after the last
+        boundary is refused: applying a period twice would remove its oil twice."""
+        msg = deserialize_message(data, SprayDeposits)
+        t = stamp_ns(msg.header.stamp)
+        try:
+            cells, volumes, ratio = deposits_from_msg(msg, self.model.grid)
+        except BadMessage as exc:
+            self.throttle.log(self.get_logger().error, f'dropped deposits: {exc}',
+                              time.monotonic())
+            return
+        start = stamp_ns(msg.period_start)
+        last = self.last_boundary
+        if last is not None and t <= last:
+            self.throttle.log(self.get_logger().error,
+                              f'/world/deposits: dropped deposits stamped {t / NS:.3f} s, not '
+                              f'after the last boundary {last / NS:.3f} s (a period is applied '
+                              f'once)', time.monotonic())
+            return
+        b = self.admit('/world/deposits', t)
+        if b is None:
+            return
+        last = self.last_boundary  # moved by admit when this node joins the run here
+        if b != t or start != b - self.period_ns:
+            self.throttle.log(self.get_logger().error,
+                              f'/world/deposits: the period [{start / NS:.3f}, {t / NS:.3f}) s '
+                              f'is not one density period ending on a boundary; applied on the '
+                              f'oil of {start / NS:.3f} s', time.monotonic())
+        elif start != last:
+            self.get_logger().error(f'/world/deposits: no deposits for [{last / NS:.3f}, '
+                                    f'{start / NS:.3f}) s; the oil they treated stays')
+        self.surface.apply(cells, volumes, ratio, start / NS)
+        self.publish_boundary(b)
+
+    def admit(self, topic: str, t: int) -> int | None:
+        """The boundary a world time t [ns] asks for, or None if it is not the world's. After
+        the first message, a stamp more boundaries ahead than one world step can cross is
+        dropped (it used to make this node jump ahead and the run hang waiting for the fields
+        it skipped). The first may be far ahead: a restarted spill model joins there."""
+        b = boundary_ns(t, self.period_ns)
+        last = self.last_boundary
+        if not self.heard_clock:
+            self.heard_clock = True
+            if last is not None and b > last + self.reach * self.period_ns:
+                self.joined_at = t / NS
+                lost = ('; the oil dispersed before is back on the surface'
+                        if self.surface is not None else '')
+                self.get_logger().info(f'joined the run at sim time {t / NS:.3f} s{lost}')
+                self.last_boundary = b - self.period_ns
+            return b
+        if b > last + self.reach * self.period_ns:
+            self.throttle.log(self.get_logger().error,
+                              f'{topic}: dropped a stamp of {t / NS:.3f} s, more than '
+                              f'{self.reach} update periods after the last boundary '
+                              f'{last / NS:.3f} s', time.monotonic())
+            return None
+        return b
 
     def publish_boundary(self, b_ns: int) -> None:
         t = b_ns / NS
@@ -107,12 +167,14 @@ class SpillModelNode(Node):
             self.past_end = True
             self.get_logger().error(f'sim time {t:.3f} s is past the end of the forecast file; '
                                     f'holding its last frame (set outside_span: hold to mean it)')
-        field = self.model.field_at(t)
+        field = self.surface.render(t) if self.surface is not None else self.model.field_at(t)
         state = SpillState()
         state.header.stamp = time_msg(b_ns)
         state.header.frame_id = 'map'
         state.age = self.model.age(t)
         state.slicks = [slick_to_msg(s) for s in self.model.slicks_at(t)]
+        cleaning_to_msg(state, cleaning_totals(self.model, self.surface, field),
+                        self.surface is not None)
         self.density_pub.publish(field_to_msg(field, b_ns))
         self.state_pub.publish(state)
         self.sent['spill/density'] += 1
@@ -122,6 +184,11 @@ class SpillModelNode(Node):
     def destroy_node(self) -> None:
         self.get_logger().info('spill_model: published ' + ', '.join(
             f'{t} {n}' for t, n in self.sent.items()))
+        if self.surface is not None:
+            c = self.surface.totals()
+            self.get_logger().info(f'spill_model: dispersed {c.dispersed:.6g} of '
+                                   f'{c.released:.6g} m^3 released with {c.dispersant_applied:.6g} m^3 '
+                                   f'of dispersant')
         self.forgeries.log_summary()
         super().destroy_node()
 

@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from coverage_msgs.msg import DensityField
+from coverage_msgs.msg import DensityField, SprayDeposits
+from nav_msgs.msg import MapMetaData
 
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
@@ -28,12 +29,7 @@ def field_to_msg(field: Field, stamp_nanos: int, frame_id: str = 'map') -> Densi
     msg = DensityField()
     msg.header.stamp = time_msg(stamp_nanos)
     msg.header.frame_id = frame_id
-    msg.info.map_load_time = msg.header.stamp
-    msg.info.resolution = float(g.resolution)
-    msg.info.width = g.width
-    msg.info.height = g.height
-    msg.info.origin.position.x = g.origin_x
-    msg.info.origin.position.y = g.origin_y
+    set_grid_info(msg.info, g, msg.header.stamp)
     msg.quantity = field.quantity
     msg.unit = field.unit
     data = np.ascontiguousarray(field.data, dtype=np.float64).ravel()
@@ -42,9 +38,18 @@ def field_to_msg(field: Field, stamp_nanos: int, frame_id: str = 'map') -> Densi
     return msg
 
 
-def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
-    """Field of a DensityField; BadMessage naming the field if the grid or data are unusable."""
-    info = msg.info
+def set_grid_info(info: MapMetaData, g: Grid, stamp: Time) -> None:
+    """Fill a MapMetaData with grid g."""
+    info.map_load_time = stamp
+    info.resolution = float(g.resolution)
+    info.width = g.width
+    info.height = g.height
+    info.origin.position.x = g.origin_x
+    info.origin.position.y = g.origin_y
+
+
+def grid_of(info: MapMetaData, source: str) -> Grid:
+    """The Grid a MapMetaData describes; BadMessage naming what is unusable."""
     # MapMetaData.resolution is float32 on the wire (0.1 arrives as 0.10000000149); the shortest
     # decimal that round-trips through float32 restores the value the publisher meant, the same
     # whether the message crossed DDS or not.
@@ -57,6 +62,13 @@ def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
     ox, oy = float(info.origin.position.x), float(info.origin.position.y)
     if not (math.isfinite(ox) and math.isfinite(oy)):
         raise BadMessage(f'{source}: info.origin = ({ox!r}, {oy!r}) is not finite')
+    return Grid(ox, oy, res, w, h)
+
+
+def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
+    """Field of a DensityField; BadMessage naming the field if the grid or data are unusable."""
+    g = grid_of(msg.info, source)
+    w, h = g.width, g.height
     data = np.asarray(msg.data, dtype=np.float64)
     if data.size != w * h:
         raise BadMessage(f'{source}: data has {data.size} values but info.width x info.height '
@@ -67,7 +79,7 @@ def field_from_msg(msg: DensityField, source: str = '/spill/density') -> Field:
     if np.any(data < 0.0):
         bad = int(np.flatnonzero(data < 0.0)[0])
         raise BadMessage(f'{source}: data[{bad}] = {float(data[bad])!r} is negative')
-    return Field(Grid(ox, oy, res, w, h), data.reshape(h, w), stamp_ns(msg.header.stamp) / NS,
+    return Field(g, data.reshape(h, w), stamp_ns(msg.header.stamp) / NS,
                  msg.quantity, msg.unit)
 
 
@@ -82,3 +94,44 @@ def density_from_msg(msg: DensityField, source: str = '/spill/density') -> Field
         raise BadMessage(f'{source}: data is all zero ({f.grid.width}x{f.grid.height} cells, '
                          f'no oil anywhere)')
     return f
+
+
+def deposits_to_msg(cells: np.ndarray, volumes: np.ndarray, grid: Grid, ratio: float,
+                    start_ns: int, stamp_nanos: int) -> SprayDeposits:
+    """SprayDeposits of one density period's landed dispersant (flat cells, volumes [m^3])."""
+    msg = SprayDeposits()
+    msg.header.stamp = time_msg(stamp_nanos)
+    msg.header.frame_id = 'map'
+    msg.period_start = time_msg(start_ns)
+    set_grid_info(msg.info, grid, msg.header.stamp)
+    msg.oil_per_dispersant = float(ratio)
+    msg.cells = np.ascontiguousarray(cells, dtype=np.uint32)
+    msg.volumes = np.ascontiguousarray(volumes, dtype=np.float64)
+    return msg
+
+
+def deposits_from_msg(msg: SprayDeposits, grid: Grid, source: str = '/world/deposits'
+                      ) -> tuple[np.ndarray, np.ndarray, float]:
+    """(cells, volumes [m^3], oil_per_dispersant) of a SprayDeposits on grid; BadMessage
+    naming the field that is unusable (another grid, a cell off it, a length, a value)."""
+    got = grid_of(msg.info, source)
+    # The resolution crossed as float32: equal to float32 precision is the same grid.
+    if (got.width, got.height, got.origin_x, got.origin_y) != (
+            grid.width, grid.height, grid.origin_x, grid.origin_y) or \
+            abs(got.resolution - grid.resolution) > 1e-6 * grid.resolution:
+        raise BadMessage(f"{source}: info describes grid {got}, not the spill's {grid}")
+    ratio = float(msg.oil_per_dispersant)
+    if not (math.isfinite(ratio) and ratio >= 0.0):
+        raise BadMessage(f'{source}: oil_per_dispersant = {ratio!r} must be finite and >= 0')
+    cells = np.asarray(msg.cells, dtype=np.int64)
+    volumes = np.asarray(msg.volumes, dtype=np.float64)
+    if cells.size != volumes.size:
+        raise BadMessage(f'{source}: {cells.size} cells but {volumes.size} volumes')
+    if cells.size and int(cells.max()) >= grid.size:
+        raise BadMessage(f'{source}: cells holds {int(cells.max())}, beyond the grid\'s '
+                         f'{grid.size} cells')
+    if not np.all(np.isfinite(volumes)) or np.any(volumes < 0.0):
+        bad = int(np.flatnonzero(~(np.isfinite(volumes) & (volumes >= 0.0)))[0])
+        raise BadMessage(f'{source}: volumes[{bad}] = {float(volumes[bad])!r} must be finite '
+                         f'and >= 0')
+    return cells, volumes, ratio

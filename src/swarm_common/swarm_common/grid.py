@@ -69,6 +69,15 @@ class Field:
         """Sum of data times cell area [unit * m^2]."""
         return float(self.data.sum() * self.grid.cell_area)
 
+    def value_at(self, x: float, y: float) -> float:
+        """The value of the cell holding point (x, y) [m, map] [unit]; 0 off the grid."""
+        g = self.grid
+        col = int(np.floor((x - g.origin_x) / g.resolution))
+        row = int(np.floor((y - g.origin_y) / g.resolution))
+        if 0 <= row < g.height and 0 <= col < g.width:
+            return float(self.data[row, col])
+        return 0.0
+
 
 def other_grid(held: 'Field | None', f: 'Field', topic: str = '/spill/density') -> str | None:
     """Why f cannot join a run whose fields are on held's grid (every metric, the dose ledger

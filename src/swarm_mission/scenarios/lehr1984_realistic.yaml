@@ -23,6 +23,9 @@
     # DJI Agras T30 specifications (dji.com/t30/specs): 2858 x 2685 mm with arms and propellers
     # unfolded, so a circle of radius sqrt(1.429^2 + 1.343^2) = 1.96 m holds the airframe.
     body_radius: 2.0          # [m]
+    # Issue 15: dispersant removes the oil it lands on (false: the paper's own figures, where
+    # the oil stays and the dispersant is only booked).
+    removal: true
 
 spill_model:
   ros__parameters:
@@ -57,6 +60,7 @@ sim_world:
     step_timeout: 10.0
     oil_threshold: 1.0e-6     # [m] thicker than this counts as oil (1 um)
     dor: 20.0                 # dispersant-to-oil ratio 1:20
+    dispersant_effectiveness: 0.5   # share of the DOR achieved (config.py cites the source)
     aircraft_swath_width: 50.0   # [m] baseline aircraft swath
     dose_period: 10.0         # [s] /world/dose maps
 
@@ -74,5 +78,6 @@ sim_world:
     tolerance: 5.0                    # [m]
     hold_time: 5.0
     spray_deadline: 120.0     # [s] spray even if some live agent has not converged
+    nozzle_threshold: 5.0e-6  # [m] spray metallic sheen and thicker only (Bonn Agreement code)
     lloyd_kp: 0.05
     lloyd_kd: 0.5

@@ -18,6 +18,9 @@
     accel_limit: 0.0          # [m/s^2], 0 = unbounded (the paper)
     actuator_tau: 0.0         # [s], 0 = ideal
     body_radius: 0.0          # [m], 0 = points (no buffered cells)
+    # Issue 15: dispersant removes the oil it lands on (false: the paper's own figures, where
+    # the oil stays and the dispersant is only booked).
+    removal: true
 
 spill_model:
   ros__parameters:
@@ -52,6 +55,7 @@ sim_world:
     step_timeout: 10.0        # [s wall]
     oil_threshold: 1.0e-6     # [m] thicker than this counts as oil (1 um)
     dor: 20.0                 # dispersant-to-oil ratio 1:20
+    dispersant_effectiveness: 0.5   # share of the DOR achieved (config.py cites the source)
     aircraft_swath_width: 1.0   # [m] baseline aircraft swath
     dose_period: 10.0         # [s] /world/dose maps
 
@@ -69,5 +73,6 @@ sim_world:
     tolerance: 0.1            # [m]
     hold_time: 2.0            # [s]
     spray_deadline: 120.0     # [s] spray even if some live agent has not converged
+    nozzle_threshold: 5.0e-6  # [m] spray metallic sheen and thicker only (Bonn Agreement code)
     lloyd_kp: 1.0
     lloyd_kd: 2.0

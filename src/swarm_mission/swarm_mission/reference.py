@@ -15,8 +15,9 @@ from typing import Callable
 import numpy as np
 
 from sim_world.world_core import MetricsRow, WorldCore
-from spill_model.source import SpillSource, spill_source
-from swarm_common.convert import field_from_msg, field_to_msg
+from spill_model.source import SpillSource, spill_source, surface_oil_of
+from spill_model.surface_oil import CleaningTotals, SurfaceOil, cleaning_totals
+from swarm_common.convert import deposits_from_msg, deposits_to_msg, field_from_msg, field_to_msg
 from swarm_common.grid import Field
 from swarm_common.mission import radio_divider
 from swarm_common.timebase import NS, boundary_ns, period_ns
@@ -48,6 +49,8 @@ class RunRecord:
     spray_start_field: Field | None = None  # the field then (the aircraft baseline's slick)
     dose: Field | None = None  # the accumulated dose map at the end
     command_unit: str = 'm/s^2'  # of controls: m/s^2, or m/s for a single integrator
+    cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)  # per boundary
+    removal: bool = False
 
     def run_data(self, duration: float) -> RunData:
         """The run folder's content (the same writer as a bag's report)."""
@@ -62,24 +65,44 @@ class RunRecord:
             extra={'final_agent_errors_m': [float(e) for e in self.errors[-1]]
                    if self.errors else []},
             command_times=np.array(self.times), commands=np.array(self.controls).reshape(
-                len(self.times), self.agents, 2), command_unit=self.command_unit)
+                len(self.times), self.agents, 2), command_unit=self.command_unit,
+            cleaning=self.cleaning, removal=self.removal)
 
 
 class FieldSource:
-    """The field valid at t: computed once per update boundary, passed through the message."""
+    """The field valid at t: computed once per update boundary, passed through the message.
 
-    def __init__(self, model: SpillSource, period_s: float) -> None:
+    With removal (surface given), the world's deposits of the period before each boundary go
+    through the SprayDeposits message and leave the oil they disperse first, as in the spill
+    model node.
+    """
+
+    def __init__(self, model: SpillSource, period_s: float,
+                 surface: SurfaceOil | None = None) -> None:
         self.model = model
+        self.surface = surface
         self.period_ns = period_ns(period_s)
         self.boundary: int | None = None
         self.field: Field | None = None
+        self.cleaning: list[tuple[float, CleaningTotals]] = []
 
-    def at(self, t_ns: int) -> Field:
-        """The field valid at t_ns [ns] (timebase's rule), as the nodes receive it."""
+    def at(self, t_ns: int, world: WorldCore | None = None) -> Field:
+        """The field valid at t_ns [ns] (timebase's rule), as the nodes receive it; world
+        gives the deposits when a boundary is crossed."""
         b = boundary_ns(t_ns, self.period_ns)
         if b != self.boundary:
-            msg = field_to_msg(self.model.field_at(b / NS), b)
-            self.field = field_from_msg(msg)
+            if self.surface is None:
+                f = self.model.field_at(b / NS)
+            else:
+                if self.boundary is not None and world is not None:
+                    d = world.take_deposits()
+                    cells, volumes, ratio = deposits_from_msg(deposits_to_msg(
+                        d.cells, d.volumes, self.surface.grid, world.oil_per_dispersant,
+                        self.boundary, b), self.surface.grid)
+                    self.surface.apply(cells, volumes, ratio, self.boundary / NS)
+                f = self.surface.render(b / NS)
+            self.cleaning.append((b / NS, cleaning_totals(self.model, self.surface, f)))
+            self.field = field_from_msg(field_to_msg(f, b))
             self.boundary = b
         assert self.field is not None
         return self.field
@@ -91,7 +114,7 @@ class StaticField:
     def __init__(self, f: Field) -> None:
         self.field = f
 
-    def at(self, t_ns: int) -> Field:
+    def at(self, t_ns: int, world: WorldCore | None = None) -> Field:
         return self.field
 
 
@@ -101,7 +124,9 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     n = sc.mission['agents']
     world = WorldCore(n, sc.world, sc.mission)
     if fields is None:
-        fields = FieldSource(spill_source(sc.spill), sc.mission['density_period'])
+        src = spill_source(sc.spill)
+        fields = FieldSource(src, sc.mission['density_period'],
+                             surface_oil_of(src, sc.spill) if sc.mission['removal'] else None)
     cores = [AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission) for i in range(n)]
     divider = radio_divider(sc.mission['control_rate'], sc.mission['radio_rate'])
     rec = RunRecord(sc.name, n, sc.agent['controller'], sc.world['seed'])
@@ -110,7 +135,7 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
              for t in snapshot_times(sc.world['duration'])]
     start = time.perf_counter()
     while not world.done:
-        f = fields.at(world.t_ns)
+        f = fields.at(world.t_ns, world)
         t = world.t_ns / NS
         radio = world.k % divider == 0
         if radio:
@@ -129,14 +154,17 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                                           np.array([steps[i].centroid for i in range(n)]),
                                           [steps[i].cell.vertices.copy() for i in range(n)], f))
         row = world.step(f, {i: s.u for i, s in steps.items()},
-                         {i for i in world.alive if cores[i].spraying} if radio else None)
+                         {i for i in world.alive if cores[i].nozzle(world.p[i], f)}
+                         if radio else None)
         if row is not None:
             rec.metrics.append(row)
         if radio and world.spraying and rec.spray_started_at is None:
             rec.spray_started_at, rec.spray_start_field = t, f
         if progress is not None and world.k % 250 == 0:
             progress(world.k, world.steps_total, time.perf_counter() - start)
-    rec.metrics.append(world.metrics(fields.at(world.t_ns)))  # the state at the end
+    rec.metrics.append(world.metrics(fields.at(world.t_ns, world)))  # the state at the end
+    rec.cleaning = list(getattr(fields, 'cleaning', []))
+    rec.removal = getattr(fields, 'surface', None) is not None
     rec.wall_time = time.perf_counter() - start
     rec.final_positions = world.p.copy()
     rec.dose = world.ledger.field(world.t_ns / NS) if world.ledger is not None else None

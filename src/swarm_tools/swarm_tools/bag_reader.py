@@ -14,6 +14,7 @@ import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from spill_model.surface_oil import CleaningTotals
 from swarm_common import cdr
 from swarm_common.auth import RunAuth
 from swarm_common.convert import field_from_msg
@@ -88,6 +89,8 @@ class BagContent:
     agents: dict[int, AgentSeries] = field(default_factory=dict)
     fields: dict[float, Field] = field(default_factory=dict)  # stamp [s] -> field
     doses: dict[float, Field] = field(default_factory=dict)
+    cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)  # /spill/state
+    removal: bool = False
     counts: dict[str, int] = field(default_factory=dict)
     odom: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
     # id -> (stamp [s], x, y) of every cmd_accel [m/s^2] or cmd_vel [m/s] (commands=True)
@@ -128,7 +131,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
     out = BagContent()
     auth = run_auth(bag)
     seals: dict[str, Any] = {}
-    wanted = {'/world/metrics'}
+    wanted = {'/world/metrics', '/spill/state'}
     if keep_fields:
         wanted |= {'/spill/density', '/world/dose'}
     with open_bag(bag) as reader:
@@ -202,6 +205,12 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
                 continue
             if topic == '/world/metrics':
                 out.metrics.append(msg)
+            elif topic == '/spill/state':
+                if hasattr(msg, 'released'):  # 0.8.0 on
+                    out.removal = out.removal or bool(msg.removal)
+                    out.cleaning.append((stamp_s(msg.header), CleaningTotals(
+                        msg.released, msg.surface, msg.dispersed, msg.left_grid,
+                        msg.dispersant_applied)))
             elif topic == '/spill/density':
                 f = field_of(msg)
                 if f is not None and np.any(f.data > 0.0):  # what the nodes accept

@@ -28,6 +28,8 @@ GLOBAL_TOPICS = {
     '/swarm/states': 'coverage_msgs/msg/AgentState',
     '/world/metrics': 'coverage_msgs/msg/CoverageMetrics',
     '/world/dose': 'coverage_msgs/msg/DensityField',
+    # Removal on only (0.8.0): subscribed from the start, not awaited (expected_publishers).
+    '/world/deposits': 'coverage_msgs/msg/SprayDeposits',
 }
 AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_vel|cmd_spray|status)$')
 

@@ -107,7 +107,8 @@ def run_data(content: BagContent, info: dict[str, Any],
                'messages': content.counts, 'bag_skipped': content.skipped},
         command_times=cmd_t if content.commands else None,
         commands=cmds if content.commands else None,
-        command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2')
+        command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2',
+        cleaning=sorted(content.cleaning, key=lambda tc: tc[0]), removal=content.removal)
 
 
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,

@@ -15,7 +15,9 @@ from typing import Any, Iterable
 import numpy as np
 
 from swarm_common.grid import Field
+from spill_model.surface_oil import CleaningTotals
 from swarm_tools.chattering import chattering
+from swarm_tools.cleaning import CLEANING_COLUMNS, cleaning_at, cleaning_summary
 from sim_world.config import WORLD_SPECS
 from sim_world.dispersant import DoseTotals, aircraft_pass
 from sim_world.world_core import MetricsRow
@@ -62,18 +64,27 @@ class RunData:
     command_times: np.ndarray | None = None  # stamps of every control step's command [s], (K,)
     commands: np.ndarray | None = None  # every agent's command then, (K, N, 2); NaN = none
     command_unit: str = 'm/s^2'  # m/s^2 (cmd_accel) or m/s (cmd_vel)
+    # The spill model's oil budget at every density boundary (SpillState, issue 15).
+    cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)
+    removal: bool = False
 
-METRICS_COLUMNS = [f.name for f in fields(MetricsRow)]
+METRICS_COLUMNS = [f.name for f in fields(MetricsRow)] + list(CLEANING_COLUMNS)
 
 
-def write_metrics_csv(rows: Iterable[MetricsRow], path: Path) -> None:
-    """One row per metrics message, columns = CoverageMetrics fields plus t [s]."""
+def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
+                      cleaning: list[tuple[float, CleaningTotals]] | None = None) -> None:
+    """One row per metrics message, columns = CoverageMetrics fields plus t [s], then the oil
+    budget valid at t [m^3] (empty without the spill model's state)."""
     with open(path, 'w', newline='') as fh:
         w = csv.DictWriter(fh, fieldnames=METRICS_COLUMNS)
         w.writeheader()
         for r in rows:
             row = asdict(r)
             row['lost_agents'] = ';'.join(str(i) for i in r.lost_agents)
+            c = cleaning_at(cleaning or [], r.t)
+            if c is not None:
+                row.update(surface_m3=c.surface, dispersed_m3=c.dispersed,
+                           left_grid_m3=c.left_grid)
             w.writerow(row)
 
 
@@ -83,7 +94,7 @@ def read_metrics_csv(path: Path) -> list[dict[str, Any]]:
             return [int(x) for x in v.split(';') if x]
         if v in ('True', 'False'):
             return v == 'True'
-        return float(v)
+        return float(v) if v != '' else None
     with open(path, newline='') as fh:
         return [{k: value(k, v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
@@ -180,7 +191,7 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
     """
     from swarm_tools import figures  # matplotlib only where figures are drawn
     out.mkdir(parents=True, exist_ok=True)
-    write_metrics_csv(run.metrics, out / 'metrics.csv')
+    write_metrics_csv(run.metrics, out / 'metrics.csv', run.cleaning)
     final = run.metrics[-1] if run.metrics else None
     aircraft = aircraft_baseline(run.spray_start_field, final.dispersant_sprayed, info,
                                  run.spray_started_at_s) if final else None
@@ -192,6 +203,8 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
                    spray_started_at_s=run.spray_started_at_s, final=final,
                    agents_lost=run.agents_lost, aircraft=aircraft, **run.extra)
     data.update(vehicle_summary(run, info))
+    data['cleaning'] = cleaning_summary(run.cleaning, final.dispersant_sprayed if final else 0.0,
+                                        run.removal)
     write_summary(data, out / 'summary.json')
     fig = out / 'figures'
     fig.mkdir(exist_ok=True)

@@ -221,7 +221,7 @@ class AgentNode(Node):
 
     def run_step(self, s: StepInputs) -> None:
         if s.radio:
-            self.publish_spray(s.t_ns)
+            self.publish_spray(s.t_ns, self.core.nozzle(s.position, s.field))
         if self.params['null_agent']:
             self.publish_cmd(s.t_ns, 0.0, 0.0)
             self.proto.done(s.k)
@@ -241,12 +241,12 @@ class AgentNode(Node):
         self.cmd_pub.publish_buffer(self.cmd_writer.patch(sec, nanosec, ux, uy))
         self.sent[self.cmd_name] += 1
 
-    def publish_spray(self, t_ns: int) -> None:
+    def publish_spray(self, t_ns: int, open_: bool) -> None:
         cmd = SprayCommand()
         cmd.header.stamp = time_msg(t_ns)
         cmd.header.frame_id = 'map'
         cmd.agent_id = self.id
-        cmd.spraying = bool(self.core.spraying)
+        cmd.spraying = bool(open_)
         self.spray_pub.publish(cmd)
         self.sent['cmd_spray'] += 1
 

@@ -56,6 +56,13 @@ AGENT_SPECS = [
           'radio that never retransmits; realtime mode); every agent of a run must agree',
           choices=('reliable', 'best_effort')),
     Param('spray', True, 'take part in the dispersant phase (false: never spray)'),
+    # Issue 15. Bonn Agreement Oil Appearance Code (Bonn Agreement Counter Pollution Manual,
+    # ch. 4): sheen < 0.3 um, rainbow 0.3-5 um, metallic 5-50 um, true colours > 50 um; the
+    # scenarios spray from metallic on (5 um), not sheen and rainbow, which dispersant cannot
+    # treat usefully. 0 keeps the nozzle open over any water (the paper's rule).
+    Param('nozzle_threshold', 0.0, 'in the dispersant phase, open the nozzle only where the oil '
+          'under the UAV (the density cell holding it) is thicker than this; 0 = always open '
+          '[m]', 0.0, 1e3),
     Param('spray_deadline', 120.0, 'sim time at which the swarm sprays even if some live agent '
           'has not converged [s]', 0.0, 1e7),
 ]

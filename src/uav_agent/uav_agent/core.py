@@ -106,6 +106,7 @@ class AgentCore:
         self.spraying = False
         self.spray_enabled = bool(params['spray'])
         self.spray_deadline = float(params['spray_deadline'])
+        self.nozzle_threshold = float(params.get('nozzle_threshold', 0.0))
         self.last_error_norm = float('inf')
 
     def in_range(self, position: np.ndarray, beacons: Mapping[int, Beacon]
@@ -162,6 +163,16 @@ class AgentCore:
         return Beacon(self.agent_id, t_ns, np.array(position, float), np.array(velocity, float),
                       err if math.isfinite(err) else UNKNOWN_ERROR, self.converged,
                       self.spraying, self.last_tvd_b.copy())
+
+    def nozzle(self, position: np.ndarray, field: Field | None) -> bool:
+        """The nozzle state at a radio step: in the dispersant phase, and over oil thicker than
+        nozzle_threshold (the field's cell under position) when the threshold is set."""
+        if not self.spraying:
+            return False
+        if self.nozzle_threshold <= 0.0:
+            return True
+        return field is not None and field.value_at(float(position[0]), float(position[1])) > \
+            self.nozzle_threshold
 
     def set_field(self, field: Field) -> None:
         if self.field is not field:

@@ -1,0 +1,193 @@
+"""Surface oil under dispersant removal (issue 15): the analytic slicks as Lagrangian maps. Pure.
+
+Each slick of eq. 4 (product form, thickness.py) spreads self-similarly: in its own frame,
+u = along-heading offset / sigma_major(t), v = cross offset / sigma_minor(t), the oil is a fixed
+standard normal while the slick drifts (eq. 3) and grows (eq. 2). A parcel of oil keeps its
+(u, v), so what dispersant removed is held per slick on a fixed grid in (u, v): cell j carries
+V P_j f_j, with P_j the standard normal's mass in the cell (truncated at +-TRUNCATION sigma and
+renormalised, so the cells hold all of V) and f_j in [0, 1] the share still on the surface.
+Hence a treated patch drifts and spreads with its oil, and spreading cannot refill a hole: no
+mass moves between (u, v) cells. The spreading stays that of the released volume (the parcels
+keep their places; Lehr's law is not re-run on the remaining volume).
+
+Rendering at time t: each (u, v) cell is split into s x s points carrying an equal share of its
+mass, placed in the map frame and shared among the four nearest grid-cell centres with bilinear
+(cloud-in-cell) weights. Every weight is booked, on the grid or off it, so
+
+    released = surface (on the grid) + left_grid (off it) + dispersed
+
+holds to rounding at every update.
+
+Removal: dispersant D [m^3] landed on grid cell c during a period disperses
+d_c = min(oil_c, ratio x D), ratio = effectiveness x DOR [m^3 oil / m^3 dispersant]. Every
+point in c loses the same share d_c / oil_c (two overlapping slicks lose oil in proportion),
+taken back through the same weights, so the mass removed is exactly sum_c d_c.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from spill_model.model import SpillModel
+from spill_model.thickness import Slick
+from swarm_common.grid import Field, Grid
+
+TRUNCATION = 5.0  # [sigma] per axis; the square holds all but 1.1e-6 of a Gaussian's mass
+MAX_SPLIT = 8  # points per (u, v) cell and axis
+
+
+def normal_cell_masses(n: int, half_width: float = TRUNCATION) -> np.ndarray:
+    """Mass of a standard normal in each of n equal intervals of [-w, w], renormalised to 1."""
+    edges = np.linspace(-half_width, half_width, n + 1)
+    cdf = np.array([0.5 * math.erfc(-e / math.sqrt(2.0)) for e in edges])
+    w = np.diff(cdf)
+    return w / w.sum()
+
+
+def cic_weights(grid: Grid, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cloud-in-cell share of each point (x, y) [m, map] among the four nearest cell centres.
+
+    Returns (cells, weights), both (P, 4): flat cell indices row * width + col, -1 where the
+    neighbour lies off the grid; the weights of a point sum to 1.
+    """
+    gx = (x - grid.origin_x) / grid.resolution - 0.5
+    gy = (y - grid.origin_y) / grid.resolution - 0.5
+    c0, r0 = np.floor(gx), np.floor(gy)
+    fx, fy = gx - c0, gy - r0
+    c0, r0 = c0.astype(np.int64), r0.astype(np.int64)
+    cells = np.empty((x.size, 4), np.int64)
+    weights = np.empty((x.size, 4))
+    for k, (dr, dc, w) in enumerate(((0, 0, (1 - fy) * (1 - fx)), (0, 1, (1 - fy) * fx),
+                                     (1, 0, fy * (1 - fx)), (1, 1, fy * fx))):
+        r, c = r0 + dr, c0 + dc
+        ok = (r >= 0) & (r < grid.height) & (c >= 0) & (c < grid.width)
+        cells[:, k] = np.where(ok, r * grid.width + c, -1)
+        weights[:, k] = w
+    return cells, weights
+
+
+@dataclass
+class _Placement:
+    """Where one slick's points sat at the last rendering: what removal acts through."""
+
+    cells: np.ndarray  # (n*n*s*s, 4) flat grid cells, -1 off the grid
+    weights: np.ndarray  # (n*n*s*s, 4) [1]
+    split: int  # s
+
+
+@dataclass(frozen=True)
+class CleaningTotals:
+    """The oil budget at one instant [m^3]."""
+
+    released: float
+    surface: float  # on the grid
+    dispersed: float
+    left_grid: float  # on the surface, off the grid
+    dispersant_applied: float  # dispersant landed on the grid so far
+
+
+class SurfaceOil:
+    """The remaining surface oil of an analytic spill (point sources) under removal."""
+
+    def __init__(self, model: SpillModel, cells_per_axis: int) -> None:
+        self.model = model
+        self.grid = model.grid
+        self.n = int(cells_per_axis)
+        self.share = np.outer(normal_cell_masses(self.n), normal_cell_masses(self.n))  # [v, u]
+        self.remaining = [np.ones((self.n, self.n)) for _ in model.volumes]  # f per slick
+        self.released = float(np.sum(model.volumes))
+        self.dispersed = 0.0
+        self.applied = 0.0
+        self.placed_at: float | None = None
+        self._placements: list[_Placement] = []
+        self._oil = np.zeros(self.grid.size)  # [m^3] per cell at the last rendering
+        self._left_grid = 0.0
+
+    def masses(self, k: int) -> np.ndarray:
+        """Surface oil of slick k per (u, v) cell [m^3], (n, n) rows v, columns u."""
+        return float(self.model.volumes[k]) * self.share * self.remaining[k]
+
+    def split_for(self, slick: Slick) -> int:
+        """Points per (u, v) cell and axis so that neighbouring points lie under half a grid
+        cell apart in the map (a smooth rendering without holes)."""
+        spacing = 2.0 * TRUNCATION * max(slick.sigma_major, slick.sigma_minor) / self.n
+        return int(min(MAX_SPLIT, max(1, math.ceil(2.0 * spacing / self.grid.resolution))))
+
+    def _place(self, slick: Slick) -> _Placement:
+        s = self.split_for(slick)
+        m = self.n * s
+        sub = -TRUNCATION + (np.arange(m) + 0.5) * (2.0 * TRUNCATION / m)  # point centres
+        u, v = np.meshgrid(sub, sub)  # rows v, columns u
+        c, sn = math.cos(slick.heading), math.sin(slick.heading)
+        a, b = u * slick.sigma_major, v * slick.sigma_minor
+        x = slick.center_x + c * a - sn * b
+        y = slick.center_y + sn * a + c * b
+        cells, weights = cic_weights(self.grid, x.ravel(), y.ravel())
+        return _Placement(cells, weights, s)
+
+    def _point_masses(self, k: int, s: int) -> np.ndarray:
+        """Each point's mass [m^3], (n*s*n*s,) in the placement's order (rows v, columns u)."""
+        m = self.masses(k) / (s * s)
+        return np.repeat(np.repeat(m, s, axis=0), s, axis=1).ravel()
+
+    def render(self, t: float) -> Field:
+        """The remaining surface oil at sim time t [s] on the grid, thickness [m]."""
+        slicks = self.model.slicks_at(t)
+        self._placements = [self._place(sl) for sl in slicks]
+        oil = np.zeros(self.grid.size)
+        left = 0.0
+        for k, pl in enumerate(self._placements):
+            share = self._point_masses(k, pl.split)[:, None] * pl.weights
+            on = pl.cells >= 0
+            oil += np.bincount(pl.cells[on], weights=share[on], minlength=self.grid.size)
+            left += float(share[~on].sum())
+        self._oil, self._left_grid, self.placed_at = oil, left, t
+        data = (oil / self.grid.cell_area).reshape(self.grid.height, self.grid.width)
+        return Field(self.grid, data, t, 'oil_thickness', 'm')
+
+    def apply(self, cells: np.ndarray, volumes: np.ndarray, ratio: float,
+              at: float) -> float:
+        """Disperse what dispersant volumes [m^3] landed on flat grid cells during the period
+        starting at sim time at [s] disperse, on the oil as it lay then; returns the oil
+        dispersed [m^3]. ratio = effectiveness x DOR [m^3 oil / m^3 dispersant]."""
+        cells = np.asarray(cells, np.int64)
+        volumes = np.asarray(volumes, float)
+        if cells.size == 0:
+            return 0.0
+        if self.placed_at != at:
+            self.render(at)
+        landed = np.bincount(cells, weights=volumes, minlength=self.grid.size)
+        self.applied += float(volumes.sum())
+        oil = self._oil
+        taken = np.minimum(oil, ratio * landed)
+        rho = np.divide(taken, oil, out=np.zeros_like(oil), where=oil > 0.0)
+        rho_ext = np.append(rho, 0.0)  # index -1: off the grid, nothing removed
+        removed = 0.0
+        for k, pl in enumerate(self._placements):
+            s = pl.split
+            lost = (rho_ext[pl.cells] * pl.weights).sum(axis=1)  # share lost per point
+            lost = lost.reshape(self.n, s, self.n, s).mean(axis=(1, 3))
+            before = self.masses(k)
+            self.remaining[k] = self.remaining[k] * (1.0 - lost)
+            removed += float((before - self.masses(k)).sum())
+        self.dispersed += removed
+        self.placed_at = None  # the oil changed: the next rendering recomputes it
+        return removed
+
+    def totals(self) -> CleaningTotals:
+        """The budget at the last rendering."""
+        return CleaningTotals(self.released, float(self._oil.sum()), self.dispersed,
+                              self._left_grid, self.applied)
+
+
+def cleaning_totals(model, surface: SurfaceOil | None, field: Field) -> CleaningTotals:
+    """The budget published with field: the surface oil's under removal; without it nothing
+    is dispersed and what the grid does not hold counts as off it."""
+    if surface is not None:
+        return surface.totals()
+    on = field.integral()
+    volumes = getattr(model, 'volumes', None)
+    released = float(np.sum(volumes)) if volumes is not None else on
+    return CleaningTotals(released, on, 0.0, max(released - on, 0.0), 0.0)

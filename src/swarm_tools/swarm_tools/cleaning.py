@@ -1,0 +1,51 @@
+"""How fast the spill is treated (issue 15): the cleaning entries of summary.json. Pure.
+
+The series is the spill model's oil budget at every density boundary (SpillState, or the
+reference simulator's record of the same numbers).
+"""
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from spill_model.surface_oil import CleaningTotals
+
+CLEANING_COLUMNS = ('surface_m3', 'dispersed_m3', 'left_grid_m3')
+
+
+def time_to_fraction(series: Sequence[tuple[float, CleaningTotals]], fraction: float
+                     ) -> float | None:
+    """First sim time [s] at which the dispersed oil reaches fraction of the released; None if
+    it never does within the series."""
+    for t, c in series:
+        if c.released > 0.0 and c.dispersed >= fraction * c.released:
+            return float(t)
+    return None
+
+
+def cleaning_summary(series: Sequence[tuple[float, CleaningTotals]], dispersant_used: float,
+                     removal: bool, refills: int = 0) -> dict[str, Any] | None:
+    """summary.json's cleaning: the final budget [m^3], the dispersant that left the nozzles
+    [m^3], times to 50 % and 90 % dispersed [s] (null when not reached); None without a
+    series."""
+    if not series:
+        return None
+    _, last = series[-1]
+    return {'removal': removal, 'released_m3': last.released, 'surface_m3': last.surface,
+            'dispersed_m3': last.dispersed, 'left_grid_m3': last.left_grid,
+            'dispersant_used_m3': dispersant_used,
+            'dispersant_applied_m3': last.dispersant_applied,
+            'dispersant_per_dispersed': (dispersant_used / last.dispersed
+                                         if last.dispersed > 0.0 else None),
+            'time_to_50_s': time_to_fraction(series, 0.5),
+            'time_to_90_s': time_to_fraction(series, 0.9), 'refills': refills}
+
+
+def cleaning_at(series: Sequence[tuple[float, CleaningTotals]], t: float
+                ) -> CleaningTotals | None:
+    """The budget valid at sim time t [s]: the last one stamped at or before t."""
+    found = None
+    for s, c in series:
+        if s > t + 1e-9:
+            break
+        found = c
+    return found
