@@ -2,13 +2,14 @@
 parameters stop the node with a non-zero exit naming the parameter."""
 import numpy as np
 import pytest
-from coverage_msgs.msg import AuthClock, DensityField, SpillState
+from coverage_msgs.msg import AuthClock, DensityField, SpillState, SprayDeposits
 from rosgraph_msgs.msg import Clock
 
 from sealing import key_args, publish_sealed
 
 from spill_model.model import SPECS, SpillModel
-from swarm_common.convert import field_from_msg, stamp_ns, time_msg
+from spill_model.surface_oil import SurfaceOil
+from swarm_common.convert import deposits_to_msg, field_from_msg, stamp_ns, time_msg
 from swarm_common.paramspec import resolve
 from swarm_common.qos import LATCHED, STREAM
 
@@ -97,6 +98,57 @@ def test_a_spill_model_started_mid_run_joins_at_the_first_clock(procs, ros, tmp_
     publish_sealed(clock, auth, tick(100_700_000_000))  # and follows it from there
     ros.wait(lambda: any(stamp_ns(f.header.stamp) == 100_500_000_000 for f in fields), 20.0,
              'the field of boundary 100.5 s')
+
+
+def test_with_removal_the_deposits_drive_the_field_and_take_their_oil_once(procs, ros,
+                                                                          tmp_path):
+    """The field of each boundary is published once the world's deposits of the period before
+    it arrived, without the oil they dispersed: equal to the pure SurfaceOil's to the bit. A
+    second copy of a period, another grid's deposits, an unsealed one: refused, named, and the
+    node goes on."""
+    keys, auth = key_args(tmp_path)
+    proc = procs.node('spill_model', 'spill_model', *ARGS, '-p', 'removal:=true',
+                      '-p', 'removal_cells:=64', *keys)
+    proc.wait_for_line('spill_model ready.*removal on', 30.0)
+    fields = ros.collect(DensityField, '/spill/density', LATCHED)
+    states = ros.collect(SpillState, '/spill/state', LATCHED)
+    pub = ros.node.create_publisher(SprayDeposits, '/world/deposits', STREAM)
+    ros.wait(lambda: pub.get_subscription_count() > 0, 20.0, 'spill_model on /world/deposits')
+    over = {'grid_width': 120, 'grid_height': 100, 'grid_resolution': 0.2,
+            'source_x': [7.0, 15.0], 'source_y': [5.0, 12.0], 'source_volumes': [2.0, 1.0]}
+    pure = SurfaceOil(SpillModel.from_params(resolve(SPECS, over, 'spill_model')), 64)
+    grid = pure.grid
+    cells = np.arange(25 * 120 + 30, 25 * 120 + 40, dtype=np.uint32)  # across the first slick
+    volumes = np.full(cells.size, 1e-3)
+    half = 500_000_000
+    pure.render(0.0)
+    pure.apply(cells, volumes, 10.0, 0.0)
+    want = pure.render(0.5)
+    batch = deposits_to_msg(cells, volumes, grid, 10.0, 0, half)
+    publish_sealed(pub, auth, batch)
+    ros.wait(lambda: any(stamp_ns(f.header.stamp) == half for f in fields), 20.0,
+             'the field of boundary 0.5 s')
+    np.testing.assert_array_equal(field_from_msg(fields[-1]).data, want.data)
+    ros.wait(lambda: any(stamp_ns(x.header.stamp) == half for x in states), 20.0, 'its state')
+    st = states[-1]
+    assert st.removal and st.dispersed == pure.dispersed > 0.0
+    assert st.released == pytest.approx(st.surface + st.dispersed + st.left_grid, rel=1e-12)
+    publish_sealed(pub, auth, batch)  # the same period again
+    proc.wait_for_line(r'dropped deposits stamped 0.500 s, not after the last boundary', 20.0)
+    wrong = deposits_to_msg(cells, volumes, grid, 10.0, half, 2 * half)
+    wrong.info.width = 60
+    publish_sealed(pub, auth, wrong)
+    proc.wait_for_line(r"dropped deposits: /world/deposits: info describes grid .*not the "
+                       r"spill's", 20.0)
+    pub.publish(deposits_to_msg(cells, volumes, grid, 10.0, half, 2 * half))
+    proc.wait_for_line(r'/world/deposits: dropped an unauthenticated message', 20.0)
+    publish_sealed(pub, auth, deposits_to_msg(cells[:0], volumes[:0], grid, 10.0, half,
+                                              2 * half))  # an empty period: the node goes on
+    ros.wait(lambda: any(stamp_ns(f.header.stamp) == 2 * half for f in fields), 20.0,
+             'the field of boundary 1 s')
+    ros.wait(lambda: any(stamp_ns(x.header.stamp) == 2 * half for x in states), 20.0,
+             'the state of boundary 1 s')
+    assert states[-1].dispersed == st.dispersed  # once, whatever was refused
 
 
 def test_a_key_file_open_to_others_is_refused_naming_it(procs, tmp_path):

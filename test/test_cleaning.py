@@ -1,0 +1,203 @@
+"""Removal of oil by dispersant (issue 15), pure: the surface oil's budget, where a treated
+patch goes, overlapping slicks, the deposits message and the nozzle rule.
+
+Independent references: the analytic raster of eq. 4 (thickness.py), the self-similar map of
+a slick (centre drift by eq. 3, axes scaled by sigma(t1) / sigma(t0) along the heading), and
+min(oil, ratio x dispersant) computed here from the rendered field."""
+import math
+
+import numpy as np
+import pytest
+from coverage_msgs.msg import SprayDeposits
+
+from spill_model.model import SPECS, SpillModel
+from spill_model.source import spill_source, surface_oil_of
+from spill_model.surface_oil import SurfaceOil, cic_weights, normal_cell_masses
+from swarm_common.convert import deposits_from_msg, deposits_to_msg
+from swarm_common.errors import BadMessage, ConfigError
+from swarm_common.grid import Field, Grid
+from swarm_common.paramspec import resolve
+from swarm_tools.cleaning import cleaning_summary, time_to_fraction
+from spill_model.surface_oil import CleaningTotals
+from uav_agent.config import AGENT_SPECS
+from uav_agent.core import AgentCore
+from swarm_common.mission import MISSION_SPECS
+
+
+def model(**over) -> SpillModel:
+    return SpillModel.from_params(resolve(SPECS, over, 'spill_model'))
+
+
+def two_slicks() -> SpillModel:
+    """Two overlapping slicks drifting north-west on the paper's 20 m grid."""
+    return model(source_x=[8.0, 9.5], source_y=[8.0, 8.5], source_volumes=[10.0, 4.0])
+
+
+def test_normal_cell_masses_are_the_standard_normal_cdf_differences():
+    w = normal_cell_masses(4, 2.0)
+    cdf = [0.5 * (1 + math.erf(x / math.sqrt(2))) for x in (-2, -1, 0, 1, 2)]
+    want = np.diff(cdf) / (cdf[-1] - cdf[0])
+    np.testing.assert_allclose(w, want, rtol=1e-14)
+
+
+def test_cic_weights_share_a_point_among_the_four_nearest_centres():
+    g = Grid(0.0, 0.0, 1.0, 3, 3)
+    cells, w = cic_weights(g, np.array([1.25]), np.array([0.75]))
+    # Point (1.25, 0.75): centres (0.5|1.5, 0.5|1.5); fx = 0.75, fy = 0.25.
+    got = dict(zip(cells[0], w[0]))
+    assert got == pytest.approx({0 * 3 + 0: 0.75 * 0.25, 0 * 3 + 1: 0.75 * 0.75,
+                                 1 * 3 + 0: 0.25 * 0.25, 1 * 3 + 1: 0.25 * 0.75})
+    cells, w = cic_weights(g, np.array([0.1]), np.array([1.5]))  # half its mass off the grid
+    assert sorted(cells[0])[:2] == [-1, -1] and w[0].sum() == pytest.approx(1.0)
+
+
+def test_untreated_rendering_is_the_analytic_raster():
+    m = two_slicks()
+    s = SurfaceOil(m, 256)
+    for t in (0.0, 300.0):
+        got, want = s.render(t).data, m.field_at(t).data
+        assert np.abs(got - want).sum() / want.sum() < 0.005, t
+        assert s.totals().surface == pytest.approx(want.sum() * m.grid.cell_area, rel=1e-3)
+
+
+def test_mass_balance_and_the_dispersed_oil_at_every_update():
+    """Random deposits over 20 periods: released = surface + dispersed + left_grid to 1e-12,
+    and each period disperses exactly sum_c min(oil_c, ratio x D_c) of the oil it landed on."""
+    m = model(source_x=[3.0, 4.0], source_y=[17.0, 16.0], source_volumes=[2.0, 1.0])
+    s = SurfaceOil(m, 128)
+    rng = np.random.default_rng(3)
+    area = m.grid.cell_area
+    ratio = 10.0
+    f = s.render(0.0)
+    for k in range(20):
+        cells = np.unique(rng.integers(0, m.grid.size, 400))
+        volumes = rng.uniform(0.0, 4e-4, cells.size)
+        oil = f.data.ravel()[cells] * area
+        want = float(np.minimum(oil, ratio * volumes).sum())
+        before = s.dispersed
+        got = s.apply(cells, volumes, ratio, float(k) * 10.0)
+        assert got == pytest.approx(want, rel=1e-9)
+        assert s.dispersed - before == pytest.approx(got, rel=1e-12)
+        f = s.render(float(k + 1) * 10.0)  # the slicks drift off the grid's top-left corner
+        c = s.totals()
+        assert c.surface == pytest.approx(f.integral(), rel=1e-12)
+        assert c.released == pytest.approx(c.surface + c.dispersed + c.left_grid, rel=1e-12)
+    assert c.left_grid > 0.01 * c.released and c.dispersed > 0.01 * c.released
+
+
+def test_a_treated_patch_moves_and_spreads_with_the_slick_and_is_not_refilled():
+    m = model(source_x=[6.0], source_y=[5.0])
+    treated, clean = SurfaceOil(m, 256), SurfaceOil(m, 256)
+    t0, t1 = 0.0, 300.0
+    f0 = treated.render(t0)
+    g = m.grid
+    # Every cell of a 0.5 m square 1 m east of the centre: dispersant enough for all its oil.
+    cols = np.arange(68, 73)
+    rows = np.arange(48, 53)
+    cells = (rows[:, None] * g.width + cols[None, :]).ravel()
+    gone = treated.apply(cells, np.full(cells.size, 1.0), 10.0, t0)
+    assert gone == pytest.approx(f0.data.ravel()[cells].sum() * g.cell_area, rel=1e-12)
+    w0 = np.zeros(g.size)
+    w0[cells] = f0.data.ravel()[cells]
+    w0 = w0.reshape(g.height, g.width) / w0.sum()
+    x0 = np.array([(w0 * g.x_centres()[None, :]).sum(), (w0 * g.y_centres()[:, None]).sum()])
+    hole = clean.render(t1).data - treated.render(t1).data
+    assert hole.min() > -1e-15  # no oil appears anywhere
+    assert hole.sum() * g.cell_area == pytest.approx(gone, rel=1e-9)  # nothing refilled it
+    # Where the hole went: the slick's self-similar (affine) map of the removed oil's centroid
+    # x0 (drift, then axes scaled); an affine map carries centroids to centroids.
+    a, b = m.slicks_at(t0)[0], m.slicks_at(t1)[0]
+    c, sn = math.cos(a.heading), math.sin(a.heading)
+    rot = np.array([[c, -sn], [sn, c]])
+    scale = np.diag([b.sigma_major / a.sigma_major, b.sigma_minor / a.sigma_minor])
+    want = np.array([b.center_x, b.center_y]) + rot @ scale @ rot.T @ (
+        x0 - np.array([a.center_x, a.center_y]))
+    w = hole / hole.sum()
+    got = np.array([(w * g.x_centres()[None, :]).sum(), (w * g.y_centres()[:, None]).sum()])
+    assert np.hypot(*(got - want)) < 0.01  # a tenth of a cell
+    assert np.hypot(b.center_x - a.center_x, b.center_y - a.center_y) > 1.0  # it did move
+
+
+def test_overlapping_slicks_lose_oil_in_proportion_to_what_each_holds_in_a_cell():
+    m = two_slicks()
+    both = SurfaceOil(m, 128)
+    alone = [SurfaceOil(model(source_x=[x], source_y=[y], source_volumes=[v]), 128)
+             for x, y, v in ((8.0, 8.0, 10.0), (9.5, 8.5, 4.0))]
+    g = m.grid
+    oil = both.render(30.0).data.ravel() * g.cell_area
+    parts = [a.render(30.0).data.ravel() * g.cell_area for a in alone]
+    cells = np.arange(80 * g.width + 80, 80 * g.width + 100)  # a row across both slicks
+    volumes = np.full(cells.size, 2e-4)
+    both.apply(cells, volumes, 10.0, 30.0)
+    rho = np.minimum(oil[cells], 10.0 * volumes) / oil[cells]  # the share each cell lost
+    for k, part in enumerate(parts):
+        lost = m.volumes[k] - both.masses(k).sum()
+        assert lost == pytest.approx(float((rho * part[cells]).sum()), rel=1e-9)
+
+
+def test_removal_needs_the_analytic_point_sources(tmp_path):
+    p = resolve(SPECS, {'initial_slick': str(outline(tmp_path))}, 'spill_model')
+    with pytest.raises(ConfigError, match="'removal'.*initial_slick"):
+        surface_oil_of(spill_source(p), p)
+
+
+def outline(tmp_path):
+    path = tmp_path / 'slick.geojson'
+    path.write_text('{"type": "Polygon", "coordinates": [[[0, 0], [0.0001, 0], [0.0001, '
+                    '0.0001], [0, 0.0001], [0, 0]]]}')
+    return path
+
+
+def test_deposits_message_round_trip_and_refusals():
+    g = Grid(0.0, 0.0, 0.1, 200, 200)
+    cells, volumes = np.array([3, 40_000 - 1], np.uint32), np.array([1e-6, 2e-6])
+    msg = deposits_to_msg(cells, volumes, g, 10.0, 1_000_000_000, 2_000_000_000)
+    got = deposits_from_msg(msg, g)
+    np.testing.assert_array_equal(got[0], cells)
+    np.testing.assert_array_equal(got[1], volumes)
+    assert got[2] == 10.0
+
+    def bad(**change) -> str:
+        m = deposits_to_msg(cells, volumes, g, 10.0, 0, 1)
+        for k, v in change.items():
+            setattr(m, k, v)
+        with pytest.raises(BadMessage) as e:
+            deposits_from_msg(m, g)
+        return str(e.value)
+    assert 'oil_per_dispersant' in bad(oil_per_dispersant=float('nan'))
+    assert '2 cells but 1 volumes' in bad(volumes=np.array([1.0]))
+    assert 'beyond the grid' in bad(cells=np.array([3, 40_000], np.uint32))
+    assert 'volumes[1]' in bad(volumes=np.array([1.0, -1.0]))
+    assert 'volumes[0]' in bad(volumes=np.array([float('inf'), 1.0]))
+    other = SprayDeposits()
+    other.info.resolution, other.info.width, other.info.height = 0.1, 100, 200
+    with pytest.raises(BadMessage, match="not the spill's"):
+        deposits_from_msg(other, g)
+
+
+def test_time_to_fraction_and_the_cleaning_summary():
+    series = [(float(t), CleaningTotals(10.0, 10.0 - d, d, 0.0, d / 10.0))
+              for t, d in ((0, 0.0), (10, 4.0), (20, 5.0), (30, 8.9), (40, 9.0))]
+    assert time_to_fraction(series, 0.5) == 20.0
+    assert time_to_fraction(series, 0.9) == 40.0
+    assert time_to_fraction(series[:4], 0.9) is None
+    s = cleaning_summary(series[:4], dispersant_used=1.0, removal=True)
+    assert s['time_to_90_s'] is None and s['dispersed_m3'] == 8.9
+    assert s['dispersant_per_dispersed'] == pytest.approx(1.0 / 8.9)
+    assert cleaning_summary([], 0.0, True) is None
+
+
+def test_the_nozzle_opens_in_the_spray_phase_only_over_oil_above_its_threshold():
+    mission = resolve(MISSION_SPECS, {}, '/**')
+    g = Grid(0.0, 0.0, 1.0, 4, 4)
+    data = np.zeros((4, 4))
+    data[1, 2] = 1e-5  # the cell x in [2, 3), y in [1, 2)
+    f = Field(g, data)
+    for threshold, over, clean in ((5e-6, True, False), (0.0, True, True), (2e-5, False, False)):
+        core = AgentCore(0, {**resolve(AGENT_SPECS, {'nozzle_threshold': threshold},
+                                       'uav_agent'), 'agent_id': 0}, mission)
+        assert not core.nozzle(np.array([2.5, 1.5]), f)  # not in the dispersant phase
+        core.spraying = True
+        assert core.nozzle(np.array([2.5, 1.5]), f) is over
+        assert core.nozzle(np.array([0.5, 0.5]), f) is clean
+        assert core.nozzle(np.array([-3.0, 1.5]), f) is clean  # off the grid: no oil
