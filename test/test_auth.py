@@ -43,7 +43,7 @@ def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
     import coverage_msgs.msg as cm
     sealed = [getattr(cm, n) for n in dir(cm) if hasattr(getattr(cm, n), 'get_fields_and_field_types')
               and 'mac' in getattr(cm, n).get_fields_and_field_types()]
-    assert len(sealed) == 10
+    assert len(sealed) == 11
     for typ in sealed:
         for frame in ('', 'm', 'ma', 'map'):
             m = typ()
@@ -56,6 +56,9 @@ def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
                     setattr(m, name, frame)
             if hasattr(m, 'neighbours'):
                 m.neighbours = list(range(len(frame)))
+            if hasattr(m, 'cells'):  # SprayDeposits: uint32[] then float64[]
+                m.cells = list(range(len(frame)))
+                m.volumes = [1.0] * len(frame)
             assert len(serialize_message(m)) % 4 == 0, (typ.__name__, frame)
 
 

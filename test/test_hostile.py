@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 import pytest
-from coverage_msgs.msg import (AgentState, AuthAccelStamped, AuthClock, AuthOdometry,
-                               DensityField, SprayCommand)
+from coverage_msgs.msg import (AgentState, AuthAccelStamped, AuthOdometry, DensityField,
+                               SprayCommand, SprayDeposits)
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
@@ -22,9 +22,9 @@ from sealing import key_args, publish_sealed, run_auth
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 from spill_model.model import SpillModel
-from swarm_common.convert import density_from_msg, time_msg
+from swarm_common.convert import density_from_msg, deposits_to_msg, time_msg
 from swarm_common.errors import BadMessage
-from swarm_common.grid import Field
+from swarm_common.grid import Field, Grid
 from swarm_common.qos import LATCHED, RADIO, STREAM
 from test_faults import SimWatch, log_line, start_mission
 from uav_agent.core import AgentCore
@@ -67,11 +67,12 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     cmd0 = node.create_publisher(AuthAccelStamped, '/uav_0/cmd_accel', STREAM)
     spray = node.create_publisher(SprayCommand, '/uav_1/cmd_spray', STREAM)
     field = node.create_publisher(DensityField, '/spill/density', LATCHED)
-    tick = node.create_publisher(AuthClock, '/world/clock', STREAM)
+    # The spill model acts on the world's deposits (removal, the paper scenario's default).
+    tick = node.create_publisher(SprayDeposits, '/world/deposits', STREAM)
     # A second /clock publisher: the world must name it, not fight it; no node acts on it.
     rival = node.create_publisher(Clock, '/clock', STREAM)
     # Every reader matched (volatile QoS: a message sent before is not seen): the recorder and
-    # the agents (radio), the world (commands), agent 0 (odom), the spill model (clock).
+    # the agents (radio), the world (commands), agent 0 (odom), the spill model (deposits).
     for pub, readers in ((odom, 2), (radio, n + 1), (cmd, 2), (cmd0, 2), (spray, 2),
                          (field, n + 2), (tick, 2)):
         ros.wait(lambda pub=pub, readers=readers: pub.get_subscription_count() >= readers, 30.0,
@@ -144,10 +145,26 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     log_line(world, r'/uav_1/cmd_spray: dropped a command with agent_id 2')
     log_line(world, r'/clock has 2 publishers \(.*\): another process publishes what only '
                     r'this world should')
-    # A clock 10^6 s ahead (the spill model jumped there and the run hung): dropped; a plain
-    # /clock there moves no node's decisions.
-    sealed(tick, AuthClock(clock=Clock(clock=time_msg(10 ** 15))))
-    log_line(logs / 'spill_model.log', r'/world/clock: dropped a stamp of 1000000.000 s')
+    # Deposits 10^6 s ahead (the spill model would jump there and the run hang): dropped. A
+    # genuine period played again (its oil would go twice), deposits on another grid: dropped.
+    # A plain /clock far ahead moves no node's decisions.
+    spill_log = logs / 'spill_model.log'
+    grid = Grid(0.0, 0.0, 0.1, 200, 200)
+    sealed(tick, deposits_to_msg(np.array([5], np.uint32), np.array([1.0]), grid, 10.0,
+                                 10 ** 15 - 10 ** 9, 10 ** 15))
+    log_line(spill_log, r'/world/deposits: dropped a stamp of 1000000.000 s')
+    genuine: list[bytes] = []
+    sub = node.create_subscription(SprayDeposits, '/world/deposits', genuine.append, STREAM,
+                                   raw=True)
+    ros.wait(lambda: genuine, 30.0, 'a genuine /world/deposits')
+    node.destroy_subscription(sub)
+    tick.publish(genuine[0])  # sealed by the world: only the stamp check stops it
+    log_line(spill_log, r'/world/deposits: dropped deposits stamped [0-9.]+ s, not after the '
+                        r'last boundary')
+    sealed(tick, deposits_to_msg(np.array([5], np.uint32), np.array([1.0]),
+                                 Grid(0.0, 0.0, 0.1, 100, 200), 10.0, 0, 10 ** 9))
+    log_line(spill_log, r"dropped deposits: /world/deposits: info describes grid .* not the "
+                        r"spill's")
     rival.publish(Clock(clock=time_msg(10 ** 15)))
     node.destroy_publisher(rival)
     outsider(ros, sim, out, radio, cmd, cmd0, spray, field, tick, odom)
@@ -177,7 +194,7 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
                for name in ('sim_world', 'spill_model', 'uav_0', 'uav_1', 'uav_2')}
     assert refused['sim_world'].keys() == {'/uav_0/cmd_accel', '/uav_1/cmd_accel',
                                            '/uav_1/cmd_spray', '/spill/density'}, refused
-    assert refused['spill_model'] == {'/world/clock': 1}
+    assert refused['spill_model'] == {'/world/deposits': 1}
     for i in range(n):
         assert {'/swarm/states', '/spill/density'} <= refused[f'uav_{i}'].keys(), refused
         assert refused[f'uav_{i}']['/swarm/states'] == 2  # no code; another run's
@@ -196,7 +213,7 @@ def refusals(log: str) -> dict[str, int]:
 def outsider(ros, sim, out, radio, cmd, cmd0, spray, field, tick, odom) -> None:
     """Issue 16's well-formed forgeries inside every bound, without the run key: the next radio
     stamp's beacon of agent 1 spraying elsewhere, 20 huge commands of agent 0 at the stamps
-    now, a spray command of agent 1, a clock within a step, agent 0's next odometry, a field on
+    now, a spray command of agent 1, deposits emptying the slick, agent 0's next odometry, a field on
     the run's grid, and genuine messages copied onto another agent's topic. Each is named."""
     logs = out / 'logs'
     t = sim.t()
@@ -215,7 +232,9 @@ def outsider(ros, sim, out, radio, cmd, cmd0, spray, field, tick, odom) -> None:
     s = SprayCommand(agent_id=1, spraying=True)
     s.header.stamp = time_msg(int(round(next_radio * 1e9)))
     spray.publish(s)
-    tick.publish(AuthClock(clock=Clock(clock=time_msg(k * 20_000_000 + 10_000_000))))
+    b_next = (math.floor(t) + 1) * 10 ** 9  # the next density boundary
+    tick.publish(deposits_to_msg(np.arange(200 * 200, dtype=np.uint32), np.full(200 * 200, 1.0),
+                                 Grid(0.0, 0.0, 0.1, 200, 200), 10.0, b_next - 10 ** 9, b_next))
     o = AuthOdometry()
     o.odometry.header.stamp = time_msg((k + 1) * 20_000_000)
     o.odometry.pose.pose.position.x = o.odometry.pose.pose.position.y = 9.0
@@ -240,7 +259,7 @@ def outsider(ros, sim, out, radio, cmd, cmd0, spray, field, tick, odom) -> None:
     log_line(world, r'/uav_0/cmd_accel: dropped an unauthenticated message \(it carries no code')
     log_line(world, r'/uav_1/cmd_spray: dropped an unauthenticated message')
     log_line(world, r'/uav_1/cmd_accel: dropped an unauthenticated message \(its code is wrong')
-    log_line(logs / 'spill_model.log', r'/world/clock: dropped an unauthenticated message')
+    log_line(logs / 'spill_model.log', r'/world/deposits: dropped an unauthenticated message')
 
 
 # --- the same inputs at the level of the pure modules -----------------------------------------

@@ -235,12 +235,12 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     last = {i: s.errors[-1] for i, s in c.agents.items()}
     assert len(last) == 10 and all(e < 0.1 for e in last.values()), last
     assert summary['final_max_tracking_error_m'] < 0.1
-    # The dispersant phase: every agent started at the same step, once all had converged, and
-    # the swarm put less of it on clean water than the aircraft baseline would have.
+    # The dispersant phase: it began once all had converged; each nozzle opened then or later
+    # (the nozzle rule: over oil of 5 um or more), and the swarm put less of it on clean water
+    # than the aircraft baseline would have.
     starts = summary['spray_started_by_agent_s']
-    assert len(starts) == 10 and len(set(starts.values())) == 1
-    assert summary['converged_at_s'] is not None
-    assert starts['0'] == summary['spray_started_at_s'] < 30.0
+    assert len(starts) == 10 and summary['converged_at_s'] is not None
+    assert min(starts.values()) == summary['spray_started_at_s'] < 30.0
     swarm, air = summary['dispersant'], summary['aircraft_baseline']
     print(f"wasted fraction: swarm {swarm['wasted_fraction']:.4f}, "
           f"aircraft {air['wasted_fraction']:.4f}")
@@ -256,7 +256,13 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     spill = _published(logs / 'spill_model.log')
     want = {'/clock': world['clock'], '/world/metrics': world['world/metrics'],
             '/world/dose': world['world/dose'], '/spill/density': spill['spill/density'],
-            '/spill/state': spill['spill/state']}
+            '/spill/state': spill['spill/state'], '/world/deposits': world['world/deposits']}
+    # The oil the swarm dispersed left the surface (removal, issue 15): the budget closes.
+    c = summary['cleaning']
+    print(f"cleaning: {c}")
+    assert c['removal'] and 0.0 < c['dispersed_m3'] <= 10.0 * c['dispersant_used_m3']
+    assert c['released_m3'] == pytest.approx(c['surface_m3'] + c['dispersed_m3'] +
+                                             c['left_grid_m3'], rel=1e-9)
     beacons = 0
     for i in range(10):
         sent = _published(logs / f'uav_{i}.log')
