@@ -14,6 +14,9 @@ float64 tracking_error
 bool converged
 # the agent is spraying dispersant
 bool spraying
+# its payload phase (issue 15, 0.8.0): 0 covering, 1 transit to the refill base, 2 refilling,
+# 3 returning; peers partition the workspace among the covering agents only
+uint8 phase
 # what the controller shares with its Voronoi neighbours [m/s, map]: for tvd the TVD-D1 term
 # b_i = kappa (C_i - p_i) + dC_i/dt; zeros for smc and lloyd
 geometry_msgs/Vector3 tvd_b

@@ -34,6 +34,12 @@ float64 cell_cost
 bool converged
 # the agent is spraying dispersant
 bool spraying
+# payload phase (issue 15, 0.8.0): 0 covering, 1 transit, 2 refilling, 3 returning
+uint8 phase
+# dispersant left in the tank [m^3]; 0 with an unlimited tank (tank_volume 0)
+float64 tank_level
+# refills completed since the start
+uint32 refills
 # velocity command u_i of a single integrator [m/s, map]; zeros on a double integrator
 # (extension, 0.6.0)
 geometry_msgs/Vector3 velocity_command

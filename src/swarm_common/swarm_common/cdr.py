@@ -93,13 +93,15 @@ def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
     return sec, nanosec, ax, ay
 
 
-_BEACON = struct.Struct('<7d??')  # position xyz, velocity xyz, tracking_error, converged, spraying
-_BEACON_B = struct.Struct('<6x3d')  # tvd_b xyz, after the two bools padded to 8
+# position xyz, velocity xyz, tracking_error, converged, spraying, phase (0.8.0: in what was
+# padding, so tvd_b stays where it was)
+_BEACON = struct.Struct('<7d??B')
+_BEACON_B = struct.Struct('<5x3d')  # tvd_b xyz, after the two bools and phase padded to 8
 
 
 def agent_state_fields(data: bytes) -> tuple | None:
-    """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by) of
-    a CDR little-endian coverage_msgs/AgentState; None if not that encoding.
+    """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by,
+    phase) of a CDR little-endian coverage_msgs/AgentState; None if not that encoding.
 
     A lockstep agent hears N beacons per radio step; building each as a Python message (nested
     Header, Point, Vector3) cost more than the rest of its step.
@@ -111,9 +113,9 @@ def agent_state_fields(data: bytes) -> tuple | None:
     off = _align(off, 4)
     (agent_id,) = _U32.unpack_from(body, off)
     off = _align(off + 4, 8)
-    px, py, _, vx, vy, _, err, conv, spray = _BEACON.unpack_from(body, off)
+    px, py, _, vx, vy, _, err, conv, spray, phase = _BEACON.unpack_from(body, off)
     bx, by, _ = _BEACON_B.unpack_from(body, off + _BEACON.size)
-    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by
+    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by, phase
 
 
 def _template(template: bytes) -> tuple[bytearray, int]:
@@ -147,14 +149,14 @@ class AgentStateWriter:
         self.buf, off = _template(template)
         self.id_off = 4 + _align(off - 4, 4)
         self.vec_off = 4 + _align(self.id_off, 8)
-        self.b_off = self.vec_off + _BEACON.size + 6  # '<6x3d': tvd_b after the bools' padding
+        self.b_off = self.vec_off + _BEACON.size + 5  # '<5x3d': tvd_b after the padding
 
     def patch(self, sec: int, nanosec: int, agent_id: int, px: float, py: float, vx: float,
               vy: float, tracking_error: float, converged: bool, spraying: bool, bx: float,
-              by: float) -> bytearray:
+              by: float, phase: int = 0) -> bytearray:
         _STAMP.pack_into(self.buf, 4, sec, nanosec)
         _U32.pack_into(self.buf, self.id_off, agent_id)
         _BEACON.pack_into(self.buf, self.vec_off, px, py, 0.0, vx, vy, 0.0, tracking_error,
-                          converged, spraying)
+                          converged, spraying, phase)
         struct.pack_into('<3d', self.buf, self.b_off, bx, by, 0.0)
         return self.buf

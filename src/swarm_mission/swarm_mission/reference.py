@@ -51,6 +51,9 @@ class RunRecord:
     command_unit: str = 'm/s^2'  # of controls: m/s^2, or m/s for a single integrator
     cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)  # per boundary
     removal: bool = False
+    phases: list[np.ndarray] = field(default_factory=list)  # (N,) payload phase per step
+    tank_levels: list[np.ndarray] = field(default_factory=list)  # (N,) [m^3] per step
+    refills: list[int] = field(default_factory=list)  # per agent at the end
 
     def run_data(self, duration: float) -> RunData:
         """The run folder's content (the same writer as a bag's report)."""
@@ -66,7 +69,7 @@ class RunRecord:
                    if self.errors else []},
             command_times=np.array(self.times), commands=np.array(self.controls).reshape(
                 len(self.times), self.agents, 2), command_unit=self.command_unit,
-            cleaning=self.cleaning, removal=self.removal)
+            cleaning=self.cleaning, removal=self.removal, refills=sum(self.refills))
 
 
 class FieldSource:
@@ -119,8 +122,11 @@ class StaticField:
 
 
 def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | None = None,
-                  fields: FieldSource | StaticField | None = None) -> RunRecord:
-    """Run the scenario to its duration (with the spill model's fields unless given)."""
+                  fields: FieldSource | StaticField | None = None,
+                  observe: Callable[[WorldCore, list[AgentCore]], None] | None = None
+                  ) -> RunRecord:
+    """Run the scenario to its duration (with the spill model's fields unless given);
+    observe, if given, sees the world and every agent after each step's controls."""
     n = sc.mission['agents']
     world = WorldCore(n, sc.world, sc.mission)
     if fields is None:
@@ -149,6 +155,8 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
             cores[i].set_field(f)
             steps[i] = cores[i].step(t, world.p[i].copy(), world.v[i].copy())
         _record(rec, world, steps, t)
+        if observe is not None:
+            observe(world, cores)
         if world.k in snaps:
             rec.snapshots.append(Snapshot(t, world.p.copy(),
                                           np.array([steps[i].centroid for i in range(n)]),
@@ -165,6 +173,7 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     rec.metrics.append(world.metrics(fields.at(world.t_ns, world)))  # the state at the end
     rec.cleaning = list(getattr(fields, 'cleaning', []))
     rec.removal = getattr(fields, 'surface', None) is not None
+    rec.refills = [c.payload.refills for c in cores]
     rec.wall_time = time.perf_counter() - start
     rec.final_positions = world.p.copy()
     rec.dose = world.ledger.field(world.t_ns / NS) if world.ledger is not None else None
@@ -183,3 +192,6 @@ def _record(rec: RunRecord, world: WorldCore, steps: dict[int, AgentStep], t: fl
     rec.controls.append(np.array([steps[i].u if i in steps else [np.nan] * 2 for i in range(n)]))
     rec.converged.append(np.array([steps[i].converged if i in steps else False
                                    for i in range(n)]))
+    rec.phases.append(np.array([steps[i].phase if i in steps else -1 for i in range(n)]))
+    rec.tank_levels.append(np.array([steps[i].tank_level if i in steps else np.nan
+                                     for i in range(n)]))

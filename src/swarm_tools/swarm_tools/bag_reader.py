@@ -80,6 +80,8 @@ class AgentSeries:
     neighbours: list[list[int]] = field(default_factory=list)
     converged: list[bool] = field(default_factory=list)
     spraying: list[bool] = field(default_factory=list)
+    phases: list[int] = field(default_factory=list)  # payload phase (0.8.0)
+    refills: list[int] = field(default_factory=list)
     controller: str = ''
 
 
@@ -240,6 +242,8 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
                     s.neighbours.append([int(j) for j in msg.neighbours])
                     s.converged.append(bool(msg.converged))
                     s.spraying.append(bool(msg.spraying))
+                    s.phases.append(int(getattr(msg, 'phase', 0)))
+                    s.refills.append(int(getattr(msg, 'refills', 0)))
                 else:
                     p = msg.pose.pose.position
                     out.odom.setdefault(i, []).append((stamp_s(msg.header), p.x, p.y))

@@ -108,7 +108,8 @@ def run_data(content: BagContent, info: dict[str, Any],
         command_times=cmd_t if content.commands else None,
         commands=cmds if content.commands else None,
         command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2',
-        cleaning=sorted(content.cleaning, key=lambda tc: tc[0]), removal=content.removal)
+        cleaning=sorted(content.cleaning, key=lambda tc: tc[0]), removal=content.removal,
+        refills=sum(s.refills[-1] for s in content.agents.values() if s.refills))
 
 
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,

@@ -67,6 +67,7 @@ class RunData:
     # The spill model's oil budget at every density boundary (SpillState, issue 15).
     cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)
     removal: bool = False
+    refills: int = 0  # completed by every agent together
 
 METRICS_COLUMNS = [f.name for f in fields(MetricsRow)] + list(CLEANING_COLUMNS)
 
@@ -204,7 +205,7 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
                    agents_lost=run.agents_lost, aircraft=aircraft, **run.extra)
     data.update(vehicle_summary(run, info))
     data['cleaning'] = cleaning_summary(run.cleaning, final.dispersant_sprayed if final else 0.0,
-                                        run.removal)
+                                        run.removal, run.refills)
     write_summary(data, out / 'summary.json')
     fig = out / 'figures'
     fig.mkdir(exist_ok=True)

@@ -46,7 +46,7 @@ class AgentNode(Node):
         super().__init__('uav_agent', parameter_overrides=[Parameter('use_sim_time', value=True)])
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
-            'accel_limit', 'body_radius', 'radio_range'))
+            'accel_limit', 'body_radius', 'radio_range', 'spray_flow_rate'))
         self.id = p['agent_id']
         self.n = p['agents']
         if self.id >= self.n:
@@ -258,7 +258,8 @@ class AgentNode(Node):
         self.beacon_pub.publish_buffer(self.beacon_writer.patch(
             sec, nanosec, self.id, float(b.position[0]), float(b.position[1]),
             float(b.velocity[0]), float(b.velocity[1]), float(b.tracking_error),
-            bool(b.converged), bool(b.spraying), float(b.tvd_b[0]), float(b.tvd_b[1])))
+            bool(b.converged), bool(b.spraying), float(b.tvd_b[0]), float(b.tvd_b[1]),
+            int(b.phase)))
         self.sent['swarm/states'] += 1
 
     def check_timeouts(self) -> None:
@@ -289,6 +290,9 @@ class AgentNode(Node):
         m.cell_cost = float(s.cell_cost)
         m.converged = bool(s.converged)
         m.spraying = bool(s.spraying)
+        m.phase = int(s.phase)
+        m.tank_level = float(s.tank_level)
+        m.refills = int(s.refills)
         return m
 
     def destroy_node(self) -> None:

@@ -63,6 +63,20 @@ AGENT_SPECS = [
     Param('nozzle_threshold', 0.0, 'in the dispersant phase, open the nozzle only where the oil '
           'under the UAV (the density cell holding it) is thicker than this; 0 = always open '
           '[m]', 0.0, 1e3),
+    # Issue 15: a finite tank and a refill base. DJI Agras T30 (DJI, Agras T30 specifications):
+    # operating tank 30 L (0.03 m^3), max spray rate 8 L/min, max flight speed 10 m/s; the
+    # realistic scenario uses them. 0 = unlimited, the paper's case.
+    Param('tank_volume', 0.0, 'dispersant tank of this UAV; when it holds less than one radio '
+          'period of spray, the UAV leaves for refill_base; 0 = unlimited [m^3]', 0.0, 1e3),
+    Param('refill_base', [0.0, 0.0], 'where an empty UAV refills (a ship, a shore station) '
+          '[m, map]', -1e7, 1e7),
+    Param('refill_time', 60.0, 'time at the base to fill the tank (no datasheet gives it: a '
+          "crew's tank swap, an assumption) [s]", 0.0, 1e6),
+    Param('refill_radius', 1.0, 'distance to the base (and back to where it left) that counts as '
+          'arrived [m]', 1e-3, 1e5),
+    Param('transit_speed', 1.0, 'speed of the transit to and from the base [m/s]', 1e-3, 1e3),
+    Param('transit_gain', 2.0, 'transit: velocity gain toward the goal and velocity-error gain '
+          '[1/s]', 1e-3, 1e3),
     Param('spray_deadline', 120.0, 'sim time at which the swarm sprays even if some live agent '
           'has not converged [s]', 0.0, 1e7),
 ]

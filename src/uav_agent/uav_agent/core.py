@@ -14,12 +14,15 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarm_common.grid import Field
+from swarm_common.mission import radio_divider
+from swarm_common.timebase import NS
 from uav_agent.centroid_filter import CentroidFilter
 from uav_agent.controllers import (Controller, LloydController, NeighbourTerms, Observation,
                                    SlidingModeController, SmoothSlidingModeController,
                                    TvdController)
 from uav_agent.convergence import ConvergenceMonitor
 from uav_agent.integrals import CellMoments, cell_moments
+from uav_agent.payload import COVERING, Payload, transit_command
 from uav_agent.lockstep import Beacon
 from uav_agent.spray_agreement import BeaconFlags, swarm_starts_spraying
 from uav_agent.tvd import centroid_jacobians, centroid_rate
@@ -77,12 +80,16 @@ class AgentStep:
     spraying: bool
     tvd_b: np.ndarray  # what the controller shares with its neighbours (TVD b_i) [m/s]
     goal: np.ndarray  # the centroid kept in the buffered cell (= centroid with no body) [m]
+    phase: int = COVERING  # payload phase (payload.py)
+    tank_level: float = 0.0  # [m^3]
+    refills: int = 0
 
 
 class AgentCore:
     def __init__(self, agent_id: int, params: Mapping[str, Any],
                  mission: Mapping[str, Any]) -> None:
         self.agent_id = agent_id
+        self.params, self.mission = params, mission
         self.workspace = ccw_polygon(mission['workspace'])
         self.period = 1.0 / mission['control_rate']
         self.filter = CentroidFilter(params['xi'], params['theta'], self.period)
@@ -107,6 +114,16 @@ class AgentCore:
         self.spray_enabled = bool(params['spray'])
         self.spray_deadline = float(params['spray_deadline'])
         self.nozzle_threshold = float(params.get('nozzle_threshold', 0.0))
+        # One open radio period of spray at the world's step (dt in whole ns, as WorldCore).
+        dt = round(NS / mission['control_rate']) / NS
+        per_radio = float(mission.get('spray_flow_rate', 0.0)) * dt * radio_divider(
+            mission['control_rate'], mission['radio_rate'])
+        self.payload = Payload(float(params.get('tank_volume', 0.0)), per_radio,
+                               np.array(params.get('refill_base', [0.0, 0.0]), float)[:2],
+                               float(params.get('refill_time', 60.0)),
+                               float(params.get('refill_radius', 1.0)))
+        self.transit_speed = float(params.get('transit_speed', 1.0))
+        self.transit_gain = float(params.get('transit_gain', 2.0))
         self.last_error_norm = float('inf')
 
     def in_range(self, position: np.ndarray, beacons: Mapping[int, Beacon]
@@ -137,7 +154,9 @@ class AgentCore:
         flags (latched) and the neighbours' TVD-D1 b_j; this agent counts at position with its
         own flags, whatever its own entry in beacons says. Beacons from beyond radio_range are
         not heard: they enter neither the cell nor the vote."""
-        beacons = self.in_range(position, beacons)
+        # Peers away for a refill are out of the partition: the covering ones re-tile.
+        beacons = {i: b for i, b in self.in_range(position, beacons).items()
+                   if b.phase == COVERING or i == self.agent_id}
         positions = {i: b.position for i, b in beacons.items()}
         positions[self.agent_id] = position
         cell = self.update_cell(position, positions)
@@ -152,27 +171,46 @@ class AgentCore:
     def rebuild_cell(self, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
         """The cell from these beacons' positions alone (no vote, no b_j): a first step that is
         not a radio step."""
-        beacons = self.in_range(position, beacons)
+        beacons = {i: b for i, b in self.in_range(position, beacons).items()
+                   if b.phase == COVERING or i == self.agent_id}
         return self.update_cell(position, {**{i: b.position for i, b in beacons.items()},
                                            self.agent_id: position})
 
+    def start_over(self) -> None:
+        """Back from a refill: the centroid filter, the controller's state and convergence
+        start as at take-off (their history is of another place)."""
+        p = self.params
+        self.filter = CentroidFilter(p['xi'], p['theta'], self.period)
+        self.controller = make_controller(p, self.mission)
+        self.monitor = ConvergenceMonitor(p['tolerance'], p['hold_time'])
+        self.converged = False
+        self.last_error_norm = float('inf')
+        self.last_tvd_b = np.zeros(2)
+
     def beacon(self, t_ns: int, position: np.ndarray, velocity: np.ndarray) -> Beacon:
         """What this agent broadcasts at t_ns [ns]: its odometry, its last error (1e9 before its
-        first step: AgentState carries finite numbers), its flags and its TVD-D1 b_i."""
+        first step: AgentState carries finite numbers), its flags, its TVD-D1 b_i and its
+        payload phase, decided here (once per radio step, before anyone builds a cell from it)
+        so that its peers re-tile at the radio step it leaves."""
+        if self.payload.update(t_ns / NS, position, self.spraying):
+            self.start_over()
         err = self.last_error_norm
         return Beacon(self.agent_id, t_ns, np.array(position, float), np.array(velocity, float),
                       err if math.isfinite(err) else UNKNOWN_ERROR, self.converged,
-                      self.spraying, self.last_tvd_b.copy())
+                      self.spraying, self.last_tvd_b.copy(), self.payload.phase)
 
     def nozzle(self, position: np.ndarray, field: Field | None) -> bool:
-        """The nozzle state at a radio step: in the dispersant phase, and over oil thicker than
-        nozzle_threshold (the field's cell under position) when the threshold is set."""
-        if not self.spraying:
+        """The nozzle state for the radio period starting now, booked against the tank: open
+        in the dispersant phase, while covering with a radio period's spray in the tank, and over
+        oil thicker than nozzle_threshold (the field's cell under position) when it is set.
+        Called once per radio step."""
+        if not self.spraying or self.payload.phase != COVERING or not self.payload.can_spray():
             return False
-        if self.nozzle_threshold <= 0.0:
-            return True
-        return field is not None and field.value_at(float(position[0]), float(position[1])) > \
-            self.nozzle_threshold
+        if self.nozzle_threshold > 0.0 and (field is None or field.value_at(
+                float(position[0]), float(position[1])) <= self.nozzle_threshold):
+            return False
+        self.payload.use()
+        return True
 
     def set_field(self, field: Field) -> None:
         if self.field is not field:
@@ -223,6 +261,14 @@ class AgentCore:
         p = np.asarray(position, float)
         v = np.asarray(velocity, float)
         mom = self.moments()
+        away = self.payload.goal()
+        if away is not None:  # out of the partition: the transit controller alone
+            u = transit_command(p, v, away, self.transit_speed, self.accel, self.first_order,
+                                self.transit_gain)
+            zero = np.zeros(2)
+            return AgentStep(t, p, v, self.cell, mom, away, away, zero, zero, away - p, zero, u,
+                             mom.cost(p), False, self.spraying, zero, away,
+                             self.payload.phase, self.payload.level, self.payload.refills)
         if self.cell is not None and self.cell.empty:
             # Outside the workspace with no cell left: head for the nearest workspace point.
             c = closest_point_in_polygon(p, self.workspace)
@@ -245,4 +291,5 @@ class AgentCore:
         self.converged = self.monitor.update(t, err)
         return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, out.error,
                          out.sliding_surface, u, mom.cost(p), self.converged, self.spraying,
-                         out.tvd_b, goal)
+                         out.tvd_b, goal, self.payload.phase, self.payload.level,
+                         self.payload.refills)

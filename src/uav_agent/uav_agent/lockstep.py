@@ -26,6 +26,7 @@ class Beacon:
     converged: bool
     spraying: bool
     tvd_b: np.ndarray = field(default_factory=lambda: np.zeros(2))  # TVD-D1 b_i [m/s]
+    phase: int = 0  # payload.COVERING, TRANSIT, REFILLING, RETURNING (issue 15)
 
 
 class LockstepBook:

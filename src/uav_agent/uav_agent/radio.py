@@ -23,6 +23,7 @@ import numpy as np
 from swarm_common.timebase import NS
 from uav_agent.link_loss import LinkLoss
 from uav_agent.lockstep import Beacon, LockstepBook
+from uav_agent.payload import PHASES
 
 TOPIC = '/swarm/states'
 OWN_MEMORY_NS = 10 * NS  # how long this agent remembers what it sent [ns]
@@ -43,6 +44,8 @@ class BeaconFields(NamedTuple):
     spraying: bool
     bx: float
     by: float
+    phase: int = 0  # 0.8.0
+
 
 
 @dataclass(frozen=True)
@@ -140,6 +143,9 @@ class RadioIntake:
                                               f.bx, f.by)):
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: '
                                   f'position/velocity/tracking_error/tvd_b not finite')
+        if not 0 <= int(f.phase) < len(PHASES):
+            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: phase '
+                                  f'{int(f.phase)} is not a payload phase (0..{len(PHASES) - 1})')
         stamp = f.sec * NS + f.nanosec
         problem = self.out_of_bounds(f, stamp)
         if problem is not None:
@@ -153,7 +159,8 @@ class RadioIntake:
                                       f'I did not send (another process with agent_id {aid}?)')
             return Intake()  # my own beacon, in the book already
         b = Beacon(aid, stamp, np.array([f.px, f.py]), np.array([f.vx, f.vy]),
-                   f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]))
+                   f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]),
+                   int(f.phase))
         prev = self.last.get(aid)
         if self.bounds is not None and prev is not None and stamp > prev.stamp_ns and \
                 not self.bounds.plausible_motion((stamp - prev.stamp_ns) / NS, prev.position,
