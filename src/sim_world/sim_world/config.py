@@ -33,6 +33,16 @@ WORLD_SPECS = [
           'on a cell disperses min(oil, effectiveness x DOR x D) (removal on) [1]', 0.0, 1.0),
     Param('aircraft_swath_width', 1.0, 'baseline aircraft: width of one spray swath [m]',
           1e-6, 1e6),
+    # Issue 15's sorties. Air Tractor AT-802A (Air Tractor, AT-802A specifications): hopper
+    # 3,104 L (820 US gal). Application rate 5 US gal/acre = 4.68e-6 m^3/m^2, the commonly
+    # planned dispersant dose (NOAA, Dispersant Application Observer Job Aid, 2007). The
+    # turnaround depends on the airfield's distance: 1 h is an assumption, set it for yours.
+    Param('aircraft_hopper_volume', 3.104, 'baseline aircraft: dispersant per sortie [m^3]',
+          1e-9, 1e6),
+    Param('aircraft_application_rate', 4.68e-6, 'baseline aircraft: dispersant per sea area '
+          '[m^3/m^2]', 1e-12, 1.0),
+    Param('aircraft_turnaround', 3600.0, 'baseline aircraft: time between sorties [s]',
+          1.0, 1e7),
     Param('dose_period', 10.0, 'sim time between /world/dose maps (and one at the end) [s]',
           1e-3, 1e7),
     Param('step_timeout', 10.0, 'wall time to wait for an agent command before declaring it '

@@ -12,7 +12,7 @@
     workspace: [0.0, 0.0, 2000.0, 0.0, 2000.0, 2000.0, 0.0, 2000.0]   # [m]
     spray_height: 30.0        # [m]
     spray_angle: 90.0         # [deg]
-    spray_flow_rate: 1.0e-3   # [m^3/s] per spraying UAV (60 L/min)
+    spray_flow_rate: 1.3333e-4  # [m^3/s] per spraying UAV: 8 L/min, DJI Agras T30 max spray rate
     dynamics: double_integrator
     # PX4 v1.14 mc_pos_control_params.c: MPC_ACC_HOR_MAX = 5 m/s^2.
     accel_limit: 5.0          # [m/s^2]
@@ -79,5 +79,13 @@ sim_world:
     hold_time: 5.0
     spray_deadline: 120.0     # [s] spray even if some live agent has not converged
     nozzle_threshold: 5.0e-6  # [m] spray metallic sheen and thicker only (Bonn Agreement code)
+    # DJI Agras T30 (DJI, Agras T30 specifications): operating tank 30 L; it refills at a ship
+    # south-east of the slick and flies there at its max operating speed, 7 m/s (max_speed).
+    tank_volume: 0.03         # [m^3]
+    refill_base: [1200.0, 300.0]   # [m] the ship
+    refill_time: 60.0         # [s] a crew's tank swap (assumed: no datasheet gives it)
+    refill_radius: 5.0        # [m]
+    transit_speed: 7.0        # [m/s]
+    transit_gain: 0.5         # [1/s]
     lloyd_kp: 0.05
     lloyd_kd: 0.5

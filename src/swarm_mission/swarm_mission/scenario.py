@@ -101,6 +101,13 @@ class Scenario:
                 'spray_flow_rate': self.mission['spray_flow_rate'],
                 'oil_threshold': self.world['oil_threshold'], 'dor': self.world['dor'],
                 'aircraft_swath_width': self.world['aircraft_swath_width'],
+                **{k: self.world[k] for k in ('aircraft_hopper_volume',
+                                              'aircraft_application_rate',
+                                              'aircraft_turnaround',
+                                              'dispersant_effectiveness')},
+                'removal': self.mission['removal'],
+                'density_period': self.mission['density_period'],
+                'spill': dict(self.spill),
                 'scenario_file': str(self.path), 'spill_source': self.spill['source'],
                 'geo_reference': self.geo_reference}
 

@@ -126,3 +126,33 @@ def fig_dose(dose: Field, oil: Field, workspace: np.ndarray, path: Path) -> None
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def fig_cleaning(swarm: Sequence, aircraft: Sequence | None, final: Field | None,
+                 workspace: np.ndarray, path: Path) -> None:
+    """Issue 15: oil not yet dispersed (released - dispersed) over time, the swarm against the
+    aircraft's sorties, and the remaining surface oil at the end (the treated slick)."""
+    fig, axes = plt.subplots(1, 2 if final is not None else 1, figsize=(11, 4.6))
+    ax = np.atleast_1d(axes)[0]
+    t = np.array([s for s, _ in swarm])
+    ax.plot(t, [c.released - c.dispersed for _, c in swarm], 'b-', label='UAV swarm')
+    if aircraft:
+        ta = np.array([s for s, _ in aircraft])
+        ax.step(ta, [c.released - c.dispersed for _, c in aircraft], 'r-', where='post',
+                label='aircraft sorties')
+    released = swarm[0][1].released if swarm else 0.0
+    for frac, style in ((0.5, ':'), (0.1, '--')):
+        ax.axhline(frac * released, color='grey', ls=style, lw=0.8,
+                   label=f'{100 * (1 - frac):.0f} % dispersed')
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('oil not dispersed [m$^3$]')
+    ax.set_ylim(bottom=0.0)
+    ax.legend(fontsize=8)
+    ax.set_title('Treatment of the spill')
+    if final is not None:
+        ax2 = np.atleast_1d(axes)[1]
+        _density(ax2, final, workspace)
+        ax2.set_title(f'Remaining surface oil at t = {final.stamp:.0f} s')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

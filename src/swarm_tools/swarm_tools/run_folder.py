@@ -147,6 +147,28 @@ def aircraft_baseline(spray_start_field: Field | None, sprayed: float,
             'swath_width_m': p['aircraft_swath_width']}
 
 
+def aircraft_sorties(info: dict[str, Any], start: float | None, end: float
+                     ) -> tuple[dict[str, Any], list[tuple[float, CleaningTotals]]] | None:
+    """aircraft_baseline.cleaning: sorties from the swarm's spray start under the removal
+    physics (aircraft.py), and their budget series; None without removal, a spray start or
+    the run's spill parameters (run_info.json before 0.8.0)."""
+    if not info.get('removal') or start is None or 'spill' not in info:
+        return None
+    from spill_model.source import spill_source, surface_oil_of
+    from swarm_tools.aircraft import aircraft_cleaning, aircraft_of
+    p = {**WORLD_DEFAULTS, **{k: v for k, v in info.items() if k in WORLD_DEFAULTS}}
+    src = spill_source(info['spill'])
+    plane = aircraft_of(p)
+    series, used, sorties = aircraft_cleaning(
+        surface_oil_of(src, info['spill']), start, end, plane, p['oil_threshold'],
+        p['dispersant_effectiveness'] * p['dor'])
+    out = cleaning_summary(series, used, True)
+    out.pop('refills')
+    out.update(sorties=sorties, hopper_m3=plane.hopper, turnaround_s=plane.turnaround,
+               application_rate_m3_per_m2=plane.application_rate)
+    return out, series
+
+
 def vehicle_summary(run: RunData, info: dict[str, Any]) -> dict[str, Any]:
     """summary.json's vehicle entries: separation (from the metrics rows) and chattering (from
     every command, over the steady window: from the convergence time on, else the second half)."""
@@ -206,6 +228,10 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
     data.update(vehicle_summary(run, info))
     data['cleaning'] = cleaning_summary(run.cleaning, final.dispersant_sprayed if final else 0.0,
                                         run.removal, run.refills)
+    sorties = aircraft_sorties(info, run.spray_started_at_s, run.sim_time_s) if run.removal \
+        else None
+    if sorties is not None and data.get('aircraft_baseline') is not None:
+        data['aircraft_baseline']['cleaning'] = sorties[0]
     write_summary(data, out / 'summary.json')
     fig = out / 'figures'
     fig.mkdir(exist_ok=True)
@@ -220,6 +246,9 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
                             fig / 'fig5_tracking_errors.png')
     if run.dose is not None and run.final_field is not None:
         figures.fig_dose(run.dose, run.final_field, ws, fig / 'dose_map.png')
+    if run.cleaning and run.removal:
+        figures.fig_cleaning(run.cleaning, sorties[1] if sorties is not None else None,
+                             run.final_field, ws, fig / 'cleaning.png')
     if run.metrics:
         figures.fig6_cost(np.array([r.t for r in run.metrics]),
                           np.array([r.coverage_cost for r in run.metrics]),
