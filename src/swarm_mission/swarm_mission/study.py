@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from swarm_tools.chattering import chattering
-from swarm_tools.run_folder import aircraft_baseline, first_all_converged
+from swarm_tools.cleaning import cleaning_summary
+from swarm_tools.run_folder import aircraft_baseline, aircraft_sorties, first_all_converged
 from swarm_mission.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
                                 load_scenario)
 from uav_agent.config import CONTROLLERS
@@ -110,6 +111,23 @@ def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
            'separation_violations': last.separation_violations,
            'cost_t': [m.t for m in rec.metrics][::10], 'cost': costs[::10].tolist(),
            'wall_s': time.perf_counter() - start}
+    out.update(cleaning_stats(rec, sc, last.dispersant_sprayed))
+    return out
+
+
+def cleaning_stats(rec, sc: Scenario, sprayed: float) -> dict[str, Any]:
+    """Issue 15's columns: share dispersed, times to 50 % and 90 %, dispersant per m^3
+    dispersed, for the swarm and for the aircraft's sorties (None without removal)."""
+    swarm = cleaning_summary(rec.cleaning, sprayed, rec.removal, sum(rec.refills))
+    air = aircraft_sorties(sc.run_info(), rec.spray_started_at, sc.world['duration'])
+    out: dict[str, Any] = {}
+    for who, c in (('swarm', swarm if rec.removal else None), ('aircraft', air[0] if air
+                                                                 else None)):
+        out[f'{who}_dispersed_share'] = c['dispersed_m3'] / c['released_m3'] if c else None
+        out[f'{who}_time_to_50_s'] = c['time_to_50_s'] if c else None
+        out[f'{who}_time_to_90_s'] = c['time_to_90_s'] if c else None
+        out[f'{who}_dispersant_per_dispersed'] = c['dispersant_per_dispersed'] if c else None
+    out['refills'] = swarm['refills'] if swarm else 0
     return out
 
 
@@ -180,6 +198,41 @@ COLUMNS = [('converge [s]', 'converged_at_s', '.1f', 'never'),
            ('sep violations', 'separation_violations', '.0f', '-'),
            ('wasted (swarm)', 'wasted_fraction', '.3f', 'no spray'),
            ('wasted (aircraft)', 'aircraft_wasted_fraction', '.3f', 'no spray')]
+
+
+CLEANING_COLUMNS = [('dispersed (swarm)', 'swarm_dispersed_share', '.3f', '-'),
+                    ('t50 swarm [s]', 'swarm_time_to_50_s', '.0f', 'not reached'),
+                    ('t90 swarm [s]', 'swarm_time_to_90_s', '.0f', 'not reached'),
+                    ('dispersant / dispersed (swarm)', 'swarm_dispersant_per_dispersed',
+                     '.3f', '-'),
+                    ('refills', 'refills', '.0f', '-'),
+                    ('dispersed (aircraft)', 'aircraft_dispersed_share', '.3f', '-'),
+                    ('t50 aircraft [s]', 'aircraft_time_to_50_s', '.0f', 'not reached'),
+                    ('t90 aircraft [s]', 'aircraft_time_to_90_s', '.0f', 'not reached'),
+                    ('dispersant / dispersed (aircraft)', 'aircraft_dispersant_per_dispersed',
+                     '.3f', '-')]
+
+
+def cleaning_table(runs: list[dict[str, Any]], seeds: list[int]) -> str:
+    """Issue 15: how fast each controller's swarm treats the spill, against the aircraft."""
+    head = '| condition | controller | ' + ' | '.join(c[0] for c in CLEANING_COLUMNS) + ' |'
+    lines = [head, '|' + '---|' * (len(CLEANING_COLUMNS) + 2)]
+    for cond in CONDITIONS:
+        for ctl in CONTROLLERS:
+            rs = [r for r in runs if r['condition'] == cond and r['controller'] == ctl]
+            if rs and any(r.get('swarm_dispersed_share') is not None for r in rs):
+                cells = [_cell([r.get(k) for r in rs], f, none)
+                         for _, k, f, none in CLEANING_COLUMNS]
+                lines.append(f'| {cond} | {ctl} | ' + ' | '.join(cells) + ' |')
+    if len(lines) == 2:
+        return ''
+    lines.append('')
+    lines.append('Dispersed = share of the released oil dispersed by the end; t50 / t90 = first '
+                 'time half / 90 % of it was dispersed; dispersant / dispersed = m^3 of '
+                 'dispersant used per m^3 of oil dispersed (1 / (effectiveness x DOR) = 0.1 at '
+                 'best). The aircraft flies sorties from the swarm\'s spray start '
+                 '(swarm_tools/aircraft.py).')
+    return '\n'.join(lines) + '\n'
 
 
 def markdown_table(runs: list[dict[str, Any]], seeds: list[int]) -> str:
@@ -267,6 +320,9 @@ def main(argv: list[str] | None = None) -> None:
             runs.append(nodes_run(job, out / 'runs', domain))
             print(f'[study] {len(runs)}/{len(jobs)} {job[1]} {job[2]} seed {job[3]}', flush=True)
     table = markdown_table(runs, seeds)
+    clean = cleaning_table(runs, seeds)
+    if clean:
+        table += '\n## Cleaning (issue 15)\n\n' + clean
     (out / 'study.md').write_text(f'Scenario {a.scenario}, {a.agents} agents, {a.duration:g} s, '
                                   f'runtime {a.runtime}.\n\n' + table)
     (out / 'study.json').write_text(json.dumps(runs, indent=1) + '\n')

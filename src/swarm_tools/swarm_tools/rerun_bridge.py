@@ -8,7 +8,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from coverage_msgs.msg import AgentStatus, CoverageMetrics, DensityField
+from coverage_msgs.msg import AgentStatus, CoverageMetrics, DensityField, SpillState
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
@@ -50,6 +50,7 @@ class RerunBridge(Node):
         self.log.live = True
         self.take(DensityField, '/spill/density', self.log.on_density, LATCHED)
         self.take(DensityField, '/world/dose', self.log.on_dose, LATCHED)
+        self.take(SpillState, '/spill/state', self.log.on_spill_state, LATCHED)
         self.take(CoverageMetrics, '/world/metrics', self.log.on_metrics, STREAM)
         self.seen: set[str] = set()
         for i in range(p['agents']):

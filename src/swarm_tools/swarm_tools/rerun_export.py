@@ -18,6 +18,7 @@ import numpy as np
 import rerun as rr
 
 from swarm_tools.bag_reader import AGENT_TOPIC_RE, field_of, iter_messages, stamp_s
+from uav_agent.payload import PHASES
 
 TRAIL = 100  # status samples kept in each trail
 
@@ -94,6 +95,14 @@ class RerunLogger:
         if math.isfinite(sep):
             self.sample('plots/min_separation', t, sep)
 
+    def on_spill_state(self, msg: Any) -> None:
+        """The oil budget (issue 15): surface, dispersed and off-grid oil [m^3]."""
+        if not hasattr(msg, 'released'):  # before 0.8.0
+            return
+        t = stamp_s(msg.header)
+        for name in ('surface', 'dispersed', 'left_grid'):
+            self.sample(f'plots/oil/{name}', t, getattr(msg, name))
+
     def on_status(self, msg: Any) -> None:
         t = stamp_s(msg.header)
         if self.pending_t is not None and t != self.pending_t:
@@ -112,8 +121,11 @@ class RerunLogger:
         pos = [(m.position.x, m.position.y) for m in msgs]
         t = self.pending_t
         rec.set_time('sim_time', duration=t)
-        rec.log('map/agents', rr.Points2D(pos, radii=0.08, colors=cols,
-                                          labels=[str(i) for i in ids]))
+        # The label says what a UAV is doing (issue 15): covering, transit, refilling, returning.
+        phases = [int(getattr(m, 'phase', 0)) for m in msgs]
+        rec.log('map/agents', rr.Points2D(pos, radii=0.08, colors=cols, labels=[
+            str(i) if ph == 0 else f'{i} {PHASES[ph] if ph < len(PHASES) else ph}'
+            for i, ph in zip(ids, phases)]))
         if self.body_radius > 0.0:
             rec.log('map/bodies', rr.LineStrips2D([_circle(p, self.body_radius) for p in pos],
                                                   colors=cols, radii=0.01))
@@ -136,9 +148,12 @@ class RerunLogger:
             self.trails.setdefault(i, deque(maxlen=TRAIL)).append(p)
         rec.log('map/trails', rr.LineStrips2D([list(self.trails[i]) for i in ids], colors=cols,
                                               radii=0.01))
-        for i, m in zip(ids, msgs):
+        for i, m, ph in zip(ids, msgs, phases):
             self.sample(f'plots/tracking_error/uav_{i}', t,
                         float(np.hypot(m.error.x, m.error.y)))
+            self.sample(f'plots/phase/uav_{i}', t, ph)
+            if getattr(m, 'tank_level', 0.0) > 0.0 or ph != 0:
+                self.sample(f'plots/tank/uav_{i}', t, m.tank_level)
             vc = getattr(m, 'velocity_command', None)
             if vc is not None and (vc.x != 0.0 or vc.y != 0.0):  # a single integrator's
                 self.sample(f'plots/velocity_command/uav_{i}/x', t, vc.x)
@@ -175,13 +190,15 @@ def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
     info = info or {}
     log = RerunLogger(open_recording(out, spawn, str(bag.resolve())),
                       float(info.get('spray_radius', 0.27)), float(info.get('body_radius', 0.0)))
-    topics = ['/spill/density', '/world/dose', '/world/metrics'] + [
+    topics = ['/spill/density', '/spill/state', '/world/dose', '/world/metrics'] + [
         f'/uav_{i}/status' for i in range(1000)]
     for topic, _, msg in iter_messages(bag, topics):
         if topic == '/spill/density':
             log.on_density(msg)
         elif topic == '/world/dose':
             log.on_dose(msg)
+        elif topic == '/spill/state':
+            log.on_spill_state(msg)
         elif topic == '/world/metrics':
             log.on_metrics(msg)
         elif AGENT_TOPIC_RE.match(topic):
