@@ -121,7 +121,7 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
                          load_run_info(tmp_path / 'a'))
     for key in ('steps', 'converged_at_s', 'final_coverage_cost', 'final_max_tracking_error_m',
                 'agents_lost', 'messages', 'dispersant', 'aircraft_baseline',
-                'spray_started_at_s'):
+                'spray_started_at_s', 'cleaning'):
         assert again[key] == summary[key]
 
 

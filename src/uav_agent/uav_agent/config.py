@@ -64,7 +64,7 @@ AGENT_SPECS = [
           'under the UAV (the density cell holding it) is thicker than this; 0 = always open '
           '[m]', 0.0, 1e3),
     # Issue 15: a finite tank and a refill base. DJI Agras T30 (DJI, Agras T30 specifications):
-    # operating tank 30 L (0.03 m^3), max spray rate 8 L/min, max flight speed 10 m/s; the
+    # operating tank 30 L (0.03 m^3), max spray rate 8 L/min, max operating speed 7 m/s; the
     # realistic scenario uses them. 0 = unlimited, the paper's case.
     Param('tank_volume', 0.0, 'dispersant tank of this UAV; when it holds less than one radio '
           'period of spray, the UAV leaves for refill_base; 0 = unlimited [m^3]', 0.0, 1e3),
