@@ -201,3 +201,29 @@ def test_the_nozzle_opens_in_the_spray_phase_only_over_oil_above_its_threshold()
         assert core.nozzle(np.array([2.5, 1.5]), f) is over
         assert core.nozzle(np.array([0.5, 0.5]), f) is clean
         assert core.nozzle(np.array([-3.0, 1.5]), f) is clean  # off the grid: no oil
+
+
+def test_time_to_50_and_90_come_from_the_recorded_oil_budget(tmp_path):
+    """A 20 L spill under four always-open nozzles (reference run folder): summary.json's
+    time_to_50_s / time_to_90_s are the first rows of metrics.csv whose dispersed oil reaches
+    half / 90 % of the released (the budget changes only at density boundaries)."""
+    from swarm_mission.reference import run_reference
+    from swarm_mission.reference_cli import write_outputs
+    from swarm_mission.scenario import load_scenario
+    from swarm_tools.run_folder import read_metrics_csv
+    sc = load_scenario('paper_table1', {
+        '/**': {'agents': 4}, 'spill_model': {'source_volumes': [0.02]},
+        'sim_world': {'duration': 12.0, 'seed': 7, 'initial_box': [4.0, 3.0, 8.0, 7.0]},
+        '/**/uav_agent': {'spray_deadline': 2.0, 'nozzle_threshold': 0.0}})
+    summary = write_outputs(run_reference(sc), sc, tmp_path)
+    c = summary['cleaning']
+    rows = read_metrics_csv(tmp_path / 'metrics.csv')
+
+    def first(frac: float):
+        return next((r['t'] for r in rows if r['dispersed_m3'] >= frac * c['released_m3']),
+                    None)
+    assert c['released_m3'] == pytest.approx(0.02)
+    assert c['time_to_50_s'] is not None and c['time_to_50_s'] == first(0.5)
+    assert c['time_to_90_s'] is not None and c['time_to_90_s'] == first(0.9)
+    assert c['time_to_50_s'] >= 3.0  # spraying began at 2 s; the first removal shows at 3 s
+    assert (tmp_path / 'figures' / 'cleaning.png').stat().st_size > 10_000
