@@ -11,12 +11,20 @@ from swarm_tools.bag_reader import read_bag
 
 def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0,
                 env: dict[str, str] | None = None):
-    """Run mission.sh with args into out; return the Proc after it exited with code 0."""
-    proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out), *args],
+    """Run mission.sh with args into out; return the Proc after it exited with code 0. One
+    process per agent unless args say otherwise (tests read each agent's own log)."""
+    proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
+                        *one_agent_per_process(args)],
                        name=f'mission-{out.name}', env=env)
     code = proc.wait_exit(timeout)
     assert code == 0, proc.output()[-4000:]
     return proc
+
+
+def one_agent_per_process(args) -> list[str]:
+    """args with --agents-per-process 1 added unless they choose a packing."""
+    args = list(args)
+    return args if '--agents-per-process' in args else args + ['--agents-per-process', '1']
 
 
 def odom_trajectories(bag: Path) -> dict[int, np.ndarray]:

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from coverage_msgs.msg import CoverageMetrics
 
+from missions import one_agent_per_process
 from rosproc import ROOT, wait_until
 from swarm_tools.bag_reader import read_bag
 from swarm_common.qos import STREAM
@@ -24,7 +25,8 @@ LOG_STAMP = re.compile(r'\[(\d+\.\d+)\]')
 
 def start_mission(procs, out: Path, *args: str):
     return procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
-                        '--rerun', 'off', *args], name=f'mission-{out.name}', env=FAULT_ENV)
+                        '--rerun', 'off', *one_agent_per_process(args)],
+                       name=f'mission-{out.name}', env=FAULT_ENV)
 
 
 def pids_of(out: Path, mission) -> dict[str, int]:

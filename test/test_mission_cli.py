@@ -26,6 +26,7 @@ from rosproc import ROOT
     (['--key-file', '/nonexistent/run.key'], "--key-file: parameter 'auth_key_file' = "
                                              "'/nonexistent/run.key': cannot read it"),
     (['--key-file', str(ROOT / 'README.md')], 'chmod 600'),
+    (['--agents-per-process', '-1'], '--agents-per-process -1: must be >= 1'),
 ])
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle):
     out = tmp_path / 'run'
@@ -78,3 +79,28 @@ def test_a_mission_in_which_no_agent_flew_fails_and_says_why(procs, tmp_path):
                         'start_timeout=0.1'], name='mission-none')
     assert proc.wait_exit(120.0) == 1, proc.output()
     assert 'no agent flew: none was ready within start_timeout = 0.1 s' in proc.output()
+
+
+def test_container_agent_ids_are_checked_before_anything_starts():
+    from swarm_common.errors import ConfigError
+    from uav_agent.container import agent_ids
+    assert agent_ids(['--agent-ids', '3,1', '--ros-args', '-p', 'x:=1']) == (
+        [3, 1], ['--ros-args', '-p', 'x:=1'])
+    assert agent_ids(['--agent-ids=0']) == ([0], [])
+    for bad in (['--ros-args'], ['--agent-ids', '1,1'], ['--agent-ids', 'a'],
+                ['--agent-ids', '-1'], ['--agent-ids', '']):
+        with pytest.raises(ConfigError, match='--agent-ids'):
+            agent_ids(bad)
+
+
+def test_removal_with_a_source_it_cannot_follow_is_refused_before_anything_starts(tmp_path):
+    outline = tmp_path / 'slick.geojson'
+    outline.write_text('{"type": "Polygon", "coordinates": [[[0, 0], [0.0001, 0], [0.0001, '
+                       '0.0001], [0, 0.0001], [0, 0]]]}')
+    out = tmp_path / 'run'
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
+                        '--set', f'initial_slick={outline}'], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "parameter 'removal' is true but the spill is an initial_slick outline" in r.stderr
+    assert not out.exists()

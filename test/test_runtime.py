@@ -36,7 +36,9 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     args = ('--agents', '4', '--duration', '4.0', '--seed', '7', '--set', 'spray_deadline=2.0',
             '--set', f'initial_box={ON_SLICK}')
     run_mission(procs, tmp_path / 'a', *args)
-    run_mission(procs, tmp_path / 'b', *args)
+    # The same mission with the agents packed two per process (issue 14): containers talk over
+    # DDS only, so they fly the same trajectories to the bit.
+    run_mission(procs, tmp_path / 'b', *args, '--agents-per-process', '2')
     sc = load_scenario('paper_table1', {'/**': {'agents': 4}, 'sim_world': {
         'duration': 4.0, 'seed': 7, 'initial_box': ON_SLICK},
         '/**/uav_agent': {'spray_deadline': 2.0}})
@@ -49,9 +51,15 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
         k = np.rint(a[i][:200, 0] * 50).astype(int)
         np.testing.assert_array_equal(k, np.arange(200))
         worst = max(worst, float(np.max(np.abs(a[i][:200, 1:] - ref[:, i, :]))))
-        np.testing.assert_array_equal(a[i], b[i])  # determinism: bit-identical
+        np.testing.assert_array_equal(a[i], b[i])  # determinism, containers: bit-identical
     assert worst <= 1e-9
     assert worst == 0.0, f'not bit-exact: {worst}'  # what we observe; the contract is 1e-9
+    # Two containers of two agents each, with their CPU and peak RSS in processes.json.
+    packed = json.loads((tmp_path / 'b' / 'processes.json').read_text())
+    assert {'uav_0-1', 'uav_2-3'} <= packed.keys() and not {'uav_0', 'uav_3'} & packed.keys()
+    assert all(packed[c]['rss_mb'] > 0 for c in ('uav_0-1', 'uav_2-3'))
+    log = (tmp_path / 'b' / 'logs' / 'uav_2-3.log').read_text()
+    assert 'agent 2: published' in log and 'agent 3: published' in log
     # Metrics: the same coverage cost and errors at every metrics step.
     m = read_bag(tmp_path / 'a' / 'bag', keep_fields=False).metrics
     assert len(m) == len(rec.metrics)
@@ -196,6 +204,20 @@ def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(p
     assert set(statuses[2][-1].neighbours) <= {0, 1}
 
 
+def _agent_published(logs: Path, i: int) -> dict[str, int]:
+    """Agent i's closing counts, from whichever agent process (container or not) hosted it."""
+    for log in sorted(logs.glob('uav_*.log')):
+        for x in log.read_text().splitlines():
+            if f'agent {i}: published ' in x:
+                return _counts(x)
+    raise AssertionError(f'no closing line of agent {i} in {logs}')
+
+
+def _counts(line: str) -> dict[str, int]:
+    return {t: int(n) for t, n in (p.rsplit(' ', 1) for p in line.split(': published ')[1]
+                                   .split(', '))}
+
+
 def _published(log: Path) -> dict[str, int]:
     line = next(x for x in log.read_text().splitlines() if ': published ' in x)
     return {t: int(n) for t, n in (p.rsplit(' ', 1) for p in line.split(': published ')[1]
@@ -228,7 +250,7 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
 def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance(procs,
                                                                                tmp_path):
     out = tmp_path / 'paper'
-    run_mission(procs, out, timeout=1500.0)
+    run_mission(procs, out, '--agents-per-process', '0', timeout=1500.0)  # the default packing
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['agents'] == 10 and summary['steps'] == 15600
     assert summary['agents_lost'] == []
@@ -266,7 +288,7 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
                                              c['left_grid_m3'], rel=1e-9)
     beacons = 0
     for i in range(10):
-        sent = _published(logs / f'uav_{i}.log')
+        sent = _agent_published(logs, i)
         beacons += sent['swarm/states']
         for topic in ('cmd_accel', 'cmd_spray', 'status'):
             want[f'/uav_{i}/{topic}'] = sent[topic]

@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'uav_agent = uav_agent.agent_node:main',
+            'uav_agent_container = uav_agent.container:main',
         ],
     },
 )

@@ -1,4 +1,5 @@
-"""A lean executor for one node: one rcl wait set, callbacks called directly, queues drained.
+"""A lean executor for one or more nodes of a process: one rcl wait set, callbacks called
+directly, queues drained.
 
 rclpy's SingleThreadedExecutor builds a task and a coroutine per callback and rebuilds its wait
 set through generic machinery on every spin; EventsExecutor is cheaper but misses data that
@@ -65,9 +66,11 @@ def check_rclpy(version: str | None = None) -> None:
 
 
 class LeanExecutor:
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, *more: Node) -> None:
+        """Spin node and the nodes of more, all of one context (an agent container's)."""
         check_rclpy()
         self.node = node
+        self.nodes = [node, *more]
         self.context = node.context
         self.errors = 0  # callbacks that raised
 
@@ -75,9 +78,19 @@ class LeanExecutor:
         """Wait up to timeout_sec [s] for work and do all of it; False once shut down."""
         if not self.context.ok():
             return False
-        subs = list(self.node.subscriptions)
-        timers = [t for t in self.node.timers if not t.is_canceled()]
-        services = list(self.node.services)
+        owner = {}  # entity -> the node whose logger names its failures
+        subs, timers, services = [], [], []
+        for n in self.nodes:
+            for s in n.subscriptions:
+                subs.append(s)
+                owner[id(s)] = n
+            for t in n.timers:
+                if not t.is_canceled():
+                    timers.append(t)
+                    owner[id(t)] = n
+            for srv in n.services:
+                services.append(srv)
+                owner[id(srv)] = n
         ws = _rclpy.WaitSet(len(subs), 0, len(timers), 0, len(services), 0,
                             self.context.handle)
         ws.clear_entities()
@@ -96,20 +109,20 @@ class LeanExecutor:
         for t in timers:
             if t.handle.pointer in ready_timers and t.handle.is_timer_ready():
                 t.handle.call_timer()
-                self._guarded(t.callback, (), 'a timer')
+                self._guarded(t.callback, (), 'a timer', owner[id(t)])
         for s in subs:
             if s.handle.pointer in ready_subs:
                 while True:
                     taken = s.handle.take_message(s.msg_type, s.raw)
                     if taken is None:
                         break
-                    self._guarded(s.callback, (taken[0],), s.topic_name)
+                    self._guarded(s.callback, (taken[0],), s.topic_name, owner[id(s)])
         for srv in services:
             if srv.handle.pointer in ready_services:
-                self._guarded(self._serve, (srv,), srv.srv_name)
+                self._guarded(self._serve, (srv,), srv.srv_name, owner[id(srv)])
         return True
 
-    def _guarded(self, fn, args: tuple, where: str) -> None:
+    def _guarded(self, fn, args: tuple, where: str, node: Node | None = None) -> None:
         """Run one callback; an exception is logged naming where, and the node lives on (a
         node never dies of a message). Shutdown requests pass through."""
         try:
@@ -118,7 +131,7 @@ class LeanExecutor:
             raise
         except Exception as exc:  # noqa: BLE001 - isolation is the point
             self.errors += 1
-            self.node.get_logger().error(f'{where}: callback raised {type(exc).__name__}: '
+            (node or self.node).get_logger().error(f'{where}: callback raised {type(exc).__name__}: '
                                          f'{exc}; the message is dropped, the node goes on')
 
     @staticmethod

@@ -15,17 +15,19 @@ from swarm_common.errors import ConfigError
 EXECUTORS = ('lean', 'single')
 
 
-def make_executor(node: Node):
-    """The executor a node spins: SPILL_EXECUTOR=lean (default) or single (rclpy's)."""
+def make_executor(node: Node, *more: Node):
+    """The executor a node (and the more nodes of its process) spins: SPILL_EXECUTOR=lean
+    (default) or single (rclpy's)."""
     kind = os.environ.get('SPILL_EXECUTOR', 'lean')
     if kind not in EXECUTORS:
         raise ConfigError(f"SPILL_EXECUTOR = {kind!r}: expected one of {', '.join(EXECUTORS)}")
     if kind == 'single':
         ex = SingleThreadedExecutor(context=node.context)
-        ex.add_node(node)
+        for n in (node, *more):
+            ex.add_node(n)
         return ex
     from swarm_common.lean_executor import LeanExecutor
-    return LeanExecutor(node)
+    return LeanExecutor(node, *more)
 
 
 LAUNCHER_ENV = 'SPILL_LAUNCHER_PID'  # set by mission.sh for the processes it starts
@@ -48,6 +50,12 @@ def die_with_launcher() -> None:
 
 
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """run_nodes with one node."""
+    return run_nodes(name, lambda: [factory()], args)
+
+
+def run_nodes(name: str, factory: Callable[[], list[Node]],
+              args: list[str] | None = None) -> int:
     """Build the node with factory and spin it (or call its run() loop); return the exit code.
 
     A ConfigError at construction is printed naming the parameter and exits 2 before any topic
@@ -57,7 +65,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     """
     die_with_launcher()
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     profile_dir = os.environ.get('SPILL_PROFILE_DIR')
     profiler = None
     if profile_dir:  # benchmarking aid: one cProfile dump per process
@@ -66,13 +74,14 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         profiler = cProfile.Profile(time.process_time)  # CPU, not wall: nodes share 2 cores
         profiler.enable()
     try:
-        node = factory()
+        nodes = factory()
+        node = nodes[0]
         if hasattr(node, 'run'):
             node.run()
             return int(getattr(node, 'exit_code', 0))
-        executor = make_executor(node)
+        executor = make_executor(*nodes)
         executor.spin()
-        return int(getattr(node, 'exit_code', 0))
+        return max(int(getattr(n, 'exit_code', 0)) for n in nodes)
     except ConfigError as exc:
         print(f'[{name}] configuration error: {exc}', file=sys.stderr, flush=True)
         return 2
@@ -82,8 +91,8 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         if profiler is not None:
             profiler.disable()
             profiler.dump_stats(os.path.join(profile_dir, f'{name}-{os.getpid()}.prof'))
-        if node is not None:
-            node.destroy_node()
+        for n in nodes:
+            n.destroy_node()
         rclpy.try_shutdown()
     return 0
 

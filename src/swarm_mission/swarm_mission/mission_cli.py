@@ -7,6 +7,7 @@ bag is closed and the run folder (DESIGN.md) is built from the bag.
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import signal
@@ -112,6 +113,7 @@ class Run:
         self.recording_failed: str | None = None
         self.max_bag_bytes = 0  # the recorder's max_bytes (0 = no limit)
         self.key_file: str | None = None  # the user's master key (None: a new one per run)
+        self.agents_per_process = 1  # K agent nodes per process (issue 14)
 
     def prepare(self) -> None:
         """The run folder with params.yaml and run_info.json, before any process starts."""
@@ -138,10 +140,17 @@ class Run:
             raise RuntimeError(f'recorder did not start:\n{rec.tail()}')
         self.procs.append(Process('spill_model', [exe('spill_model', 'spill_model'),
                                                   '--ros-args', *pf], logs, env))
-        for i in range(n):
-            self.procs.append(Process(f'uav_{i}', [exe('uav_agent', 'uav_agent'), '--ros-args',
-                                                   *pf, '-r', f'__ns:=/uav_{i}', '-p',
-                                                   f'agent_id:={i}'], logs, env))
+        k = self.agents_per_process
+        for first in range(0, n, k):
+            ids = list(range(first, min(n, first + k)))
+            if k == 1:
+                self.procs.append(Process(f'uav_{first}', [
+                    exe('uav_agent', 'uav_agent'), '--ros-args', *pf, '-r',
+                    f'__ns:=/uav_{first}', '-p', f'agent_id:={first}'], logs, env))
+            else:  # a container: its name says which agents it hosts
+                self.procs.append(Process(f'uav_{ids[0]}-{ids[-1]}', [
+                    exe('uav_agent', 'uav_agent_container'), '--agent-ids',
+                    ','.join(map(str, ids)), '--ros-args', *pf], logs, env))
         self.world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf,
                                            '-p', 'wait_for_recorder:=true'], logs, env)
         self.procs.append(self.world)
@@ -254,6 +263,14 @@ def print_summary(out: Path, data: dict) -> None:
                   f"{100 * d['wasted_fraction']:.1f} %")
 
 
+def default_packing(agents: int, cores: int) -> int:
+    """Agent nodes per process by default: one agent process per core. Measured on the 2-core
+    machine (paper mission, 10 UAVs, 30 s, recorder on; README, Performance): K = 5 stepped
+    1.4-1.5x real time against 1.1-1.3x for K = 1, started in 4.5 s against 9 s, and its agents
+    took 234 MB of RSS against 1050 MB; K = 2, 3 and 10 fell in between."""
+    return max(1, math.ceil(agents / max(1, cores)))
+
+
 def main(argv: list[str] | None = None) -> None:
     def rerun_option(ap) -> None:
         ap.add_argument('--rerun', default='save', choices=('save', 'spawn', 'off'),
@@ -262,10 +279,19 @@ def main(argv: list[str] | None = None) -> None:
         ap.add_argument('--key-file', metavar='FILE',
                         help='master key of the run (64 hex digits, mode 600), for runs whose '
                         'nodes span several hosts; default: a new key in the run folder')
+        ap.add_argument('--agents-per-process', type=int, default=0, metavar='K',
+                        help='host K agent nodes in each agent process (containers, each node '
+                        'its own namespace, parameters and state, talking over DDS only); 1: '
+                        'one process per UAV; default 0: one agent process per CPU core, '
+                        'ceil(agents / cores)')
         ap.add_argument('--max-bag-bytes', type=int, default=0, metavar='N',
                         help='fail the run (exit 1) once the bag would grow past N bytes of '
                         'messages, like on a full disk (default 0: no limit)')
     args, sc = parse_mission_args('mission.sh', __doc__, argv, rerun_option)
+    if args.agents_per_process < 0:
+        print(f'mission.sh: --agents-per-process {args.agents_per_process}: must be >= 1 '
+              f'(or 0: one agent process per core)', file=sys.stderr)
+        sys.exit(2)
     if args.max_bag_bytes < 0:
         print(f'mission.sh: --max-bag-bytes {args.max_bag_bytes}: must be >= 0', file=sys.stderr)
         sys.exit(2)
@@ -293,6 +319,8 @@ def main(argv: list[str] | None = None) -> None:
               flush=True)
     run = Run(sc, out)
     run.max_bag_bytes = args.max_bag_bytes
+    run.agents_per_process = args.agents_per_process or default_packing(
+        sc.mission['agents'], os.cpu_count() or 1)
     run.key_file = args.key_file
     run.prepare()
 
@@ -301,7 +329,10 @@ def main(argv: list[str] | None = None) -> None:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
 
-    print(f'[mission] {sc.name}: {sc.mission["agents"]} agents, {sc.agent["controller"]}, '
+    k = run.agents_per_process
+    print(f'[mission] {sc.name}: {sc.mission["agents"]} agents '
+          f'({math.ceil(sc.mission["agents"] / k)} agent process(es) of up to {k}), '
+          f'{sc.agent["controller"]}, '
           f'{sc.world["mode"]}, {sc.world["duration"]:.0f} s; run folder {out}', flush=True)
     wall0 = time.monotonic()
     progress = None

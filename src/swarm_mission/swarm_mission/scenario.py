@@ -15,7 +15,7 @@ from typing import Any, Mapping
 import yaml
 
 from spill_model.model import SPECS as SPILL_SPECS
-from spill_model.source import spill_source
+from spill_model.source import spill_source, surface_oil_of
 from swarm_common.errors import ConfigError
 from swarm_common.mission import MISSION_SPECS, spray_radius
 from swarm_common.paramspec import resolve
@@ -175,6 +175,8 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
         src = spill_source(sc.spill)  # the spill node's own checks, and its file's
         src.check_covers(sc.mission['workspace'])
         src.check_duration(sc.world['duration'])
+        if sc.mission['removal']:
+            surface_oil_of(src, sc.spill)  # refuses a source removal cannot follow
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     sc.geo_reference = src.geo.as_dict() if src.geo is not None else None

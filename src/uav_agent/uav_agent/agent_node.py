@@ -42,8 +42,15 @@ RUNTIME_SPECS = [
 
 
 class AgentNode(Node):
-    def __init__(self) -> None:
-        super().__init__('uav_agent', parameter_overrides=[Parameter('use_sim_time', value=True)])
+    def __init__(self, agent_id: int | None = None) -> None:
+        """One agent; agent_id given: in namespace /uav_<agent_id> with that agent_id (a
+        container's node, issue 14), else both from the command line."""
+        over = [Parameter('use_sim_time', value=True)]
+        extra = {}
+        if agent_id is not None:
+            over.append(Parameter('agent_id', value=agent_id))
+            extra['namespace'] = f'/uav_{agent_id}'
+        super().__init__('uav_agent', parameter_overrides=over, **extra)
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
             'accel_limit', 'body_radius', 'radio_range', 'spray_flow_rate'))

@@ -1,0 +1,55 @@
+"""uav_agent_container: K agent nodes in one process (issue 14, `mission.sh --agents-per-process`).
+
+Each node is the same AgentNode as a one-agent process: its own namespace /uav_<i>, parameters
+(the params file's /**/uav_agent section with its own agent_id), state, timers and DDS
+endpoints. They share nothing in Python: every beacon, field and command still crosses DDS
+(inside one participant, Fast DDS delivers between them in-process). One executor spins them
+all, so they run one callback at a time, as K processes on one core would.
+
+    uav_agent_container --agent-ids 0,1,2 --ros-args --params-file params.yaml
+"""
+from __future__ import annotations
+
+import sys
+
+from swarm_common.errors import ConfigError
+from swarm_common.node_main import exit_with, run_nodes
+
+MAX_AGENTS_PER_PROCESS = 1000
+
+
+def agent_ids(argv: list[str]) -> tuple[list[int], list[str]]:
+    """(the ids of --agent-ids, the remaining arguments); ConfigError names a bad value."""
+    rest, ids = [], None
+    it = iter(argv)
+    for a in it:
+        if a == '--agent-ids':
+            ids = next(it, '')
+        elif a.startswith('--agent-ids='):
+            ids = a.split('=', 1)[1]
+        else:
+            rest.append(a)
+    if ids is None:
+        raise ConfigError('--agent-ids is required, e.g. --agent-ids 0,1,2')
+    try:
+        out = [int(x) for x in ids.split(',') if x.strip()]
+    except ValueError:
+        raise ConfigError(f'--agent-ids {ids!r}: expected comma-separated integers') from None
+    if not out or len(set(out)) != len(out) or min(out) < 0 or \
+            len(out) > MAX_AGENTS_PER_PROCESS:
+        raise ConfigError(f'--agent-ids {ids!r}: expected 1 to {MAX_AGENTS_PER_PROCESS} '
+                          f'distinct ids >= 0')
+    return out, rest
+
+
+def main(args: list[str] | None = None) -> None:
+    argv = list(sys.argv if args is None else args)
+    try:
+        ids, rest = agent_ids(argv[1:])
+    except ConfigError as exc:
+        print(f'[uav_agent_container] configuration error: {exc}', file=sys.stderr, flush=True)
+        exit_with(2)
+        return
+    from uav_agent.agent_node import AgentNode
+    exit_with(run_nodes('uav_agent_container', lambda: [AgentNode(i) for i in ids],
+                        [argv[0], *rest]))
