@@ -204,7 +204,8 @@ def test_a_scenario_is_refused_when_its_file_does_not_cover_the_workspace_or_the
         tmp_path):
     nc = bad_grid(tmp_path, name='f.nc')
     spill = {'source': 'netcdf_grid', 'input_file': str(nc), 'input_variable': 'oil_thickness'}
-    ws = {'workspace': [-30.0, -10.0, 30.0, -10.0, 30.0, 20.0, -30.0, 20.0], 'agents': 3}
+    ws = {'workspace': [-30.0, -10.0, 30.0, -10.0, 30.0, 20.0, -30.0, 20.0], 'agents': 3,
+          'removal': False}  # a forecast grid: the oil's parcels are unknown
     sc = load_scenario('paper_table1', {'spill_model': spill, '/**': ws,
                                         'sim_world': {'duration': 60.0}})
     assert sc.run_info()['spill_source'] == 'netcdf_grid'

@@ -149,9 +149,9 @@ class SurfaceOil:
 
     def apply(self, cells: np.ndarray, volumes: np.ndarray, ratio: float,
               at: float) -> float:
-        """Disperse what dispersant volumes [m^3] landed on flat grid cells during the period
-        starting at sim time at [s] disperse, on the oil as it lay then; returns the oil
-        dispersed [m^3]. ratio = effectiveness x DOR [m^3 oil / m^3 dispersant]."""
+        """Remove the oil that dispersant volumes [m^3], landed on flat grid cells during the
+        period starting at sim time at [s], disperse from the oil as it lay then; returns the
+        oil dispersed [m^3]. ratio = effectiveness x DOR [m^3 oil / m^3 dispersant]."""
         cells = np.asarray(cells, np.int64)
         volumes = np.asarray(volumes, float)
         if cells.size == 0:
