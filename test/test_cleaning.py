@@ -57,6 +57,15 @@ def test_untreated_rendering_is_the_analytic_raster():
     for t in (0.0, 300.0):
         got, want = s.render(t).data, m.field_at(t).data
         assert np.abs(got - want).sum() / want.sum() < 0.005, t
+        # Oil wherever the analytic field has some, however thin: a far agent's cell keeps its
+        # mass, so its centroid cannot jump when the slick's truncated core reaches it.
+        # (A CI run saw a 4.9 m jump when the core was cut at 5 sigma with nothing beyond.) In the
+        # far tail the rendering is coarse, within a factor 2; beyond 8 sigma it is the raster.
+        np.testing.assert_array_equal(got > 0.0, want > 0.0)
+        ratio = got[want > 0.0] / want[want > 0.0]
+        assert 0.5 < ratio.min() and ratio.max() < 2.0
+        far = want < 1e-30 * want.max()  # beyond 11.8 sigma of both slicks
+        assert far.any() and np.allclose(got[far], want[far], rtol=1e-12, atol=0.0)
         assert s.totals().surface == pytest.approx(want.sum() * m.grid.cell_area, rel=1e-3)
 
 

@@ -58,8 +58,8 @@ SPECS = [
     Param('initial_slick_volume', 100.0 * 0.158987294928, 'initial_slick: its oil volume '
           '[m^3] (default 100 bbl, Table I)', 1e-12, 1e9),
     Param('removal_cells', 256, 'removal on: cells per axis of the grid each slick keeps its '
-          'treated share on, over +-5 sigma in its own frame; 256 keeps a cell under 0.04 '
-          'sigma, finer than the density grid in both scenarios [cells]', 16, 2048),
+          'treated share on, over +-8 sigma in its own frame; 256 makes a cell 0.0625 sigma, '
+          'finer than the density grid in both scenarios [cells]', 16, 4096),
     Param('bandwidth', 0.0, 'opendrift: Gaussian smoothing of the binned particles, sigma '
           '[m]; 0 = none', 0.0, 1e5),
 ]

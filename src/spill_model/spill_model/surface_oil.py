@@ -6,6 +6,11 @@ standard normal while the slick drifts (eq. 3) and grows (eq. 2). A parcel of oi
 (u, v), so what dispersant removed is held per slick on a fixed grid in (u, v): cell j carries
 V P_j f_j, with P_j the standard normal's mass in the cell (truncated at +-TRUNCATION sigma and
 renormalised, so the cells hold all of V) and f_j in [0, 1] the share still on the surface.
+Beyond the truncation (2.5e-15 of V, thinner than 1e-14 of the peak: nothing a nozzle rule
+sprays) the analytic raster's tail is drawn as well, untreated and not booked: a cell far from
+the slick then holds the same tiny, smooth mass as without removal, and the centroid of a far
+agent's cell does not jump when the truncation edge sweeps into it (a CI run saw a 4.9 m jump
+with a 5 sigma edge).
 Hence a treated patch drifts and spreads with its oil, and spreading cannot refill a hole: no
 mass moves between (u, v) cells. The spreading stays that of the released volume (the parcels
 keep their places; Lehr's law is not re-run on the remaining volume).
@@ -31,10 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from spill_model.model import SpillModel
-from spill_model.thickness import Slick
+from spill_model.thickness import Slick, rasterise_slick
 from swarm_common.grid import Field, Grid
 
-TRUNCATION = 5.0  # [sigma] per axis; the square holds all but 1.1e-6 of a Gaussian's mass
+TRUNCATION = 8.0  # [sigma] per axis; the square holds all but 2.5e-15 of a Gaussian's mass
 MAX_SPLIT = 8  # points per (u, v) cell and axis
 
 
@@ -145,7 +150,23 @@ class SurfaceOil:
             left += float(share[~on].sum())
         self._oil, self._left_grid, self.placed_at = oil, left, t
         data = (oil / self.grid.cell_area).reshape(self.grid.height, self.grid.width)
+        for sl in slicks:
+            data = data + self._tail(sl)
         return Field(self.grid, data, t, 'oil_thickness', 'm')
+
+    def _tail(self, slick: Slick) -> np.ndarray:
+        """The analytic thickness [m] of slick in the cells whose centre lies beyond the
+        truncation square (0 inside it)."""
+        g = self.grid
+        c, sn = math.cos(slick.heading), math.sin(slick.heading)
+        dx = g.x_centres()[None, :] - slick.center_x
+        dy = g.y_centres()[:, None] - slick.center_y
+        u = (c * dx + sn * dy) / slick.sigma_major
+        v = (-sn * dx + c * dy) / slick.sigma_minor
+        outside = (np.abs(u) > TRUNCATION) | (np.abs(v) > TRUNCATION)
+        if not outside.any():
+            return np.zeros((g.height, g.width))
+        return np.where(outside, rasterise_slick(slick, g), 0.0)
 
     def apply(self, cells: np.ndarray, volumes: np.ndarray, ratio: float,
               at: float) -> float:
