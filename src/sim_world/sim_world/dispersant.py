@@ -148,7 +148,7 @@ class DoseLedger:
         flat = self.landed.ravel()
         cells = np.flatnonzero(flat)
         out = Deposits(cells.astype(np.uint32), flat[cells].copy())
-        self.landed = np.zeros_like(self.landed)
+        self.landed.fill(0.0)
         return out
 
     def totals(self) -> DoseTotals:

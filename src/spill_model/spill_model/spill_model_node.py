@@ -63,7 +63,6 @@ class SpillModelNode(Node):
         self.model = spill_source(params)
         self.model.check_covers(params['workspace'])
         self.surface = surface_oil_of(self.model, params) if params['removal'] else None
-        self.joined_at: float | None = None  # sim time a late start (restart) joined at [s]
         self.period_s = params['density_period']
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
@@ -146,7 +145,6 @@ class SpillModelNode(Node):
         if not self.heard_clock:
             self.heard_clock = True
             if last is not None and b > last + self.reach * self.period_ns:
-                self.joined_at = t / NS
                 lost = ('; the oil dispersed before is back on the surface'
                         if self.surface is not None else '')
                 self.get_logger().info(f'joined the run at sim time {t / NS:.3f} s{lost}')
