@@ -22,6 +22,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AuthTwistStamped.msg"
   "msg/AuthClock.msg"
   "msg/SprayDeposits.msg"
+  "msg/RadioLinks.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs rosgraph_msgs
 )
 

@@ -46,6 +46,13 @@ geometry_msgs/Vector3 velocity_command
 # the goal the controller tracks: the centroid projected into the buffered Voronoi cell (the
 # raw centroid when body_radius = 0) [m, map]
 geometry_msgs/Point goal
+# the radio since the start (issue 14, 0.9.0): beacons of other agents delivered to this agent
+# by DDS (on /swarm/states, or the tiles it reads), of them dropped by the loss model
+# (radio_drop_fraction, Gilbert-Elliott bursts), and peers' beacons its cells were built from
+# (within radio_range) [1]
+uint32 beacons_delivered
+uint32 beacons_dropped
+uint32 beacons_used
 # message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:

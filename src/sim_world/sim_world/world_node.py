@@ -14,7 +14,8 @@ from functools import partial
 import numpy as np
 import rclpy
 from coverage_msgs.msg import (AuthAccelStamped, AuthClock, AuthOdometry, AuthTwistStamped,
-                               CoverageMetrics, DensityField, SprayCommand, SprayDeposits)
+                               CoverageMetrics, DensityField, RadioLinks, SprayCommand,
+                               SprayDeposits)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -33,6 +34,7 @@ from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, LATCHED_IN, STREAM, STREAM_OUT
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
+from swarm_common.tiles import radio_links
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
@@ -51,7 +53,7 @@ class WorldNode(Node):
         p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
             'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
-            'body_radius', 'radio_range', 'removal'))
+            'body_radius', 'radio_range', 'radio_tile', 'removal'))
         auth = RunAuth.from_params(p)
         if not auth.on:
             self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
@@ -83,6 +85,11 @@ class WorldNode(Node):
         self.dose_pub = SealedPublisher(self, DensityField, '/world/dose', LATCHED, auth)
         self.odom_pubs = [SealedPublisher(self, AuthOdometry, f'/uav_{i}/odom', STREAM_OUT, auth)
                           for i in range(self.n)]
+        # Tiled beacons (issue 14): the channel's audible set of each radio step, so that a
+        # lockstep agent knows whose beacon to wait for without hearing everyone.
+        self.links_pubs = [SealedPublisher(self, RadioLinks, f'/uav_{i}/radio_links', STREAM_OUT,
+                                           auth) for i in range(self.n)] \
+            if p['radio_tile'] > 0.0 else []
         # Raw both ways: odom bytes are patched templates, commands are read in place.
         self.odom_writers = [OdometryWriter(serialize_message(
             AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
@@ -104,7 +111,7 @@ class WorldNode(Node):
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
         self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0,
-                     'world/deposits': 0}
+                     'world/deposits': 0, 'radio_links': 0}
         self.exit_code = 0
         self.throttle = LogThrottle(1.0)
         self.next_rival_check = 0.0
@@ -205,9 +212,22 @@ class WorldNode(Node):
         self.sent['odom'] += self.n
         sec, nanosec = stamp.sec, stamp.nanosec
         p, v = self.core.p, self.core.v
+        if self.links_pubs and self.core.k % self.divider == 0:
+            self.publish_links(stamp)
         for i in range(self.n):
             self.odom_pubs[i].publish_buffer(self.odom_writers[i].patch(
                 sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
+
+    def publish_links(self, stamp) -> None:
+        """Each live agent's audible peers at this radio step (tiles.radio_links), before its
+        odometry."""
+        for i, peers in radio_links(self.core.p, self.core.alive,
+                                    self.params['radio_range']).items():
+            m = RadioLinks(agent_id=i, peers=peers)
+            m.header.stamp = stamp
+            m.header.frame_id = 'map'
+            self.links_pubs[i].publish(m)
+            self.sent['radio_links'] += 1
 
     def publish_deposits(self, start_ns: int, b_ns: int) -> None:
         """The dispersant landed in [start, b) (WorldCore.take_deposits), stamped b."""
@@ -279,7 +299,8 @@ class WorldNode(Node):
         def ready() -> set[int]:
             return {i for i in range(self.n) if self.cmd_subs[i].get_publisher_count() > 0 and
                     self.spray_subs[i].get_publisher_count() > 0 and
-                    self.odom_pubs[i].get_subscription_count() > 0}
+                    self.odom_pubs[i].get_subscription_count() > 0 and
+                    (not self.links_pubs or self.links_pubs[i].get_subscription_count() > 0)}
         deadline = time.monotonic() + self.params['start_timeout']
         next_note = time.monotonic() + 5.0
         while rclpy.ok():

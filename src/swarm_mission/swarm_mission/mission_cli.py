@@ -132,7 +132,8 @@ class Run:
         rec = Process('recorder', [exe('swarm_tools', 'recorder'), '--ros-args', '-p',
                                    ros_param('out', str(self.out / 'bag')), '-p',
                                    f'agents:={n}', '-p', f'dynamics:={sc.mission["dynamics"]}',
-                                   '-p', f'max_bytes:={self.max_bag_bytes}'] +
+                                   '-p', f'max_bytes:={self.max_bag_bytes}', '-p',
+                                   f'tiled:={str(sc.mission["radio_tile"] > 0.0).lower()}'] +
                       (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
         self.procs.append(rec)
         if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \

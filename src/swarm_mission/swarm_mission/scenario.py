@@ -107,6 +107,7 @@ class Scenario:
                                               'dispersant_effectiveness')},
                 'removal': self.mission['removal'],
                 'density_period': self.mission['density_period'],
+                **{k: self.mission[k] for k in ('radio_rate', 'radio_range', 'radio_tile')},
                 'spill': dict(self.spill),
                 'scenario_file': str(self.path), 'spill_source': self.spill['source'],
                 'geo_reference': self.geo_reference}
@@ -195,6 +196,11 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
         raise ConfigError(f"{path}: 'radio_rate' = {sc.mission['radio_rate']} must divide "
                           f"'control_rate' = {sc.mission['control_rate']}")
+    tile, rng = sc.mission['radio_tile'], sc.mission['radio_range']
+    if tile > 0.0 and not 0.0 < rng <= tile:
+        raise ConfigError(f"{path}: 'radio_tile' = {tile} needs 0 < 'radio_range' <= "
+                          f"'radio_tile' (radio_range = {rng}): a peer in range must publish "
+                          f'on a tile next to the receiver')
     if sc.mission['agents'] > sc.max_agents():
         raise ConfigError(f"{path}: 'agents' = {sc.mission['agents']} exceeds the "
                           f'{sc.max_agents()} the workspace holds (one spray disc each)')

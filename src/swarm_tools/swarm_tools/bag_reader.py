@@ -82,6 +82,8 @@ class AgentSeries:
     spraying: list[bool] = field(default_factory=list)
     phases: list[int] = field(default_factory=list)  # payload phase (0.8.0)
     refills: list[int] = field(default_factory=list)
+    # the radio's counters since the start (0.9.0): delivered, dropped by loss, used for cells
+    beacons: list[tuple[int, int, int]] = field(default_factory=list)
     controller: str = ''
 
 
@@ -244,6 +246,9 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
                     s.spraying.append(bool(msg.spraying))
                     s.phases.append(int(getattr(msg, 'phase', 0)))
                     s.refills.append(int(getattr(msg, 'refills', 0)))
+                    s.beacons.append((int(getattr(msg, 'beacons_delivered', 0)),
+                                      int(getattr(msg, 'beacons_dropped', 0)),
+                                      int(getattr(msg, 'beacons_used', 0))))
                 else:
                     p = msg.pose.pose.position
                     out.odom.setdefault(i, []).append((stamp_s(msg.header), p.x, p.y))

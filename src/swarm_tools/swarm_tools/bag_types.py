@@ -51,10 +51,14 @@ def contract_topics(agents: int, dynamics: str = 'double_integrator') -> dict[st
     return out
 
 
-def expected_publishers(agents: int, dynamics: str = 'double_integrator') -> dict[str, int]:
-    """Publishers each contract topic has once a run of agents UAVs is ready to start."""
-    out = {'/clock': 1, '/world/clock': 1, '/spill/density': 1, '/spill/state': 1, '/swarm/states': agents,
+def expected_publishers(agents: int, dynamics: str = 'double_integrator', tiled: bool = False
+                        ) -> dict[str, int]:
+    """Publishers each contract topic has once a run of agents UAVs is ready to start (tiled:
+    the beacons are on tile topics, created as the agents fly)."""
+    out = {'/clock': 1, '/world/clock': 1, '/spill/density': 1, '/spill/state': 1,
            '/world/metrics': 1, '/world/dose': 1}
+    if not tiled:
+        out['/swarm/states'] = agents
     for i in range(agents):
         for name in agent_topics(dynamics):
             out[f'/uav_{i}/{name}'] = 1

@@ -38,6 +38,8 @@ SPECS = [
           'radio_reliability best_effort): subscribed best effort before they appear'),
     Param('dynamics', 'double_integrator', 'vehicle model of the run: which command topic '
           '(cmd_accel or cmd_vel) each agent has', choices=tuple(COMMAND_TOPICS)),
+    Param('tiled', False, 'the beacons are on tile topics (radio_tile > 0, issue 14): '
+          '/swarm/states is not awaited, and each /swarm/tile/... is recorded once it appears'),
     Param('max_bytes', 0, 'refuse to grow the bag past this many message bytes: the recording '
           'then fails like on a full disk (0 = no limit) [bytes]', 0, 2 ** 62),
     Param('max_topics', 2000, 'record at most this many topics (discovery is bounded: any '
@@ -101,9 +103,10 @@ class RecorderNode(Node):
         self.wanted = contract_topics(p['agents'], p['dynamics']) if p['agents'] else {}
         self.patterns = [re.compile(t) for t in p['topics'] if t]
         self.best_effort = {t for t in p['best_effort'] if t}
-        self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|world/\w+|'
+        self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|swarm/tile/x\w+|world/\w+|'
                                       r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status))$')
-        self.expected = expected_publishers(p['agents'], p['dynamics']) if p['agents'] else {}
+        self.expected = expected_publishers(p['agents'], p['dynamics'], p['tiled']) \
+            if p['agents'] else {}
         self.by_topic = {}
         for topic, typ in self.wanted.items():
             self.subscribe(topic, typ)

@@ -109,7 +109,25 @@ def run_data(content: BagContent, info: dict[str, Any],
         commands=cmds if content.commands else None,
         command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2',
         cleaning=sorted(content.cleaning, key=lambda tc: tc[0]), removal=content.removal,
-        refills=sum(s.refills[-1] for s in content.agents.values() if s.refills))
+        refills=sum(s.refills[-1] for s in content.agents.values() if s.refills),
+        radio=radio_series(content, ids))
+
+
+def radio_series(content: BagContent, ids: list[int]) -> list[tuple[float, int, int, int]]:
+    """(t [s], delivered, dropped, used): the swarm's radio counters (AgentStatus, summed over
+    agents, each agent's latest at or before t) at every status stamp."""
+    events = sorted((t, i, c) for i in ids for t, c in zip(content.agents[i].times,
+                                                            content.agents[i].beacons))
+    latest: dict[int, tuple[int, int, int]] = {}
+    out: list[tuple[float, int, int, int]] = []
+    for t, i, c in events:
+        latest[i] = c
+        total = tuple(int(sum(v[k] for v in latest.values())) for k in range(3))
+        if out and out[-1][0] == t:
+            out[-1] = (t, *total)
+        else:
+            out.append((t, *total))
+    return out
 
 
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,

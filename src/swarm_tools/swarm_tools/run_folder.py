@@ -68,14 +68,48 @@ class RunData:
     cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)
     removal: bool = False
     refills: int = 0  # completed by every agent together
+    # The swarm's radio counters (t [s], delivered, dropped, used), AgentStatus (issue 14).
+    radio: list[tuple[float, int, int, int]] = field(default_factory=list)
 
-METRICS_COLUMNS = [f.name for f in fields(MetricsRow)] + list(CLEANING_COLUMNS)
+RADIO_COLUMNS = ('beacons_delivered', 'beacons_dropped', 'beacons_used')
+METRICS_COLUMNS = [f.name for f in fields(MetricsRow)] + list(CLEANING_COLUMNS) + \
+    list(RADIO_COLUMNS)
+
+
+def radio_at(series: list[tuple[float, int, int, int]], t: float) -> tuple[int, int, int] | None:
+    """The swarm's radio counters at t [s]: the last entry of series at or before t."""
+    best = None
+    for row in series:
+        if row[0] > t + 1e-9:
+            break
+        best = row[1:]
+    return best
+
+
+def radio_summary(series: list[tuple[float, int, int, int]], info: dict[str, Any],
+                  agents: int) -> dict[str, Any] | None:
+    """Beacons per agent per radio step over the run: delivered by DDS, used for cells, and
+    the share the loss model dropped (None without statuses: a reference run has no DDS)."""
+    if not series or not agents:
+        return None
+    t_last, delivered, dropped, used = series[-1]
+    # Radio steps 0 .. t_last: the last statuses count the beacons of their own step.
+    steps = max(1, int(math.floor(t_last * float(info.get('radio_rate', 0.0) or 0.0) + 1e-9))
+                + 1)
+    return {'radio_range_m': info.get('radio_range', 0.0),
+            'radio_tile_m': info.get('radio_tile', 0.0),
+            'radio_steps': steps,
+            'delivered_per_agent_per_radio_step': delivered / agents / steps,
+            'used_per_agent_per_radio_step': used / agents / steps,
+            'dropped_share': dropped / delivered if delivered else 0.0}
 
 
 def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
-                      cleaning: list[tuple[float, CleaningTotals]] | None = None) -> None:
+                      cleaning: list[tuple[float, CleaningTotals]] | None = None,
+                      radio: list[tuple[float, int, int, int]] | None = None) -> None:
     """One row per metrics message, columns = CoverageMetrics fields plus t [s], then the oil
-    budget valid at t [m^3] (empty without the spill model's state)."""
+    budget valid at t [m^3] (empty without the spill model's state), then the swarm's beacon
+    counters since the start (empty without agent statuses) [1]."""
     with open(path, 'w', newline='') as fh:
         w = csv.DictWriter(fh, fieldnames=METRICS_COLUMNS)
         w.writeheader()
@@ -86,6 +120,9 @@ def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
             if c is not None:
                 row.update(surface_m3=c.surface, dispersed_m3=c.dispersed,
                            left_grid_m3=c.left_grid)
+            b = radio_at(radio or [], r.t)
+            if b is not None:
+                row.update(zip(RADIO_COLUMNS, b))
             w.writerow(row)
 
 
@@ -214,7 +251,7 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
     """
     from swarm_tools import figures  # matplotlib only where figures are drawn
     out.mkdir(parents=True, exist_ok=True)
-    write_metrics_csv(run.metrics, out / 'metrics.csv', run.cleaning)
+    write_metrics_csv(run.metrics, out / 'metrics.csv', run.cleaning, run.radio)
     final = run.metrics[-1] if run.metrics else None
     aircraft = aircraft_baseline(run.spray_start_field, final.dispersant_sprayed, info,
                                  run.spray_started_at_s) if final else None
@@ -232,6 +269,7 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
         else None
     if sorties is not None and data.get('aircraft_baseline') is not None:
         data['aircraft_baseline']['cleaning'] = sorties[0]
+    data['radio'] = radio_summary(run.radio, info, info.get('agents') or 0)
     write_summary(data, out / 'summary.json')
     fig = out / 'figures'
     fig.mkdir(exist_ok=True)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 
 from coverage_msgs.msg import (AgentState, AgentStatus, AuthAccelStamped, AuthOdometry,
-                               AuthTwistStamped, DensityField, SprayCommand)
+                               AuthTwistStamped, DensityField, RadioLinks, SprayCommand)
 from geometry_msgs.msg import Point32
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -34,6 +34,7 @@ from uav_agent.link_loss import GilbertElliott, LinkLoss
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, StepInputs
 from uav_agent.radio import BeaconBounds, BeaconFields
+from uav_agent.tile_radio import TileRadio
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -53,7 +54,7 @@ class AgentNode(Node):
         super().__init__('uav_agent', parameter_overrides=over, **extra)
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
-            'accel_limit', 'body_radius', 'radio_range', 'spray_flow_rate'))
+            'accel_limit', 'body_radius', 'radio_range', 'radio_tile', 'spray_flow_rate'))
         self.id = p['agent_id']
         self.n = p['agents']
         if self.id >= self.n:
@@ -77,7 +78,8 @@ class AgentNode(Node):
                                    self.divider, period_ns(p['density_period']),
                                    p['mode'] == 'lockstep', p['peer_timeout'],
                                    p['stale_timeout'], p['radio_drop_fraction'],
-                                   self.beacon_bounds(), self.burst_loss(), p['radio_range'])
+                                   self.beacon_bounds(), self.burst_loss(), p['radio_range'],
+                                   p['radio_tile'] > 0.0)
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0
@@ -87,13 +89,21 @@ class AgentNode(Node):
 
         radio = RADIO if p['radio_reliability'] == 'reliable' else RADIO_BEST_EFFORT
         auth = self.auth
-        self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio, auth)
+        self.forgeries = Forgeries(self)
+        # One topic every agent hears, or the tiles near each agent (issue 14).
+        self.tiles = TileRadio(self, p['radio_tile'], auth, self.forgeries, self.on_beacon) \
+            if p['radio_tile'] > 0.0 else None
+        self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio, auth) \
+            if self.tiles is None else None
         self.status_pub = SealedPublisher(self, AgentStatus, 'status', STREAM_OUT, auth)
         # Early, so that the world has matched it before the first radio step's command.
         self.spray_pub = SealedPublisher(self, SprayCommand, 'cmd_spray', STREAM_OUT, auth)
-        self.forgeries = Forgeries(self)
-        sealed_subscription(self, AgentState, '/swarm/states', self.on_beacon, radio, auth,
-                            self.forgeries)
+        if self.tiles is None:
+            sealed_subscription(self, AgentState, '/swarm/states', self.on_beacon, radio, auth,
+                                self.forgeries)
+        else:
+            sealed_subscription(self, RadioLinks, 'radio_links', self.on_links, STREAM, auth,
+                                self.forgeries)
         sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
                             auth,
                             self.forgeries)
@@ -152,8 +162,11 @@ class AgentNode(Node):
 
     # --- start-up --------------------------------------------------------------------------
     def check_ready(self) -> None:
-        heard_all = (self.beacon_pub.get_subscription_count() >= self.n and
-                     self.count_publishers('/swarm/states') >= self.n)
+        # Tiled, the first beacons wait in their writers' history for a late reader, and no
+        # agent can know who publishes near it before its first odometry.
+        heard_all = self.tiles is not None or (
+            self.beacon_pub.get_subscription_count() >= self.n and
+            self.count_publishers('/swarm/states') >= self.n)
         # A publisher on my command topic: even authenticated it may be a twin holding the key,
         # and its beacons, which tell, can take longer than join_listen to arrive (a CI run
         # saw a twin fly when it did not wait), so listen peer_timeout first.
@@ -167,7 +180,8 @@ class AgentNode(Node):
         self.cmd_pub = SealedPublisher(self, self.cmd_type, self.cmd_name, STREAM_OUT, self.auth)
         self.get_logger().info(
             f'agent {self.id} ready ({self.params["controller"]}, {self.params["mode"]}); '
-            f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard')
+            + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
+               if self.tiles is None else f'tiled radio, {self.params["radio_tile"]:g} m tiles'))
 
     # --- inputs ----------------------------------------------------------------------------
     def on_density(self, data: bytes) -> None:
@@ -195,6 +209,18 @@ class AgentNode(Node):
         if got.beacon is not None:
             self.try_step()
 
+    def on_links(self, data: bytes) -> None:
+        try:
+            m = deserialize_message(data, RadioLinks)
+            problem = self.proto.radio_links(m.header.stamp.sec, m.header.stamp.nanosec,
+                                             m.agent_id, list(m.peers))
+        except Exception as exc:  # noqa: BLE001 - a corrupt message must not stop the agent
+            problem = f'radio_links: dropped an undecodable message ({exc})'
+        if problem is not None:
+            self.log_error(problem)
+            return
+        self.try_step()
+
     def on_odom(self, data: bytes) -> None:
         try:
             fields = OdometryFields(*read_odometry(data))
@@ -205,6 +231,8 @@ class AgentNode(Node):
         if problem is not None:
             self.get_logger().error(problem)
             return
+        if self.tiles is not None:
+            self.tiles.listen_near(fields.px, fields.py)
         self.try_step()
 
     # --- the step ----------------------------------------------------------------------------
@@ -262,11 +290,15 @@ class AgentNode(Node):
         if self.params['radio_mute']:
             return
         sec, nanosec = divmod(b.stamp_ns, NS)
-        self.beacon_pub.publish_buffer(self.beacon_writer.patch(
+        buf = self.beacon_writer.patch(
             sec, nanosec, self.id, float(b.position[0]), float(b.position[1]),
             float(b.velocity[0]), float(b.velocity[1]), float(b.tracking_error),
             bool(b.converged), bool(b.spraying), float(b.tvd_b[0]), float(b.tvd_b[1]),
-            int(b.phase)))
+            int(b.phase))
+        if self.tiles is None:
+            self.beacon_pub.publish_buffer(buf)
+        else:
+            self.tiles.publish(float(b.position[0]), float(b.position[1]), buf)
         self.sent['swarm/states'] += 1
 
     def check_timeouts(self) -> None:
@@ -300,6 +332,10 @@ class AgentNode(Node):
         m.phase = int(s.phase)
         m.tank_level = float(s.tank_level)
         m.refills = int(s.refills)
+        radio = self.proto.radio
+        m.beacons_delivered = radio.heard
+        m.beacons_dropped = radio.dropped
+        m.beacons_used = self.core.beacons_used
         return m
 
     def destroy_node(self) -> None:
@@ -309,6 +345,10 @@ class AgentNode(Node):
         if radio.dropped:
             self.get_logger().info(f'agent {self.id}: radio fault injection dropped '
                                    f'{radio.dropped} of {radio.heard} beacons heard')
+        self.get_logger().info(f'agent {self.id}: radio delivered {radio.heard} beacons of '
+                               f'others, {self.core.beacons_used} used for cells' +
+                               (f'; tiles: {self.tiles.subscribed} readers created'
+                                if self.tiles is not None else ''))
         if self.steps:
             self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
                                    f'{1e3 * self.compute_s / self.steps:.3f} ms/step')

@@ -15,6 +15,7 @@ import numpy as np
 
 from swarm_common.grid import Field
 from swarm_common.mission import radio_divider
+from swarm_common.tiles import within_range
 from swarm_common.timebase import NS
 from uav_agent.centroid_filter import CentroidFilter
 from uav_agent.controllers import (Controller, LloydController, NeighbourTerms, Observation,
@@ -125,6 +126,7 @@ class AgentCore:
         self.transit_speed = float(params.get('transit_speed', 1.0))
         self.transit_gain = float(params.get('transit_gain', 2.0))
         self.last_error_norm = float('inf')
+        self.beacons_used = 0  # peers' beacons the cells were built from (radio steps) [1]
 
     def in_range(self, position: np.ndarray, beacons: Mapping[int, Beacon]
                  ) -> dict[int, Beacon]:
@@ -132,10 +134,10 @@ class AgentCore:
         radio_range (the model is applied at the receiver, at the beacons' stamp)."""
         if self.radio_range <= 0.0:
             return dict(beacons)
-        r2 = self.radio_range ** 2
+        r = self.radio_range
         px, py = float(position[0]), float(position[1])
         return {i: b for i, b in beacons.items() if i == self.agent_id or
-                (float(b.position[0]) - px) ** 2 + (float(b.position[1]) - py) ** 2 <= r2}
+                within_range(float(b.position[0]) - px, float(b.position[1]) - py, r)}
 
     def update_cell(self, position: np.ndarray, neighbours: Mapping[int, np.ndarray]) -> Cell:
         """Rebuild V_i from this radio step's beacon positions (own beacon included); the
@@ -159,6 +161,7 @@ class AgentCore:
                    if b.phase == COVERING or i == self.agent_id}
         positions = {i: b.position for i, b in beacons.items()}
         positions[self.agent_id] = position
+        self.beacons_used += len(positions) - 1
         cell = self.update_cell(position, positions)
         if not self.spraying and self.spray_enabled:
             flags = {i: BeaconFlags(b.converged, b.spraying) for i, b in beacons.items()}

@@ -52,7 +52,7 @@ class AgentProtocol:
                  field_period_ns: int, lockstep: bool, peer_timeout: float,
                  stale_timeout: float, drop_fraction: float = 0.0,
                  bounds: BeaconBounds | None = None, bursts: LinkLoss | None = None,
-                 radio_range: float = 0.0) -> None:
+                 radio_range: float = 0.0, tiled: bool = False) -> None:
         self.agent_id = agent_id
         self.dt_ns = dt_ns
         self.divider = divider
@@ -62,6 +62,11 @@ class AgentProtocol:
         self.book = LockstepBook(agent_id, set(range(agents)), field_period_ns)
         self.radio = RadioIntake(agent_id, agents, drop_fraction, bounds, bursts)
         self.radio_range = radio_range  # [m], 0 = unlimited
+        # Tiled beacons (issue 14): whose beacon a lockstep radio step waits for is what the
+        # world's channel says (radio_links), not everyone's.
+        self.tiled = tiled
+        self.links: dict[int, set[int]] = {}  # radio stamp [ns] -> audible peers
+        self.agents = agents
         self.pending: tuple[np.ndarray, np.ndarray] | None = None  # (p, v) of step pending_k
         self.pending_k = -1
         self.done_k = -1  # the last step this agent computed
@@ -94,6 +99,32 @@ class AgentProtocol:
             if first and self.radio.bounds is not None:
                 # Heard before I knew the time: keep what a legitimate peer could have sent.
                 self.book.forget_after(t + self.radio.bounds.window_ns)
+        return None
+
+    def radio_links(self, sec: int, nanosec: int, agent_id: int, peers: list[int]
+                    ) -> str | None:
+        """File the world's audible set of one radio step; the reason it was refused, or None."""
+        t = sec * NS + nanosec
+        if agent_id != self.agent_id:
+            return f'radio_links: dropped a message for agent_id {agent_id}, not me ({self.agent_id})'
+        radio_ns = self.dt_ns * self.divider
+        if t % radio_ns != 0:
+            return f'radio_links: dropped a message stamped {t} ns, not a radio step'
+        if self.radio.now_ns is not None and t > self.radio.now_ns + radio_ns:
+            return (f'radio_links: dropped a message stamped {t / NS:.3f} s, more than a radio '
+                    f'period after my newest odometry ({self.radio.now_ns / NS:.3f} s)')
+        ids = set(int(j) for j in peers)
+        if len(ids) != len(peers) or self.agent_id in ids or \
+                any(not 0 <= j < self.agents for j in ids):
+            return (f'radio_links: dropped a message of t = {t / NS:.3f} s: peers {list(peers)[:20]} '
+                    f'repeat an id, hold mine ({self.agent_id}) or one outside 0..{self.agents - 1}')
+        if t // self.dt_ns <= self.done_k:
+            return None  # a step already computed: nothing to wait for any more
+        had = self.links.get(t)
+        if had is not None and had != ids:
+            return (f'radio_links: dropped a second, different message of t = {t / NS:.3f} s '
+                    f'(keeping the first)')
+        self.links[t] = ids
         return None
 
     def beacon(self, f: BeaconFields) -> Intake:
@@ -135,6 +166,8 @@ class AgentProtocol:
         if self.waiting_since is None:
             self.waiting_since = now
         if self.lockstep:
+            if radio and self.tiled and t_ns not in self.links:
+                return None
             if radio and self.awaited(t_ns, p):
                 return None
             f = self.book.fields.at(t_ns)
@@ -161,6 +194,8 @@ class AgentProtocol:
         be heard, so waiting for it would cost time for nothing; every agent beacons at every
         radio step, so a peer that is awaited always answers)."""
         missing = self.book.missing_beacons(t_ns)
+        if self.tiled:
+            return missing & self.links.get(t_ns, set())
         bounds = self.radio.bounds
         if not missing or self.radio_range <= 0.0 or bounds is None or bounds.accel <= 0.0:
             return missing
@@ -182,6 +217,8 @@ class AgentProtocol:
         self.waiting_since = None
         self.done_k = max(self.done_k, k)
         self.book.prune(k * self.dt_ns)
+        for s in [s for s in self.links if s <= k * self.dt_ns]:
+            del self.links[s]
 
     def fresh_beacons(self, t_ns: int) -> dict[int, Beacon]:
         """Each peer's newest beacon unless older than stale_timeout of sim time."""
@@ -214,6 +251,11 @@ class AgentProtocol:
                                           f'{t_ns / NS:.3f} s from agent(s) {sorted(missing)} '
                                           f'within {waited:.1f} s: dropping them from my cell'))
             self.book.drop(missing)
+        if self.tiled and self.is_radio(self.pending_k) and t_ns not in self.links:
+            self.notes.append(('warning', f'agent {self.agent_id}: no radio_links of t = '
+                                          f'{t_ns / NS:.3f} s within {waited:.1f} s: using the '
+                                          f'beacons heard'))
+            self.links[t_ns] = set()
         if self.book.fields.at(t_ns) is None:
             newest = self.book.fields.newest()
             if newest is not None:

@@ -152,6 +152,8 @@ class RadioIntake:
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid} at t = '
                                   f'{stamp / NS:.3f} s: {problem}')
         if aid == self.agent_id:
+            if self.own_sent and stamp < min(self.own_sent):
+                return Intake()  # older than my memory (a tile's history on re-subscribing)
             if self.own_sent.get(stamp) != (f.px, f.py):
                 self.impostors += 1
                 return Intake(problem=f'{TOPIC}: dropped a beacon claiming my agent_id {aid} '

@@ -1,0 +1,77 @@
+"""The tiled radio of one agent node (issue 14): beacon writers and readers per tile.
+
+An agent publishes each beacon on the tile it is in (swarm_common/tiles.py) and reads the
+tiles within one tile side of it, so it hears every peer within radio range and few beyond.
+Both ends are transient local with a short history: a reader created when its agent enters a
+tile still gets the beacons its peers sent there just before, so a lockstep agent that waits for
+them never waits in vain (the world's radio_links say whose beacon to wait for).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+from coverage_msgs.msg import AgentState
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from swarm_common.auth import RunAuth
+from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
+from swarm_common.tiles import Tile, tile_of, tile_topic, tiles_near
+
+# A writer keeps the beacons of the last few radio steps for a reader that matches late: agents
+# of a lockstep run are never more than one radio step apart, so 4 is ample.
+TILE_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# A reader's queue holds one beacon per agent in reach for several radio steps (as RADIO).
+TILE_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+KEEP_READERS = 1.5  # a reader stays until its tile is farther than this many sides [1]
+KEEP_WRITER_STEPS = 8  # radio steps a writer outlives its last beacon (late readers) [1]
+
+
+class TileRadio:
+    """The tile writers and readers of one agent node."""
+
+    def __init__(self, node: Node, side: float, auth: RunAuth, forgeries: Forgeries,
+                 on_beacon: Callable[[bytes], None]) -> None:
+        self.node = node
+        self.side = side  # [m]
+        self.auth = auth
+        self.forgeries = forgeries
+        self.on_beacon = on_beacon
+        self.readers: dict[Tile, object] = {}
+        self.writers: dict[Tile, tuple[SealedPublisher, int]] = {}  # tile -> (writer, last k)
+        self.subscribed = 0  # readers created over the run
+        self.beacons = 0  # radio steps published
+
+    def listen_near(self, x: float, y: float) -> None:
+        """Read every tile within one side of (x, y) [m]; drop those beyond KEEP_READERS sides."""
+        want = tiles_near(x, y, self.side, self.side)
+        keep = tiles_near(x, y, self.side, KEEP_READERS * self.side)
+        for tile in sorted(want - set(self.readers)):
+            self.readers[tile] = sealed_subscription(
+                self.node, AgentState, tile_topic(tile), self.on_beacon, TILE_IN, self.auth,
+                self.forgeries)
+            self.subscribed += 1
+        for tile in [t for t in self.readers if t not in keep]:
+            self.node.destroy_subscription(self.readers.pop(tile))
+
+    def publish(self, x: float, y: float, buf: bytearray) -> str:
+        """Publish a beacon (patched template) on the tile of (x, y) [m]; its topic name."""
+        self.beacons += 1
+        tile = tile_of(x, y, self.side)
+        got = self.writers.get(tile)
+        pub = got[0] if got is not None else SealedPublisher(
+            self.node, AgentState, tile_topic(tile), TILE_OUT, self.auth)
+        self.writers[tile] = (pub, self.beacons)
+        for old in [t for t, (_, k) in self.writers.items()
+                    if self.beacons - k > KEEP_WRITER_STEPS]:
+            self.node.destroy_publisher(self.writers.pop(old)[0].pub)
+        pub.publish_buffer(buf)
+        return pub.topic_name
+
+    def subscription_count(self) -> int:
+        """Readers matched by this agent's current writers (a tool's view of the graph)."""
+        return sum(p.get_subscription_count() for p, _ in self.writers.values())
