@@ -94,7 +94,20 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()
+        print_usage()
     return 0
+
+
+USAGE_PREFIX = '[usage] '
+
+
+def print_usage() -> None:
+    """One closing line with this process's CPU time and peak RSS (getrusage), so that a
+    launcher can report a process that has exited (the world ends on its own)."""
+    import resource
+    u = resource.getrusage(resource.RUSAGE_SELF)
+    print(f'{USAGE_PREFIX}cpu_s={u.ru_utime + u.ru_stime:.2f} peak_rss_mb={u.ru_maxrss / 1e3:.1f}',
+          flush=True)
 
 
 def exit_with(code: int) -> None:

@@ -41,3 +41,15 @@ RADIO = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
 RADIO_BEST_EFFORT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                                reliability=ReliabilityPolicy.BEST_EFFORT,
                                durability=DurabilityPolicy.VOLATILE)
+
+# Tiled beacons (issue 14, tile_radio.py): transient local, so a reader created when its agent
+# enters a tile still gets what its peers sent there just before. A writer keeps the last 10
+# beacons (agents of a lockstep run are never more than one radio step apart; the recorder
+# discovers a new tile within its discover_period); a reader holds one beacon per agent in
+# reach for several radio steps, as RADIO.
+TILE_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TILE_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)

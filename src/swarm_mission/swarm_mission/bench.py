@@ -171,6 +171,74 @@ def paper_mission(work: Path, domain: int) -> dict:
             'final_max_error_m': s['final_max_tracking_error_m']}
 
 
+# Issue 14's scale cases: (agents, scenario, radio range [m], sim seconds). The ranges give
+# about 6-10 neighbours: pi r^2 times the swarm's density (paper: 10 or 30 UAVs on 400 m^2;
+# lehr1984_realistic: 100 over the slick, as the issue prescribes 60 m).
+SCALE_CASES = [(10, 'paper_table1', 10.0, 20.0), (30, 'paper_table1', 6.0, 20.0),
+               (100, 'lehr1984_realistic', 60.0, 30.0)]
+
+
+def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bool,
+              work: Path, domain: int, per_process: int = 0) -> dict:
+    """One whole mission as a user runs it (recorder on, Rerun off): start-up, stepping
+    real-time factor, CPU per step of each kind of process, total peak RSS, radio deliveries."""
+    tag = f'scale-n{n}-{"tiled" if tiled else "flat"}'
+    out = work / tag
+    argv = [exe('swarm_mission', 'mission'), '--scenario', scenario, '--agents', str(n),
+            '--duration', str(sim_s), '--rerun', 'off', '--out', str(out),
+            '--agents-per-process', str(per_process), '--set', f'radio_range={radio_range}']
+    if tiled:
+        argv += ['--set', f'radio_tile={radio_range}']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    t = time.monotonic()
+    subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+    total = time.monotonic() - t
+    s = json.loads((out / 'summary.json').read_text())
+    procs = json.loads((out / 'processes.json').read_text())
+    steps = max(1, s['steps'])
+
+    def cpu_ms(pred) -> float:
+        return 1e3 * sum(v['cpu_s'] for k, v in procs.items() if pred(k)) / steps
+    return {'run': tag, 'agents': n, 'tiled': tiled, 'startup_s': s['startup_wall_s'],
+            'stepping_rtf': s['stepping_real_time_factor'], 'rtf': s['real_time_factor'],
+            'total_s': total, 'world_ms': cpu_ms(lambda k: k == 'sim_world'),
+            'agents_ms': cpu_ms(lambda k: k.startswith('uav_')),
+            'recorder_ms': cpu_ms(lambda k: k == 'recorder'),
+            'spill_ms': cpu_ms(lambda k: k == 'spill_model'),
+            'rss_mb': sum(v['rss_mb'] for v in procs.values()),
+            'processes': len(procs), 'radio': s.get('radio') or {}}
+
+
+def scale(work: Path, domain: int) -> None:
+    """Issue 14's table: each scale case with one shared beacon topic and with tiles."""
+    rows = []
+    for n, scenario, rng, sim_s in SCALE_CASES:
+        for tiled in (False, True):
+            r = scale_run(n, scenario, rng, sim_s, tiled, work, domain)
+            rows.append((scenario, rng, r))
+            print(f'N={n} {scenario} range {rng:g} m {"tiled" if tiled else "flat "}: start-up '
+                  f'{r["startup_s"]:.1f} s, stepping {r["stepping_rtf"]:.2f}x real time, '
+                  f'{r["radio"].get("delivered_per_agent_per_radio_step", 0):.1f} beacons '
+                  f'delivered per agent per radio step', flush=True)
+        flat, tile = rows[-2][2], rows[-1][2]
+        print(f'N={n}: tiled / flat stepping speed {tile["stepping_rtf"] / flat["stepping_rtf"]:.2f}x, '
+              f'deliveries {tile["radio"].get("delivered_per_agent_per_radio_step", 0) / max(1e-9, flat["radio"].get("delivered_per_agent_per_radio_step", 0)):.2f}x',
+              flush=True)
+    print('\n| N | scenario | range [m] | beacons | start-up [s] | stepping [x real time] | '
+          'whole run [x] | CPU per step [ms]: world / agents / recorder / spill | total peak '
+          'RSS [MB] (processes) | delivered / used per agent per radio step |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    for scenario, rng, r in rows:
+        radio = r['radio']
+        print(f'| {r["agents"]} | {scenario} | {rng:g} | {"tiles" if r["tiled"] else "one topic"} '
+              f'| {r["startup_s"]:.1f} | {r["stepping_rtf"]:.2f} | {r["rtf"]:.2f} | '
+              f'{r["world_ms"]:.1f} / {r["agents_ms"]:.1f} / {r["recorder_ms"]:.1f} / '
+              f'{r["spill_ms"]:.1f} | {r["rss_mb"]:.0f} ({r["processes"]}) | '
+              f'{radio.get("delivered_per_agent_per_radio_step", 0):.1f} / '
+              f'{radio.get("used_per_agent_per_radio_step", 0):.1f} |', flush=True)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog='bench.sh', description=__doc__)
     ap.add_argument('--sim', type=float, default=6.0, help='sim seconds per step-time run')
@@ -180,10 +248,16 @@ def main(argv: list[str] | None = None) -> None:
                     help='only the core call and executor measurements')
     ap.add_argument('--auth-only', action='store_true',
                     help='only the core, executor and authentication-cost measurements')
+    ap.add_argument('--scale-only', action='store_true',
+                    help="only issue 14's scale table (N = 10, 30, 100; one topic and tiles)")
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
     work.mkdir(parents=True)
+    if args.scale_only:
+        scale(work, args.domain)
+        print(f'\nlogs: {work}')
+        return
     print(f'coverage core: {core_call_us():.0f} us per call (cell + mass + centroid + cost, '
           f'N = 10); issue target 150 us', flush=True)
     for burst, bursts in ((1, 1000), (10, 300)):
@@ -221,6 +295,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f'| {n} | {radio:g} | {real["step_ms"]:.2f} | {null["step_ms"]:.2f} | {ref:.2f} | '
               f'{real["step_ms"] / null["step_ms"]:.2f} | {real["step_ms"] / ref:.2f} | '
               f'{real["agent_compute_ms"]:.3f} | {real["agent_rss_mb"]:.0f} |')
+    print()
+    scale(work, args.domain)
     if not args.no_paper:
         p = paper_mission(work, args.domain)
         print(f'\npaper mission (10 agents, 312 s at 50 Hz, radio 10 Hz, recorder on): real-time '

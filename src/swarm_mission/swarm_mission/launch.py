@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -119,17 +120,40 @@ def wait_for(cond, timeout: float, poll: float = 0.05) -> bool:
     return True
 
 
+def _peak_rss_mb(ps) -> float:
+    """Peak RSS of a live process (VmHWM of /proc/<pid>/status; its RSS now elsewhere) [MB]."""
+    try:
+        for line in open(f'/proc/{ps.pid}/status'):
+            if line.startswith('VmHWM:'):
+                return int(line.split()[1]) / 1e3
+    except OSError:
+        pass
+    return ps.memory_info().rss / 1e6
+
+
+def _usage_line(p: Process) -> dict[str, float] | None:
+    """CPU seconds and peak RSS of an exited process, from its closing [usage] line."""
+    p._reader.join(timeout=5.0)  # the pipe's last lines: the process has exited
+    m = re.search(r'\[usage\] cpu_s=([\d.]+) peak_rss_mb=([\d.]+)', p.tail(40))
+    return {'cpu_s': float(m.group(1)), 'rss_mb': float(m.group(2))} if m else None
+
+
 def cpu_report(procs: list[Process]) -> dict[str, dict[str, float]]:
-    """CPU seconds and peak RSS [MB] of each process (its whole group), read before stopping."""
+    """CPU seconds and peak RSS [MB] of each process (its whole group), read before stopping;
+    a process that has exited already (the world) from its closing [usage] line."""
     import psutil
     out = {}
     for p in procs:
         try:
+            if not p.running:
+                raise psutil.NoSuchProcess(p.popen.pid)
             ps = psutil.Process(p.popen.pid)
             group = [ps] + ps.children(recursive=True)
             t = sum(x.cpu_times().user + x.cpu_times().system for x in group)
-            rss = max(x.memory_info().rss for x in group) / 1e6
+            rss = max(_peak_rss_mb(x) for x in group)
             out[p.name] = {'cpu_s': round(t, 2), 'rss_mb': round(rss, 1)}
         except psutil.Error:
-            continue
+            got = _usage_line(p)
+            if got is not None:
+                out[p.name] = got
     return out

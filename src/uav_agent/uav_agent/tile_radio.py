@@ -12,21 +12,12 @@ from typing import Callable
 
 from coverage_msgs.msg import AgentState
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from swarm_common.auth import RunAuth
+from swarm_common.qos import TILE_IN, TILE_OUT
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.tiles import Tile, tile_of, tile_topic, tiles_near
 
-# A writer keeps the beacons of the last few radio steps for a reader that matches late: agents
-# of a lockstep run are never more than one radio step apart, so 4 is ample.
-TILE_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# A reader's queue holds one beacon per agent in reach for several radio steps (as RADIO).
-TILE_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 KEEP_READERS = 1.5  # a reader stays until its tile is farther than this many sides [1]
 KEEP_WRITER_STEPS = 8  # radio steps a writer outlives its last beacon (late readers) [1]
 
