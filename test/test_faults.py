@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 from coverage_msgs.msg import CoverageMetrics
 
-from missions import one_agent_per_process
+from missions import odom_trajectories, one_agent_per_process
 from rosproc import ROOT, wait_until
 from swarm_tools.bag_reader import read_bag
 from swarm_common.qos import STREAM
+from swarm_mission.reference import run_reference
+from swarm_mission.scenario import load_scenario
 
 # SIGKILLed processes leave Fast DDS shared-memory segments in /dev/shm (ROS-WHEELS.md): the
 # procs fixture removes, after each test, the segments that appeared and no live process uses.
@@ -198,19 +200,30 @@ def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_pa
         assert dropped / heard == pytest.approx(0.2, abs=0.05), (i, dropped, heard)
 
 
-def test_lockstep_with_a_lossy_radio_degrades_by_timeouts_not_deadlock(procs, tmp_path):
+def test_lockstep_with_a_lossy_radio_equals_the_reference_without_a_timeout(procs, tmp_path):
+    """Bernoulli and burst loss, a latency of two radio periods: a lost beacon is booked as
+    heard-and-lost, so no agent waits for it; the run equals the reference, which draws the
+    same losses (a function of receiver, sender and radio period), to the bit."""
     out = tmp_path / 'lossy'
-    start = time.monotonic()
-    mission = start_mission(procs, out, '--agents', '3', '--duration', '2', '--set',
-                            'radio_drop_fraction=0.2', '--set', 'peer_timeout=0.2')
+    sets = {'radio_drop_fraction': 0.2, 'radio_burst_good_s': 1.0, 'radio_burst_bad_s': 0.3,
+            'radio_latency': 2, 'peer_timeout': 30.0}
+    mission = start_mission(procs, out, '--agents', '3', '--duration', '2', '--seed', '4',
+                            *[a for k, v in sets.items() for a in ('--set', f'{k}={v}')])
     assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['steps'] == 100 and summary['agents_lost'] == []
-    drops = sum(len(re.findall(r'within .* dropping them from my cell',
-                               (out / 'logs' / f'uav_{i}.log').read_text())) for i in range(3))
-    assert drops > 0  # the timeouts did the work
-    # 20 radio steps, each waiting at most peer_timeout: bounded, not stuck.
-    assert time.monotonic() - start < 200.0
+    assert 0.2 < summary['radio']['dropped_share'] < 0.6, summary['radio']
+    for i in range(3):
+        log = (out / 'logs' / f'uav_{i}.log').read_text()
+        assert 'dropping them from my cell' not in log and 'no beacon of t =' not in log, \
+            log[-2000:]
+    sc = load_scenario('paper_table1', {'/**': {'agents': 3}, 'sim_world': {'duration': 2.0,
+                                                                           'seed': 4},
+                                        '/**/uav_agent': sets})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(3):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
 
 
 def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path):

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uav_agent.link_loss import GilbertElliott, LinkLoss
+from uav_agent.link_loss import GilbertElliott, LinkLoss, RadioLoss, unit_hash
 from uav_agent.lockstep import LockstepBook
-from uav_agent.radio import BeaconFields, RadioIntake
+from uav_agent.radio import BeaconBounds, BeaconFields, RadioIntake
 
 
 def losses(model: GilbertElliott, n: int, receiver: int = 0, sender: int = 1) -> np.ndarray:
     link = LinkLoss(model, receiver)
-    return np.array([link.lost(sender) for _ in range(n)])
+    return np.array([link.lost(sender, m) for m in range(n)])
 
 
 def runs(x: np.ndarray, value: bool) -> np.ndarray:
@@ -56,7 +56,9 @@ def test_durations_in_seconds_become_radio_periods_of_at_least_one():
 
 
 def test_the_radio_intake_drops_by_link_and_keeps_no_link_for_ids_outside_the_run():
-    intake = RadioIntake(0, 3, bursts=LinkLoss(GilbertElliott(1.0, 1e9, 0.0, 1.0), 0))
+    ws = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])
+    intake = RadioIntake(0, 3, RadioLoss(0, 0.0, LinkLoss(GilbertElliott(1.0, 1e9, 0.0, 1.0), 0)),
+                         BeaconBounds.of_workspace(ws, 100_000_000))
     book = LockstepBook(0, {0, 1, 2}, 10 ** 9)
     # good_periods = 1: the first beacon of a link is heard, the chain then stays bad.
     for k in range(4):
@@ -66,4 +68,23 @@ def test_the_radio_intake_drops_by_link_and_keeps_no_link_for_ids_outside_the_ru
     assert intake.dropped == 3
     intake.receive(BeaconFields(0, 0, 99, 5.0, 5.0, 0.0, 0.0, 0.1, False, False, 0.0, 0.0),
                    book)
-    assert set(intake.bursts.links) == {1}
+    assert set(intake.loss.bursts.links) == {1}
+
+
+def test_a_links_losses_do_not_depend_on_the_order_they_are_asked_in():
+    """Tiles deliver a sender's beacons from several writers, so out of order: the loss of
+    period m is a function of (receiver, sender, m) alone."""
+    m = GilbertElliott(8.0, 3.0, 0.05, 0.9)
+    want = losses(m, 3000)
+    link = LinkLoss(m, 0)
+    order = np.random.default_rng(5).permutation(3000)
+    got = {int(k): link.lost(1, int(k)) for k in order}
+    assert [got[k] for k in range(3000)] == want.tolist()
+
+
+def test_unit_hash_is_uniform_and_keyed():
+    u = np.array([unit_hash(7, 3, k) for k in range(20_000)])
+    assert 0.0 <= u.min() and u.max() < 1.0
+    assert u.mean() == pytest.approx(0.5, abs=0.01)
+    assert np.histogram(u, bins=10, range=(0, 1))[0].min() > 1800
+    assert unit_hash(7, 3, 1) == unit_hash(7, 3, 1) != unit_hash(3, 7, 1)

@@ -17,6 +17,7 @@ from sim_world.world_core import WorldCore
 from uav_agent.config import AGENT_SPECS
 from uav_agent.core import UNKNOWN_ERROR, AgentCore
 from uav_agent.lockstep import Beacon
+from uav_agent.link_loss import RadioLoss
 from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields
 from uav_agent.radio import BeaconBounds, BeaconFields
 
@@ -42,7 +43,11 @@ def odom(t_ns: int, x: float = 5.0, y: float = 5.0) -> OdometryFields:
 
 def protocol(agents: int = 3, lockstep: bool = True, drop: float = 0.0) -> AgentProtocol:
     # divider 5: radio at 10 Hz; fields every second; peer timeout 5 s; stale after 1 s.
-    return AgentProtocol(0, agents, DT, 5, period_ns(1.0), lockstep, 5.0, 1.0, drop)
+    if not drop:
+        return AgentProtocol(0, agents, DT, 5, period_ns(1.0), lockstep, 5.0, 1.0)
+    ws = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])
+    return AgentProtocol(0, agents, DT, 5, period_ns(1.0), lockstep, 5.0, 1.0,
+                         RadioLoss(0, drop), BeaconBounds.of_workspace(ws, 5 * DT))
 
 
 # --- the field valid at t ---------------------------------------------------------------------
@@ -66,7 +71,7 @@ def test_the_field_valid_at_t_is_the_one_stamped_at_its_boundary():
 # --- radio intake -------------------------------------------------------------------------------
 def bounded(accel: float = 5.0) -> AgentProtocol:
     ws = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])
-    return AgentProtocol(0, 3, DT, 5, period_ns(1.0), True, 5.0, 1.0, 0.0,
+    return AgentProtocol(0, 3, DT, 5, period_ns(1.0), True, 5.0, 1.0, None,
                          BeaconBounds.of_workspace(ws, 5 * DT, accel))
 
 
@@ -145,16 +150,28 @@ def test_own_beacon_loopback_is_mine_and_a_beacon_with_my_id_i_did_not_send_is_a
     assert got.problem is not None and pr.radio.impostors == 2
 
 
-def test_drop_injection_drops_that_share_of_peer_beacons_seeded_by_the_agent_id():
-    def dropped() -> list[bool]:
+def test_drop_injection_drops_that_share_of_peer_beacons_whatever_the_order_heard():
+    def dropped(order) -> dict[int, bool]:
         pr = protocol(drop=0.3)
-        return [pr.beacon(beacon_fields(1, k * 5 * DT)).beacon is None for k in range(2000)]
-    a = dropped()
-    assert a == dropped()  # reproducible
-    assert abs(sum(a) / len(a) - 0.3) < 0.04
+        return {k: pr.beacon(beacon_fields(1, k * 5 * DT)).beacon is None for k in order}
+    a = dropped(range(2000))
+    assert a == dropped(np.random.default_rng(3).permutation(2000).tolist())  # any order
+    assert abs(sum(a.values()) / len(a) - 0.3) < 0.04
     pr = protocol(drop=1.0)
     assert pr.beacon(beacon_fields(1, 0)).beacon is None
     assert (pr.radio.heard, pr.radio.dropped) == (1, 1)
+
+
+def test_a_lost_beacon_ends_the_lockstep_wait_but_enters_no_cell():
+    pr = protocol(drop=1.0)
+    pr.field(0, oil())
+    pr.odometry(odom(0))
+    pr.own_beacon(Beacon(0, 0, np.array([5.0, 5.0]), np.zeros(2), UNKNOWN_ERROR, False, False))
+    assert pr.ready(0.0, have_cell=False) is None
+    pr.beacon(beacon_fields(1, 0))
+    pr.beacon(beacon_fields(2, 0, x=15.0))
+    s = pr.ready(0.1, have_cell=False)
+    assert s is not None and sorted(s.beacons) == [0] and not pr.notes
 
 
 # --- can step k run now -------------------------------------------------------------------------
@@ -312,3 +329,28 @@ def test_an_odometry_of_a_step_already_computed_is_refused():
     assert got is not None and 'a step already computed' in got and pr.pending is None
     assert 'a step already computed' in pr.odometry(odom(2 * DT))
     assert pr.odometry(odom(6 * DT)) is None and pr.pending_k == 6
+
+
+def test_with_a_latency_a_radio_step_hears_the_beacons_of_that_many_periods_before():
+    """Latency 1 (radio every 5 steps): step 0 hears nobody and waits for nobody; step 5 waits
+    for the beacons of step 0, and is heard from where this agent was then."""
+    pr = AgentProtocol(0, 3, DT, 5, period_ns(1.0), True, 5.0, 1.0, latency=1)
+    pr.field(0, oil())
+    pr.odometry(odom(0, x=5.0))
+    pr.own_beacon(Beacon(0, 0, np.array([5.0, 5.0]), np.zeros(2), UNKNOWN_ERROR, False, False))
+    s = pr.ready(0.0, have_cell=False)
+    assert s is not None and s.beacons == {} and s.heard_from is not None
+    pr.beacon(beacon_fields(1, 0, x=6.0))
+    pr.done(s.k)
+    for k in range(1, 5):
+        pr.odometry(odom(k * DT, x=5.0))
+        pr.done(pr.ready(0.0, have_cell=True).k)
+    pr.odometry(odom(5 * DT, x=7.0))
+    pr.own_beacon(Beacon(0, 5 * DT, np.array([7.0, 5.0]), np.zeros(2), UNKNOWN_ERROR, False,
+                         False))
+    assert pr.ready(0.1, have_cell=True) is None  # agent 2's beacon of t = 0 is missing
+    pr.beacon(beacon_fields(2, 0, x=15.0))
+    s = pr.ready(0.2, have_cell=True)
+    assert s is not None and sorted(s.beacons) == [1, 2]
+    assert s.beacons[1].stamp_ns == 0 and list(s.heard_from) == [5.0, 5.0]
+    assert list(s.position) == [7.0, 5.0]

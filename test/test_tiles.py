@@ -165,9 +165,9 @@ def test_a_scenario_refuses_tiles_narrower_than_the_range_or_without_one():
 
 
 def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, tmp_path):
-    """Eight agents in containers on 4 m tiles, 4 m radio range, spraying from t = 1 s: every
-    odom position equals the reference's bit for bit (every in-range beacon arrived, through
-    agents changing tiles); each agent heard fewer than the N - 1 beacons per radio step of one
+    """Eight agents in containers on 4 m tiles, 4 m radio range, a latency of one radio period,
+    10 % loss, spraying from t = 1 s: every odom position equals the reference's bit for bit
+    (every in-range beacon arrived, through agents changing tiles); each agent heard fewer than the N - 1 beacons per radio step of one
     shared topic, and at least the ones its cells used; the bag holds every beacon once, on its
     tile."""
     import json
@@ -180,15 +180,16 @@ def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, 
     from swarm_tools.bag_reader import open_bag
 
     n, sets = 8, {'radio_range': 4.0, 'radio_tile': 4.0, 'accel_limit': 2.0,
-                  'spray_deadline': 1.0}
+                  'spray_deadline': 1.0, 'radio_latency': 1, 'radio_drop_fraction': 0.1}
+    agent_sets = ('spray_deadline', 'radio_latency', 'radio_drop_fraction')
     out = tmp_path / 'tiled'
     run_mission(procs, out, '--agents', str(n), '--duration', '3.0', '--seed', '5',
                 '--rerun', 'off', '--agents-per-process', '4',
                 *[a for k, v in sets.items() for a in ('--set', f'{k}={v}')])
-    mission = {k: v for k, v in sets.items() if k != 'spray_deadline'}
+    mission = {k: v for k, v in sets.items() if k not in agent_sets}
     sc = load_scenario('paper_table1', {'/**': {'agents': n, **mission},
                                         'sim_world': {'duration': 3.0, 'seed': 5},
-                                        '/**/uav_agent': {'spray_deadline': 1.0}})
+                                        '/**/uav_agent': {k: sets[k] for k in agent_sets}})
     rec = run_reference(sc)
     ref = np.array(rec.positions)
     got = odom_trajectories(out / 'bag')

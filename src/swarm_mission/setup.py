@@ -25,6 +25,7 @@ setup(
             'reference_sim = swarm_mission.reference_cli:main',
             'bench = swarm_mission.bench:main',
             'study = swarm_mission.study:main',
+            'radio_study = swarm_mission.radio_study:main',
             'example_forecast = swarm_mission.forecast_files:main',
         ],
     },

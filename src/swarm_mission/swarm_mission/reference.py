@@ -24,6 +24,8 @@ from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_mission.scenario import Scenario
 from swarm_tools.run_folder import RunData, Snapshot, first_all_converged, snapshot_times
 from uav_agent.core import AgentCore, AgentStep
+from uav_agent.link_loss import radio_loss_of
+from uav_agent.lockstep import Beacon
 
 
 @dataclass
@@ -135,6 +137,11 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                              surface_oil_of(src, sc.spill) if sc.mission['removal'] else None)
     cores = [AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission) for i in range(n)]
     divider = radio_divider(sc.mission['control_rate'], sc.mission['radio_rate'])
+    # The radio as the agents model it: loss per (receiver, sender, radio period) and a
+    # latency of whole radio periods (the beacons of each stamp kept that long).
+    losses = [radio_loss_of(sc.agent, i, sc.mission['radio_rate']) for i in range(n)]
+    latency = int(sc.agent['radio_latency'])
+    sent: dict[int, dict[int, Beacon]] = {}  # radio period -> every beacon sent then
     rec = RunRecord(sc.name, n, sc.agent['controller'], sc.world['seed'])
     rec.command_unit = 'm/s' if world.vehicle.first_order else 'm/s^2'
     snaps = [min(round(t * NS / world.dt_ns), world.steps_total - 1)
@@ -146,10 +153,20 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
         radio = world.k % divider == 0
         if radio:
             # What every live agent broadcasts at t_k: the nodes' very beacons.
-            beacons = {i: cores[i].beacon(world.t_ns, world.p[i], world.v[i])
+            m = world.k // divider
+            sent[m] = {i: cores[i].beacon(world.t_ns, world.p[i], world.v[i])
                        for i in sorted(world.alive)}
+            old = sent.get(m - latency, {})
             for i in sorted(world.alive):
-                cores[i].hear(t, beacons[i].position, beacons)
+                heard = {j: b for j, b in old.items()
+                         if j == i or not losses[i].lost(j, m - latency)}
+                if latency:
+                    own = heard.pop(i, None)
+                    cores[i].hear(t, world.p[i].copy(), heard,
+                                  own.position if own is not None else world.p[i].copy())
+                else:
+                    cores[i].hear(t, sent[m][i].position, heard)
+            sent.pop(m - latency - 1, None)
         steps: dict[int, AgentStep] = {}
         for i in sorted(world.alive):
             cores[i].set_field(f)

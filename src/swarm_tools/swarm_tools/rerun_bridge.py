@@ -27,6 +27,8 @@ SPECS = [
     Param('spawn', False, 'also stream to a spawned Rerun viewer'),
     Param('spray_radius', 0.268, 'actuation circle radius h tan(angle / 2) [m]', 0.0, 1e4),
     Param('body_radius', 0.0, 'UAV body radius to draw, 0 = none [m]', 0.0, 1e4),
+    Param('radio_range', 0.0, 'radio range: draw a link between every two UAVs within it, '
+          '0 = none drawn [m]', 0.0, 1e7),
     Param('agents', 0, 'subscribe to the status of this many agents at once (0: discover '
           'them; else only these ids are drawn)', 0, 1000),
 ]
@@ -46,7 +48,7 @@ class RerunBridge(Node):
             raise ConfigError("parameters 'out' and 'spawn': give a file, a viewer or both")
         out = Path(p['out']) if p['out'] else None
         self.log = RerunLogger(open_recording(out, p['spawn'], 'rerun_bridge'),
-                               p['spray_radius'], p['body_radius'])
+                               p['spray_radius'], p['body_radius'], p['radio_range'])
         self.log.live = True
         self.take(DensityField, '/spill/density', self.log.on_density, LATCHED)
         self.take(DensityField, '/world/dose', self.log.on_dose, LATCHED)

@@ -18,6 +18,7 @@ import numpy as np
 import rerun as rr
 
 from swarm_tools.bag_reader import AGENT_TOPIC_RE, field_of, iter_messages, stamp_s
+from swarm_common.tiles import radio_links
 from uav_agent.payload import PHASES
 
 TRAIL = 100  # status samples kept in each trail
@@ -37,8 +38,9 @@ class RerunLogger:
     """Logs density, metrics and agent statuses (rclpy or rosbags messages alike) to Rerun."""
 
     def __init__(self, rec: rr.RecordingStream, spray_radius: float,
-                 body_radius: float = 0.0) -> None:
+                 body_radius: float = 0.0, radio_range: float = 0.0) -> None:
         self.rec = rec
+        self.radio_range = radio_range  # [m]; > 0 draws the radio links (issue 14)
         self.radius = spray_radius
         self.body_radius = body_radius  # [m]; > 0 draws each UAV's disk
         self.cmap = matplotlib.colormaps['inferno']
@@ -126,6 +128,13 @@ class RerunLogger:
         rec.log('map/agents', rr.Points2D(pos, radii=0.08, colors=cols, labels=[
             str(i) if ph == 0 else f'{i} {PHASES[ph] if ph < len(PHASES) else ph}'
             for i, ph in zip(ids, phases)]))
+        if self.radio_range > 0.0:
+            # The radio graph at this stamp: a segment between every two UAVs within range
+            # (tiles.radio_links, the world's channel rule).
+            links = radio_links(np.array(pos), range(len(pos)), self.radio_range)
+            rec.log('map/radio_links', rr.LineStrips2D(
+                [[pos[a], pos[b]] for a, near in links.items() for b in near if a < b],
+                radii=0.005, colors=[(120, 200, 255)]))
         if self.body_radius > 0.0:
             rec.log('map/bodies', rr.LineStrips2D([_circle(p, self.body_radius) for p in pos],
                                                   colors=cols, radii=0.01))
@@ -189,7 +198,8 @@ def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
     """Write out (an .rrd file) from the bag; also stream to a spawned viewer when spawn."""
     info = info or {}
     log = RerunLogger(open_recording(out, spawn, str(bag.resolve())),
-                      float(info.get('spray_radius', 0.27)), float(info.get('body_radius', 0.0)))
+                      float(info.get('spray_radius', 0.27)), float(info.get('body_radius', 0.0)),
+                      float(info.get('radio_range', 0.0)))
     topics = ['/spill/density', '/spill/state', '/world/dose', '/world/metrics'] + [
         f'/uav_{i}/status' for i in range(1000)]
     for topic, _, msg in iter_messages(bag, topics):

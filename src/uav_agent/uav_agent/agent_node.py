@@ -30,7 +30,7 @@ from swarm_common.timebase import NS, period_ns
 from swarm_common.wire import read_agent_state, read_odometry
 from uav_agent.config import AGENT_SPECS
 from uav_agent.core import AgentCore, AgentStep
-from uav_agent.link_loss import GilbertElliott, LinkLoss
+from uav_agent.link_loss import radio_loss_of
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, StepInputs
 from uav_agent.radio import BeaconBounds, BeaconFields
@@ -77,9 +77,10 @@ class AgentNode(Node):
         self.proto = AgentProtocol(self.id, self.n, int(round(NS / p['control_rate'])),
                                    self.divider, period_ns(p['density_period']),
                                    p['mode'] == 'lockstep', p['peer_timeout'],
-                                   p['stale_timeout'], p['radio_drop_fraction'],
-                                   self.beacon_bounds(), self.burst_loss(), p['radio_range'],
-                                   p['radio_tile'] > 0.0)
+                                   p['stale_timeout'],
+                                   radio_loss_of(p, self.id, p['radio_rate']),
+                                   self.beacon_bounds(), p['radio_range'],
+                                   p['radio_tile'] > 0.0, p['radio_latency'])
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0
@@ -131,15 +132,6 @@ class AgentNode(Node):
         """msg with its frame id (map) set, the command's inside its wrapper."""
         getattr(msg, 'command', msg).header.frame_id = 'map'
         return msg
-
-    def burst_loss(self) -> LinkLoss | None:
-        """The Gilbert-Elliott links into this agent, when radio_burst_good_s > 0."""
-        p = self.params
-        if p['radio_burst_good_s'] <= 0.0:
-            return None
-        return LinkLoss(GilbertElliott.of_seconds(
-            p['radio_burst_good_s'], p['radio_burst_bad_s'], p['radio_burst_loss_good'],
-            p['radio_burst_loss_bad'], p['radio_rate']), self.id)
 
     def now_s(self) -> float:
         """Wall (steady) time [s]: the protocol's timeouts are wall-clock waits."""
@@ -251,7 +243,8 @@ class AgentNode(Node):
             if inputs.cell_only:
                 self.core.rebuild_cell(inputs.position, inputs.beacons)
             else:
-                self.core.hear(inputs.t_ns / NS, inputs.position, inputs.beacons)
+                self.core.hear(inputs.t_ns / NS, inputs.position, inputs.beacons,
+                               inputs.heard_from)
         self.run_step(inputs)
 
     def run_step(self, s: StepInputs) -> None:

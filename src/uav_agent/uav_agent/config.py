@@ -43,7 +43,8 @@ AGENT_SPECS = [
     Param('null_agent', False, 'benchmark: follow the protocol but compute nothing (u = 0)'),
     Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
     Param('radio_drop_fraction', 0.0, 'fault injection: drop this fraction of received beacons '
-          '(seeded by agent_id)', 0.0, 1.0),
+          '(Bernoulli, drawn per receiver, sender and radio period: lockstep stays '
+          'reproducible)', 0.0, 1.0),
     Param('radio_burst_good_s', 0.0, 'fault injection, Gilbert-Elliott burst loss per link: '
           'mean time in the good state [s]; 0 = no burst loss', 0.0, 1e6),
     Param('radio_burst_bad_s', 0.5, 'Gilbert-Elliott: mean time in the bad state [s]',
@@ -52,6 +53,9 @@ AGENT_SPECS = [
           0.0, 1.0),
     Param('radio_burst_loss_bad', 1.0, 'Gilbert-Elliott: loss probability in the bad state',
           0.0, 1.0),
+    Param('radio_latency', 0, 'radio latency in radio periods: in lockstep a radio step builds '
+          'its cell from the beacons sent this many radio periods before (none before the '
+          'first arrives); realtime has the transport\'s own latency', 0, 1000),
     Param('radio_reliability', 'reliable', '/swarm/states QoS: reliable, or best_effort (a lossy '
           'radio that never retransmits; realtime mode); every agent of a run must agree',
           choices=('reliable', 'best_effort')),

@@ -2,15 +2,13 @@
 
 Real radios lose beacons in bursts (fading, occlusion), not one by one: Gilbert (1960) and
 Elliott (1963) model a link as a two-state Markov chain, good and bad, each with its own loss
-probability. Here the chain of link sender -> receiver steps once per beacon the receiver
-hears from that sender (one radio period), seeded by the pair, so a lossy run is reproducible.
+probability. Here the chain of link sender -> receiver steps once per radio period, drawn from a hash of
+(receiver, sender, period), so a lossy run is reproducible and lockstep equals the reference.
 `radio_drop_fraction` stays the Bernoulli case (one state).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-import numpy as np
 
 
 @dataclass(frozen=True)
@@ -44,20 +42,93 @@ class GilbertElliott:
                    loss_bad)
 
 
+_M64 = (1 << 64) - 1
+
+
+def _splitmix(z: int) -> int:
+    z = (z + 0x9E3779B97F4A7C15) & _M64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _M64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _M64
+    return z ^ (z >> 31)
+
+
+def unit_hash(*keys: int) -> float:
+    """A uniform number in [0, 1) from integer keys (SplitMix64, Steele, Lea, Flood 2014):
+    the same in every process and for any order of asking, which a seeded stream is not."""
+    h = 0
+    for k in keys:
+        h = _splitmix(h ^ (k & _M64))
+    return (h >> 11) * (1.0 / (1 << 53))
+
+
 class LinkLoss:
-    """The Gilbert-Elliott chains of every link into one receiver; each starts good."""
+    """The Gilbert-Elliott chains of every link into one receiver, stepped once per radio
+    period (m = stamp / radio period) and drawn from unit_hash, so whether the beacon of step
+    m is lost depends only on (receiver, sender, m): the nodes, hearing in any order, and the
+    reference agree. Each chain starts good at m = 0."""
+
+    KEEP = 64  # radio periods of chain state kept per link (an older stamp is recomputed)
 
     def __init__(self, model: GilbertElliott, receiver: int) -> None:
         self.model = model
         self.receiver = receiver
-        self.links: dict[int, tuple[np.random.Generator, bool]] = {}  # sender -> (rng, bad)
+        self.links: dict[int, dict[int, bool]] = {}  # sender -> {m: bad}
 
-    def lost(self, sender: int) -> bool:
-        """Step the link from sender one radio period; True if this beacon is lost."""
-        rng, bad = self.links.get(sender) or (
-            np.random.default_rng([2000, self.receiver, sender]), False)
-        m = self.model
-        lost = rng.random() < (m.loss_bad if bad else m.loss_good)
-        flip = rng.random() < (m.p_bad_to_good if bad else m.p_good_to_bad)
-        self.links[sender] = (rng, bad != flip)
-        return lost
+    def bad_at(self, sender: int, m: int) -> bool:
+        """The state of the link from sender at radio period m >= 0 (True = bad)."""
+        states = self.links.setdefault(sender, {0: False})
+        if m not in states:
+            start = max((k for k in states if k < m), default=0)
+            if start not in states:
+                states.clear()
+                states[0] = False
+                start = 0
+            bad = states[start]
+            md = self.model
+            for k in range(start, m):
+                flip = unit_hash(2001, self.receiver, sender, k) < (
+                    md.p_bad_to_good if bad else md.p_good_to_bad)
+                bad = bad != flip
+            states[m] = bad
+            for old in [k for k in states if k < m - self.KEEP]:
+                del states[old]
+        return states[m]
+
+    def lost(self, sender: int, m: int) -> bool:
+        """True if the beacon of radio period m from sender is lost on this link."""
+        md = self.model
+        return unit_hash(2000, self.receiver, sender, m) < (
+            md.loss_bad if self.bad_at(sender, m) else md.loss_good)
+
+
+class RadioLoss:
+    """Every loss model into one receiver: Bernoulli (radio_drop_fraction) and the
+    Gilbert-Elliott links; a function of (receiver, sender, radio period) only."""
+
+    def __init__(self, receiver: int, drop_fraction: float = 0.0,
+                 bursts: LinkLoss | None = None) -> None:
+        self.receiver = receiver
+        self.drop_fraction = drop_fraction
+        self.bursts = bursts
+
+    @property
+    def on(self) -> bool:
+        return self.drop_fraction > 0.0 or self.bursts is not None
+
+    def lost(self, sender: int, m: int) -> bool:
+        """True if the beacon of radio period m from sender does not reach this receiver."""
+        if self.drop_fraction > 0.0 and \
+                unit_hash(1000, self.receiver, sender, m) < self.drop_fraction:
+            return True
+        return self.bursts is not None and self.bursts.lost(sender, m)
+
+
+def radio_loss_of(params, agent_id: int, radio_rate: float) -> RadioLoss:
+    """The loss models of an agent's parameters (radio_drop_fraction, radio_burst_*)."""
+    bursts = None
+    if params['radio_burst_good_s'] > 0.0:
+        bursts = LinkLoss(GilbertElliott.of_seconds(
+            params['radio_burst_good_s'], params['radio_burst_bad_s'],
+            params['radio_burst_loss_good'], params['radio_burst_loss_bad'], radio_rate),
+            agent_id)
+    return RadioLoss(agent_id, float(params['radio_drop_fraction']), bursts)

@@ -37,6 +37,7 @@ class LockstepBook:
         self.peers = set(peers)  # ids considered alive, own id included
         self.beacons: dict[int, dict[int, Beacon]] = {}  # stamp -> id -> beacon
         self.latest: dict[int, Beacon] = {}  # id -> newest beacon
+        self.lost: dict[int, set[int]] = {}  # stamp -> ids whose beacon arrived and was lost
         self.fields: FieldBook[Field] = FieldBook(field_period_ns, keep=1)
 
     def add_beacon(self, b: Beacon) -> bool:
@@ -51,12 +52,19 @@ class LockstepBook:
             self.latest[b.agent_id] = b
         return True
 
+    def add_lost(self, agent_id: int, stamp_ns: int) -> None:
+        """A beacon arrived and the loss model dropped it: nothing to wait for, nothing heard."""
+        self.lost.setdefault(stamp_ns, set()).add(agent_id)
+
     def add_field(self, stamp_ns: int, f: Field) -> None:
         self.fields.add(stamp_ns, f)
 
     def missing_beacons(self, stamp_ns: int) -> set[int]:
-        """Live peers whose beacon of this stamp has not arrived."""
-        return self.peers - set(self.beacons.get(stamp_ns, {}))
+        """Live peers whose beacon of this stamp has not arrived (kept or lost); none before
+        the run's first stamp (a radio latency reaches back before it)."""
+        if stamp_ns < 0:
+            return set()
+        return self.peers - set(self.beacons.get(stamp_ns, {})) - self.lost.get(stamp_ns, set())
 
     def heard(self, stamp_ns: int) -> dict[int, Beacon]:
         """Every beacon of this stamp (a dropped peer that answered rejoins)."""
@@ -76,9 +84,13 @@ class LockstepBook:
         for s in [s for s in self.beacons if s > limit_ns]:
             del self.beacons[s]
         self.latest = {i: b for i, b in self.latest.items() if b.stamp_ns <= limit_ns}
+        for s in [s for s in self.lost if s > limit_ns]:
+            del self.lost[s]
 
     def prune(self, before_ns: int) -> None:
         """Forget beacons older than before_ns and all but the newest field at or before it."""
         for s in [s for s in self.beacons if s < before_ns]:
             del self.beacons[s]
+        for s in [s for s in self.lost if s < before_ns]:
+            del self.lost[s]
         self.fields.prune(before_ns)

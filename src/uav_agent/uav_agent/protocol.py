@@ -16,7 +16,7 @@ import numpy as np
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, other_grid
 from swarm_common.timebase import NS
-from uav_agent.link_loss import LinkLoss
+from uav_agent.link_loss import RadioLoss
 from uav_agent.lockstep import Beacon, LockstepBook
 from uav_agent.radio import BeaconBounds, BeaconFields, Intake, RadioIntake
 
@@ -45,14 +45,15 @@ class StepInputs:
     field: Field
     beacons: dict[int, Beacon] | None
     cell_only: bool = False  # beacons rebuild the cell but do not vote (a first non-radio step)
+    heard_from: np.ndarray | None = None  # own position at the beacons' stamp (latency) [m]
 
 
 class AgentProtocol:
     def __init__(self, agent_id: int, agents: int, dt_ns: int, divider: int,
                  field_period_ns: int, lockstep: bool, peer_timeout: float,
-                 stale_timeout: float, drop_fraction: float = 0.0,
-                 bounds: BeaconBounds | None = None, bursts: LinkLoss | None = None,
-                 radio_range: float = 0.0, tiled: bool = False) -> None:
+                 stale_timeout: float, loss: RadioLoss | None = None,
+                 bounds: BeaconBounds | None = None, radio_range: float = 0.0,
+                 tiled: bool = False, latency: int = 0) -> None:
         self.agent_id = agent_id
         self.dt_ns = dt_ns
         self.divider = divider
@@ -60,7 +61,10 @@ class AgentProtocol:
         self.peer_timeout = peer_timeout  # wall [s]
         self.stale_ns = int(stale_timeout * NS)  # sim [ns]
         self.book = LockstepBook(agent_id, set(range(agents)), field_period_ns)
-        self.radio = RadioIntake(agent_id, agents, drop_fraction, bounds, bursts)
+        self.radio = RadioIntake(agent_id, agents, loss, bounds)
+        # Radio latency (issue 14): a radio step's cell is built from the beacons sent this
+        # many radio periods before it (lockstep; none heard before the first arrives).
+        self.latency_ns = latency * divider * dt_ns
         self.radio_range = radio_range  # [m], 0 = unlimited
         # Tiled beacons (issue 14): whose beacon a lockstep radio step waits for is what the
         # world's channel says (radio_links), not everyone's.
@@ -166,15 +170,23 @@ class AgentProtocol:
         if self.waiting_since is None:
             self.waiting_since = now
         if self.lockstep:
-            if radio and self.tiled and t_ns not in self.links:
+            s_ns = t_ns - self.latency_ns  # the stamp of the beacons this step hears
+            if radio and self.tiled and s_ns >= 0 and s_ns not in self.links:
                 return None
-            if radio and self.awaited(t_ns, p):
+            if radio and self.awaited(s_ns, self.own_position(s_ns, p)):
                 return None
             f = self.book.fields.at(t_ns)
             if f is None:
                 return None
             if radio:
-                return StepInputs(k, t_ns, p, v, True, f, self.book.heard(t_ns))
+                heard = self.book.heard(s_ns) if s_ns >= 0 else {}
+                if self.latency_ns:
+                    # Peers as they were at s; this agent where it is now, heard from where
+                    # it was then.
+                    own = heard.pop(self.agent_id, None)
+                    return StepInputs(k, t_ns, p, v, True, f, heard,
+                                      heard_from=own.position if own is not None else p)
+                return StepInputs(k, t_ns, p, v, True, f, heard)
             if not have_cell:
                 self.notes.append(('warning', f'agent {self.agent_id}: first step k = {k} is '
                                               f'not a radio step; building the cell from the '
@@ -186,6 +198,11 @@ class AgentProtocol:
             return None
         beacons = self.fresh_beacons(t_ns) if radio or not have_cell else None
         return StepInputs(k, t_ns, p, v, radio, f, beacons)
+
+    def own_position(self, s_ns: int, now: np.ndarray) -> np.ndarray:
+        """Where this agent was at stamp s_ns (its own beacon), or now."""
+        own = self.book.beacons.get(s_ns, {}).get(self.agent_id)
+        return own.position if own is not None else now
 
     def awaited(self, t_ns: int, position: np.ndarray) -> set[int]:
         """The live peers whose beacon of t_ns this agent at position still waits for: all that
@@ -216,8 +233,9 @@ class AgentProtocol:
         self.pending = None
         self.waiting_since = None
         self.done_k = max(self.done_k, k)
-        self.book.prune(k * self.dt_ns)
-        for s in [s for s in self.links if s <= k * self.dt_ns]:
+        keep = k * self.dt_ns - self.latency_ns  # a later step still hears these stamps
+        self.book.prune(keep)
+        for s in [s for s in self.links if s <= keep]:
             del self.links[s]
 
     def fresh_beacons(self, t_ns: int) -> dict[int, Beacon]:
@@ -245,17 +263,20 @@ class AgentProtocol:
         if waited < self.peer_timeout:
             return False
         t_ns = self.pending_k * self.dt_ns
-        missing = self.awaited(t_ns, self.pending[0]) if self.is_radio(self.pending_k) else set()
+        s_ns = t_ns - self.latency_ns
+        missing = self.awaited(s_ns, self.own_position(s_ns, self.pending[0])) \
+            if self.is_radio(self.pending_k) else set()
         if missing:
             self.notes.append(('warning', f'agent {self.agent_id}: no beacon of t = '
                                           f'{t_ns / NS:.3f} s from agent(s) {sorted(missing)} '
                                           f'within {waited:.1f} s: dropping them from my cell'))
             self.book.drop(missing)
-        if self.tiled and self.is_radio(self.pending_k) and t_ns not in self.links:
+        if self.tiled and self.is_radio(self.pending_k) and s_ns >= 0 and \
+                s_ns not in self.links:
             self.notes.append(('warning', f'agent {self.agent_id}: no radio_links of t = '
-                                          f'{t_ns / NS:.3f} s within {waited:.1f} s: using the '
+                                          f'{s_ns / NS:.3f} s within {waited:.1f} s: using the '
                                           f'beacons heard'))
-            self.links[t_ns] = set()
+            self.links[s_ns] = set()
         if self.book.fields.at(t_ns) is None:
             newest = self.book.fields.newest()
             if newest is not None:

@@ -1,15 +1,16 @@
 """Radio intake: what one agent does with a beacon it hears on /swarm/states. Pure.
 
-In order: count it and apply the fault injection's drop (`radio_drop_fraction`, seeded by the
-agent id, so a lossy lockstep run is reproducible, and the Gilbert-Elliott bursts of
-link_loss.py); refuse an id outside the run, non-finite
+In order: count it; refuse an id outside the run, non-finite
 numbers, a stamp that is not a radio step or lies more than one radio period after this
 agent's newest odometry (in lockstep no agent of the run can be there yet; realtime allows
 two stale_timeouts more, for a receiver that fell behind), a position absurdly far outside
 the workspace or a speed no vehicle of the run reaches, motion since the
 sender's last beacon that its acceleration bound does not allow, a beacon with this agent's
 own id that it did not send (an impostor or a twin), and a second, different beacon of one id
-and stamp (the first one stays). What passes is filed in the lockstep book. Every refusal
+and stamp (the first one stays). What passes meets the loss model (`radio_drop_fraction`, the
+Gilbert-Elliott bursts of link_loss.py: a function of receiver, sender and radio period, so a
+lossy lockstep run equals the reference): a lost beacon is booked as heard-and-lost, so the
+lockstep wait ends, but enters no cell. The rest is filed in the lockstep book. Every refusal
 comes back as a sentence naming the topic and the field.
 """
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from swarm_common.timebase import NS
-from uav_agent.link_loss import LinkLoss
+from uav_agent.link_loss import RadioLoss
 from uav_agent.lockstep import Beacon, LockstepBook
 from uav_agent.payload import PHASES
 
@@ -106,20 +107,18 @@ class Intake:
 
 
 class RadioIntake:
-    def __init__(self, agent_id: int, agents: int, drop_fraction: float = 0.0,
-                 bounds: BeaconBounds | None = None, bursts: LinkLoss | None = None) -> None:
+    def __init__(self, agent_id: int, agents: int, loss: RadioLoss | None = None,
+                 bounds: BeaconBounds | None = None) -> None:
         self.agent_id = agent_id
         self.agents = agents
-        self.drop_fraction = drop_fraction
-        self.bursts = bursts  # Gilbert-Elliott loss per link, or None
+        self.loss = loss if loss is not None and loss.on else None
         self.bounds = bounds
         self.now_ns: int | None = None  # this agent's newest odometry stamp [ns]
         self.last: dict[int, Beacon] = {}  # each sender's last accepted beacon
-        self.rng = np.random.default_rng(1000 + agent_id)
         self.own_sent: dict[int, tuple[float, float]] = {}  # stamp [ns] -> own beacon position
         self.impostors = 0  # beacons heard with my id that I did not send
         self.heard = 0  # beacons of others received
-        self.dropped = 0  # of them, dropped by the fault injection
+        self.dropped = 0  # of them, lost by the loss model
 
     def sent(self, b: Beacon) -> None:
         """Remember an own beacon, so that its loopback copy is recognised as mine."""
@@ -132,10 +131,6 @@ class RadioIntake:
         aid = f.agent_id
         if aid != self.agent_id:
             self.heard += 1
-            if (self.drop_fraction > 0.0 and self.rng.random() < self.drop_fraction) or (
-                    self.bursts is not None and aid < self.agents and self.bursts.lost(aid)):
-                self.dropped += 1
-                return Intake()
         if aid >= self.agents:
             return Intake(problem=f'{TOPIC}: dropped a beacon from agent_id {aid}, not in this '
                                   f'run (0..{self.agents - 1})')
@@ -163,6 +158,11 @@ class RadioIntake:
         b = Beacon(aid, stamp, np.array([f.px, f.py]), np.array([f.vx, f.vy]),
                    f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]),
                    int(f.phase))
+        if self.loss is not None and self.bounds is not None and self.loss.lost(
+                aid, stamp // self.bounds.radio_period_ns):
+            self.dropped += 1
+            book.add_lost(aid, stamp)
+            return Intake()
         prev = self.last.get(aid)
         if self.bounds is not None and prev is not None and stamp > prev.stamp_ns and \
                 not self.bounds.plausible_motion((stamp - prev.stamp_ns) / NS, prev.position,
