@@ -64,9 +64,10 @@ def in_ns(ns: str, *argv: str) -> list[str]:
     return ['ip', 'netns', 'exec', ns, *argv]
 
 
-def node_in(procs, ns: str, pkg: str, exe: str, *ros_args: str, name: str):
+def node_in(procs, ns: str, pkg: str, exe: str, *ros_args: str, name: str,
+            env: dict[str, str] | None = None):
     argv = ['bash', str(NODE_SH), pkg, exe, '--ros-args', *ros_args]
-    return procs.spawn(in_ns(ns, *argv), name=name, env=SUBNET)
+    return procs.spawn(in_ns(ns, *argv), name=name, env={**SUBNET, **(env or {})})
 
 
 def probe_lines(probe) -> list[tuple[float, int]]:
@@ -138,3 +139,53 @@ def test_two_hosts_fly_as_one_then_split_and_re_merge(procs, hosts, tmp_path):
         total = sum(area(c.agents[j].cells[kj]) for j, kj in ((0, k0), (1, k1)))
         assert total == pytest.approx(400.0, rel=1e-5)
     assert_tiles_and_converged(tmp_path / 'bag', [0, 1, 2, 3])
+
+
+def test_a_discovery_server_joins_two_hosts_that_have_no_multicast(procs, hosts, tmp_path):
+    """Issue 14: without a multicast route between (or within) the hosts, the nodes discover
+    each other through one Fast DDS Discovery Server on host A (scripts/discovery_server.sh),
+    as its super clients; the two-host lockstep run equals the reference to the bit."""
+    a, b = hosts
+    k = os.getpid() % 250
+    for ns, dev in ((a, 'vA'), (b, 'vB')):
+        ip('-n', ns, 'route', 'del', '224.0.0.0/4', 'dev', dev)
+    server = f'10.231.{k}.1:11811'
+    ds = {'ROS_DISCOVERY_SERVER': server, 'ROS_SUPER_CLIENT': 'TRUE'}
+    srv = procs.spawn(in_ns(a, 'bash', str(ROOT / 'scripts' / 'discovery_server.sh'), server),
+                      name='discovery_server', env=SUBNET)
+    srv.wait_for_line('Server is running', 60.0)
+    # The control: a listener on host B that is not the server's client hears nothing.
+    plain = procs.spawn(in_ns(b, sys.executable, str(ROOT / 'test' / 'metrics_probe.py')),
+                        name='probe_plain', env=SUBNET)
+    heard = procs.spawn(in_ns(b, sys.executable, str(ROOT / 'test' / 'metrics_probe.py')),
+                        name='probe_ds', env={**SUBNET, **ds})
+    plain.wait_for_line('probe ready', 60.0)
+    heard.wait_for_line('probe ready', 60.0)
+    n, duration, seed = 4, 3.0, 6
+    sc = load_scenario('paper_table1', {'/**': {'agents': n},
+                                        'sim_world': {'duration': duration, 'seed': seed}})
+    params = tmp_path / 'params.yaml'
+    write_params(sc, params, run_auth_params(tmp_path))
+    pf = ('--params-file', str(params))
+    rec = node_in(procs, a, 'swarm_tools', 'recorder', '-p', f'out:={tmp_path / "bag"}', '-p',
+                  f'agents:={n}', name='recorder', env=ds)
+    rec.wait_for_line('recorder ready', 60.0)
+    node_in(procs, a, 'spill_model', 'spill_model', *pf, name='spill_model', env=ds)
+    agents = [node_in(procs, a if i < 2 else b, 'uav_agent', 'uav_agent', *pf, '-r',
+                      f'__ns:=/uav_{i}', '-p', f'agent_id:={i}', name=f'uav_{i}', env=ds)
+              for i in range(n)]
+    world = node_in(procs, a, 'sim_world', 'sim_world', *pf, '-p', 'wait_for_recorder:=true',
+                    name='sim_world', env=ds)
+    assert world.wait_exit(300.0) == 0, world.output()[-3000:]
+    for p in agents:
+        p.signal_group(2)
+        assert p.wait_exit(30.0) == 0, p.output()[-2000:]
+    rec.signal_group(2)
+    assert rec.wait_exit(60.0) == 0, rec.output()[-2000:]
+    assert 'LOST' not in world.output()
+    wait_probe(heard, lambda t, alive: t >= duration - 0.5, 30.0, 'metrics on host B')
+    assert probe_lines(plain) == []  # without the server no one is found across the link
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(tmp_path / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])

@@ -20,6 +20,7 @@ from swarm_mission.cli_args import parse_mission_args, run_dir
 from swarm_common.auth import RunAuth, read_key_file, run_auth_params
 from swarm_common.errors import ConfigError
 from swarm_common.node_main import LAUNCHER_ENV
+from swarm_mission.discovery import client_env, parse_server, server_argv, server_env
 from swarm_mission.launch import Process, claim_free_domain, cpu_report, exe, ros_param, wait_for
 from swarm_tools.recorder import RECORDING_LOST
 from swarm_mission.scenario import Scenario, write_params
@@ -114,6 +115,7 @@ class Run:
         self.max_bag_bytes = 0  # the recorder's max_bytes (0 = no limit)
         self.key_file: str | None = None  # the user's master key (None: a new one per run)
         self.agents_per_process = 1  # K agent nodes per process (issue 14)
+        self.discovery: tuple[str, int] | None = None  # a server this run starts (issue 14)
 
     def prepare(self) -> None:
         """The run folder with params.yaml and run_info.json, before any process starts."""
@@ -124,9 +126,17 @@ class Run:
         (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
 
     def start(self) -> None:
-        """Recorder first (and ready), then the spill model, the agents and the world."""
+        """Recorder first (and ready), then the spill model, the agents and the world; a
+        discovery server before them all when the run has one."""
         self.launched = time.time()  # epoch [s], as the nodes' log stamps
         sc, n, logs, env = self.sc, self.sc.mission['agents'], self.logs, self.env
+        if self.discovery is not None:
+            server = Process('discovery_server', server_argv(*self.discovery), logs,
+                             server_env(env))
+            self.procs.append(server)
+            if not wait_for(lambda: server.has_line('Server is running') or not server.running,
+                            30.0) or not server.running:
+                raise RuntimeError(f'the discovery server did not start:\n{server.tail()}')
         pf = ['--params-file', str(self.params)]
         lossy = sc.agent['radio_reliability'] == 'best_effort'
         rec = Process('recorder', [exe('swarm_tools', 'recorder'), '--ros-args', '-p',
@@ -205,7 +215,7 @@ class Run:
         """Nodes first (SIGINT together, then each with a grace), the recorder last, so that
         the bag closes with everything; returns the CPU report read before stopping."""
         cpu = cpu_report(self.procs)
-        nodes = [p for p in self.procs if p.name != 'recorder']
+        nodes = [p for p in self.procs if p.name not in ('recorder', 'discovery_server')]
         for p in nodes:
             p.signal(signal.SIGINT)
         for p in nodes:
@@ -213,9 +223,13 @@ class Run:
         for p in self.procs:
             if p.name == 'recorder':
                 code = p.stop(60.0)
-                print(f'[mission] {p.tail(1)}', flush=True)
+                closed = [x for x in p.tail(5).splitlines() if x.startswith('[recorder]')]
+                print(f'[mission] {closed[-1] if closed else p.tail(1)}', flush=True)
                 if code not in (0, None, -signal.SIGINT):
                     self.recording_failed = f'the recorder exited with code {code}'
+        for p in self.procs:
+            if p.name == 'discovery_server':
+                p.stop(10.0)
         return cpu
 
     def report(self, wall: float, cpu: dict, rerun: str) -> dict:
@@ -285,6 +299,11 @@ def main(argv: list[str] | None = None) -> None:
                         'its own namespace, parameters and state, talking over DDS only); 1: '
                         'one process per UAV; default 0: one agent process per CPU core, '
                         'ceil(agents / cores)')
+        ap.add_argument('--discovery-server', metavar='ADDR[:PORT]',
+                        help='start a Fast DDS Discovery Server on ADDR:PORT (port 11811 if '
+                        'not given) and make every node its super client, for runs whose '
+                        'nodes span hosts: start those with ROS_DISCOVERY_SERVER=ADDR:PORT '
+                        'ROS_SUPER_CLIENT=TRUE (scripts/discovery_server.sh runs one alone)')
         ap.add_argument('--max-bag-bytes', type=int, default=0, metavar='N',
                         help='fail the run (exit 1) once the bag would grow past N bytes of '
                         'messages, like on a full disk (default 0: no limit)')
@@ -302,6 +321,14 @@ def main(argv: list[str] | None = None) -> None:
         except ConfigError as exc:
             print(f'mission.sh: --key-file: {exc}', file=sys.stderr)
             sys.exit(2)
+    discovery = None
+    if args.discovery_server is not None:
+        try:
+            discovery = parse_server(args.discovery_server)
+            server_argv(*discovery)
+        except ConfigError as exc:
+            print(f'mission.sh: --discovery-server: {exc}', file=sys.stderr)
+            sys.exit(2)
     out = run_dir(args, sc, Path(os.environ.get('SPILL_ROOT', os.getcwd())))
     if out.exists() and any(out.iterdir()):
         print(f"mission.sh: --out '{out}' exists and is not empty: choose a new folder",
@@ -318,7 +345,10 @@ def main(argv: list[str] | None = None) -> None:
         os.environ['ROS_DOMAIN_ID'] = str(domain)
         print(f'[mission] ROS_DOMAIN_ID={domain} (a free one; set ROS_DOMAIN_ID to choose)',
               flush=True)
+    if discovery is not None:
+        os.environ.update(client_env(*discovery))  # the nodes and the progress reader
     run = Run(sc, out)
+    run.discovery = discovery
     run.max_bag_bytes = args.max_bag_bytes
     run.agents_per_process = args.agents_per_process or default_packing(
         sc.mission['agents'], os.cpu_count() or 1)
