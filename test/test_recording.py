@@ -1,4 +1,5 @@
 """Recorder and player: a bag is self-describing, replays faithfully, survives SIGTERM."""
+import json
 import os
 import signal
 import subprocess
@@ -9,6 +10,7 @@ from coverage_msgs.msg import AgentState
 from rosbags.rosbag2 import Reader
 
 from missions import run_mission
+from swarm_tools.bag_reader import read_bag
 from rosproc import ROOT
 from swarm_common.qos import RADIO
 
@@ -124,3 +126,40 @@ def test_the_recorder_refuses_topics_of_agents_outside_the_run(procs, ros, tmp_p
         topics = {c.topic for c in r.connections}
     assert '/uav_0/odom' in topics and '/uav_9/odom' not in topics
     assert rec.output().count('not recording /uav_9/odom') == 1
+
+
+def mcap_chunk_compressions(path: Path) -> list[str]:
+    """The compression field of every Chunk record (opcode 0x06) of an MCAP file, read by the
+    MCAP specification's framing (opcode u8, length u64, then the chunk's start, end and
+    uncompressed size u64, CRC u32, compression string u32-prefixed)."""
+    data = path.read_bytes()
+    assert data[:8] == b'\x89MCAP0\r\n'
+    out, pos = [], 8
+    while pos + 9 <= len(data) - 8:
+        op, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], 'little')
+        body = data[pos + 9:pos + 9 + length]
+        if op == 0x06:
+            n = int.from_bytes(body[28:32], 'little')
+            out.append(body[32:32 + n].decode())
+        if op == 0x0F:  # the footer follows the magic's repetition: stop at it
+            break
+        pos += 9 + length
+    return out
+
+
+def test_bags_are_zstd_chunked_and_a_light_recording_skips_the_per_step_streams(procs,
+                                                                               tmp_path):
+    run_mission(procs, tmp_path / 'full', '--agents', '2', '--duration', '0.5', '--rerun', 'off')
+    run_mission(procs, tmp_path / 'light', '--agents', '2', '--duration', '0.5', '--rerun',
+                'off', '--record', 'light', '--bag-compression', 'none')
+    full = mcap_chunk_compressions(next((tmp_path / 'full' / 'bag').glob('*.mcap')))
+    assert full and set(full) == {'zstd'}
+    light = mcap_chunk_compressions(next((tmp_path / 'light' / 'bag').glob('*.mcap')))
+    assert light and set(light) == {''}
+    c = read_bag(tmp_path / 'light' / 'bag', keep_fields=False)
+    assert not any(t.endswith(('/odom', '/cmd_accel')) or t == '/swarm/states'
+                   for t in c.counts), c.counts
+    assert c.counts['/uav_0/status'] >= 5 and c.counts['/world/metrics'] >= 5
+    s = json.loads((tmp_path / 'light' / 'summary.json').read_text())
+    assert s['steps'] == 25 and s.get('chattering') is None
+    assert read_bag(tmp_path / 'full' / 'bag', keep_fields=False).counts['/uav_0/odom'] == 26

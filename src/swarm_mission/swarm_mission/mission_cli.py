@@ -116,6 +116,8 @@ class Run:
         self.key_file: str | None = None  # the user's master key (None: a new one per run)
         self.agents_per_process = 1  # K agent nodes per process (issue 14)
         self.discovery: tuple[str, int] | None = None  # a server this run starts (issue 14)
+        self.record = 'full'  # the recorder's profile
+        self.bag_compression = 'zstd'
 
     def prepare(self) -> None:
         """The run folder with params.yaml and run_info.json, before any process starts."""
@@ -143,7 +145,9 @@ class Run:
                                    ros_param('out', str(self.out / 'bag')), '-p',
                                    f'agents:={n}', '-p', f'dynamics:={sc.mission["dynamics"]}',
                                    '-p', f'max_bytes:={self.max_bag_bytes}', '-p',
-                                   f'tiled:={str(sc.mission["radio_tile"] > 0.0).lower()}'] +
+                                   f'tiled:={str(sc.mission["radio_tile"] > 0.0).lower()}',
+                                   '-p', f'profile:={self.record}', '-p',
+                                   f'compression:={self.bag_compression}'] +
                       (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
         self.procs.append(rec)
         if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
@@ -304,6 +308,12 @@ def main(argv: list[str] | None = None) -> None:
                         'not given) and make every node its super client, for runs whose '
                         'nodes span hosts: start those with ROS_DISCOVERY_SERVER=ADDR:PORT '
                         'ROS_SUPER_CLIENT=TRUE (scripts/discovery_server.sh runs one alone)')
+        ap.add_argument('--record', default='full', choices=('full', 'light'),
+                        help='what the bag holds: full (default: every contract topic) or '
+                        'light (no per-step odom and commands, no beacons; the report, figures '
+                        'and Rerun still work, the chattering figures do not)')
+        ap.add_argument('--bag-compression', default='zstd', choices=('zstd', 'none'),
+                        help='MCAP chunk compression of the bag (default zstd)')
         ap.add_argument('--max-bag-bytes', type=int, default=0, metavar='N',
                         help='fail the run (exit 1) once the bag would grow past N bytes of '
                         'messages, like on a full disk (default 0: no limit)')
@@ -349,6 +359,7 @@ def main(argv: list[str] | None = None) -> None:
         os.environ.update(client_env(*discovery))  # the nodes and the progress reader
     run = Run(sc, out)
     run.discovery = discovery
+    run.record, run.bag_compression = args.record, args.bag_compression
     run.max_bag_bytes = args.max_bag_bytes
     run.agents_per_process = args.agents_per_process or default_packing(
         sc.mission['agents'], os.cpu_count() or 1)

@@ -22,7 +22,7 @@ from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 from swarm_tools.run_folder import first_all_converged
 
-RANGES = (0.0, 8.0, 6.0, 4.0)  # [m]; 0 = unlimited
+RANGES = (0.0, 4.0, 2.0, 1.0)  # [m]; 0 = unlimited (30 UAVs gather on the slick, a few m wide)
 # Bernoulli 20 %; bursts: 2 s good, 0.5 s bad on average, everything lost while bad
 # (stationary loss 20 %, the same mean as the Bernoulli case, in bursts of 5 radio periods).
 LOSSES = {'none': {},

@@ -16,6 +16,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                QosTime)
 
@@ -28,6 +29,7 @@ from std_msgs.msg import Empty
 from swarm_tools.bag_types import (AGENT_TOPIC_RE, COMMAND_TOPICS, CONTRACT_LATCHED,
                                    contract_topics, expected_publishers, typestore)
 
+LIGHT_DROPS = ('odom', 'cmd_accel', 'cmd_vel')  # per-agent topics a light recording skips
 RECORDING_LOST = 4  # the recorder's exit code when it could not write the bag
 
 SPECS = [
@@ -40,6 +42,11 @@ SPECS = [
           '(cmd_accel or cmd_vel) each agent has', choices=tuple(COMMAND_TOPICS)),
     Param('tiled', False, 'the beacons are on tile topics (radio_tile > 0, issue 14): '
           '/swarm/states is not awaited, and each /swarm/tile/... is recorded once it appears'),
+    Param('profile', 'full', "what to record: full (every contract topic) or light (all but "
+          "the per-step odom and commands and the beacons: the report, figures and Rerun still "
+          "work, the chattering figures and odom replays do not)", choices=('full', 'light')),
+    Param('compression', 'zstd', 'MCAP chunk compression: zstd or none',
+          choices=('zstd', 'none')),
     Param('max_bytes', 0, 'refuse to grow the bag past this many message bytes: the recording '
           'then fails like on a full disk (0 = no limit) [bytes]', 0, 2 ** 62),
     Param('max_topics', 2000, 'record at most this many topics (discovery is bounded: any '
@@ -89,7 +96,12 @@ class RecorderNode(Node):
             raise ConfigError(f"parameter 'out' = '{out}' already exists: choose a new directory")
         self.store = typestore()
         self.writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+        if p['compression'] == 'zstd':
+            # MCAP chunks compressed with zstd (the MCAP spec's own chunk compression, which
+            # rosbags, the mcap library and Foxglove read), not rosbag2's per-file mode.
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
+        self.profile = p['profile']
         self.out = out
         self.max_bytes = p['max_bytes']
         self.max_topics = p['max_topics']
@@ -100,13 +112,15 @@ class RecorderNode(Node):
         self.conns: dict[str, object] = {}
         self.subs = []
         self.counts: dict[str, int] = {}
-        self.wanted = contract_topics(p['agents'], p['dynamics']) if p['agents'] else {}
+        self.wanted = {t: v for t, v in (contract_topics(p['agents'], p['dynamics'])
+                                         if p['agents'] else {}).items() if self.kept(t)}
         self.patterns = [re.compile(t) for t in p['topics'] if t]
         self.best_effort = {t for t in p['best_effort'] if t}
         self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|swarm/tile/x\w+|world/\w+|'
                                       r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status))$')
-        self.expected = expected_publishers(p['agents'], p['dynamics'], p['tiled']) \
-            if p['agents'] else {}
+        self.expected = {t: v for t, v in (expected_publishers(
+            p['agents'], p['dynamics'], p['tiled']) if p['agents'] else {}).items()
+            if self.kept(t)}
         self.by_topic = {}
         for topic, typ in self.wanted.items():
             self.subscribe(topic, typ)
@@ -127,7 +141,7 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self.conns or not types:
                 continue
-            if not (self.contract_re.match(topic) or
+            if not ((self.contract_re.match(topic) and self.kept(topic)) or
                     any(rx.fullmatch(topic) for rx in self.patterns)):
                 continue
             why = self.unwanted(topic)
@@ -136,6 +150,15 @@ class RecorderNode(Node):
                 self.get_logger().warning(f'not recording {topic}: {why}')
                 continue
             self.subscribe(topic, types[0])
+
+    def kept(self, topic: str) -> bool:
+        """Whether the recording profile keeps a contract topic: full keeps all; light drops
+        what flows at the control rate per agent (odom, commands) and the beacons."""
+        if self.profile == 'full':
+            return True
+        m = AGENT_TOPIC_RE.match(topic)
+        return not ((m and m.group(2) in LIGHT_DROPS) or topic == '/swarm/states' or
+                    topic.startswith('/swarm/tile/'))
 
     def unwanted(self, topic: str) -> str | None:
         """Why a discovered topic is not recorded: an agent id beyond the run's (any process
