@@ -42,15 +42,18 @@ def test_the_tiles_within_one_side_are_always_three_by_three():
 
 
 def test_every_peer_in_range_publishes_on_a_tile_its_receiver_reads():
-    """With side >= range, the tile of any point within range of p is one of p's tiles."""
+    """The tile of any point within range r of p is one of the tiles p reads (those meeting
+    the square of half-width r); 2 x 2 at most once the side is twice the range."""
     rng = np.random.default_rng(4)
     side = 7.0
-    for r in (7.0, 5.0, 0.5):
+    for r in (7.0, 3.5, 0.5):
         for _ in range(2000):
             p = rng.uniform(-30, 30, 2)
             a, d = rng.uniform(0, 2 * math.pi), r * math.sqrt(rng.uniform())
             q = p + d * np.array([math.cos(a), math.sin(a)])
-            assert tile_of(q[0], q[1], side) in tiles_near(p[0], p[1], side, side)
+            reads = tiles_near(p[0], p[1], side, r)
+            assert tile_of(q[0], q[1], side) in reads
+            assert len(reads) <= (9 if r > side / 2 else 4)
 
 
 def test_radio_links_are_the_live_pairs_within_range_worked_by_hand():

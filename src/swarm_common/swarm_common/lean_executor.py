@@ -22,12 +22,15 @@ executor instead.
 """
 from __future__ import annotations
 
+import time
+
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from swarm_common.errors import ConfigError
 
 SUPPORTED_RCLPY = (7, 1)  # Jazzy
+SERVICE_PERIOD = 0.2  # how often services are waited on [s]
 
 
 def rclpy_version() -> str:
@@ -73,53 +76,78 @@ class LeanExecutor:
         self.nodes = [node, *more]
         self.context = node.context
         self.errors = 0  # callbacks that raised
+        self._key: tuple | None = None  # the entities the cached lists below were built from
+        self._subs: list[tuple] = []  # (subscription, handle, pointer, node)
+        self._timers: list[tuple] = []
+        self._services: list[tuple] = []
+        self._next_services = 0.0  # monotonic time the services are next waited on [s]
+
+    def _entities(self) -> None:
+        """Rebuild the cached entity lists when a node's subscriptions, timers or services
+        changed (a tiled agent re-subscribes as it moves): a container of 50 agent nodes holds
+        about 1000 entities, and walking rclpy's properties for each at every wake-up cost
+        9 ms of a 12 ms spin (bench of a 50-node container)."""
+        key = tuple((tuple(n._subscriptions), tuple(n._timers), tuple(n._services))
+                    for n in self.nodes)
+        if key == self._key:
+            return
+        self._key = key
+        self._subs, self._timers, self._services = [], [], []
+        for n, (subs, timers, services) in zip(self.nodes, key):
+            self._subs += [(s, s.handle, s.handle.pointer, n) for s in subs]
+            self._timers += [(t, t.handle, t.handle.pointer, n) for t in timers]
+            self._services += [(v, v.handle, v.handle.pointer, n) for v in services]
 
     def spin_once(self, timeout_sec: float | None = None) -> bool:
         """Wait up to timeout_sec [s] for work and do all of it; False once shut down."""
         if not self.context.ok():
             return False
-        owner = {}  # entity -> the node whose logger names its failures
-        subs, timers, services = [], [], []
-        for n in self.nodes:
-            for s in n.subscriptions:
-                subs.append(s)
-                owner[id(s)] = n
-            for t in n.timers:
-                if not t.is_canceled():
-                    timers.append(t)
-                    owner[id(t)] = n
-            for srv in n.services:
-                services.append(srv)
-                owner[id(srv)] = n
-        ws = _rclpy.WaitSet(len(subs), 0, len(timers), 0, len(services), 0,
+        self._entities()
+        timers = [e for e in self._timers if not e[0].is_canceled()]
+        # Services (rclpy's parameter services, 6 per node) are waited on 5 times a second,
+        # not at every wake-up: a parameter request waits at most 0.2 s, and a container's
+        # wait set is a third smaller.
+        now = time.monotonic()
+        services = self._services if now >= self._next_services else []
+        if services:
+            self._next_services = now + SERVICE_PERIOD
+            if timeout_sec is None or timeout_sec > SERVICE_PERIOD:
+                timeout_sec = SERVICE_PERIOD
+        elif self._services:
+            left = max(0.0, self._next_services - now)
+            timeout_sec = left if timeout_sec is None else min(timeout_sec, left)
+        ws = _rclpy.WaitSet(len(self._subs), 0, len(timers), 0, len(services), 0,
                             self.context.handle)
         ws.clear_entities()
-        for s in subs:
-            ws.add_subscription(s.handle)
-        for t in timers:
-            ws.add_timer(t.handle)
-        for srv in services:
-            ws.add_service(srv.handle)
+        for e in self._subs:
+            ws.add_subscription(e[1])
+        for e in timers:
+            ws.add_timer(e[1])
+        for e in services:
+            ws.add_service(e[1])
         ws.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
         if not self.context.ok():
             return False
-        ready_timers = ws.get_ready_entities('timer')
-        ready_subs = ws.get_ready_entities('subscription')
-        ready_services = ws.get_ready_entities('service') if services else []
-        for t in timers:
-            if t.handle.pointer in ready_timers and t.handle.is_timer_ready():
-                t.handle.call_timer()
-                self._guarded(t.callback, (), 'a timer', owner[id(t)])
-        for s in subs:
-            if s.handle.pointer in ready_subs:
+        ready_timers = set(ws.get_ready_entities('timer')) if timers else ()
+        ready_subs = set(ws.get_ready_entities('subscription'))
+        ready_services = set(ws.get_ready_entities('service')) if services else ()
+        for t, handle, ptr, n in timers:
+            if ptr in ready_timers and handle.is_timer_ready():
+                handle.call_timer()
+                self._guarded(t.callback, (), 'a timer', n)
+        for s, handle, ptr, n in self._subs:
+            if ptr in ready_subs:
                 while True:
-                    taken = s.handle.take_message(s.msg_type, s.raw)
+                    try:
+                        taken = handle.take_message(s.msg_type, s.raw)
+                    except Exception:  # noqa: BLE001 - destroyed by an earlier callback
+                        break
                     if taken is None:
                         break
-                    self._guarded(s.callback, (taken[0],), s.topic_name, owner[id(s)])
-        for srv in services:
-            if srv.handle.pointer in ready_services:
-                self._guarded(self._serve, (srv,), srv.srv_name, owner[id(srv)])
+                    self._guarded(s.callback, (taken[0],), s.topic_name, n)
+        for srv, handle, ptr, n in services:
+            if ptr in ready_services:
+                self._guarded(self._serve, (srv,), srv.srv_name, n)
         return True
 
     def _guarded(self, fn, args: tuple, where: str, node: Node | None = None) -> None:

@@ -1,9 +1,10 @@
 """Spatially partitioned beacon topics (issue 14): the radio's DDS cost O(N k), not O(N^2). Pure.
 
 The plane is cut into square tiles of side `radio_tile` >= `radio_range`. An agent publishes its
-beacon on the tile its position lies in and subscribes to the tiles within one tile side of it
-(always 3 x 3), so every peer within radio range of it publishes on a
-tile it hears; a beacon from farther away costs it no Python callback. Tiles are indexed
+beacon on the tile its position lies in and subscribes to the tiles that meet the square of
+half-width radio_range about it (3 x 3 when the side is the range, 2 x 2 from twice the range
+on), so every peer within radio range of it publishes on a tile it hears; a beacon from farther
+away costs it no Python callback. Tiles are indexed
 (ix, iy) = floor(p / side) in the map frame, without bound: a UAV can leave the workspace.
 """
 from __future__ import annotations

@@ -46,7 +46,9 @@ class AgentNode(Node):
     def __init__(self, agent_id: int | None = None) -> None:
         """One agent; agent_id given: in namespace /uav_<agent_id> with that agent_id (a
         container's node, issue 14), else both from the command line."""
-        over = [Parameter('use_sim_time', value=True)]
+        # Time is the odometry's stamp (issue 14, 0.9.0): an agent no longer hears /clock, one
+        # delivery per agent per step fewer, and its timers are wall-clock waits anyway.
+        over = [Parameter('use_sim_time', value=False)]
         extra = {}
         if agent_id is not None:
             over.append(Parameter('agent_id', value=agent_id))
@@ -92,7 +94,8 @@ class AgentNode(Node):
         auth = self.auth
         self.forgeries = Forgeries(self)
         # One topic every agent hears, or the tiles near each agent (issue 14).
-        self.tiles = TileRadio(self, p['radio_tile'], auth, self.forgeries, self.on_beacon) \
+        self.tiles = TileRadio(self, p['radio_tile'], p['radio_range'], auth, self.forgeries,
+                               self.on_beacon) \
             if p['radio_tile'] > 0.0 else None
         self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio, auth) \
             if self.tiles is None else None

@@ -1,7 +1,9 @@
 """The tiled radio of one agent node (issue 14): beacon writers and readers per tile.
 
 An agent publishes each beacon on the tile it is in (swarm_common/tiles.py) and reads the
-tiles within one tile side of it, so it hears every peer within radio range and few beyond.
+tiles that meet the square of half-width radio_range about it, so it hears every peer within
+range and few beyond: 3 x 3 tiles when the side equals the range, 2 x 2 when it is twice the
+range (fewer readers in the wait set, more beacons each).
 Both ends are transient local with a short history: a reader created when its agent enters a
 tile still gets the beacons its peers sent there just before, so a lockstep agent that waits for
 them never waits in vain (the world's radio_links say whose beacon to wait for).
@@ -18,17 +20,18 @@ from swarm_common.qos import TILE_IN, TILE_OUT
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.tiles import Tile, tile_of, tile_topic, tiles_near
 
-KEEP_READERS = 1.5  # a reader stays until its tile is farther than this many sides [1]
+KEEP_READERS = 0.5  # a reader stays until its tile is this many sides beyond reach [1]
 KEEP_WRITER_STEPS = 8  # radio steps a writer outlives its last beacon (late readers) [1]
 
 
 class TileRadio:
     """The tile writers and readers of one agent node."""
 
-    def __init__(self, node: Node, side: float, auth: RunAuth, forgeries: Forgeries,
-                 on_beacon: Callable[[bytes], None]) -> None:
+    def __init__(self, node: Node, side: float, reach: float, auth: RunAuth,
+                 forgeries: Forgeries, on_beacon: Callable[[bytes], None]) -> None:
         self.node = node
         self.side = side  # [m]
+        self.reach = reach  # the radio range [m]
         self.auth = auth
         self.forgeries = forgeries
         self.on_beacon = on_beacon
@@ -38,9 +41,10 @@ class TileRadio:
         self.beacons = 0  # radio steps published
 
     def listen_near(self, x: float, y: float) -> None:
-        """Read every tile within one side of (x, y) [m]; drop those beyond KEEP_READERS sides."""
-        want = tiles_near(x, y, self.side, self.side)
-        keep = tiles_near(x, y, self.side, KEEP_READERS * self.side)
+        """Read every tile within reach of (x, y) [m]; drop those KEEP_READERS sides beyond
+        it (an agent on a tile edge does not churn)."""
+        want = tiles_near(x, y, self.side, self.reach)
+        keep = tiles_near(x, y, self.side, self.reach + KEEP_READERS * self.side)
         for tile in sorted(want - set(self.readers)):
             self.readers[tile] = sealed_subscription(
                 self.node, AgentState, tile_topic(tile), self.on_beacon, TILE_IN, self.auth,
