@@ -88,3 +88,16 @@ def test_unit_hash_is_uniform_and_keyed():
     assert u.mean() == pytest.approx(0.5, abs=0.01)
     assert np.histogram(u, bins=10, range=(0, 1))[0].min() > 1800
     assert unit_hash(7, 3, 1) == unit_hash(7, 3, 1) != unit_hash(3, 7, 1)
+
+
+def test_the_radio_study_runs_a_case_and_tabulates_it():
+    """One tiny case of scripts/radio_study.sh: lossy beacons are fewer than N - 1 per radio
+    step, the table names an unlimited radio 'unlimited'."""
+    from swarm_mission.radio_study import one_run, table
+    lossy = one_run(4, 0.0, 'Bernoulli 20 %', 1.0, 1)
+    clean = one_run(4, 0.0, 'none', 1.0, 1)
+    assert clean['neighbours_heard'] == pytest.approx(3.0)
+    assert 1.5 < lossy['neighbours_heard'] < 3.0  # about 80 % of 3
+    assert lossy['components_final'] == 1 and len(lossy['costs']) == len(lossy['metric_times'])
+    text = table([clean, lossy])
+    assert '| unlimited | none |' in text and '| unlimited | Bernoulli 20 % |' in text

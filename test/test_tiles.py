@@ -187,7 +187,7 @@ def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, 
     agent_sets = ('spray_deadline', 'radio_latency', 'radio_drop_fraction')
     out = tmp_path / 'tiled'
     run_mission(procs, out, '--agents', str(n), '--duration', '3.0', '--seed', '5',
-                '--rerun', 'off', '--agents-per-process', '4',
+                '--rerun', 'save', '--agents-per-process', '4',
                 *[a for k, v in sets.items() for a in ('--set', f'{k}={v}')])
     mission = {k: v for k, v in sets.items() if k not in agent_sets}
     sc = load_scenario('paper_table1', {'/**': {'agents': n, **mission},
@@ -219,3 +219,10 @@ def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, 
             seen[key] = conn.topic
             assert topic_tile(conn.topic) == tile_of(f[3], f[4], 4.0)
     assert len(seen) == sent == n * (len(ref) // 5 + 1)
+    # The Rerun recording draws the radio links.
+    import subprocess
+    import sys
+    from pathlib import Path
+    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print',
+                        str(out / 'mission.rrd')], capture_output=True, text=True, timeout=120)
+    assert '/map/radio_links' in r.stdout and '/map/agents' in r.stdout, r.stdout[-2000:]
