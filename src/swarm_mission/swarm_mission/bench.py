@@ -171,11 +171,13 @@ def paper_mission(work: Path, domain: int) -> dict:
             'final_max_error_m': s['final_max_tracking_error_m']}
 
 
-# Issue 14's scale cases: (agents, scenario, radio range [m], sim seconds). The ranges give
-# about 6-10 neighbours: pi r^2 times the swarm's density (paper: 10 or 30 UAVs on 400 m^2;
-# lehr1984_realistic: 100 over the slick, as the issue prescribes 60 m).
-SCALE_CASES = [(10, 'paper_table1', 10.0, 20.0), (30, 'paper_table1', 6.0, 20.0),
-               (100, 'lehr1984_realistic', 60.0, 30.0)]
+# Issue 14's scale cases: (agents, scenario, radio range [m], sim seconds, agents per
+# process). The ranges give about 6-10 neighbours at steady state, where the paper swarm
+# gathers over a slick a few metres across (docs/radio.md: 30 UAVs hear 7 peers at 1 m);
+# lehr1984_realistic with 100 UAVs, 10 per process and 60 m, as the issue prescribes.
+SCALE_CASES = [(10, 'paper_table1', 2.0, 20.0, 0), (30, 'paper_table1', 1.0, 20.0, 0),
+               (100, 'lehr1984_realistic', 60.0, 30.0, 10)]
+TILE_PER_RANGE = 2.0  # tiles twice the range: 2 x 2 readers per agent (README, tiled beacons)
 
 
 def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bool,
@@ -188,7 +190,7 @@ def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bo
             '--duration', str(sim_s), '--rerun', 'off', '--out', str(out),
             '--agents-per-process', str(per_process), '--set', f'radio_range={radio_range}']
     if tiled:
-        argv += ['--set', f'radio_tile={radio_range}']
+        argv += ['--set', f'radio_tile={TILE_PER_RANGE * radio_range}']
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     t = time.monotonic()
@@ -213,9 +215,9 @@ def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bo
 def scale(work: Path, domain: int) -> None:
     """Issue 14's table: each scale case with one shared beacon topic and with tiles."""
     rows = []
-    for n, scenario, rng, sim_s in SCALE_CASES:
+    for n, scenario, rng, sim_s, k in SCALE_CASES:
         for tiled in (False, True):
-            r = scale_run(n, scenario, rng, sim_s, tiled, work, domain)
+            r = scale_run(n, scenario, rng, sim_s, tiled, work, domain, k)
             rows.append((scenario, rng, r))
             print(f'N={n} {scenario} range {rng:g} m {"tiled" if tiled else "flat "}: start-up '
                   f'{r["startup_s"]:.1f} s, stepping {r["stepping_rtf"]:.2f}x real time, '

@@ -3,8 +3,8 @@
 N UAVs (30 by default) fly the paper scenario through the in-process reference simulator, which
 a lockstep run of the nodes equals to the bit with every radio feature on (test_tiles,
 test_faults), for each radio range (unlimited and three finite) and each loss setting (none,
-Bernoulli, Gilbert-Elliott bursts). Writes radio.md (the table), radio.json (every run) and
-radio.png (coverage cost over time).
+Bernoulli, Gilbert-Elliott bursts). Writes radio_table.md (the table), radio.json (every run)
+and radio.png (coverage cost over time); docs/radio.md reads them.
 """
 from __future__ import annotations
 
@@ -93,7 +93,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--duration', type=float, default=60.0, help='sim seconds per run')
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
-    ap.add_argument('--out', default='docs', help='folder for radio.md, radio.json, radio.png')
+    ap.add_argument('--out', default='docs',
+                    help='folder for radio_table.md, radio.json, radio.png')
     args = ap.parse_args(argv)
     if args.agents < 1 or args.duration <= 0.0 or args.jobs < 1:
         ap.error('--agents, --duration and --jobs must be positive')
@@ -113,5 +114,5 @@ def main(argv: list[str] | None = None) -> None:
           f'({time.monotonic() - start:.0f} s on this machine): the paper scenario with '
           f'{args.agents} UAVs, the reference simulator (lockstep equals it to the bit).\n\n'
           + table(runs) + '\n\n![coverage cost](radio.png)\n')
-    (out / 'radio.md').write_text(md)
-    print(f'wrote {out / "radio.md"}, {out / "radio.json"}, {out / "radio.png"}')
+    (out / 'radio_table.md').write_text(md)
+    print(f'wrote {out / "radio_table.md"}, {out / "radio.json"}, {out / "radio.png"}')

@@ -43,9 +43,11 @@ RUNTIME_SPECS = [
 
 
 class AgentNode(Node):
-    def __init__(self, agent_id: int | None = None) -> None:
+    def __init__(self, agent_id: int | None = None, timers: bool = True) -> None:
         """One agent; agent_id given: in namespace /uav_<agent_id> with that agent_id (a
-        container's node, issue 14), else both from the command line."""
+        container's node, issue 14), else both from the command line. timers False: the
+        start-up and timeout checks are left to the caller (a container calls poll() of all
+        its nodes from one timer)."""
         # Time is the odometry's stamp (issue 14, 0.9.0): an agent no longer hears /clock, one
         # delivery per agent per step fewer, and its timers are wall-clock waits anyway.
         over = [Parameter('use_sim_time', value=False)]
@@ -117,8 +119,23 @@ class AgentNode(Node):
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         self.gate = JoinGate(self.id, self.now_s(), p['ready_timeout'], p['join_listen'],
                              p['peer_timeout'], self.cmd_name)
-        self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall)
-        self.timeout_timer = self.create_timer(0.1, self.check_timeouts, clock=self.wall)
+        self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall) \
+            if timers else None
+        self.timeout_timer = self.create_timer(0.1, self.check_timeouts, clock=self.wall) \
+            if timers else None
+        self.next_timeout_check = 0.0  # poll(): wall time of the next timeout check [s]
+
+    def poll(self) -> None:
+        """What the two timers do, for a container's shared timer (20 Hz): the start-up check
+        until ready, then the timeout check every 0.1 s. A timer per node made a 50-agent
+        container wake 500 times a second, each wake-up walking its whole wait set."""
+        if self.cmd_pub is None:
+            self.check_ready()
+            return
+        now = self.now_s()
+        if now >= self.next_timeout_check:
+            self.next_timeout_check = now + 0.1
+            self.check_timeouts()
 
     def beacon_bounds(self) -> BeaconBounds:
         """What a peer's beacon can hold (radio.py): in realtime a receiver may fall behind its
@@ -171,7 +188,8 @@ class AgentNode(Node):
         self.log_notes(self.gate.notes)
         if not go:
             return
-        self.ready_timer.cancel()
+        if self.ready_timer is not None:
+            self.ready_timer.cancel()
         self.cmd_pub = SealedPublisher(self, self.cmd_type, self.cmd_name, STREAM_OUT, self.auth)
         self.get_logger().info(
             f'agent {self.id} ready ({self.params["controller"]}, {self.params["mode"]}); '

@@ -1,10 +1,11 @@
 """uav_agent_container: K agent nodes in one process (issue 14, `mission.sh --agents-per-process`).
 
 Each node is the same AgentNode as a one-agent process: its own namespace /uav_<i>, parameters
-(the params file's /**/uav_agent section with its own agent_id), state, timers and DDS
-endpoints. They share nothing in Python: every beacon, field and command still crosses DDS
-(inside one participant, Fast DDS delivers between them in-process). One executor spins them
-all, so they run one callback at a time, as K processes on one core would.
+(the params file's /**/uav_agent section with its own agent_id), state and DDS endpoints.
+They share nothing in Python but the executor and one wall timer that polls each node's
+start-up and timeout checks: every beacon, field and command still crosses DDS (inside one
+participant, Fast DDS delivers between them in-process). One executor spins them all, so they
+run one callback at a time, as K processes on one core would.
 
     uav_agent_container --agent-ids 0,1,2 --ros-args --params-file params.yaml
 """
@@ -50,6 +51,17 @@ def main(args: list[str] | None = None) -> None:
         print(f'[uav_agent_container] configuration error: {exc}', file=sys.stderr, flush=True)
         exit_with(2)
         return
+    exit_with(run_nodes('uav_agent_container', lambda: make_nodes(ids), [argv[0], *rest]))
+
+
+def make_nodes(ids: list[int]) -> list:
+    """The container's agent nodes and the one timer that polls them all (start-up and
+    timeout checks), so that the process wakes 20 times a second for them, not 20 K."""
     from uav_agent.agent_node import AgentNode
-    exit_with(run_nodes('uav_agent_container', lambda: [AgentNode(i) for i in ids],
-                        [argv[0], *rest]))
+    nodes = [AgentNode(i, timers=False) for i in ids]
+
+    def poll() -> None:
+        for n in nodes:
+            n.poll()
+    nodes[0].create_timer(0.05, poll, clock=nodes[0].wall)
+    return nodes
