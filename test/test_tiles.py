@@ -226,3 +226,31 @@ def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, 
     r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print',
                         str(out / 'mission.rrd')], capture_output=True, text=True, timeout=120)
     assert '/map/radio_links' in r.stdout and '/map/agents' in r.stdout, r.stdout[-2000:]
+
+
+def test_a_large_swarm_on_tiles_equals_the_reference(procs, tmp_path):
+    """Forty UAVs in lehr1984_realistic (two containers, 60 m radio, 120 m tiles: 2 x 2
+    readers each), 2 s: lockstep equals the reference bit for bit, and each agent is
+    delivered far fewer than the N - 1 beacons per radio step one shared topic costs."""
+    import json
+
+    from missions import odom_trajectories, run_mission
+    from swarm_mission.reference import run_reference
+    from swarm_mission.scenario import load_scenario
+
+    n = 40
+    out = tmp_path / 'large'
+    run_mission(procs, out, '--scenario', 'lehr1984_realistic', '--agents', str(n),
+                '--duration', '2.0', '--rerun', 'off', '--agents-per-process', '20',
+                '--set', 'radio_range=60', '--set', 'radio_tile=120', timeout=900.0)
+    sc = load_scenario('lehr1984_realistic', {'/**': {'agents': n, 'radio_range': 60.0,
+                                                      'radio_tile': 120.0},
+                                              'sim_world': {'duration': 2.0}})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
+    s = json.loads((out / 'summary.json').read_text())
+    print(f"N = {n}: start-up {s['startup_wall_s']:.1f} s, radio {s['radio']}")
+    assert s['radio']['delivered_per_agent_per_radio_step'] < 0.5 * (n - 1)
+    assert s['agents_lost'] == []
