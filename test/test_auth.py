@@ -29,11 +29,14 @@ def test_the_code_is_keyed_blake2b_of_topic_and_body_under_the_run_key():
     auth = RunAuth(MASTER, 'run-1')
     run_key = hashlib.blake2b(b'run-1', key=MASTER, digest_size=32,
                               person=b'spill-swarm run').digest()
-    data = auth.topic('/swarm/states').seal(beacon_bytes())
+    # One serialisation, sealed and compared: rosidl leaves CDR padding bytes (after the frame
+    # id's terminator) unset, so two serialisations of one message can differ there.
+    body = beacon_bytes()
+    data = auth.topic('/swarm/states').seal(body)
     want = hashlib.blake2b(b'/swarm/states\0' + data[:-MAC_BYTES], key=run_key,
                            digest_size=MAC_BYTES).digest()
     assert data[-MAC_BYTES:] == want
-    assert data[:-MAC_BYTES] == beacon_bytes()[:-MAC_BYTES]  # nothing else is touched
+    assert data[:-MAC_BYTES] == body[:-MAC_BYTES]  # nothing else is touched
 
 
 def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
@@ -43,7 +46,7 @@ def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
     import coverage_msgs.msg as cm
     sealed = [getattr(cm, n) for n in dir(cm) if hasattr(getattr(cm, n), 'get_fields_and_field_types')
               and 'mac' in getattr(cm, n).get_fields_and_field_types()]
-    assert len(sealed) == 11
+    assert len(sealed) == 12
     for typ in sealed:
         for frame in ('', 'm', 'ma', 'map'):
             m = typ()
@@ -56,6 +59,8 @@ def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
                     setattr(m, name, frame)
             if hasattr(m, 'neighbours'):
                 m.neighbours = list(range(len(frame)))
+            if hasattr(m, 'peers'):  # RadioLinks: uint32[]
+                m.peers = list(range(len(frame)))
             if hasattr(m, 'cells'):  # SprayDeposits: uint32[] then float64[]
                 m.cells = list(range(len(frame)))
                 m.volumes = [1.0] * len(frame)
@@ -80,7 +85,8 @@ def test_a_changed_byte_another_topic_run_or_key_is_refused():
 
 def test_without_a_key_nothing_is_checked_or_changed():
     off = RunAuth(None).topic('/swarm/states')
-    assert not off.on and off.check(b'anything') and off.seal(beacon_bytes()) == beacon_bytes()
+    body = beacon_bytes()
+    assert not off.on and off.check(b'anything') and off.seal(body) == body
 
 
 def test_the_wrapped_standard_messages_read_like_the_plain_ones():
