@@ -8,7 +8,7 @@ cd "$SPILL_ROOT"
 set +e
 targets=(test)
 for a in "$@"; do [[ $a != -* ]] && targets=(); done
-python -m pytest "${targets[@]}" -p no:cacheprovider -q -rfEs "$@"
+python -m pytest "${targets[@]}" -p no:cacheprovider -q -rfEs --durations=25 "$@"
 rc=$?
 set -e
 if ((rc == 5)); then echo "test.sh: no test ran" >&2; exit 1; fi

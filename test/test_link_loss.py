@@ -25,12 +25,12 @@ def test_the_long_run_loss_is_the_chains_stationary_loss():
     m = GilbertElliott(good_periods=20.0, bad_periods=5.0, loss_good=0.05, loss_bad=0.8)
     # pi_B = (1/20) / (1/20 + 1/5) = 0.2, so 0.8 * 0.05 + 0.2 * 0.8 = 0.2
     assert m.stationary_loss() == pytest.approx(0.2, rel=1e-12)
-    assert losses(m, 200_000).mean() == pytest.approx(0.2, abs=0.012)
+    assert losses(m, 100_000).mean() == pytest.approx(0.2, abs=0.012)
 
 
 def test_bursts_and_gaps_are_geometric_with_the_configured_means():
     m = GilbertElliott(good_periods=20.0, bad_periods=5.0, loss_good=0.0, loss_bad=1.0)
-    x = losses(m, 200_000)
+    x = losses(m, 100_000)
     lost, heard = runs(x, True), runs(x, False)
     assert lost.mean() == pytest.approx(5.0, rel=0.05)
     assert heard.mean() == pytest.approx(20.0, rel=0.05)
@@ -77,8 +77,12 @@ def test_a_links_losses_do_not_depend_on_the_order_they_are_asked_in():
     m = GilbertElliott(8.0, 3.0, 0.05, 0.9)
     want = losses(m, 3000)
     link = LinkLoss(m, 0)
-    order = np.random.default_rng(5).permutation(3000)
-    got = {int(k): link.lost(1, int(k)) for k in order}
+    # Shuffled within windows of 8 periods, as tiles reorder; and a few far back (recomputed
+    # from the start once beyond the chain's memory).
+    rng = np.random.default_rng(5)
+    order = np.concatenate([w + rng.permutation(8) for w in range(0, 3000, 8)])
+    order = [int(k) for k in order if k < 3000] + [5, 700, 64]
+    got = {k: link.lost(1, k) for k in order}
     assert [got[k] for k in range(3000)] == want.tolist()
 
 

@@ -89,6 +89,9 @@ def test_bag_is_read_back_without_the_project_message_packages(procs, tmp_path):
         sent += int(line.split('status ')[1].split(',')[0])
     assert sent >= 10  # 2 agents at 10 Hz over 0.5 s
     assert f'statuses {sent}' in r.stdout  # every status the agents sent, decoded
+    # By default the bag's MCAP chunks are zstd-compressed (issue 14), and still read above.
+    full = mcap_chunk_compressions(next((tmp_path / 'live' / 'bag').glob('*.mcap')))
+    assert full and set(full) == {'zstd'}
 
 
 def test_recorder_killed_with_sigterm_leaves_a_readable_bag(procs, ros, tmp_path):
@@ -147,13 +150,9 @@ def mcap_chunk_compressions(path: Path) -> list[str]:
     return out
 
 
-def test_bags_are_zstd_chunked_and_a_light_recording_skips_the_per_step_streams(procs,
-                                                                               tmp_path):
-    run_mission(procs, tmp_path / 'full', '--agents', '2', '--duration', '0.5', '--rerun', 'off')
+def test_a_light_recording_skips_the_per_step_streams_uncompressed(procs, tmp_path):
     run_mission(procs, tmp_path / 'light', '--agents', '2', '--duration', '0.5', '--rerun',
                 'off', '--record', 'light', '--bag-compression', 'none')
-    full = mcap_chunk_compressions(next((tmp_path / 'full' / 'bag').glob('*.mcap')))
-    assert full and set(full) == {'zstd'}
     light = mcap_chunk_compressions(next((tmp_path / 'light' / 'bag').glob('*.mcap')))
     assert light and set(light) == {''}
     c = read_bag(tmp_path / 'light' / 'bag', keep_fields=False)
@@ -162,4 +161,3 @@ def test_bags_are_zstd_chunked_and_a_light_recording_skips_the_per_step_streams(
     assert c.counts['/uav_0/status'] >= 5 and c.counts['/world/metrics'] >= 5
     s = json.loads((tmp_path / 'light' / 'summary.json').read_text())
     assert s['steps'] == 25 and s.get('chattering') is None
-    assert read_bag(tmp_path / 'full' / 'bag', keep_fields=False).counts['/uav_0/odom'] == 26

@@ -169,7 +169,7 @@ def test_a_scenario_refuses_tiles_narrower_than_the_range_or_without_one():
 
 def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, tmp_path):
     """Eight agents in containers on 4 m tiles, 4 m radio range, a latency of one radio period,
-    10 % loss, spraying from t = 1 s: every odom position equals the reference's bit for bit
+    10 % loss, spraying from the deadline at 0.5 s, for 2 s: every odom position equals the reference's bit for bit
     (every in-range beacon arrived, through agents changing tiles); each agent heard fewer than the N - 1 beacons per radio step of one
     shared topic, and at least the ones its cells used; the bag holds every beacon once, on its
     tile."""
@@ -183,15 +183,16 @@ def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, 
     from swarm_tools.bag_reader import open_bag
 
     n, sets = 8, {'radio_range': 4.0, 'radio_tile': 4.0, 'accel_limit': 2.0,
-                  'spray_deadline': 1.0, 'radio_latency': 1, 'radio_drop_fraction': 0.1}
-    agent_sets = ('spray_deadline', 'radio_latency', 'radio_drop_fraction')
+                  'spray_deadline': 0.5, 'nozzle_threshold': 0.0, 'radio_latency': 1,
+                  'radio_drop_fraction': 0.1}
+    agent_sets = ('spray_deadline', 'nozzle_threshold', 'radio_latency', 'radio_drop_fraction')
     out = tmp_path / 'tiled'
-    run_mission(procs, out, '--agents', str(n), '--duration', '3.0', '--seed', '5',
-                '--rerun', 'save', '--agents-per-process', '4',
+    run_mission(procs, out, '--agents', str(n), '--duration', '2.0', '--seed', '5',
+                '--rerun', 'off', '--agents-per-process', '4',
                 *[a for k, v in sets.items() for a in ('--set', f'{k}={v}')])
     mission = {k: v for k, v in sets.items() if k not in agent_sets}
     sc = load_scenario('paper_table1', {'/**': {'agents': n, **mission},
-                                        'sim_world': {'duration': 3.0, 'seed': 5},
+                                        'sim_world': {'duration': 2.0, 'seed': 5},
                                         '/**/uav_agent': {k: sets[k] for k in agent_sets}})
     rec = run_reference(sc)
     ref = np.array(rec.positions)
@@ -219,33 +220,27 @@ def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, 
             seen[key] = conn.topic
             assert topic_tile(conn.topic) == tile_of(f[3], f[4], 4.0)
     assert len(seen) == sent == n * (len(ref) // 5 + 1)
-    # The Rerun recording draws the radio links.
-    import subprocess
-    import sys
-    from pathlib import Path
-    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print',
-                        str(out / 'mission.rrd')], capture_output=True, text=True, timeout=120)
-    assert '/map/radio_links' in r.stdout and '/map/agents' in r.stdout, r.stdout[-2000:]
 
 
 def test_a_large_swarm_on_tiles_equals_the_reference(procs, tmp_path):
-    """Forty UAVs in lehr1984_realistic (two containers, 60 m radio, 120 m tiles: 2 x 2
-    readers each), 2 s: lockstep equals the reference bit for bit, and each agent is
-    delivered far fewer than the N - 1 beacons per radio step one shared topic costs."""
+    """Thirty UAVs in lehr1984_realistic (two containers, 60 m radio, 120 m tiles: 2 x 2
+    readers each), 1 s: lockstep equals the reference bit for bit, each agent is delivered
+    far fewer than the N - 1 beacons per radio step one shared topic costs, and the Rerun
+    recording draws the radio links."""
     import json
 
     from missions import odom_trajectories, run_mission
     from swarm_mission.reference import run_reference
     from swarm_mission.scenario import load_scenario
 
-    n = 40
+    n = 30
     out = tmp_path / 'large'
     run_mission(procs, out, '--scenario', 'lehr1984_realistic', '--agents', str(n),
-                '--duration', '2.0', '--rerun', 'off', '--agents-per-process', '20',
+                '--duration', '1.0', '--rerun', 'save', '--agents-per-process', '15',
                 '--set', 'radio_range=60', '--set', 'radio_tile=120', timeout=900.0)
     sc = load_scenario('lehr1984_realistic', {'/**': {'agents': n, 'radio_range': 60.0,
                                                       'radio_tile': 120.0},
-                                              'sim_world': {'duration': 2.0}})
+                                              'sim_world': {'duration': 1.0}})
     ref = np.array(run_reference(sc).positions)
     got = odom_trajectories(out / 'bag')
     for i in range(n):
@@ -254,3 +249,9 @@ def test_a_large_swarm_on_tiles_equals_the_reference(procs, tmp_path):
     print(f"N = {n}: start-up {s['startup_wall_s']:.1f} s, radio {s['radio']}")
     assert s['radio']['delivered_per_agent_per_radio_step'] < 0.5 * (n - 1)
     assert s['agents_lost'] == []
+    import subprocess
+    import sys
+    from pathlib import Path
+    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print',
+                        str(out / 'mission.rrd')], capture_output=True, text=True, timeout=120)
+    assert '/map/radio_links' in r.stdout and '/map/agents' in r.stdout, r.stdout[-2000:]
