@@ -270,6 +270,20 @@ def test_the_join_gate_waits_for_field_peers_and_a_quiet_listen_and_refuses_a_tw
         g.may_fly(7.0, True, True, 2, 1)
 
 
+def test_a_twin_check_waits_for_the_swarm_to_step_while_it_listens():
+    """A stalled run sends no beacons, so listening peer_timeout proves nothing: the gate waits
+    until the peers' newest beacon moved on two radio periods (100 ms here), or 10 timeouts."""
+    r = 100_000_000
+    g = JoinGate(3, 0.0, 30.0, 0.0, 5.0)
+    assert not g.may_fly(1.0, True, True, 0, 1, newest_ns=4 * r, radio_period_ns=r)
+    assert not g.may_fly(7.0, True, True, 0, 1, newest_ns=5 * r, radio_period_ns=r)  # stalled
+    assert g.may_fly(7.1, True, True, 0, 1, newest_ns=6 * r, radio_period_ns=r)
+    g = JoinGate(3, 0.0, 30.0, 0.0, 5.0)
+    assert not g.may_fly(1.0, True, True, 0, 1, newest_ns=-1, radio_period_ns=r)
+    assert not g.may_fly(50.0, True, True, 0, 1, newest_ns=-1, radio_period_ns=r)
+    assert g.may_fly(51.0, True, True, 0, 1, newest_ns=-1, radio_period_ns=r)  # 10 timeouts
+
+
 # --- what agents broadcast and what the world does with their commands ------------------------
 def test_beacon_carries_a_finite_error_before_the_first_step_and_the_last_error_after():
     core = AgentCore(1, {**resolve(AGENT_SPECS, {}, 'a'), 'agent_id': 1},

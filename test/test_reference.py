@@ -1,4 +1,4 @@
-"""The in-process reference simulator on the paper scenario: 10 agents, 312 s, figures."""
+"""The in-process reference simulator on the paper scenario: 10 agents, 90 s of the 312, figures."""
 import json
 
 import numpy as np
@@ -9,9 +9,11 @@ from swarm_mission.scenario import load_scenario
 
 
 def test_paper_scenario_converges_and_writes_the_run_folder(tmp_path):
-    sc = load_scenario('paper_table1')
+    # 90 s of the paper's 312 (the suite's time budget; the mission script flies all of it):
+    # the swarm converges within 30 s, so the last third is steady state.
+    sc = load_scenario('paper_table1', {'sim_world': {'duration': 90.0}})
     rec = run_reference(sc)
-    assert len(rec.times) == 15600
+    assert len(rec.times) == 4500
     tol = sc.agent['tolerance']
     final = np.array(rec.errors[-1])
     assert np.all(final < tol), final
@@ -31,10 +33,10 @@ def test_paper_scenario_converges_and_writes_the_run_folder(tmp_path):
                 'real_time_factor', 'steps', 'converged_at_s', 'spray_started_at_s',
                 'final_coverage_cost', 'final_max_tracking_error_m', 'dispersant', 'agents_lost'):
         assert key in summary
-    assert summary['converged_at_s'] is not None and summary['converged_at_s'] < 312
+    assert summary['converged_at_s'] is not None and summary['converged_at_s'] < 60
     assert data['final_max_tracking_error_m'] < tol
     rows = (tmp_path / 'metrics.csv').read_text().splitlines()
-    assert len(rows) == 1 + 3121
+    assert len(rows) == 1 + 901  # 10 Hz metrics over 90 s, and the state at the end
     for name in ('fig3_snapshots', 'fig4_centroids', 'fig5_tracking_errors', 'fig6_coverage_cost',
                  'fig7_actuation'):
         png = tmp_path / 'figures' / f'{name}.png'

@@ -183,8 +183,11 @@ class AgentNode(Node):
         # and its beacons, which tell, can take longer than join_listen to arrive (a CI run
         # saw a twin fly when it did not wait), so listen peer_timeout first.
         rivals = self.count_publishers(f'/uav_{self.id}/{self.cmd_name}')
+        others = [b.stamp_ns for i, b in self.proto.radio.last.items() if i != self.id]
         go = self.gate.may_fly(self.now_s(), heard_all, bool(self.proto.book.fields),
-                               self.proto.radio.impostors, rivals)
+                               self.proto.radio.impostors, rivals,
+                               max(others, default=-1) if self.tiles is None else None,
+                               self.divider * int(round(NS / self.params['control_rate'])))
         self.log_notes(self.gate.notes)
         if not go:
             return

@@ -304,10 +304,12 @@ class JoinGate:
         self.peer_timeout = peer_timeout
         self.heard_all_since: float | None = None
         self.twin_since: float | None = None
+        self.twin_stamp: int | None = None  # newest peer beacon stamp when listening began [ns]
         self.notes: list[tuple[str, str]] = []
 
     def may_fly(self, now: float, heard_all: bool, have_field: bool, impostors: int,
-                cmd_publishers: int) -> bool:
+                cmd_publishers: int, newest_ns: int | None = None,
+                radio_period_ns: int = 0) -> bool:
         """True once the agent may create its command publisher; ConfigError for a twin."""
         if impostors:
             raise ConfigError(f'agent_id {self.agent_id} is already in use: {impostors} '
@@ -324,10 +326,19 @@ class JoinGate:
             # me above) or the graph's memory of a killed predecessor (silent: go on).
             if self.twin_since is None:
                 self.twin_since = now
+                self.twin_stamp = newest_ns
                 self.notes.append(('warning', f'agent {self.agent_id}: /uav_{self.agent_id}/'
                                               f'{self.command} already has a publisher; listening '
                                               f'{self.peer_timeout} s for beacons with my id '
                                               f'before flying'))
             if now - self.twin_since < self.peer_timeout:
                 return False
+            # A twin beacons only while the swarm steps: a run stalled while this agent
+            # listened (a CI run saw 5 s of it) proves nothing, so wait until the peers'
+            # beacons have moved on two radio periods (or 10 peer_timeouts, for a swarm that
+            # never steps again). newest_ns None: no beacons before flying (tiled radio).
+            if newest_ns is not None and self.twin_stamp is not None and radio_period_ns > 0:
+                if newest_ns - self.twin_stamp < 2 * radio_period_ns and \
+                        now - self.twin_since < 10 * self.peer_timeout:
+                    return False
         return True
