@@ -104,18 +104,19 @@ class AgentNode(Node):
         self.status_pub = SealedPublisher(self, AgentStatus, 'status', STREAM_OUT, auth)
         # Early, so that the world has matched it before the first radio step's command.
         self.spray_pub = SealedPublisher(self, SprayCommand, 'cmd_spray', STREAM_OUT, auth)
+        self.links_sub = None
         if self.tiles is None:
             sealed_subscription(self, AgentState, '/swarm/states', self.on_beacon, radio, auth,
                                 self.forgeries)
         else:
-            sealed_subscription(self, RadioLinks, 'radio_links', self.on_links, STREAM, auth,
-                                self.forgeries)
+            self.links_sub = sealed_subscription(self, RadioLinks, 'radio_links', self.on_links,
+                                                 STREAM, auth, self.forgeries)
         sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
                             auth,
                             self.forgeries)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
-        sealed_subscription(self, AuthOdometry, 'odom', self.on_odom, STREAM, auth,
-                            self.forgeries)
+        self.odom_sub = sealed_subscription(self, AuthOdometry, 'odom', self.on_odom, STREAM,
+                                            auth, self.forgeries)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         self.gate = JoinGate(self.id, self.now_s(), p['ready_timeout'], p['join_listen'],
                              p['peer_timeout'], self.cmd_name)
@@ -173,6 +174,15 @@ class AgentNode(Node):
         notes.clear()
 
     # --- start-up --------------------------------------------------------------------------
+    def world_matched(self) -> bool:
+        """My readers of the world's volatile streams (odom, radio_links) have matched its
+        writers. The world's own check (its writers matched my readers) is one side only: a
+        reader that matches a volatile writer after its first sample skips that sample, so a
+        lockstep agent would wait a step_timeout for an odometry or a radio_links that never
+        comes (a CI run lost three isolated agents' first radio_links so)."""
+        return self.odom_sub.get_publisher_count() > 0 and (
+            self.links_sub is None or self.links_sub.get_publisher_count() > 0)
+
     def check_ready(self) -> None:
         # Tiled, the first beacons wait in their writers' history for a late reader, and no
         # agent can know who publishes near it before its first odometry.
@@ -189,8 +199,8 @@ class AgentNode(Node):
                                max(others, default=-1) if self.tiles is None else None,
                                self.divider * int(round(NS / self.params['control_rate'])))
         self.log_notes(self.gate.notes)
-        if not go:
-            return
+        if not go or not self.world_matched():
+            return  # my command publisher, which the world waits for, comes after both
         if self.ready_timer is not None:
             self.ready_timer.cancel()
         self.cmd_pub = SealedPublisher(self, self.cmd_type, self.cmd_name, STREAM_OUT, self.auth)
