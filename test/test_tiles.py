@@ -242,6 +242,8 @@ def test_a_large_swarm_on_tiles_equals_the_reference(procs, tmp_path):
                                                       'radio_tile': 120.0},
                                               'sim_world': {'duration': 1.0}})
     ref = np.array(run_reference(sc).positions)
+    world = (out / 'logs' / 'sim_world.log').read_text()
+    assert 'LOST' not in world, world[-3000:]  # a stalled agent, named, before the arrays
     got = odom_trajectories(out / 'bag')
     for i in range(n):
         np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
