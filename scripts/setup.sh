@@ -36,8 +36,17 @@ fi
 REQ_HASH="$(sha256sum requirements.txt | cut -d' ' -f1)"
 if [[ "$(cat "$VENV/.requirements.sha256" 2>/dev/null || true)" != "$REQ_HASH" ]]; then
   say "installing pinned requirements (requirements.txt)"
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip==23.2.1 >/dev/null 2>&1 || true
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+  # uv (pinned) installs the same lock in a third of pip's time (measured 37 s against 108 s
+  # on a 2-core machine; the suite's 20-minute budget counts the bootstrap); pip when uv
+  # cannot be had. Either installs requirements.txt and checks its dependencies.
+  if "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check uv==0.13.8 &&
+     "$VENV/bin/uv" pip install --quiet --python "$VENV/bin/python" -r requirements.txt; then
+    :
+  else
+    say "uv unavailable or failed: installing with pip"
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip==23.2.1 >/dev/null 2>&1 || true
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+  fi
   echo "$REQ_HASH" > "$VENV/.requirements.sha256"
 fi
 

@@ -347,13 +347,13 @@ def test_an_odometry_of_a_step_already_computed_is_refused():
 
 def test_with_a_latency_a_radio_step_hears_the_beacons_of_that_many_periods_before():
     """Latency 1 (radio every 5 steps): step 0 hears nobody and waits for nobody; step 5 waits
-    for the beacons of step 0, and is heard from where this agent was then."""
+    for the beacons of step 0, its own among them (where it heard them from)."""
     pr = AgentProtocol(0, 3, DT, 5, period_ns(1.0), True, 5.0, 1.0, latency=1)
     pr.field(0, oil())
     pr.odometry(odom(0, x=5.0))
     pr.own_beacon(Beacon(0, 0, np.array([5.0, 5.0]), np.zeros(2), UNKNOWN_ERROR, False, False))
     s = pr.ready(0.0, have_cell=False)
-    assert s is not None and s.beacons == {} and s.heard_from is not None
+    assert s is not None and s.beacons == {}
     pr.beacon(beacon_fields(1, 0, x=6.0))
     pr.done(s.k)
     for k in range(1, 5):
@@ -365,6 +365,6 @@ def test_with_a_latency_a_radio_step_hears_the_beacons_of_that_many_periods_befo
     assert pr.ready(0.1, have_cell=True) is None  # agent 2's beacon of t = 0 is missing
     pr.beacon(beacon_fields(2, 0, x=15.0))
     s = pr.ready(0.2, have_cell=True)
-    assert s is not None and sorted(s.beacons) == [1, 2]
-    assert s.beacons[1].stamp_ns == 0 and list(s.heard_from) == [5.0, 5.0]
+    assert s is not None and sorted(s.beacons) == [0, 1, 2]
+    assert s.beacons[1].stamp_ns == 0 and list(s.beacons[0].position) == [5.0, 5.0]
     assert list(s.position) == [7.0, 5.0]

@@ -72,6 +72,23 @@ def test_a_peer_beyond_range_enters_neither_the_cell_nor_the_vote():
     assert full.hear(1.0, p, beacons).neighbours == [1] and not full.spraying
 
 
+def test_with_a_latency_range_is_judged_from_where_the_agent_was_when_the_beacons_were_sent():
+    """A beacon of a radio period ago: heard if it came from within range of this agent's own
+    beacon of that stamp (where it was then), whatever the distance to where it is now."""
+    sc = load_scenario('paper_table1')
+    mission = {**sc.mission, 'radio_range': 6.0}
+    then, now = np.array([5.0, 5.0]), np.array([5.0, 1.0])
+    peer = np.array([5.0, 10.0])  # 5 m from then, 9 m from now
+    beacons = {0: Beacon(0, 0, then, np.zeros(2), 0.0, False, False),
+               1: Beacon(1, 0, peer, np.zeros(2), 5.0, False, False)}
+    core = AgentCore(0, {**sc.agent, 'agent_id': 0}, mission)
+    core.hear(1.0, now, beacons)
+    assert list(core.neighbour_b) == [1] and core.beacons_used == 1
+    assert core.generators[0].tolist() == now.tolist()  # the cell is of where it is now
+    core.hear(1.0, now, {1: beacons[1]})  # no own beacon: judged from now
+    assert core.neighbour_b == {} and core.beacons_used == 1
+
+
 def protocol(radio_range: float, accel: float) -> AgentProtocol:
     bounds = BeaconBounds.of_workspace(SEA, 100_000_000, accel)
     return AgentProtocol(0, 3, 20_000_000, 5, 10 ** 9, True, 5.0, 1.0, bounds=bounds,

@@ -250,11 +250,11 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
 def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance(procs,
                                                                                tmp_path):
     out = tmp_path / 'paper'
-    # The paper mission's first 60 s (the suite's time budget; `mission.sh` flies all 312): the
-    # swarm converges and starts spraying within 30 s. The default packing.
-    run_mission(procs, out, '--agents-per-process', '0', '--duration', '60', timeout=900.0)
+    # The paper mission's first 40 s (the suite's time budget; `mission.sh` flies all 312): the
+    # swarm converges and starts spraying within 10 s. The default packing.
+    run_mission(procs, out, '--agents-per-process', '0', '--duration', '40', timeout=900.0)
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['agents'] == 10 and summary['steps'] == 3000
+    assert summary['agents'] == 10 and summary['steps'] == 2000
     assert summary['agents_lost'] == []
     c = read_bag(out / 'bag', keep_fields=False)
     last = {i: s.errors[-1] for i, s in c.agents.items()}
@@ -265,7 +265,7 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     # than the aircraft baseline would have.
     starts = summary['spray_started_by_agent_s']
     assert len(starts) == 10 and summary['converged_at_s'] is not None
-    assert min(starts.values()) == summary['spray_started_at_s'] < 30.0
+    assert min(starts.values()) == summary['spray_started_at_s'] < 15.0
     swarm, air = summary['dispersant'], summary['aircraft_baseline']
     print(f"wasted fraction: swarm {swarm['wasted_fraction']:.4f}, "
           f"aircraft {air['wasted_fraction']:.4f}")

@@ -160,12 +160,7 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
             for i in sorted(world.alive):
                 heard = {j: b for j, b in old.items()
                          if j == i or not losses[i].lost(j, m - latency)}
-                if latency:
-                    own = heard.pop(i, None)
-                    cores[i].hear(t, world.p[i].copy(), heard,
-                                  own.position if own is not None else world.p[i].copy())
-                else:
-                    cores[i].hear(t, sent[m][i].position, heard)
+                cores[i].hear(t, world.p[i].copy(), heard)
             sent.pop(m - latency - 1, None)
         steps: dict[int, AgentStep] = {}
         for i in sorted(world.alive):

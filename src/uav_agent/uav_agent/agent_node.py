@@ -277,8 +277,7 @@ class AgentNode(Node):
             if inputs.cell_only:
                 self.core.rebuild_cell(inputs.position, inputs.beacons)
             else:
-                self.core.hear(inputs.t_ns / NS, inputs.position, inputs.beacons,
-                               inputs.heard_from)
+                self.core.hear(inputs.t_ns / NS, inputs.position, inputs.beacons)
         self.run_step(inputs)
 
     def run_step(self, s: StepInputs) -> None:

@@ -151,16 +151,16 @@ class AgentCore:
         self._buffered = {}
         return self.cell
 
-    def hear(self, t: float, position: np.ndarray, beacons: Mapping[int, Beacon],
-             heard_from: np.ndarray | None = None) -> Cell:
+    def hear(self, t: float, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
         """A radio step: the cell from the beacon positions, the spray agreement from their
         flags (latched) and the neighbours' TVD-D1 b_j; this agent counts at position with its
-        own flags, whatever its own entry in beacons says. Beacons from beyond radio_range are
-        not heard: they enter neither the cell nor the vote. With a radio latency the beacons
-        are older than t and heard_from is where this agent was when they were sent."""
+        own flags. Beacons from beyond radio_range of where this agent was when they were sent
+        (its own entry in beacons, older than position with a radio latency; else position)
+        are not heard: they enter neither the cell nor the vote."""
+        own = beacons.get(self.agent_id)
+        heard_at = own.position if own is not None else position
         # Peers away for a refill are out of the partition: the covering ones re-tile.
-        beacons = {i: b for i, b in self.in_range(position if heard_from is None else
-                                                  heard_from, beacons).items()
+        beacons = {i: b for i, b in self.in_range(heard_at, beacons).items()
                    if b.phase == COVERING or i == self.agent_id}
         positions = {i: b.position for i, b in beacons.items()}
         positions[self.agent_id] = position

@@ -45,7 +45,6 @@ class StepInputs:
     field: Field
     beacons: dict[int, Beacon] | None
     cell_only: bool = False  # beacons rebuild the cell but do not vote (a first non-radio step)
-    heard_from: np.ndarray | None = None  # own position at the beacons' stamp (latency) [m]
 
 
 class AgentProtocol:
@@ -179,14 +178,10 @@ class AgentProtocol:
             if f is None:
                 return None
             if radio:
-                heard = self.book.heard(s_ns) if s_ns >= 0 else {}
-                if self.latency_ns:
-                    # Peers as they were at s; this agent where it is now, heard from where
-                    # it was then.
-                    own = heard.pop(self.agent_id, None)
-                    return StepInputs(k, t_ns, p, v, True, f, heard,
-                                      heard_from=own.position if own is not None else p)
-                return StepInputs(k, t_ns, p, v, True, f, heard)
+                # Peers (and this agent's own beacon: where it heard them from) as they were
+                # at s; this agent counts where it is now.
+                return StepInputs(k, t_ns, p, v, True, f,
+                                  self.book.heard(s_ns) if s_ns >= 0 else {})
             if not have_cell:
                 self.notes.append(('warning', f'agent {self.agent_id}: first step k = {k} is '
                                               f'not a radio step; building the cell from the '
