@@ -38,9 +38,11 @@ if [[ "$(cat "$VENV/.requirements.sha256" 2>/dev/null || true)" != "$REQ_HASH" ]
   say "installing pinned requirements (requirements.txt)"
   # uv (pinned) installs the same lock in a third of pip's time (measured 37 s against 108 s
   # on a 2-core machine; the suite's 20-minute budget counts the bootstrap); pip when uv
-  # cannot be had. Either installs requirements.txt and checks its dependencies.
+  # cannot be had. Either installs requirements.txt and checks its dependencies. Copies, not
+  # uv's default hard links into its cache: the fix-up below edits installed files.
   if "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check uv==0.13.8 &&
-     "$VENV/bin/uv" pip install --quiet --python "$VENV/bin/python" -r requirements.txt; then
+     "$VENV/bin/uv" pip install --quiet --link-mode copy --python "$VENV/bin/python" \
+       -r requirements.txt; then
     :
   else
     say "uv unavailable or failed: installing with pip"
@@ -52,19 +54,24 @@ fi
 
 # --- CMake fix-up: the wheels name the include dirs of the machine they were built on ----------
 "$VENV/bin/python" - "$VENV" <<'PY'
-import glob, re, sys, sysconfig
+import glob, os, re, sys, sysconfig
 import numpy
 venv = sys.argv[1]
 py_inc = sysconfig.get_paths()['include']
 np_inc = numpy.get_include()
-pat_py = re.compile(r'/opt/python/[^;"]*?/include/python3\.\d+')
-pat_np = re.compile(r'/opt/python/[^;"]*?/numpy/_core/include')
+# Any other machine's or venv's include dirs (the wheels' build hosts, or a venv this one was
+# copied from), not only /opt/python/...
+pat_py = re.compile(r'/[^;"]*?/include/python3\.\d+')
+pat_np = re.compile(r'/[^;"]*?/numpy/_core/include')
 fixed = 0
 for path in glob.glob(f'{venv}/share/*/cmake/*rosidl_generator_pyExport.cmake'):
     text = open(path).read()
     new = pat_np.sub(np_inc, pat_py.sub(py_inc, text))
     if new != text:
-        open(path, 'w').write(new)
+        # A new file, renamed over: never write through a link into a package cache.
+        with open(path + '.fixed', 'w') as f:
+            f.write(new)
+        os.replace(path + '.fixed', path)
         fixed += 1
 if fixed:
     print(f'[setup] fixed include paths in {fixed} CMake export files')
