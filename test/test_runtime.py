@@ -131,6 +131,16 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
                 'agents_lost', 'messages', 'dispersant', 'aircraft_baseline',
                 'spray_started_at_s', 'cleaning'):
         assert again[key] == summary[key]
+    # The run flew with --figures off (the tests' default); report.sh draws them into the run
+    # folder later and keeps what only the mission measured (its timing).
+    from swarm_tools.report_cli import main as report_main
+    assert not (tmp_path / 'a' / 'figures').exists()
+    report_main([str(tmp_path / 'a')])
+    assert (tmp_path / 'a' / 'figures' / 'fig5_tracking_errors.png').stat().st_size > 10_000
+    rebuilt = json.loads((tmp_path / 'a' / 'summary.json').read_text())
+    assert summary['startup_wall_s'] > 0
+    for key in ('startup_wall_s', 'stepping_real_time_factor', 'final_coverage_cost'):
+        assert rebuilt[key] == summary[key], key
 
 
 @pytest.mark.parametrize('controller', ['lloyd', 'tvd'])
@@ -252,7 +262,8 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     out = tmp_path / 'paper'
     # The paper mission's first 40 s (the suite's time budget; `mission.sh` flies all 312): the
     # swarm converges and starts spraying within 10 s. The default packing.
-    run_mission(procs, out, '--agents-per-process', '0', '--duration', '40', timeout=900.0)
+    run_mission(procs, out, '--agents-per-process', '0', '--duration', '40', '--figures', 'on',
+                timeout=900.0)
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['agents'] == 10 and summary['steps'] == 2000
     assert summary['agents_lost'] == []
@@ -285,7 +296,9 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     # The oil the swarm dispersed left the surface (removal, issue 15): the budget closes.
     c = summary['cleaning']
     print(f"cleaning: {c}")
-    assert c['removal'] and 0.0 < c['dispersed_m3'] <= 10.0 * c['dispersant_used_m3']
+    # At most the dispersant-to-oil ratio's 10 parts of oil per part (all on oil: equal, to
+    # rounding).
+    assert c['removal'] and 0.0 < c['dispersed_m3'] <= 10.0 * c['dispersant_used_m3'] * (1 + 1e-9)
     assert c['released_m3'] == pytest.approx(c['surface_m3'] + c['dispersed_m3'] +
                                              c['left_grid_m3'], rel=1e-9)
     beacons = 0

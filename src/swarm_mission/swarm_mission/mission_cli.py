@@ -236,13 +236,13 @@ class Run:
                 p.stop(10.0)
         return cpu
 
-    def report(self, wall: float, cpu: dict, rerun: str) -> dict:
+    def report(self, wall: float, cpu: dict, rerun: str, figures: bool = True) -> dict:
         """The run folder from the bag (and mission.rrd unless rerun is off)."""
         out = self.out
         if not (out / 'bag' / 'metadata.yaml').is_file():
             print('[mission] no bag was written', file=sys.stderr)
             sys.exit(1)
-        data = build_report(out / 'bag', out, self.info, wall_time_s=wall)
+        data = build_report(out / 'bag', out, self.info, wall_time_s=wall, figures=figures)
         data.update(self.timing())
         write_summary(data, out / 'summary.json')
         (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
@@ -312,6 +312,10 @@ def main(argv: list[str] | None = None) -> None:
                         help='what the bag holds: full (default: every contract topic) or '
                         'light (no per-step odom and commands, no beacons; the report, figures '
                         'and Rerun still work, the chattering figures do not)')
+        ap.add_argument('--figures', default='on', choices=('on', 'off'),
+                        help='draw figures/ after the run (default on; off saves about 5 s per '
+                        'run, for sweeps: scripts/report.sh RUN_DIR draws them later from the '
+                        'bag)')
         ap.add_argument('--bag-compression', default='zstd', choices=('zstd', 'none'),
                         help='MCAP chunk compression of the bag (default zstd)')
         ap.add_argument('--max-bag-bytes', type=int, default=0, metavar='N',
@@ -389,7 +393,7 @@ def main(argv: list[str] | None = None) -> None:
         if progress is not None:
             progress.close()
         cpu = run.stop()
-    data = run.report(time.monotonic() - wall0, cpu, args.rerun)
+    data = run.report(time.monotonic() - wall0, cpu, args.rerun, args.figures == 'on')
     print_summary(out, data)
     if run.recording_failed and ok:
         print(f'[mission] ERROR: {run.recording_failed}: the bag may be incomplete',

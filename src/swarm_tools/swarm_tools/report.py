@@ -131,8 +131,9 @@ def radio_series(content: BagContent, ids: list[int]) -> list[tuple[float, int, 
 
 
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
-                 wall_time_s: float | None = None) -> dict[str, Any]:
-    """Write metrics.csv, summary.json and figures/ into out from the bag; return the summary."""
+                 wall_time_s: float | None = None, figures: bool = True) -> dict[str, Any]:
+    """Write metrics.csv, summary.json and (unless figures is False) figures/ into out from
+    the bag; return the summary."""
     info = dict(info or {})
     content = read_bag(bag, commands=True)
     ids = sorted(content.agents)
@@ -140,7 +141,7 @@ def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
     info.setdefault('agents', len(ids))
     if not info.get('controller'):
         info['controller'] = content.agents[ids[0]].controller if ids else ''
-    return write_run_folder(run_data(content, info, wall_time_s), info, out)
+    return write_run_folder(run_data(content, info, wall_time_s), info, out, figures)
 
 
 def load_run_info(run_dir: Path) -> dict[str, Any]:

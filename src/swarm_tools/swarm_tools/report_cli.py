@@ -2,10 +2,16 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
 from swarm_tools.report import build_report, load_run_info
+from swarm_tools.run_folder import write_summary
+
+# summary.json keys that mission.sh writes from its own clocks, not from the bag.
+MISSION_ONLY = ('wall_time_s', 'real_time_factor', 'startup_wall_s', 'stepping_wall_s',
+                'stepping_real_time_factor')
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -22,7 +28,15 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     out = Path(args.out).resolve() if args.out else bag.parent
     info = load_run_info(bag.parent)
+    # What only the mission knew (its wall-clock timing) is not in the bag: a rebuild into the
+    # run folder keeps it (mission.sh --figures off, then report.sh to draw them).
+    old = out / 'summary.json'
+    kept = json.loads(old.read_text()) if old.is_file() else {}
     data = build_report(bag, out, info)
+    missing = {k: v for k, v in kept.items() if k in MISSION_ONLY and data.get(k) is None}
+    if missing:
+        data.update(missing)
+        write_summary(data, old)
     if args.rrd:
         from swarm_tools.rerun_export import export_rrd
         export_rrd(bag, out / 'mission.rrd', info)

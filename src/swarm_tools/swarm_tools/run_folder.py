@@ -243,13 +243,13 @@ def _workspace(info: dict[str, Any], snaps: list[Snapshot]) -> np.ndarray:
     return ccw_polygon([xmin, ymin, xmax, ymin, xmax, ymax, xmin, ymax])
 
 
-def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str, Any]:
-    """metrics.csv, summary.json and figures/ of a run into out; returns the summary.
+def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
+                     draw: bool = True) -> dict[str, Any]:
+    """metrics.csv, summary.json and (draw) figures/ of a run into out; returns the summary.
 
     info describes the run (run_info.json: scenario, agents, controller, mode, seed, duration,
     workspace, tolerance, spray_radius and the dispersant parameters).
     """
-    from swarm_tools import figures  # matplotlib only where figures are drawn
     out.mkdir(parents=True, exist_ok=True)
     write_metrics_csv(run.metrics, out / 'metrics.csv', run.cleaning, run.radio)
     final = run.metrics[-1] if run.metrics else None
@@ -271,6 +271,9 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path) -> dict[str,
         data['aircraft_baseline']['cleaning'] = sorties[0]
     data['radio'] = radio_summary(run.radio, info, info.get('agents') or 0)
     write_summary(data, out / 'summary.json')
+    if not draw:
+        return data
+    from swarm_tools import figures  # matplotlib only where figures are drawn
     fig = out / 'figures'
     fig.mkdir(exist_ok=True)
     ws = _workspace(info, run.snapshots)
