@@ -12,7 +12,7 @@ from swarm_tools.bag_reader import read_bag
 def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0,
                 env: dict[str, str] | None = None):
     """Run mission.sh with args into out; return the Proc after it exited with code 0. One
-    process per agent and no figures unless args say otherwise (tests read each agent's own
+    process per agent, no figures and no Rerun recording unless args say otherwise (tests read each agent's own
     log)."""
     proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
                         *one_agent_per_process(args)],
@@ -24,11 +24,13 @@ def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0
 
 def one_agent_per_process(args) -> list[str]:
     """args with --agents-per-process 1 added unless they choose a packing, and --figures off
-    unless they choose (the suite's time budget: figures cost about 5 s a run; the tests that
-    check them ask for them)."""
+    and --rerun off unless they choose (the suite's time budget: figures cost about 5 s a run,
+    the Rerun export 2 s; the tests that check them ask for them)."""
     args = list(args)
     if '--agents-per-process' not in args:
         args += ['--agents-per-process', '1']
+    if '--rerun' not in args:
+        args += ['--rerun', 'off']
     return args if '--figures' in args else args + ['--figures', 'off']
 
 

@@ -35,7 +35,7 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
     """
     args = ('--agents', '4', '--duration', '4.0', '--seed', '7', '--set', 'spray_deadline=2.0',
             '--set', f'initial_box={ON_SLICK}')
-    run_mission(procs, tmp_path / 'a', *args)
+    run_mission(procs, tmp_path / 'a', *args, '--rerun', 'save')
     # The same mission with the agents packed two per process (issue 14): containers talk over
     # DDS only, so they fly the same trajectories to the bit.
     run_mission(procs, tmp_path / 'b', *args, '--agents-per-process', '2')
@@ -260,12 +260,12 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
 def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance(procs,
                                                                                tmp_path):
     out = tmp_path / 'paper'
-    # The paper mission's first 40 s (the suite's time budget; `mission.sh` flies all 312): the
+    # The paper mission's first 25 s (the suite's time budget; `mission.sh` flies all 312): the
     # swarm converges and starts spraying within 10 s. The default packing.
-    run_mission(procs, out, '--agents-per-process', '0', '--duration', '40', '--figures', 'on',
+    run_mission(procs, out, '--agents-per-process', '0', '--duration', '25', '--figures', 'on',
                 timeout=900.0)
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['agents'] == 10 and summary['steps'] == 2000
+    assert summary['agents'] == 10 and summary['steps'] == 1250
     assert summary['agents_lost'] == []
     c = read_bag(out / 'bag', keep_fields=False)
     last = {i: s.errors[-1] for i, s in c.agents.items()}
