@@ -3,6 +3,8 @@
 SPILL_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export PYTHONUNBUFFERED=1
+# Fast DDS discovery tuned for a dozen processes starting at once (the file says why).
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$SPILL_ROOT/src/swarm_common/config/fastdds_profiles.xml}"
 if [[ ! -f "$SPILL_ROOT/install/setup.bash" || ! -x "$SPILL_ROOT/.venv/bin/python" ]]; then
   bash "$SPILL_ROOT/scripts/setup.sh" >&2 || return 1 2>/dev/null || exit 1
 fi

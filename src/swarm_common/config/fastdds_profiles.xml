@@ -1,0 +1,27 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Fast DDS defaults for every node of spill-swarm (scripts/_env.sh exports this file as
+     FASTRTPS_DEFAULT_PROFILES_FILE unless one is set; rmw_fastrtps applies the ROS QoS and
+     ROS_AUTOMATIC_DISCOVERY_RANGE over it).
+
+     Initial announcements: Fast DDS 2.14 sends 5 participant announcements 100 ms apart, then
+     one every 3 s (its lease announcement period). A mission starts a dozen processes at once
+     on two cores and their interpreters come up over about 3 s, so a late starter often misses
+     an early one's burst and the pair discovers each other only at the next 3 s announcement
+     (measured: agents waited 3.4 s for the spill model's field and the world's odometry). 20
+     announcements 250 ms apart cover the first 5 s; later traffic is unchanged. -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="spill_swarm_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>20</count>
+              <period><sec>0</sec><nanosec>250000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
