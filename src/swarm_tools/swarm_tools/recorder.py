@@ -21,7 +21,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                QosTime)
 
 from swarm_common.errors import ConfigError
-from swarm_common.node_main import exit_with, run_node
+from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from std_msgs.msg import Empty
@@ -52,6 +52,9 @@ SPECS = [
     Param('max_topics', 2000, 'record at most this many topics (discovery is bounded: any '
           'process on the domain can create topics)', 1, 100000),
     Param('discover_period', 0.2, 'wall period of topic discovery [s]', 0.01, 60.0),
+    Param('batch_period', 0.01, 'wall time the recorder lets messages gather between takes '
+          '(0 = take each as it comes); the DDS queues (1000 per topic) hold them meanwhile '
+          '[s]', 0.0, 1.0),
 ]
 
 
@@ -122,11 +125,24 @@ class RecorderNode(Node):
             p['agents'], p['dynamics'], p['tiled']) if p['agents'] else {}).items()
             if self.kept(t)}
         self.by_topic = {}
+        self.batch_period = p['batch_period']
         for topic, typ in self.wanted.items():
             self.subscribe(topic, typ)
         self.ready_pub = None
         self.create_timer(p['discover_period'], self.discover)
         self.get_logger().info(f'recorder ready: writing {out} ({len(self.subs)} topics so far)')
+
+    def run(self) -> None:
+        """Spin, letting messages gather batch_period between takes. Each wake-up rebuilds a
+        wait set of every subscription (about 7 us each, rmw_fastrtps): woken per message, the
+        recorder of a 10-agent run spent 80 % of its CPU there and 18 % writing (py-spy). It
+        needs no latency, only every message, in order per topic; the bag's receive stamps
+        get batch_period coarser."""
+        executor = make_executor(self)
+        while rclpy.ok() and not self.failed:
+            executor.spin_once(timeout_sec=0.1)
+            if self.batch_period > 0.0:
+                time.sleep(self.batch_period)
 
     def check_matched(self) -> None:
         """Announce /recorder/ready once every expected publisher is matched (the world waits)."""
