@@ -142,3 +142,47 @@ def test_a_callback_that_raises_is_logged_and_the_node_lives_on(context):
     finally:
         tx.destroy_node()
         node.destroy_node()
+
+
+def test_spin_once_only_waits_on_those_subscriptions_and_still_serves_the_rest(context):
+    """spin_once(only=[a]) takes a's messages and leaves b's queued, until the full spin that
+    comes at least every SERVICE_PERIOD takes them (with the timers)."""
+    from swarm_common.lean_executor import SERVICE_PERIOD
+    node = rclpy.create_node('lean_only', context=context)
+    client_node = rclpy.create_node('lean_only_client', context=context)
+    other = SingleThreadedExecutor(context=context)
+    other.add_node(client_node)
+    try:
+        got_a: list[bytes] = []
+        got_b: list[bytes] = []
+        ticks: list[int] = []
+        a = node.create_subscription(Odometry, '/only/a', got_a.append, STREAM, raw=True)
+        node.create_subscription(Odometry, '/only/b', got_b.append, STREAM, raw=True)
+        node.create_timer(0.01, lambda: ticks.append(1))
+        lean = LeanExecutor(node)
+        pub_a = client_node.create_publisher(Odometry, '/only/a', STREAM)
+        pub_b = client_node.create_publisher(Odometry, '/only/b', STREAM)
+
+        def spin(dt: float) -> None:
+            lean.spin_once(dt)
+            other.spin_once(0.0)
+        wait_until(lambda: pub_a.get_subscription_count() and pub_b.get_subscription_count(),
+                   20.0, 'the lean node to match', poll=spin)
+        lean.spin_once(0.0)  # a full spin: the next SERVICE_PERIOD may wait on a alone
+        ticks.clear()
+        pub_b.publish(Odometry())
+        pub_a.publish(Odometry())
+        import time
+        start = time.monotonic()
+        while not got_a and time.monotonic() - start < 0.5 * SERVICE_PERIOD:
+            lean.spin_once(0.01, only=[a])
+        assert len(got_a) == 1, 'a is waited on'
+        if time.monotonic() - start < 0.5 * SERVICE_PERIOD:  # not yet due for a full spin
+            assert got_b == [] and ticks == []
+        wait_until(lambda: len(got_b) == 1, 10.0, "b's message at a full spin",
+                   poll=lambda dt: lean.spin_once(dt, only=[a]))
+        assert ticks, 'the timers fire at the full spins too'
+    finally:
+        other.shutdown()
+        client_node.destroy_node()
+        node.destroy_node()

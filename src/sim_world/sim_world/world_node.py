@@ -27,6 +27,7 @@ from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_ms
                                    time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
+from swarm_common.lean_executor import LeanExecutor
 from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
@@ -189,13 +190,19 @@ class WorldNode(Node):
                 self.get_logger().error(f'{t} has {len(who)} publishers ({", ".join(who)}): '
                                         f'another process publishes what only this world should')
 
-    def spin_until(self, cond, timeout: float) -> bool:
+    def spin_until(self, cond, timeout: float, waiting_on=None) -> bool:
+        """Spin until cond() or timeout [s]; waiting_on() names the subscriptions cond waits
+        for, which the lean executor then waits on alone between its full spins."""
         deadline = time.monotonic() + timeout
+        lean = waiting_on is not None and isinstance(self.executor_, LeanExecutor)
         while not cond():
             left = deadline - time.monotonic()
             if left <= 0 or not rclpy.ok():
                 return cond()
-            self.executor_.spin_once(timeout_sec=min(left, 0.05))
+            if lean:
+                self.executor_.spin_once(timeout_sec=min(left, 0.05), only=waiting_on())
+            else:
+                self.executor_.spin_once(timeout_sec=min(left, 0.05))
         return True
 
     def publish_state(self, last: bool = False) -> None:
@@ -375,7 +382,12 @@ class WorldNode(Node):
 
             def have_all() -> bool:
                 return all(answered(i) for i in core.alive)
-            if not self.spin_until(have_all, self.params['step_timeout']) and rclpy.ok():
+
+            def due() -> list:
+                return [sub for i in core.alive if not answered(i)
+                        for sub in ((self.cmd_subs[i], self.spray_subs[i]) if radio
+                                    else (self.cmd_subs[i],))]
+            if not self.spin_until(have_all, self.params['step_timeout'], due) and rclpy.ok():
                 late = {i for i in core.alive if not answered(i)}
                 self.declare_lost(late, f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
                                         f'{self.params["step_timeout"]} s')

@@ -81,6 +81,7 @@ class LeanExecutor:
         self._timers: list[tuple] = []
         self._services: list[tuple] = []
         self._next_services = 0.0  # monotonic time the services are next waited on [s]
+        self._next_full = 0.0  # monotonic time a spin_once(only=...) next waits on all [s]
 
     def _entities(self) -> None:
         """Rebuild the cached entity lists when a node's subscriptions, timers or services
@@ -98,10 +99,17 @@ class LeanExecutor:
             self._timers += [(t, t.handle, t.handle.pointer, n) for t in timers]
             self._services += [(v, v.handle, v.handle.pointer, n) for v in services]
 
-    def spin_once(self, timeout_sec: float | None = None) -> bool:
-        """Wait up to timeout_sec [s] for work and do all of it; False once shut down."""
+    def spin_once(self, timeout_sec: float | None = None, only: list | None = None) -> bool:
+        """Wait up to timeout_sec [s] for work and do all of it; False once shut down. With
+        only (subscriptions), wait on those alone, except once every SERVICE_PERIOD, when
+        everything is waited on."""
         if not self.context.ok():
             return False
+        now = time.monotonic()
+        if only is not None and now < self._next_full:
+            return self._spin_only(only, min(self._next_full - now, timeout_sec)
+                                   if timeout_sec is not None else self._next_full - now)
+        self._next_full = now + SERVICE_PERIOD
         self._entities()
         timers = [e for e in self._timers if not e[0].is_canceled()]
         # Services (rclpy's parameter services, 6 per node) are waited on 5 times a second,
@@ -137,18 +145,39 @@ class LeanExecutor:
                 self._guarded(t.callback, (), 'a timer', n)
         for s, handle, ptr, n in self._subs:
             if ptr in ready_subs:
-                while True:
-                    try:
-                        taken = handle.take_message(s.msg_type, s.raw)
-                    except Exception:  # noqa: BLE001 - destroyed by an earlier callback
-                        break
-                    if taken is None:
-                        break
-                    self._guarded(s.callback, (taken[0],), s.topic_name, n)
+                self._drain(s, handle, n)
         for srv, handle, ptr, n in services:
             if ptr in ready_services:
                 self._guarded(self._serve, (srv,), srv.srv_name, n)
         return True
+
+    def _spin_only(self, subs: list, timeout_sec: float) -> bool:
+        """Wait on these subscriptions alone and drain the ready ones. A wait set costs about
+        7 us per entity at every wake-up (rmw_fastrtps attaches and detaches each): a lockstep
+        world woken by each command as it comes need only wait for the commands still due."""
+        ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
+        ws.clear_entities()
+        for s in subs:
+            ws.add_subscription(s.handle)
+        ws.wait(int(max(0.0, timeout_sec) * 1e9))
+        if not self.context.ok():
+            return False
+        ready = set(ws.get_ready_entities('subscription'))
+        for s in subs:
+            if s.handle.pointer in ready:
+                self._drain(s, s.handle, self.node)
+        return True
+
+    def _drain(self, s, handle, node: Node) -> None:
+        """Take every message a ready subscription holds, each to its callback."""
+        while True:
+            try:
+                taken = handle.take_message(s.msg_type, s.raw)
+            except Exception:  # noqa: BLE001 - destroyed by an earlier callback
+                break
+            if taken is None:
+                break
+            self._guarded(s.callback, (taken[0],), s.topic_name, node)
 
     def _guarded(self, fn, args: tuple, where: str, node: Node | None = None) -> None:
         """Run one callback; an exception is logged naming where, and the node lives on (a

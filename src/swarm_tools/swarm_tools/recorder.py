@@ -21,6 +21,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                QosTime)
 
 from swarm_common.errors import ConfigError
+from swarm_common.lean_executor import LeanExecutor
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -139,10 +140,13 @@ class RecorderNode(Node):
         needs no latency, only every message, in order per topic; the bag's receive stamps
         get batch_period coarser."""
         executor = make_executor(self)
+        # rclpy's own executor (SPILL_EXECUTOR=single) runs one callback per spin_once: it
+        # cannot batch, and must not sleep.
+        batch = self.batch_period if isinstance(executor, LeanExecutor) else 0.0
         while rclpy.ok() and not self.failed:
             executor.spin_once(timeout_sec=0.1)
-            if self.batch_period > 0.0:
-                time.sleep(self.batch_period)
+            if batch > 0.0:
+                time.sleep(batch)
 
     def check_matched(self) -> None:
         """Announce /recorder/ready once every expected publisher is matched (the world waits)."""
