@@ -39,6 +39,16 @@ def context(domain_id):
     rclpy.try_shutdown(context=ctx)
 
 
+def matched(lean: LeanExecutor, other: SingleThreadedExecutor, *pubs):
+    """Spin both executors until every publisher has matched the lean node; the spin."""
+    def spin(dt: float) -> None:
+        lean.spin_once(dt)
+        other.spin_once(0.0)
+    wait_until(lambda: all(p.get_subscription_count() for p in pubs), 20.0,
+               'the lean node to match', poll=spin)
+    return spin
+
+
 def test_lean_executor_delivers_in_order_fires_timers_and_serves_parameters(context):
     node = rclpy.create_node('lean_probe', context=context)
     client_node = rclpy.create_node('lean_client', context=context)
@@ -57,11 +67,7 @@ def test_lean_executor_delivers_in_order_fires_timers_and_serves_parameters(cont
         odom_pub = client_node.create_publisher(Odometry, '/probe/odom', STREAM)
         cmd_pub = client_node.create_publisher(AccelStamped, '/probe/cmd', STREAM)
 
-        def spin(dt: float) -> None:
-            lean.spin_once(dt)
-            other.spin_once(0.0)
-        wait_until(lambda: odom_pub.get_subscription_count() and cmd_pub.get_subscription_count(),
-                   20.0, 'the lean node to match', poll=spin)
+        spin = matched(lean, other, odom_pub, cmd_pub)
         for k in range(15):  # more than one wait: queues are drained, order kept
             m = Odometry()
             m.header.stamp.sec = k
@@ -163,11 +169,7 @@ def test_spin_once_only_waits_on_those_subscriptions_and_still_serves_the_rest(c
         pub_a = client_node.create_publisher(Odometry, '/only/a', STREAM)
         pub_b = client_node.create_publisher(Odometry, '/only/b', STREAM)
 
-        def spin(dt: float) -> None:
-            lean.spin_once(dt)
-            other.spin_once(0.0)
-        wait_until(lambda: pub_a.get_subscription_count() and pub_b.get_subscription_count(),
-                   20.0, 'the lean node to match', poll=spin)
+        matched(lean, other, pub_a, pub_b)
         lean.spin_once(0.0)  # a full spin: the next SERVICE_PERIOD may wait on a alone
         ticks.clear()
         pub_b.publish(Odometry())
