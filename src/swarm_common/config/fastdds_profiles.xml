@@ -8,7 +8,13 @@
      on two cores and their interpreters come up over about 3 s, so a late starter often misses
      an early one's burst and the pair discovers each other only at the next 3 s announcement
      (measured: agents waited 3.4 s for the spill model's field and the world's odometry). 20
-     announcements 250 ms apart cover the first 5 s; later traffic is unchanged. -->
+     announcements 250 ms apart cover the first 5 s; later traffic is unchanged.
+
+     Writer heartbeat period: a new writer pushes its first sample to a reader it has matched
+     before that reader has matched it; the reader drops it, and gets it again only after the
+     writer's next periodic heartbeat, 3 s by default (a tile writer's first beacon reached the
+     recorder too late for a 2 s run, and a lockstep agent would wait for it as long). 100 ms
+     bounds that; a writer sends periodic heartbeats only while a sample is unacknowledged. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <participant profile_name="spill_swarm_participant" is_default_profile="true">
@@ -23,5 +29,10 @@
         </builtin>
       </rtps>
     </participant>
+    <data_writer profile_name="spill_swarm_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
