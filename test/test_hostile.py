@@ -25,7 +25,7 @@ from spill_model.model import SpillModel
 from swarm_common.convert import density_from_msg, deposits_to_msg, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
-from swarm_common.qos import LATCHED, RADIO, STREAM
+from swarm_common.qos import LATCHED, RADIO_OUT, STREAM, STREAM_OUT
 from test_faults import SimWatch, log_line, start_mission
 from uav_agent.core import AgentCore
 from uav_agent.lockstep import Beacon, LockstepBook
@@ -61,18 +61,20 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     def sealed(pub, msg) -> None:
         publish_sealed(pub, auth, msg)
     node = ros.node
-    odom = node.create_publisher(AuthOdometry, '/uav_0/odom', STREAM)
-    radio = node.create_publisher(AgentState, '/swarm/states', RADIO)
-    cmd = node.create_publisher(AuthAccelStamped, '/uav_1/cmd_accel', STREAM)
-    cmd0 = node.create_publisher(AuthAccelStamped, '/uav_0/cmd_accel', STREAM)
-    spray = node.create_publisher(SprayCommand, '/uav_1/cmd_spray', STREAM)
+    odom = node.create_publisher(AuthOdometry, '/uav_0/odom', STREAM_OUT)
+    radio = node.create_publisher(AgentState, '/swarm/states', RADIO_OUT)
+    cmd = node.create_publisher(AuthAccelStamped, '/uav_1/cmd_accel', STREAM_OUT)
+    cmd0 = node.create_publisher(AuthAccelStamped, '/uav_0/cmd_accel', STREAM_OUT)
+    spray = node.create_publisher(SprayCommand, '/uav_1/cmd_spray', STREAM_OUT)
     field = node.create_publisher(DensityField, '/spill/density', LATCHED)
     # The spill model acts on the world's deposits (removal, the paper scenario's default).
-    tick = node.create_publisher(SprayDeposits, '/world/deposits', STREAM)
+    tick = node.create_publisher(SprayDeposits, '/world/deposits', STREAM_OUT)
     # A second /clock publisher: the world must name it, not fight it; no node acts on it.
     rival = node.create_publisher(Clock, '/clock', STREAM)
-    # Every reader matched (volatile QoS: a message sent before is not seen): the recorder and
-    # the agents (radio), the world (commands), agent 0 (odom), the spill model (deposits).
+    # Every reader matched (the nodes read volatile: a message sent before is not seen): the
+    # recorder and the agents (radio), the world (commands), agent 0 (odom), the spill model
+    # (deposits). The writers offer what the genuine ones do (STREAM_OUT, RADIO_OUT): the
+    # recorder reads transient local, and a volatile writer would not reach it.
     for pub, readers in ((odom, 2), (radio, n + 1), (cmd, 2), (cmd0, 2), (spray, 2),
                          (field, n + 2), (tick, 2)):
         ros.wait(lambda pub=pub, readers=readers: pub.get_subscription_count() >= readers, 30.0,

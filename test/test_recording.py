@@ -12,7 +12,7 @@ from rosbags.rosbag2 import Reader
 from missions import run_mission
 from swarm_tools.bag_reader import read_bag
 from rosproc import ROOT
-from swarm_common.qos import RADIO
+from swarm_common.qos import RADIO_OUT
 
 
 def raw_by_topic(bag: Path) -> dict[str, list[bytes]]:
@@ -98,7 +98,7 @@ def test_recorder_killed_with_sigterm_leaves_a_readable_bag(procs, ros, tmp_path
     bag = tmp_path / 'bag'
     rec = procs.spawn(['bash', str(ROOT / 'scripts' / 'record.sh'), str(bag)], name='recorder')
     rec.wait_for_line('recorder ready', 60.0)
-    pub = ros.node.create_publisher(AgentState, '/swarm/states', RADIO)
+    pub = ros.node.create_publisher(AgentState, '/swarm/states', RADIO_OUT)
     ros.wait(lambda: pub.get_subscription_count() > 0, 30.0, 'the recorder to subscribe')
     for k in range(300):
         pub.publish(AgentState(agent_id=k % 7))
@@ -109,6 +109,46 @@ def test_recorder_killed_with_sigterm_leaves_a_readable_bag(procs, ros, tmp_path
         n = sum(1 for c, _, _ in r.messages() if c.topic == '/swarm/states')
     assert 0 < n <= 300
     assert f'/swarm/states: {n}' in rec.output()
+
+
+def test_a_recorder_that_matches_a_writer_late_still_gets_what_it_sent_before(procs, ros,
+                                                                             tmp_path):
+    """A match is two one-sided ones, and the recorder sees only its own: a writer that matched
+    it after a first message gave a volatile reader nothing older (a CI bag lacked two agents'
+    first beacons). The writers keep a transient local history (STREAM_OUT, RADIO_OUT) that the
+    recorder reads; here at its latest, every message sent before the recorder exists. And what
+    it had received when stopped is in the bag (acknowledged, it is never sent again)."""
+    from rclpy.duration import Duration
+    from coverage_msgs.msg import AgentStatus
+    from swarm_common.qos import STREAM_OUT
+    from swarm_common.convert import time_msg
+    from swarm_tools.bag_types import typestore
+    status = ros.node.create_publisher(AgentStatus, '/uav_0/status', STREAM_OUT)
+    radio = ros.node.create_publisher(AgentState, '/swarm/states', RADIO_OUT)
+    for k in range(7):
+        m = AgentStatus(agent_id=0)
+        m.header.stamp = time_msg(k * 10 ** 8)
+        status.publish(m)
+        b = AgentState(agent_id=k)
+        b.header.stamp = time_msg(k * 10 ** 8)
+        radio.publish(b)
+    rec = procs.node('swarm_tools', 'recorder', '-p', f'out:={tmp_path / "bag"}',
+                     '-p', 'agents:=1', name='recorder')
+    rec.wait_for_line('recorder ready', 60.0)
+    ros.wait(lambda: status.get_subscription_count() == 1 and radio.get_subscription_count() == 1,
+             30.0, 'the recorder matched')
+    ros.wait(lambda: all(p.wait_for_all_acked(Duration(seconds=0.1)) for p in (status, radio)),
+             30.0, 'the recorder acknowledged every message')
+    clean, gone = rec.stop()
+    assert clean and gone and rec.popen.returncode == 0, rec.output()
+    store = typestore()
+    got: dict[str, list] = {}
+    with Reader(tmp_path / 'bag') as r:
+        for c, _, raw in r.messages():
+            got.setdefault(c.topic, []).append(store.deserialize_cdr(raw, c.msgtype))
+    assert [x.header.stamp.nanosec for x in got['/uav_0/status']] == [k * 10 ** 8
+                                                                      for k in range(7)]
+    assert [x.agent_id for x in got['/swarm/states']] == list(range(7))
 
 
 def test_the_recorder_refuses_topics_of_agents_outside_the_run(procs, ros, tmp_path):

@@ -26,15 +26,26 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
 # KEEP_LAST writer keeps only `depth` samples for a reader that has not acknowledged them, so a
 # recorder starved of CPU for longer than depth / rate lost messages (25 of 1501 once with 20);
 # the subscribers keep depth 20, so a lagging realtime agent still skips to recent data.
+# Transient local (0.9.2) for the recorder alone, which reads it so: discovery is two one-sided
+# matches, and a writer that matches a reader after its first sample gives a volatile reader
+# nothing older (eProsima/Fast-DDS#2641). The recorder cannot see the writer's side; a CI run's
+# bag lacked two agents' first beacons that way. A transient local reader gets the writer's
+# history on a late match. The nodes read volatile (STREAM): no history, as before.
 STREAM_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # The radio: every agent's beacon reaches every agent; depth covers a burst of one beacon per
 # agent per radio step for a few steps, so no beacon is overwritten before it is read.
 RADIO = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
+
+# What a beacon writer offers: the same, transient local for the recorder as STREAM_OUT (a
+# restarted agent still reads RADIO, volatile, and gets no stale beacons).
+RADIO_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # A lossy radio: best effort, so a lost beacon is never retransmitted (realtime mode; lockstep
 # then degrades by its peer timeouts). Every agent of a run must use the same profile.

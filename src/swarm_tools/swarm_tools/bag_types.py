@@ -32,6 +32,15 @@ GLOBAL_TOPICS = {
     '/world/deposits': 'coverage_msgs/msg/SprayDeposits',
 }
 AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_vel|cmd_spray|status)$')
+# Every topic the recorder keeps without being told (the tiles' beacons included). Each of
+# their writers offers transient local (0.9.2; the lossy radio's best effort ones excepted).
+CONTRACT_TOPIC_RE = re.compile(r'^/(clock|spill/\w+|swarm/states|swarm/tile/x\w+|world/\w+|'
+                               r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status))$')
+
+
+def is_contract_stream(topic: str) -> bool:
+    """A contract topic whose every message counts (not a latched field, where the last does)."""
+    return bool(CONTRACT_TOPIC_RE.match(topic)) and topic not in CONTRACT_LATCHED
 
 
 def agent_topics(dynamics: str = 'double_integrator') -> dict[str, str]:

@@ -22,6 +22,8 @@ from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 
+from swarm_tools.bag_types import is_contract_stream
+
 SPECS = [
     Param('bag', '', 'rosbag2 directory to play'),
     Param('rate', 1.0, 'playback speed relative to the recording [1]', 1e-3, 1e4),
@@ -48,11 +50,14 @@ def subscriber_targets(entries: list[str], topics: list[str]) -> dict[str, int]:
 
 
 def _qos(conn) -> QoSProfile:
+    """The recorded QoS. A latched field keeps its last message alone, as its writer does; a
+    contract stream (transient local since 0.9.2, for a late-matching recorder) keeps 1000."""
     offered = list(getattr(conn.ext, 'offered_qos_profiles', []) or [])
     reliable = not offered or all(q.reliability != QosReliability.BEST_EFFORT for q in offered)
     latched = bool(offered) and all(q.durability == QosDurability.TRANSIENT_LOCAL
                                     for q in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1 if latched else 1000,
+    last_only = latched and not is_contract_stream(conn.topic)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1 if last_only else 1000,
                       reliability=ReliabilityPolicy.RELIABLE if reliable
                       else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched

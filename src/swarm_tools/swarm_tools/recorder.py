@@ -27,7 +27,7 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from std_msgs.msg import Empty
 
-from swarm_tools.bag_types import (AGENT_TOPIC_RE, COMMAND_TOPICS, CONTRACT_LATCHED,
+from swarm_tools.bag_types import (AGENT_TOPIC_RE, COMMAND_TOPICS, CONTRACT_TOPIC_RE,
                                    contract_topics, expected_publishers, typestore)
 
 LIGHT_DROPS = ('odom', 'cmd_accel', 'cmd_vel')  # per-agent topics a light recording skips
@@ -65,11 +65,13 @@ def _msg_class(type_name: str):
 
 
 def _qos_for(topic: str, offered, best_effort: bool = False) -> QoSProfile:
-    """Reliable / transient local where every publisher offers it, else the weaker policy."""
+    """Reliable / transient local where every publisher offers it, else the weaker policy; before
+    any publisher appears, what the contract's writers offer. Transient local makes a writer
+    that matches the recorder late send what it sent before (qos.py, STREAM_OUT)."""
     reliable = all(o.qos_profile.reliability == ReliabilityPolicy.RELIABLE for o in offered) \
         if offered else not best_effort
     latched = (all(o.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offered)
-               if offered else topic in CONTRACT_LATCHED)
+               if offered else bool(CONTRACT_TOPIC_RE.match(topic)) and not best_effort)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE if reliable
                       else ReliabilityPolicy.BEST_EFFORT,
@@ -120,8 +122,6 @@ class RecorderNode(Node):
                                          if p['agents'] else {}).items() if self.kept(t)}
         self.patterns = [re.compile(t) for t in p['topics'] if t]
         self.best_effort = {t for t in p['best_effort'] if t}
-        self.contract_re = re.compile(r'^/(clock|spill/\w+|swarm/states|swarm/tile/x\w+|world/\w+|'
-                                      r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status))$')
         self.expected = {t: v for t, v in (expected_publishers(
             p['agents'], p['dynamics'], p['tiled']) if p['agents'] else {}).items()
             if self.kept(t)}
@@ -161,7 +161,7 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self.conns or not types:
                 continue
-            if not ((self.contract_re.match(topic) and self.kept(topic)) or
+            if not ((CONTRACT_TOPIC_RE.match(topic) and self.kept(topic)) or
                     any(rx.fullmatch(topic) for rx in self.patterns)):
                 continue
             why = self.unwanted(topic)
@@ -241,7 +241,26 @@ class RecorderNode(Node):
             self.exit_code = RECORDING_LOST
             self.get_logger().error(f'closing {self.out} failed: {exc}')
 
+    def drain(self) -> int:
+        """Write what the DDS queues still hold: each has been acknowledged to its writer, so
+        nobody sends it again, and a recorder stopped between two takes would lose it."""
+        taken_all = 0
+        for topic, sub in self.by_topic.items():
+            while not self.failed:
+                try:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, True)
+                except Exception:  # noqa: BLE001 - the subscription is gone: nothing to take
+                    break
+                if taken is None:
+                    break
+                self.on_message(topic, taken[0])
+                taken_all += 1
+        return taken_all
+
     def destroy_node(self) -> None:
+        if not self.closed:
+            self.drain()
         self.close()
         total = sum(self.counts.values())
         lines = ', '.join(f'{t}: {c}' for t, c in sorted(self.counts.items()) if c)

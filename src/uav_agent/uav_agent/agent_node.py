@@ -23,7 +23,8 @@ from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED_IN, RADIO, RADIO_BEST_EFFORT, STREAM, STREAM_OUT
+from swarm_common.qos import (LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT, STREAM,
+                              STREAM_OUT)
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, period_ns
@@ -92,14 +93,16 @@ class AgentNode(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.throttle = LogThrottle(1.0)
 
-        radio = RADIO if p['radio_reliability'] == 'reliable' else RADIO_BEST_EFFORT
+        reliable = p['radio_reliability'] == 'reliable'
+        radio = RADIO if reliable else RADIO_BEST_EFFORT
         auth = self.auth
         self.forgeries = Forgeries(self)
         # One topic every agent hears, or the tiles near each agent (issue 14).
         self.tiles = TileRadio(self, p['radio_tile'], p['radio_range'], auth, self.forgeries,
                                self.on_beacon) \
             if p['radio_tile'] > 0.0 else None
-        self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio, auth) \
+        self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states',
+                                          RADIO_OUT if reliable else RADIO_BEST_EFFORT, auth) \
             if self.tiles is None else None
         self.status_pub = SealedPublisher(self, AgentStatus, 'status', STREAM_OUT, auth)
         # Early, so that the world has matched it before the first radio step's command.
