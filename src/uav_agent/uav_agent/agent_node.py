@@ -78,8 +78,10 @@ class AgentNode(Node):
         self.cmd_writer = StampedLinearWriter(serialize_message(self.template(self.cmd_type())))
         self.beacon_writer = AgentStateWriter(serialize_message(self.template(AgentState())))
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
+        dt_ns = int(round(NS / p['control_rate']))
+        self.radio_ns = self.divider * dt_ns  # the radio period [ns]
         self.status_every = max(1, int(round(p['control_rate'] / p['status_rate'])))
-        self.proto = AgentProtocol(self.id, self.n, int(round(NS / p['control_rate'])),
+        self.proto = AgentProtocol(self.id, self.n, dt_ns,
                                    self.divider, period_ns(p['density_period']),
                                    p['mode'] == 'lockstep', p['peer_timeout'],
                                    p['stale_timeout'],
@@ -146,9 +148,8 @@ class AgentNode(Node):
         peers (a transport stall), so a beacon may lead its newest odometry by two
         stale_timeouts more than the radio period."""
         p = self.params
-        radio_ns = self.divider * int(round(NS / p['control_rate']))
-        ahead = 0 if p['mode'] == 'lockstep' else radio_ns + int(2 * p['stale_timeout'] * NS)
-        return BeaconBounds.of_workspace(self.core.workspace, radio_ns, self.core.accel,
+        ahead = 0 if p['mode'] == 'lockstep' else self.radio_ns + int(2 * p['stale_timeout'] * NS)
+        return BeaconBounds.of_workspace(self.core.workspace, self.radio_ns, self.core.accel,
                                          ahead_ns=ahead)
 
     @staticmethod
@@ -200,7 +201,7 @@ class AgentNode(Node):
         go = self.gate.may_fly(self.now_s(), heard_all, bool(self.proto.book.fields),
                                self.proto.radio.impostors, rivals,
                                max(others, default=-1) if self.tiles is None else None,
-                               self.divider * int(round(NS / self.params['control_rate'])))
+                               self.radio_ns)
         self.log_notes(self.gate.notes)
         if not go or not self.world_matched():
             return  # my command publisher, which the world waits for, comes after both
