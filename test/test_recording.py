@@ -1,6 +1,7 @@
 """Recorder and player: a bag is self-describing, replays faithfully, survives SIGTERM."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -132,8 +133,10 @@ def test_a_recorder_that_matches_a_writer_late_still_gets_what_it_sent_before(pr
         b = AgentState(agent_id=k)
         b.header.stamp = time_msg(k * 10 ** 8)
         radio.publish(b)
+    # Takes 1 s apart (the longest batch_period): what arrived since the last is written when
+    # the recorder is stopped, from its queues.
     rec = procs.node('swarm_tools', 'recorder', '-p', f'out:={tmp_path / "bag"}',
-                     '-p', 'agents:=1', name='recorder')
+                     '-p', 'agents:=1', '-p', 'batch_period:=1.0', name='recorder')
     rec.wait_for_line('recorder ready', 60.0)
     ros.wait(lambda: status.get_subscription_count() == 1 and radio.get_subscription_count() == 1,
              30.0, 'the recorder matched')
@@ -149,6 +152,8 @@ def test_a_recorder_that_matches_a_writer_late_still_gets_what_it_sent_before(pr
     assert [x.header.stamp.nanosec for x in got['/uav_0/status']] == [k * 10 ** 8
                                                                       for k in range(7)]
     assert [x.agent_id for x in got['/swarm/states']] == list(range(7))
+    assert re.search(r'\[recorder\] closed .*: 14 messages .*; \d+ of them taken at the close',
+                     rec.output()), rec.output()
 
 
 def test_the_recorder_refuses_topics_of_agents_outside_the_run(procs, ros, tmp_path):

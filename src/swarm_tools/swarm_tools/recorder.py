@@ -259,12 +259,12 @@ class RecorderNode(Node):
         return taken_all
 
     def destroy_node(self) -> None:
-        if not self.closed:
-            self.drain()
+        late = self.drain() if not self.closed else 0
         self.close()
         total = sum(self.counts.values())
         lines = ', '.join(f'{t}: {c}' for t, c in sorted(self.counts.items()) if c)
-        print(f'[recorder] closed {self.out}: {total} messages ({lines})', flush=True)
+        print(f'[recorder] closed {self.out}: {total} messages ({lines}); {late} of them taken '
+              f'at the close', flush=True)
         super().destroy_node()
 
 
