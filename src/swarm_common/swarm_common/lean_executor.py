@@ -33,6 +33,18 @@ SUPPORTED_RCLPY = (7, 1)  # Jazzy
 SERVICE_PERIOD = 0.2  # how often services are waited on [s]
 
 
+def take_all(sub, handle, fn) -> None:
+    """Take every message subscription sub (its rcl handle) holds now, each to fn(message)."""
+    while True:
+        try:
+            taken = handle.take_message(sub.msg_type, sub.raw)
+        except Exception:  # noqa: BLE001 - destroyed by an earlier callback
+            return
+        if taken is None:
+            return
+        fn(taken[0])
+
+
 def rclpy_version() -> str:
     """The installed rclpy's version ('unknown' if neither its metadata nor package.xml says)."""
     from importlib import metadata
@@ -170,14 +182,7 @@ class LeanExecutor:
 
     def _drain(self, s, handle, node: Node) -> None:
         """Take every message a ready subscription holds, each to its callback."""
-        while True:
-            try:
-                taken = handle.take_message(s.msg_type, s.raw)
-            except Exception:  # noqa: BLE001 - destroyed by an earlier callback
-                break
-            if taken is None:
-                break
-            self._guarded(s.callback, (taken[0],), s.topic_name, node)
+        take_all(s, handle, lambda m: self._guarded(s.callback, (m,), s.topic_name, node))
 
     def _guarded(self, fn, args: tuple, where: str, node: Node | None = None) -> None:
         """Run one callback; an exception is logged naming where, and the node lives on (a

@@ -21,7 +21,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                QosTime)
 
 from swarm_common.errors import ConfigError
-from swarm_common.lean_executor import LeanExecutor
+from swarm_common.lean_executor import LeanExecutor, take_all
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -243,20 +243,12 @@ class RecorderNode(Node):
 
     def drain(self) -> int:
         """Write what the DDS queues still hold: each has been acknowledged to its writer, so
-        nobody sends it again, and a recorder stopped between two takes would lose it."""
-        taken_all = 0
-        for topic, sub in self.by_topic.items():
-            while not self.failed:
-                try:
-                    with sub.handle:
-                        taken = sub.handle.take_message(sub.msg_type, True)
-                except Exception:  # noqa: BLE001 - the subscription is gone: nothing to take
-                    break
-                if taken is None:
-                    break
-                self.on_message(topic, taken[0])
-                taken_all += 1
-        return taken_all
+        nobody sends it again, and a recorder stopped between two takes would lose it. Returns
+        how many were written so."""
+        before = sum(self.counts.values())
+        for sub in self.subs:
+            take_all(sub, sub.handle, sub.callback)
+        return sum(self.counts.values()) - before
 
     def destroy_node(self) -> None:
         late = self.drain() if not self.closed else 0
