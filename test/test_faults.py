@@ -248,9 +248,22 @@ def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path):
                 return fh.read().split(')')[-1].split()[0] != 'Z'
         except FileNotFoundError:
             return False
+    def state(pid: int) -> str:
+        try:
+            with open(f'/proc/{pid}/status') as fh:
+                return next(x.strip() for x in fh if x.startswith('State:'))
+        except (OSError, StopIteration):
+            return 'gone'
     wait_until(lambda: not any(alive(p) for p in pids.values()), 60.0,
-               f'the nodes {pids} to exit after their launcher')
+               f'the nodes to exit after their launcher, still: '
+               f'{ {n: state(p) for n, p in pids.items() if alive(p)} }')
     assert read_bag(out / 'bag', keep_fields=False).counts.get('/clock', 0) > 0
+    # Each node wrote its log itself, so its last words outlived the launcher: the shutdown's
+    # closing [usage] line (through a launcher's pipe they went nowhere).
+    for name in pids:
+        log = (out / 'logs' / f'{name}.log').read_text()
+        assert '[usage] cpu_s=' in log, f'{name}: {log[-2000:]}'
+    assert '[recorder] closed ' in (out / 'logs' / 'recorder.log').read_text()
 
 
 def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path):

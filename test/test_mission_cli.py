@@ -104,3 +104,53 @@ def test_removal_with_a_source_it_cannot_follow_is_refused_before_anything_start
     assert r.returncode == 2, r.stdout + r.stderr
     assert "parameter 'removal' is true but the spill is an initial_slick outline" in r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize('text', ['2486456885070e66', '12345678', '0x1f', 'true', '1.5', '~'])
+def test_a_string_parameter_that_reads_as_a_number_reaches_the_node_as_that_string(
+        tmp_path, domain_id, text):
+    """write_params quotes every string: rcl's own parser (not PyYAML) types a plain scalar by
+    trying int, then double, so a run id 2486456885070e66 reached a node as 2.48e+78 and a CI
+    run's spill model refused it."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    from swarm_mission.scenario import load_scenario, write_params
+    params = tmp_path / 'params.yaml'
+    write_params(load_scenario('paper_table1'), params,
+                 {'auth_key_file': f'/tmp/{text}', 'run_id': text})
+    ctx = Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(params)], context=ctx,
+               domain_id=domain_id)
+    try:
+        node = Node('spill_model', context=ctx)  # '/**' reaches every node
+        got = [node.declare_parameter(name, '').value for name in ('run_id', 'auth_key_file')]
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert got == [text, f'/tmp/{text}']
+
+
+def test_the_domain_stays_claimed_while_a_node_of_the_run_lives(tmp_path):
+    """mission.sh's domain lock is kept open in every node it starts: a SIGKILLed launcher
+    releases the domain only once its last node has exited, so the next mission does not share
+    a domain with the leftovers of the last."""
+    import signal
+    import sys
+
+    from swarm_mission.launch import Process, claim_free_domain
+    spare = range(231, 232)  # not one of mission.sh's own DOMAINS: no run of this machine
+    domain, lock = claim_free_domain(spare)
+    node = Process('holder', [sys.executable, '-c', 'import signal; signal.pause()'], tmp_path,
+                   keep_fds=(lock.fileno(),))
+    try:
+        lock.close()  # as a killed launcher's would be
+        with pytest.raises(RuntimeError, match='every ROS_DOMAIN_ID in 231..231 is held'):
+            claim_free_domain(spare)
+    finally:
+        node.signal(signal.SIGKILL)
+        node.popen.wait(10.0)
+    again, lock = claim_free_domain(spare)
+    lock.close()
+    assert domain == again == 231

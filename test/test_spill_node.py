@@ -11,7 +11,7 @@ from spill_model.model import SPECS, SpillModel
 from spill_model.surface_oil import SurfaceOil
 from swarm_common.convert import deposits_to_msg, field_from_msg, stamp_ns, time_msg
 from swarm_common.paramspec import resolve
-from swarm_common.qos import LATCHED, STREAM
+from swarm_common.qos import LATCHED, LATCHED_IN, STREAM
 
 ARGS = ('-p', 'grid_width:=120', '-p', 'grid_height:=100', '-p', 'grid_resolution:=0.2',
         '-p', 'density_period:=0.5', '-p', 'source_x:=[7.0, 15.0]', '-p', 'source_y:=[5.0, 12.0]',
@@ -26,8 +26,11 @@ def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, 
     keys, auth = key_args(tmp_path)
     proc = procs.node('spill_model', 'spill_model', *ARGS, *keys)
     proc.wait_for_line('spill_model ready', 30.0)
-    fields = ros.collect(DensityField, '/spill/density', LATCHED)
-    states = ros.collect(SpillState, '/spill/state', LATCHED)
+    # Read as the nodes read a field (LATCHED_IN, a queue of 16): the ticks below cross three
+    # boundaries at once, and a queue of 1 kept only the last field for a slow test (a CI run
+    # saw [0, 1.5 s]).
+    fields = ros.collect(DensityField, '/spill/density', LATCHED_IN)
+    states = ros.collect(SpillState, '/spill/state', LATCHED_IN)
     # Latched: boundary 0 arrives without any /clock.
     ros.wait(lambda: fields and states, 20.0, 'the latched field of boundary 0')
     assert stamp_ns(fields[0].header.stamp) == 0
@@ -88,7 +91,7 @@ def test_a_spill_model_started_mid_run_joins_at_the_first_clock(procs, ros, tmp_
     keys, auth = key_args(tmp_path)
     proc = procs.node('spill_model', 'spill_model', *ARGS, *keys)
     proc.wait_for_line('spill_model ready', 30.0)
-    fields = ros.collect(DensityField, '/spill/density', LATCHED)
+    fields = ros.collect(DensityField, '/spill/density', LATCHED_IN)
     clock = ros.node.create_publisher(AuthClock, '/world/clock', STREAM)
     ros.wait(lambda: clock.get_subscription_count() > 0, 20.0, 'spill_model on /world/clock')
     publish_sealed(clock, auth, tick(100_200_000_000))  # the run is at 100.2 s already
@@ -110,8 +113,8 @@ def test_with_removal_the_deposits_drive_the_field_and_take_their_oil_once(procs
     proc = procs.node('spill_model', 'spill_model', *ARGS, '-p', 'removal:=true',
                       '-p', 'removal_cells:=64', *keys)
     proc.wait_for_line('spill_model ready.*removal on', 30.0)
-    fields = ros.collect(DensityField, '/spill/density', LATCHED)
-    states = ros.collect(SpillState, '/spill/state', LATCHED)
+    fields = ros.collect(DensityField, '/spill/density', LATCHED_IN)
+    states = ros.collect(SpillState, '/spill/state', LATCHED_IN)
     pub = ros.node.create_publisher(SprayDeposits, '/world/deposits', STREAM)
     ros.wait(lambda: pub.get_subscription_count() > 0, 20.0, 'spill_model on /world/deposits')
     over = {'grid_width': 120, 'grid_height': 100, 'grid_resolution': 0.2,

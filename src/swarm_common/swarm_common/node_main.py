@@ -33,20 +33,36 @@ def make_executor(node: Node, *more: Node):
 LAUNCHER_ENV = 'SPILL_LAUNCHER_PID'  # set by mission.sh for the processes it starts
 
 
+LAUNCHER_GRACE_S = 30  # a node's clean shutdown after its launcher died, at most [s]
+
+
 def die_with_launcher() -> None:
     """Under a launcher (SPILL_LAUNCHER_PID = its pid, our parent): ask the kernel for SIGTERM
     when it dies (prctl PR_SET_PDEATHSIG), so a SIGKILLed mission.sh leaves no node behind to
-    take over the next run; if it is already gone, terminate now."""
+    take over the next run; if it is already gone, terminate now. A watcher thread then arms
+    SIGALRM at its default action (end the process), so a shutdown that hangs still ends
+    within LAUNCHER_GRACE_S."""
     want = os.environ.get(LAUNCHER_ENV)
     if not want or not sys.platform.startswith('linux'):
         return
     import ctypes
     import signal
+    import threading
     pr_set_pdeathsig = 1  # <linux/prctl.h>
     ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
     if str(os.getppid()) != want:  # the launcher died before the prctl: nobody would signal
         print(f'[node] launcher {want} is gone; exiting', file=sys.stderr, flush=True)
         sys.exit(1)
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)  # not an inherited SIG_IGN
+
+    def watch() -> None:
+        parent = threading.Event()
+        while str(os.getppid()) == want:
+            parent.wait(0.5)  # a poll interval: the kernel reparents us, nothing to wait on
+        signal.alarm(LAUNCHER_GRACE_S)  # kernel-timed: fires even in a hung C++ destructor
+        print(f'[node] launcher {want} died: shutting down (SIGTERM), ended in at most '
+              f'{LAUNCHER_GRACE_S} s', file=sys.stderr, flush=True)
+    threading.Thread(target=watch, name='launcher-watch', daemon=True).start()
 
 
 def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:

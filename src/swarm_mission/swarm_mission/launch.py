@@ -52,29 +52,48 @@ def ros_param(name: str, value: str) -> str:
 
 
 class Process:
-    """One child in its own process group; its output goes to a log file and is kept by line."""
+    """One child in its own process group. It writes its output to its log file itself, so a
+    launcher that dies (SIGKILL) loses none of its nodes' last lines; a thread follows the file
+    and keeps it by line. keep_fds stay open in the child (the run's domain lock: held until
+    the last node has exited, not only the launcher)."""
+
+    POLL_S = 0.05  # how often an idle log is looked at again [s]
 
     def __init__(self, name: str, argv: Sequence[str], log_dir: Path,
-                 env: dict[str, str] | None = None) -> None:
+                 env: dict[str, str] | None = None, keep_fds: Sequence[int] = ()) -> None:
         self.name = name
         self.log_path = log_dir / f'{name}.log'
         self.lines: list[str] = []
         self._cond = threading.Condition()
-        self.popen = subprocess.Popen(list(argv), env=env, stdin=subprocess.DEVNULL,
-                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                      start_new_session=True, text=True, bufsize=1)
+        with open(self.log_path, 'w') as log:  # the child holds its own copy
+            self.popen = subprocess.Popen(list(argv), env=env, stdin=subprocess.DEVNULL,
+                                          stdout=log, stderr=subprocess.STDOUT,
+                                          start_new_session=True, pass_fds=tuple(keep_fds))
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
     def _read(self) -> None:
-        assert self.popen.stdout is not None
-        with open(self.log_path, 'w') as log:
-            for line in self.popen.stdout:
-                log.write(line)
-                log.flush()
-                with self._cond:
-                    self.lines.append(line.rstrip('\n'))
-                    self._cond.notify_all()
+        """Follow the log until the child has exited and all it wrote is read."""
+        idle = threading.Event()
+        partial = ''
+        with open(self.log_path, errors='replace') as log:
+            while True:
+                exited = self.popen.poll() is not None  # before the read: nothing comes after
+                chunk = log.read()
+                if chunk:
+                    *whole, partial = (partial + chunk).split('\n')
+                    if whole:
+                        with self._cond:
+                            self.lines.extend(whole)
+                            self._cond.notify_all()
+                    continue
+                if exited:
+                    break
+                idle.wait(self.POLL_S)
+        if partial:
+            with self._cond:
+                self.lines.append(partial)
+                self._cond.notify_all()
 
     def has_line(self, text: str) -> bool:
         with self._cond:
@@ -133,7 +152,7 @@ def _peak_rss_mb(ps) -> float:
 
 def _usage_line(p: Process) -> dict[str, float] | None:
     """CPU seconds and peak RSS of an exited process, from its closing [usage] line."""
-    p._reader.join(timeout=5.0)  # the pipe's last lines: the process has exited
+    p._reader.join(timeout=5.0)  # the log's last lines: the process has exited
     m = re.search(r'\[usage\] cpu_s=([\d.]+) peak_rss_mb=([\d.]+)', p.tail(40))
     return {'cpu_s': float(m.group(1)), 'rss_mb': float(m.group(2))} if m else None
 

@@ -118,6 +118,7 @@ class Run:
         self.discovery: tuple[str, int] | None = None  # a server this run starts (issue 14)
         self.record = 'full'  # the recorder's profile
         self.bag_compression = 'zstd'
+        self.keep_fds: tuple[int, ...] = ()  # the domain lock: held by every node too
 
     def prepare(self) -> None:
         """The run folder with params.yaml and run_info.json, before any process starts."""
@@ -127,47 +128,51 @@ class Run:
         self.auth = RunAuth.from_params(auth)
         (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
 
+    def _spawn(self, name: str, argv: list[str], env: dict[str, str] | None = None) -> Process:
+        """A node process of this run: its log in logs/, the run's environment, the domain
+        lock kept open in it."""
+        return Process(name, argv, self.logs, env or self.env, self.keep_fds)
+
     def start(self) -> None:
         """Recorder first (and ready), then the spill model, the agents and the world; a
         discovery server before them all when the run has one."""
         self.launched = time.time()  # epoch [s], as the nodes' log stamps
-        sc, n, logs, env = self.sc, self.sc.mission['agents'], self.logs, self.env
+        sc, n = self.sc, self.sc.mission['agents']
         if self.discovery is not None:
-            server = Process('discovery_server', server_argv(*self.discovery), logs,
-                             server_env(env))
+            server = self._spawn('discovery_server', server_argv(*self.discovery),
+                                 server_env(self.env))
             self.procs.append(server)
             if not wait_for(lambda: server.has_line('Server is running') or not server.running,
                             30.0) or not server.running:
                 raise RuntimeError(f'the discovery server did not start:\n{server.tail()}')
         pf = ['--params-file', str(self.params)]
         lossy = sc.agent['radio_reliability'] == 'best_effort'
-        rec = Process('recorder', [exe('swarm_tools', 'recorder'), '--ros-args', '-p',
-                                   ros_param('out', str(self.out / 'bag')), '-p',
-                                   f'agents:={n}', '-p', f'dynamics:={sc.mission["dynamics"]}',
-                                   '-p', f'max_bytes:={self.max_bag_bytes}', '-p',
-                                   f'tiled:={str(sc.mission["radio_tile"] > 0.0).lower()}',
-                                   '-p', f'profile:={self.record}', '-p',
-                                   f'compression:={self.bag_compression}'] +
-                      (['-p', "best_effort:=['/swarm/states']"] if lossy else []), logs, env)
+        rec = self._spawn('recorder', [
+            exe('swarm_tools', 'recorder'), '--ros-args', '-p',
+            ros_param('out', str(self.out / 'bag')), '-p', f'agents:={n}',
+            '-p', f'dynamics:={sc.mission["dynamics"]}', '-p', f'max_bytes:={self.max_bag_bytes}',
+            '-p', f'tiled:={str(sc.mission["radio_tile"] > 0.0).lower()}',
+            '-p', f'profile:={self.record}', '-p', f'compression:={self.bag_compression}'] +
+            (['-p', "best_effort:=['/swarm/states']"] if lossy else []))
         self.procs.append(rec)
         if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
                 or not rec.running:
             raise RuntimeError(f'recorder did not start:\n{rec.tail()}')
-        self.procs.append(Process('spill_model', [exe('spill_model', 'spill_model'),
-                                                  '--ros-args', *pf], logs, env))
+        self.procs.append(self._spawn('spill_model', [exe('spill_model', 'spill_model'),
+                                                      '--ros-args', *pf]))
         k = self.agents_per_process
         for first in range(0, n, k):
             ids = list(range(first, min(n, first + k)))
             if k == 1:
-                self.procs.append(Process(f'uav_{first}', [
+                self.procs.append(self._spawn(f'uav_{first}', [
                     exe('uav_agent', 'uav_agent'), '--ros-args', *pf, '-r',
-                    f'__ns:=/uav_{first}', '-p', f'agent_id:={first}'], logs, env))
+                    f'__ns:=/uav_{first}', '-p', f'agent_id:={first}']))
             else:  # a container: its name says which agents it hosts
-                self.procs.append(Process(f'uav_{ids[0]}-{ids[-1]}', [
+                self.procs.append(self._spawn(f'uav_{ids[0]}-{ids[-1]}', [
                     exe('uav_agent', 'uav_agent_container'), '--agent-ids',
-                    ','.join(map(str, ids)), '--ros-args', *pf], logs, env))
-        self.world = Process('sim_world', [exe('sim_world', 'sim_world'), '--ros-args', *pf,
-                                           '-p', 'wait_for_recorder:=true'], logs, env)
+                    ','.join(map(str, ids)), '--ros-args', *pf]))
+        self.world = self._spawn('sim_world', [exe('sim_world', 'sim_world'), '--ros-args',
+                                               *pf, '-p', 'wait_for_recorder:=true'])
         self.procs.append(self.world)
         # Who runs where: fault-injection tools and users find each node's pid here.
         (self.out / 'pids.json').write_text(json.dumps(
@@ -368,6 +373,8 @@ def main(argv: list[str] | None = None) -> None:
     run.agents_per_process = args.agents_per_process or default_packing(
         sc.mission['agents'], os.cpu_count() or 1)
     run.key_file = args.key_file
+    if domain_lock is not None:  # the domain stays taken until the last node has exited
+        run.keep_fds = (domain_lock.fileno(),)
     run.prepare()
 
     def on_signal(signum, frame):  # noqa: ARG001

@@ -135,7 +135,31 @@ def write_params(sc: Scenario, path: Path, auth: Mapping[str, str] | None = None
         AGENT_KEY: {'ros__parameters': {**sc.agent, 'mode': sc.world['mode']}},
     }
     doc[AGENT_KEY]['ros__parameters'].pop('agent_id', None)
-    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    path.write_text(yaml.dump(_quote_strings(doc), Dumper=_ParamsDumper, sort_keys=False))
+
+
+class _Quoted(str):
+    """A string value that must reach rcl as a string."""
+
+
+class _ParamsDumper(yaml.SafeDumper):
+    """safe_dump, with every string value single-quoted: rcl's parser types a plain scalar by
+    trying integer, then double (strtod), so a run id such as 2486456885070e66, or a path named
+    1e5, written plain (PyYAML sees no float there) arrived as a double and the node refused it
+    (a CI run's spill model exited 2 on run_id). A quoted scalar is always a string to rcl."""
+
+
+_ParamsDumper.add_representer(
+    _Quoted, lambda d, s: d.represent_scalar('tag:yaml.org,2002:str', str(s), style="'"))
+
+
+def _quote_strings(value: Any) -> Any:
+    """value with every string below a mapping's keys (values, list items) made _Quoted."""
+    if isinstance(value, dict):
+        return {k: _quote_strings(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_quote_strings(v) for v in value]
+    return _Quoted(value) if isinstance(value, str) else value
 
 
 def _section(doc: dict, key: str, path: Path) -> dict[str, Any]:
