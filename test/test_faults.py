@@ -226,12 +226,15 @@ def test_lockstep_with_a_lossy_radio_equals_the_reference_without_a_timeout(proc
         np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
 
 
-def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path):
+@pytest.mark.parametrize('server', [False, True], ids=['multicast', 'discovery_server'])
+def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path, domain_id, server):
     """SIGKILL of mission.sh (no handler runs): every node it started gets SIGTERM from the
     kernel (PR_SET_PDEATHSIG) and exits, so none is left to take over the next run on the
-    domain; the recorder still closes a readable bag."""
+    domain; the recorder still closes a readable bag. So does the run's own discovery server
+    (a Fast DDS binary, asked for in the fork before its exec)."""
     out = tmp_path / 'orphans'
-    mission = start_mission(procs, out, '--agents', '2', '--duration', '120')
+    extra = ('--discovery-server', f'127.0.0.1:{21000 + domain_id}') if server else ()
+    mission = start_mission(procs, out, '--agents', '2', '--duration', '120', *extra)
     pids = pids_of(out, mission)
     world_log = out / 'logs' / 'sim_world.log'
     wait_until(lambda: world_log.is_file() and 'starting lockstep run' in world_log.read_text(),
@@ -254,13 +257,21 @@ def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path):
                 return next(x.strip() for x in fh if x.startswith('State:'))
         except (OSError, StopIteration):
             return 'gone'
-    wait_until(lambda: not any(alive(p) for p in pids.values()), 60.0,
-               f'the nodes to exit after their launcher, still: '
-               f'{ {n: state(p) for n, p in pids.items() if alive(p)} }')
+    try:
+        wait_until(lambda: not any(alive(p) for p in pids.values()), 60.0,
+                   'the nodes to exit after their launcher')
+    except AssertionError as exc:
+        left = {n: state(p) for n, p in pids.items() if alive(p)}
+        raise AssertionError(f'{exc}; still alive: {left}') from None
+    finally:  # each leads its own group, out of reach of the teardown's: kill what is left
+        for p in pids.values():
+            if alive(p):
+                os.killpg(p, signal.SIGKILL)
     assert read_bag(out / 'bag', keep_fields=False).counts.get('/clock', 0) > 0
     # Each node wrote its log itself, so its last words outlived the launcher: the shutdown's
     # closing [usage] line (through a launcher's pipe they went nowhere).
-    for name in pids:
+    assert ('discovery_server' in pids) == server
+    for name in set(pids) - {'discovery_server'}:
         log = (out / 'logs' / f'{name}.log').read_text()
         assert '[usage] cpu_s=' in log, f'{name}: {log[-2000:]}'
     assert '[recorder] closed ' in (out / 'logs' / 'recorder.log').read_text()

@@ -51,6 +51,21 @@ def ros_param(name: str, value: str) -> str:
     return f'{name}:={json.dumps(value)}'
 
 
+def _sigterm_when_parent_dies(parent: int):
+    """A preexec_fn: the child asks for SIGTERM when parent dies (PR_SET_PDEATHSIG, kept
+    across exec), for a program that cannot ask itself (the Fast DDS discovery server); the
+    nodes ask in node_main.die_with_launcher. prctl is looked up here, in the parent, so the
+    forked child only calls it."""
+    import ctypes
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+
+    def preexec() -> None:
+        prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG, <linux/prctl.h>
+        if os.getppid() != parent:  # it died before the prctl
+            os._exit(1)
+    return preexec
+
+
 class Process:
     """One child in its own process group. It writes its output to its log file itself, so a
     launcher that dies (SIGKILL) loses none of its nodes' last lines; a thread follows the file
@@ -60,15 +75,17 @@ class Process:
     POLL_S = 0.05  # how often an idle log is looked at again [s]
 
     def __init__(self, name: str, argv: Sequence[str], log_dir: Path,
-                 env: dict[str, str] | None = None, keep_fds: Sequence[int] = ()) -> None:
+                 env: dict[str, str] | None = None, keep_fds: Sequence[int] = (),
+                 die_with_parent: bool = False) -> None:
         self.name = name
         self.log_path = log_dir / f'{name}.log'
         self.lines: list[str] = []
         self._cond = threading.Condition()
         with open(self.log_path, 'w') as log:  # the child holds its own copy
-            self.popen = subprocess.Popen(list(argv), env=env, stdin=subprocess.DEVNULL,
-                                          stdout=log, stderr=subprocess.STDOUT,
-                                          start_new_session=True, pass_fds=tuple(keep_fds))
+            self.popen = subprocess.Popen(
+                list(argv), env=env, stdin=subprocess.DEVNULL, stdout=log,
+                stderr=subprocess.STDOUT, start_new_session=True, pass_fds=tuple(keep_fds),
+                preexec_fn=_sigterm_when_parent_dies(os.getpid()) if die_with_parent else None)
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 

@@ -128,10 +128,11 @@ class Run:
         self.auth = RunAuth.from_params(auth)
         (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
 
-    def _spawn(self, name: str, argv: list[str], env: dict[str, str] | None = None) -> Process:
-        """A node process of this run: its log in logs/, the run's environment, the domain
-        lock kept open in it."""
-        return Process(name, argv, self.logs, env or self.env, self.keep_fds)
+    def _spawn(self, name: str, argv: list[str], env: dict[str, str] | None = None,
+               die_with_parent: bool = False) -> Process:
+        """A process of this run: its log in logs/, the run's environment, the domain lock
+        kept open in it."""
+        return Process(name, argv, self.logs, env or self.env, self.keep_fds, die_with_parent)
 
     def start(self) -> None:
         """Recorder first (and ready), then the spill model, the agents and the world; a
@@ -140,7 +141,7 @@ class Run:
         sc, n = self.sc, self.sc.mission['agents']
         if self.discovery is not None:
             server = self._spawn('discovery_server', server_argv(*self.discovery),
-                                 server_env(self.env))
+                                 server_env(self.env), die_with_parent=True)
             self.procs.append(server)
             if not wait_for(lambda: server.has_line('Server is running') or not server.running,
                             30.0) or not server.running:
