@@ -18,7 +18,7 @@ from swarm_common.lean_executor import LeanExecutor, check_rclpy, rclpy_version
 from swarm_common.node_main import make_executor
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import STREAM
+from swarm_common.qos import STREAM, STREAM_IN, STREAM_OUT
 from swarm_common.wire import read_accel_stamped, read_odometry
 
 
@@ -105,6 +105,60 @@ def test_lean_executor_delivers_in_order_fires_timers_and_serves_parameters(cont
         other.shutdown()
         client_node.destroy_node()
         node.destroy_node()
+
+
+def test_a_burst_from_another_writer_never_displaces_a_step_input(context):
+    """STREAM_IN (KEEP_ALL), what the nodes read their lockstep step inputs with, keeps the
+    genuine message under a burst of 50 from a second writer; STREAM's queue of 20 lost it (a
+    CI run's world lost agent 0's command so, under test_hostile's 20 forged ones)."""
+    from rclpy.duration import Duration
+    node = rclpy.create_node('burst_reader', context=context)
+    genuine_node = rclpy.create_node('burst_genuine', context=context)
+    rogue_node = rclpy.create_node('burst_rogue', context=context)
+    other = SingleThreadedExecutor(context=context)
+    try:
+        kept: list[AccelStamped] = []
+        last: list[AccelStamped] = []
+        node.create_subscription(AccelStamped, '/probe/in', kept.append, STREAM_IN)
+        node.create_subscription(AccelStamped, '/probe/last', last.append, STREAM)
+        lean = LeanExecutor(node)
+        pubs = [n.create_publisher(AccelStamped, t, STREAM_OUT)
+                for n in (genuine_node, rogue_node) for t in ('/probe/in', '/probe/last')]
+        spin = matched(lean, other, *pubs)
+        for topic_pub in pubs[:2]:
+            m = AccelStamped()
+            m.header.stamp.sec = 1  # the genuine one
+            topic_pub.publish(m)
+        for _ in range(50):  # the burst, before the reader takes anything
+            for topic_pub in pubs[2:]:
+                m = AccelStamped()
+                m.header.stamp.sec = 99
+                topic_pub.publish(m)
+        for pub in pubs:  # in the reader's queue: acknowledged
+            assert pub.wait_for_all_acked(Duration(seconds=20))
+        wait_until(lambda: len(kept) == 51 and last, 20.0, 'the queues taken', poll=spin)
+        assert [m.header.stamp.sec for m in kept].count(1) == 1
+        assert [m.header.stamp.sec for m in last] == [99] * 20  # the control: displaced
+    finally:
+        other.shutdown()
+        for n in (node, genuine_node, rogue_node):
+            n.destroy_node()
+
+
+def test_a_wait_after_shutdown_ends_the_spin_without_an_error(domain_id):
+    """A signal can shut the context down between spin_once's check and its wait set, which
+    rcl then refuses (a CI run's recorder exited 1 on that RCLError): the wait says shut
+    down, and spin_once returns False."""
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    node = rclpy.create_node('shut_down_waiter', context=ctx)
+    node.create_subscription(AccelStamped, '/probe/none', lambda m: None, STREAM_IN)
+    lean = LeanExecutor(node)
+    assert lean.spin_once(0.0)
+    rclpy.try_shutdown(context=ctx)
+    assert lean._wait([], [], [], 0) is None
+    assert lean.spin_once(0.0) is False
+    node.destroy_node()
 
 
 def test_spill_executor_selects_rclpys_executor_and_refuses_unknown_values(context,

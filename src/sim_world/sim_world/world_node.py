@@ -32,7 +32,7 @@ from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED, LATCHED_IN, STREAM, STREAM_OUT
+from swarm_common.qos import LATCHED, LATCHED_IN, STREAM_OUT, step_inputs
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import radio_links
@@ -100,11 +100,12 @@ class WorldNode(Node):
         self.read_cmd = read_twist_stamped if self.core.vehicle.first_order \
             else read_accel_stamped
         self.forgeries = Forgeries(self)
+        qos = step_inputs(p['mode'] == 'lockstep')  # no forged burst displaces a command
         self.cmd_subs = [sealed_subscription(self, kind, f'/uav_{i}/{self.cmd_name}',
-                                             partial(self.on_cmd, i), STREAM, auth,
+                                             partial(self.on_cmd, i), qos, auth,
                                              self.forgeries) for i in range(self.n)]
         self.spray_subs = [sealed_subscription(self, SprayCommand, f'/uav_{i}/cmd_spray',
-                                               partial(self.on_spray, i), STREAM, auth,
+                                               partial(self.on_spray, i), qos, auth,
                                                self.forgeries) for i in range(self.n)]
         sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
                             auth,

@@ -29,7 +29,7 @@ from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
-from swarm_common.qos import LATCHED, STREAM
+from swarm_common.qos import LATCHED, STREAM_IN
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 
 
@@ -77,11 +77,11 @@ class SpillModelNode(Node):
         # Not /clock: any process can publish a plain Clock (0.7.0).
         self.forgeries = Forgeries(self)
         if self.surface is None:
-            sealed_subscription(self, AuthClock, '/world/clock', self.on_clock, STREAM, auth,
-                                self.forgeries)
+            sealed_subscription(self, AuthClock, '/world/clock', self.on_clock, STREAM_IN,
+                                auth, self.forgeries)
         else:  # the deposits are the clock: a field published before them would miss them
             sealed_subscription(self, SprayDeposits, '/world/deposits', self.on_deposits,
-                                STREAM, auth, self.forgeries)
+                                STREAM_IN, auth, self.forgeries)
         self.publish_boundary(0)
         g = self.model.grid
         self.get_logger().info(

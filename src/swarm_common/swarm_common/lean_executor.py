@@ -110,6 +110,8 @@ class LeanExecutor:
             self._subs += [(s, s.handle, s.handle.pointer, n) for s in subs]
             self._timers += [(t, t.handle, t.handle.pointer, n) for t in timers]
             self._services += [(v, v.handle, v.handle.pointer, n) for v in services]
+        self._sub_handles = [e[1] for e in self._subs]
+        self._service_handles = [e[1] for e in self._services]
 
     def spin_once(self, timeout_sec: float | None = None, only: list | None = None) -> bool:
         """Wait up to timeout_sec [s] for work and do all of it; False once shut down. With
@@ -136,17 +138,10 @@ class LeanExecutor:
         elif self._services:
             left = max(0.0, self._next_services - now)
             timeout_sec = left if timeout_sec is None else min(timeout_sec, left)
-        ws = _rclpy.WaitSet(len(self._subs), 0, len(timers), 0, len(services), 0,
-                            self.context.handle)
-        ws.clear_entities()
-        for e in self._subs:
-            ws.add_subscription(e[1])
-        for e in timers:
-            ws.add_timer(e[1])
-        for e in services:
-            ws.add_service(e[1])
-        ws.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
-        if not self.context.ok():
+        ws = self._wait(self._sub_handles, [e[1] for e in timers],
+                        self._service_handles if services else [],
+                        -1 if timeout_sec is None else int(timeout_sec * 1e9))
+        if ws is None:
             return False
         ready_timers = set(ws.get_ready_entities('timer')) if timers else ()
         ready_subs = set(ws.get_ready_entities('subscription'))
@@ -167,18 +162,36 @@ class LeanExecutor:
         """Wait on these subscriptions alone and drain the ready ones. A wait set costs about
         7 us per entity at every wake-up (rmw_fastrtps attaches and detaches each): a lockstep
         world woken by each command as it comes need only wait for the commands still due."""
-        ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
-        ws.clear_entities()
-        for s in subs:
-            ws.add_subscription(s.handle)
-        ws.wait(int(max(0.0, timeout_sec) * 1e9))
-        if not self.context.ok():
+        ws = self._wait([s.handle for s in subs], [], [], int(max(0.0, timeout_sec) * 1e9))
+        if ws is None:
             return False
         ready = set(ws.get_ready_entities('subscription'))
         for s in subs:
             if s.handle.pointer in ready:
                 self._drain(s, s.handle, self.node)
         return True
+
+    def _wait(self, subs: list, timers: list, services: list, timeout_ns: int):
+        """A wait set of these handles, waited on up to timeout_ns (-1: for ever); None once
+        the context is shut down. A signal can shut it down between spin_once's check and
+        the wait, and rcl then refuses the wait set: a CI run's recorder, stopped by SIGTERM,
+        wrote its bag and then exited 1 on that RCLError."""
+        try:
+            ws = _rclpy.WaitSet(len(subs), 0, len(timers), 0, len(services), 0,
+                                self.context.handle)
+            ws.clear_entities()
+            for h in subs:
+                ws.add_subscription(h)
+            for h in timers:
+                ws.add_timer(h)
+            for h in services:
+                ws.add_service(h)
+            ws.wait(timeout_ns)
+        except _rclpy.RCLError:
+            if self.context.ok():
+                raise
+            return None
+        return ws if self.context.ok() else None
 
     def _drain(self, s, handle, node: Node) -> None:
         """Take every message a ready subscription holds, each to its callback."""

@@ -22,10 +22,27 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 
+# What the nodes read their step inputs with (0.9.3): the world the commands, an agent its
+# odometry and radio links, the spill model its clock or deposits. KEEP_ALL: a KEEP_LAST queue
+# is shared by every writer of the topic, so a burst from another process could push the
+# genuine message out before the node took it. A CI run lost agent 0's command of t = 5.2 s
+# under test_hostile's 20 forged ones (STREAM's 20): the world waited its step_timeout, held
+# the agent and left the reference. Kept to the end, a forgery costs a check, never the
+# genuine message; the node takes all it holds at every wait, so the queue stays short.
+STREAM_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+def step_inputs(lockstep: bool) -> QoSProfile:
+    """How a node reads its step inputs: STREAM_IN in lockstep, where a lost one costs a
+    step_timeout; STREAM in realtime, where a lagging node should skip to recent data."""
+    return STREAM_IN if lockstep else STREAM
+
 # What the stream publishers offer: the same, with a writer history of 2 s at 50 Hz. A reliable
 # KEEP_LAST writer keeps only `depth` samples for a reader that has not acknowledged them, so a
 # recorder starved of CPU for longer than depth / rate lost messages (25 of 1501 once with 20);
-# the subscribers keep depth 20, so a lagging realtime agent still skips to recent data.
+# realtime subscribers keep depth 20 (step_inputs), so a lagging agent skips to recent data.
 # Transient local (0.9.2) for the recorder alone, which reads it so: discovery is two one-sided
 # matches, and a writer that matches a reader after its first sample gives a volatile reader
 # nothing older (eProsima/Fast-DDS#2641). The recorder cannot see the writer's side; a CI run's
@@ -35,9 +52,9 @@ STREAM_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-# The radio: every agent's beacon reaches every agent; depth covers a burst of one beacon per
-# agent per radio step for a few steps, so no beacon is overwritten before it is read.
-RADIO = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+# The radio, as an agent reads it: every agent's beacon reaches every agent. KEEP_ALL (0.9.3;
+# it kept 200), for STREAM_IN's reason: no burst of forged beacons displaces a genuine one.
+RADIO = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
 
@@ -56,11 +73,11 @@ RADIO_BEST_EFFORT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
 # Tiled beacons (issue 14, tile_radio.py): transient local, so a reader created when its agent
 # enters a tile still gets what its peers sent there just before. A writer keeps the last 10
 # beacons (agents of a lockstep run are never more than one radio step apart; the recorder
-# discovers a new tile within its discover_period); a reader holds one beacon per agent in
-# reach for several radio steps, as RADIO.
+# discovers a new tile within its discover_period); a reader keeps all it has not taken, as
+# RADIO.
 TILE_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-TILE_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+TILE_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL,  # as RADIO (0.9.3)
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -23,8 +23,8 @@ from swarm_common.mission import mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import (LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT, STREAM,
-                              STREAM_OUT)
+from swarm_common.qos import (LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT, STREAM_OUT,
+                              step_inputs)
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, period_ns
@@ -115,13 +115,15 @@ class AgentNode(Node):
                                 self.forgeries)
         else:
             self.links_sub = sealed_subscription(self, RadioLinks, 'radio_links', self.on_links,
-                                                 STREAM, auth, self.forgeries)
+                                                 step_inputs(self.proto.lockstep), auth,
+                                                 self.forgeries)
         sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
                             auth,
                             self.forgeries)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
-        self.odom_sub = sealed_subscription(self, AuthOdometry, 'odom', self.on_odom, STREAM,
-                                            auth, self.forgeries)
+        self.odom_sub = sealed_subscription(self, AuthOdometry, 'odom', self.on_odom,
+                                            step_inputs(self.proto.lockstep), auth,
+                                            self.forgeries)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         self.gate = JoinGate(self.id, self.now_s(), p['ready_timeout'], p['join_listen'],
                              p['peer_timeout'], self.cmd_name)
