@@ -26,7 +26,7 @@ def test_published_field_and_state_match_the_pure_model_at_each_boundary(procs, 
     keys, auth = key_args(tmp_path)
     proc = procs.node('spill_model', 'spill_model', *ARGS, *keys)
     proc.wait_for_line('spill_model ready', 30.0)
-    # Read as the nodes read a field (LATCHED_IN, a queue of 16): the ticks below cross three
+    # Read as the nodes read a field (LATCHED_IN, every one kept): the ticks below cross three
     # boundaries at once, and a queue of 1 kept only the last field for a slow test (a CI run
     # saw [0, 1.5 s]).
     fields = ros.collect(DensityField, '/spill/density', LATCHED_IN)

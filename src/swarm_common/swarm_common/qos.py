@@ -8,11 +8,12 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # What the nodes that act on a latched field read it with: the same durability (so a late
-# joiner still gets the current field), but a reader queue of 16. With depth 1 a second writer
-# on the topic (a rogue one, even without the run's key) could overwrite the genuine field in
-# the reader's queue before the node took it: a CI run lost the field of t = 4 s that way and
-# stalled. Fields come once per density period, so 16 are never reached by the genuine writer.
-LATCHED_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16,
+# joiner still gets the current field), but a reader that keeps every field until taken.
+# With depth 1 a second writer on the topic (a rogue one, even without the run's key) could
+# overwrite the genuine field in the reader's queue before the node took it: a CI run lost the
+# field of t = 4 s that way and stalled. Depth 16 only raised the burst that took it;
+# KEEP_ALL (0.9.3), as STREAM_IN, takes none.
+LATCHED_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
