@@ -36,6 +36,17 @@ LAUNCHER_ENV = 'SPILL_LAUNCHER_PID'  # set by mission.sh for the processes it st
 LAUNCHER_GRACE_S = 30  # a node's clean shutdown after its launcher died, at most [s]
 
 
+def sigterm_on_parent_death() -> Callable[[], None]:
+    """A call that asks the kernel for SIGTERM when this process's parent dies
+    (prctl PR_SET_PDEATHSIG, kept across exec). libc's prctl is looked up now, so a forked
+    child (a launcher's preexec_fn) only calls it."""
+    import ctypes
+    import signal
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    pr_set_pdeathsig = 1  # <linux/prctl.h>
+    return lambda: prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+
+
 def die_with_launcher() -> None:
     """Under a launcher (SPILL_LAUNCHER_PID = its pid, our parent): ask the kernel for SIGTERM
     when it dies (prctl PR_SET_PDEATHSIG), so a SIGKILLed mission.sh leaves no node behind to
@@ -45,11 +56,9 @@ def die_with_launcher() -> None:
     want = os.environ.get(LAUNCHER_ENV)
     if not want or not sys.platform.startswith('linux'):
         return
-    import ctypes
     import signal
     import threading
-    pr_set_pdeathsig = 1  # <linux/prctl.h>
-    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+    sigterm_on_parent_death()()
     if str(os.getppid()) != want:  # the launcher died before the prctl: nobody would signal
         print(f'[node] launcher {want} is gone; exiting', file=sys.stderr, flush=True)
         sys.exit(1)

@@ -17,8 +17,8 @@ LATCHED_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-# Per-step streams (odom, cmd_accel, status, metrics): reliable, because a lockstep step waits for
-# each of them by stamp and a dropped one would cost a timeout.
+# Per-step streams (odom, cmd_accel, status, metrics) as realtime nodes and the tools read them:
+# reliable, the last 20 (a lagging reader skips to recent data). Lockstep nodes read STREAM_IN.
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
@@ -39,6 +39,7 @@ def step_inputs(lockstep: bool) -> QoSProfile:
     """How a node reads its step inputs: STREAM_IN in lockstep, where a lost one costs a
     step_timeout; STREAM in realtime, where a lagging node should skip to recent data."""
     return STREAM_IN if lockstep else STREAM
+
 
 # What the stream publishers offer: the same, with a writer history of 2 s at 50 Hz. A reliable
 # KEEP_LAST writer keeps only `depth` samples for a reader that has not acknowledged them, so a

@@ -52,15 +52,14 @@ def ros_param(name: str, value: str) -> str:
 
 
 def _sigterm_when_parent_dies(parent: int):
-    """A preexec_fn: the child asks for SIGTERM when parent dies (PR_SET_PDEATHSIG, kept
-    across exec), for a program that cannot ask itself (the Fast DDS discovery server); the
-    nodes ask in node_main.die_with_launcher. prctl is looked up here, in the parent, so the
-    forked child only calls it."""
-    import ctypes
-    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    """A preexec_fn: the child asks for SIGTERM when parent dies, for a program that cannot
+    ask itself (the Fast DDS discovery server); the nodes ask in
+    node_main.die_with_launcher."""
+    from swarm_common.node_main import sigterm_on_parent_death
+    ask = sigterm_on_parent_death()  # set up here, in the parent
 
     def preexec() -> None:
-        prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG, <linux/prctl.h>
+        ask()
         if os.getppid() != parent:  # it died before the prctl
             os._exit(1)
     return preexec

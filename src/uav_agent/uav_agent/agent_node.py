@@ -95,16 +95,16 @@ class AgentNode(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.throttle = LogThrottle(1.0)
 
-        reliable = p['radio_reliability'] == 'reliable'
-        radio = RADIO if reliable else RADIO_BEST_EFFORT
+        # A beacon reader and writer: the lossy radio is best effort and volatile both ways.
+        radio, radio_out = (RADIO, RADIO_OUT) if p['radio_reliability'] == 'reliable' \
+            else (RADIO_BEST_EFFORT, RADIO_BEST_EFFORT)
         auth = self.auth
         self.forgeries = Forgeries(self)
         # One topic every agent hears, or the tiles near each agent (issue 14).
         self.tiles = TileRadio(self, p['radio_tile'], p['radio_range'], auth, self.forgeries,
                                self.on_beacon) \
             if p['radio_tile'] > 0.0 else None
-        self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states',
-                                          RADIO_OUT if reliable else RADIO_BEST_EFFORT, auth) \
+        self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio_out, auth) \
             if self.tiles is None else None
         self.status_pub = SealedPublisher(self, AgentStatus, 'status', STREAM_OUT, auth)
         # Early, so that the world has matched it before the first radio step's command.
