@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sim_world.config import WORLD_SPECS
-from sim_world.dynamics import start_positions
+from sim_world.starts import start_positions
 from spill_model.geo import LocalFrame
 from spill_model.model import SPECS
 from spill_model.source import spill_source

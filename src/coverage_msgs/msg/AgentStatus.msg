@@ -53,6 +53,10 @@ geometry_msgs/Point goal
 uint32 beacons_delivered
 uint32 beacons_dropped
 uint32 beacons_used
+# the safety filter since the start (uav_agent/safety_filter.py; 0 when it is off): steps whose
+# command it changed, and steps no command within the bound kept every body and edge clear [1]
+uint32 safety_interventions
+uint32 safety_infeasible
 # message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:

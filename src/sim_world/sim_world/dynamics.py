@@ -137,26 +137,6 @@ def integrate_first_order(p: np.ndarray, v: np.ndarray, w: np.ndarray, dt: float
     return p + w * dt + dp, w + dv
 
 
-def initial_positions(n: int, box: list[float], seed: int) -> np.ndarray:
-    """n positions uniform in box [xmin, ymin, xmax, ymax] from seed [m], (n, 2)."""
-    rng = np.random.default_rng(seed)
-    lo = np.array([box[0], box[1]], float)
-    hi = np.array([box[2], box[3]], float)
-    return lo + rng.random((n, 2)) * (hi - lo)
-
-
-def start_positions(n: int, world: Mapping[str, Any]) -> np.ndarray:
-    """The n agents' positions at t = 0 [m, map], (n, 2): initial_positions given one pair per
-    agent, or uniform in initial_box from the seed; ConfigError names a count that is wrong."""
-    if world['initial_layout'] == 'positions':
-        flat = list(world['initial_positions'])
-        if len(flat) != 2 * n:
-            raise ConfigError(f"parameter 'initial_positions' has {len(flat)} values: need "
-                              f'2 x agents = {2 * n} ([x0, y0, x1, y1, ...])')
-        return np.array(flat, float).reshape(n, 2)
-    return initial_positions(n, world['initial_box'], world['seed'])
-
-
 def disturbance_phases(n: int, seed: int, random_phase: bool) -> np.ndarray:
     """Per-agent phases phi_i [rad]: all zero (the paper) or uniform from seed + 1."""
     if not random_phase:

@@ -17,7 +17,8 @@ from swarm_common.mission import spray_radius
 from swarm_common.timebase import NS
 from sim_world.dispersant import Deposits, DoseLedger, DoseTotals
 from sim_world.dynamics import (Disturbance, applied_command, disturbance_phases, integrate,
-                                integrate_first_order, start_positions, vehicle_of)
+                                integrate_first_order, vehicle_of)
+from sim_world.starts import start_positions
 from sim_world.metrics import SeparationLog, error_stats, radio_components, swarm_coverage
 from uav_agent.voronoi import ccw_polygon
 
@@ -49,7 +50,7 @@ class WorldCore:
         self.dt_ns = int(round(NS / mission['control_rate']))
         self.dt = self.dt_ns / NS
         self.steps_total = int(round(world['duration'] * NS / self.dt_ns))
-        self.p = start_positions(n, world)
+        self.p = start_positions(n, world, mission)
         self.v = np.zeros((n, 2))
         self.phase = disturbance_phases(n, world['seed'], world['disturbance_random_phase'])
         self.dist = Disturbance(world['disturbance_alpha'], world['disturbance_omega'])

@@ -54,7 +54,7 @@ class WorldNode(Node):
         p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
             'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
-            'body_radius', 'radio_range', 'radio_tile', 'removal'))
+            'body_radius', 'safety_margin', 'radio_range', 'radio_tile', 'removal'))
         auth = RunAuth.from_params(p)
         if not auth.on:
             self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '

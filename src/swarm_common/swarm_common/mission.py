@@ -45,6 +45,9 @@ MISSION_SPECS = [
     Param('body_radius', 0.0, 'radius of the disk each UAV occupies; > 0 keeps every goal in the '
           'buffered Voronoi cell (Zhou et al. 2017) and counts separation violations [m]',
           0.0, 1e4),
+    Param('safety_margin', 0.1, 'clearance kept between two bodies on top of 2 body_radius '
+          '(random starts and the safety filter), and half of it from a body to the workspace '
+          'edge [m]', 0.0, 1e4),
 ]
 
 

@@ -56,6 +56,7 @@ class RunRecord:
     phases: list[np.ndarray] = field(default_factory=list)  # (N,) payload phase per step
     tank_levels: list[np.ndarray] = field(default_factory=list)  # (N,) [m^3] per step
     refills: list[int] = field(default_factory=list)  # per agent at the end
+    safety: tuple[int, int] | None = None  # filter interventions, infeasible steps (all)
 
     def run_data(self, duration: float) -> RunData:
         """The run folder's content (the same writer as a bag's report)."""
@@ -71,7 +72,8 @@ class RunRecord:
                    if self.errors else []},
             command_times=np.array(self.times), commands=np.array(self.controls).reshape(
                 len(self.times), self.agents, 2), command_unit=self.command_unit,
-            cleaning=self.cleaning, removal=self.removal, refills=sum(self.refills))
+            cleaning=self.cleaning, removal=self.removal, refills=sum(self.refills),
+            safety=self.safety)
 
 
 class FieldSource:
@@ -186,6 +188,9 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     rec.cleaning = list(getattr(fields, 'cleaning', []))
     rec.removal = getattr(fields, 'surface', None) is not None
     rec.refills = [c.payload.refills for c in cores]
+    filters = [c.safety for c in cores if c.safety is not None]
+    if filters:
+        rec.safety = (sum(f.interventions for f in filters), sum(f.infeasible for f in filters))
     rec.wall_time = time.perf_counter() - start
     rec.final_positions = world.p.copy()
     rec.dose = world.ledger.field(world.t_ns / NS) if world.ledger is not None else None

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
 import yaml
 
 from spill_model.model import SPECS as SPILL_SPECS
@@ -20,7 +21,8 @@ from swarm_common.errors import ConfigError
 from swarm_common.mission import MISSION_SPECS, spray_radius
 from swarm_common.paramspec import resolve
 from sim_world.config import WORLD_SPECS
-from sim_world.dynamics import start_positions, vehicle_of
+from sim_world.dynamics import vehicle_of
+from sim_world.starts import edge_clearance, start_positions
 from uav_agent.config import AGENT_SPECS
 from uav_agent.voronoi import Cell, ccw_polygon
 
@@ -88,6 +90,14 @@ class Scenario:
         """Actuation radius h tan(angle / 2) [m]."""
         return spray_radius(self.mission['spray_height'], self.mission['spray_angle'])
 
+    def safety_guaranteed(self) -> bool | None:
+        """Whether the safety filter's bounds hold a guarantee (docs/safety.md); None
+        without a filter."""
+        from uav_agent.core import safety_bounds, safety_warnings
+        if self.mission['body_radius'] <= 0.0 or self.agent['safety_filter'] != 'cbf':
+            return None
+        return not safety_warnings(safety_bounds(self.agent, self.mission), self.mission)
+
     def run_info(self, mode: str | None = None) -> dict[str, Any]:
         """run_info.json: what the tools need to know of the run beyond its bag."""
         return {'scenario': self.name, 'agents': self.mission['agents'],
@@ -97,6 +107,9 @@ class Scenario:
                 'spray_radius': self.spray_radius(), 'dynamics': self.mission['dynamics'],
                 'accel_limit': self.mission['accel_limit'],
                 'body_radius': self.mission['body_radius'],
+                'safety_margin': self.mission['safety_margin'],
+                'safety_filter': self.agent['safety_filter'],
+                'safety_guaranteed': self.safety_guaranteed(),
                 'control_rate': self.mission['control_rate'],
                 'spray_flow_rate': self.mission['spray_flow_rate'],
                 'oil_threshold': self.world['oil_threshold'], 'dor': self.world['dor'],
@@ -186,6 +199,7 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     sections = {k: _section(doc, k, path) for k in KNOWN_KEYS}
     for key, vals in (overrides or {}).items():
         sections[key].update(vals)
+    implied_layout(sections[WORLD_KEY], path)
     try:
         sc = Scenario(path.stem, path,
                       resolve(MISSION_SPECS, sections[MISSION_KEY], MISSION_KEY),
@@ -208,14 +222,18 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     if len(sc.world['initial_box']) != 4:
         raise ConfigError(f"{path}: parameter 'initial_box' needs 4 values [xmin, ymin, xmax, ymax]")
     try:
-        start_positions(sc.mission['agents'], sc.world)
-        vehicle_of(sc.mission, sc.world)
-    except ConfigError as exc:
-        raise ConfigError(f'{path}: {exc}') from None
-    try:
         ccw_polygon(sc.mission['workspace'])
     except ValueError as exc:
         raise ConfigError(f"{path}: parameter 'workspace': {exc}") from None
+    try:
+        start_positions(sc.mission['agents'], sc.world, sc.mission)
+        vehicle_of(sc.mission, sc.world)
+        check_refill_base(sc)
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+    if sc.agent['safety_disturbance'] < 0.0:
+        # Eq. 19's g acts with one amplitude on both axes: |g| <= alpha sqrt(2).
+        sc.agent['safety_disturbance'] = sc.world['disturbance_alpha'] * math.sqrt(2.0)
     ratio = sc.mission['control_rate'] / sc.mission['radio_rate']
     if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
         raise ConfigError(f"{path}: 'radio_rate' = {sc.mission['radio_rate']} must divide "
@@ -229,3 +247,29 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
         raise ConfigError(f"{path}: 'agents' = {sc.mission['agents']} exceeds the "
                           f'{sc.max_agents()} the workspace holds (one spray disc each)')
     return sc
+
+
+def implied_layout(world: dict[str, Any], path: Path) -> None:
+    """initial_positions given without initial_layout mean what they say (layout positions);
+    given with initial_layout box they are refused, naming both parameters."""
+    if 'initial_positions' not in world:
+        return
+    layout = world.get('initial_layout')
+    if layout is None:
+        world['initial_layout'] = 'positions'
+    elif layout == 'box':
+        raise ConfigError(f"{path}: parameter 'initial_positions' is set but 'initial_layout' is "
+                          "'box' (the positions would be ignored): set initial_layout: positions "
+                          'or drop initial_positions')
+
+
+def check_refill_base(sc: Scenario) -> None:
+    """A refill base the bodies can reach: inside the workspace with a body radius to spare
+    (the safety filter keeps every body there)."""
+    if sc.agent['tank_volume'] <= 0.0:
+        return
+    base = np.array([list(sc.agent['refill_base'])[:2]], float)
+    if edge_clearance(base, sc.mission['workspace'])[0] < sc.mission['body_radius']:
+        raise ConfigError(f"parameter 'refill_base' = {list(sc.agent['refill_base'])} is not "
+                          f"inside the workspace {list(sc.mission['workspace'])} by "
+                          f"body_radius {sc.mission['body_radius']:g} m: no UAV could reach it")

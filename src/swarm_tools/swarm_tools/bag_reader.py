@@ -84,6 +84,8 @@ class AgentSeries:
     refills: list[int] = field(default_factory=list)
     # the radio's counters since the start (0.9.0): delivered, dropped by loss, used for cells
     beacons: list[tuple[int, int, int]] = field(default_factory=list)
+    # the safety filter's counters since the start: interventions, infeasible steps
+    safety: list[tuple[int, int]] = field(default_factory=list)
     controller: str = ''
 
 
@@ -249,6 +251,8 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
                     s.beacons.append((int(getattr(msg, 'beacons_delivered', 0)),
                                       int(getattr(msg, 'beacons_dropped', 0)),
                                       int(getattr(msg, 'beacons_used', 0))))
+                    s.safety.append((int(getattr(msg, 'safety_interventions', 0)),
+                                     int(getattr(msg, 'safety_infeasible', 0))))
                 else:
                     p = msg.pose.pose.position
                     out.odom.setdefault(i, []).append((stamp_s(msg.header), p.x, p.y))

@@ -110,7 +110,17 @@ def run_data(content: BagContent, info: dict[str, Any],
         command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2',
         cleaning=sorted(content.cleaning, key=lambda tc: tc[0]), removal=content.removal,
         refills=sum(s.refills[-1] for s in content.agents.values() if s.refills),
+        safety=safety_totals(content, info),
         radio=radio_series(content, ids))
+
+
+def safety_totals(content: BagContent, info: dict[str, Any]) -> tuple[int, int] | None:
+    """The safety filter's (interventions, infeasible steps) summed over the agents' last
+    statuses; None when the run had no filter (no bodies, or safety_filter off)."""
+    if not info.get('body_radius') or info.get('safety_filter', 'cbf') != 'cbf':
+        return None
+    last = [s.safety[-1] for s in content.agents.values() if s.safety]
+    return (sum(a for a, _ in last), sum(b for _, b in last))
 
 
 def radio_series(content: BagContent, ids: list[int]) -> list[tuple[float, int, int, int]]:

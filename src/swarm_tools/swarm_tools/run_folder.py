@@ -70,6 +70,9 @@ class RunData:
     refills: int = 0  # completed by every agent together
     # The swarm's radio counters (t [s], delivered, dropped, used), AgentStatus (issue 14).
     radio: list[tuple[float, int, int, int]] = field(default_factory=list)
+    # The safety filter's counters summed over the agents at the end (interventions,
+    # infeasible steps); None when no agent ran it.
+    safety: tuple[int, int] | None = None
 
 RADIO_COLUMNS = ('beacons_delivered', 'beacons_dropped', 'beacons_used')
 METRICS_COLUMNS = [f.name for f in fields(MetricsRow)] + list(CLEANING_COLUMNS) + \
@@ -215,6 +218,10 @@ def vehicle_summary(run: RunData, info: dict[str, Any]) -> dict[str, Any]:
         'body_radius_m': info.get('body_radius', 0.0),
         'min_separation_m': min(sep) if sep else None,
         'separation_violations': run.metrics[-1].separation_violations if run.metrics else 0}
+    if run.safety is not None:
+        out['safety_filter'] = {'filter': info.get('safety_filter', 'cbf'),
+                                'interventions': run.safety[0], 'infeasible_steps': run.safety[1],
+                                'guaranteed': info.get('safety_guaranteed')}
     if run.commands is not None and run.command_times is not None and len(run.command_times):
         t = run.command_times
         since = run.converged_at_s if run.converged_at_s is not None else float(t[len(t) // 2])

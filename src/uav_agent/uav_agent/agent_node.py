@@ -59,7 +59,8 @@ class AgentNode(Node):
         super().__init__('uav_agent', parameter_overrides=over, **extra)
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
-            'accel_limit', 'body_radius', 'radio_range', 'radio_tile', 'spray_flow_rate'))
+            'accel_limit', 'actuator_tau', 'body_radius', 'safety_margin', 'radio_range',
+            'radio_tile', 'spray_flow_rate'))
         self.id = p['agent_id']
         self.n = p['agents']
         if self.id >= self.n:
@@ -296,6 +297,10 @@ class AgentNode(Node):
         self.core.set_field(s.field)
         step = self.core.step(s.t_ns / NS, s.position, s.velocity)
         self.compute_s += time.thread_time() - self.compute_started  # CPU time, not wall
+        if self.core.safety_notes:
+            for note in self.core.safety_notes:
+                self.get_logger().warning(f'agent {self.id}: {note}')
+            self.core.safety_notes.clear()
         self.steps += 1
         self.publish_cmd(s.t_ns, float(step.u[0]), float(step.u[1]))
         if s.k % self.status_every == 0:
@@ -368,6 +373,9 @@ class AgentNode(Node):
         m.beacons_delivered = radio.heard
         m.beacons_dropped = radio.dropped
         m.beacons_used = self.core.beacons_used
+        if self.core.safety is not None:
+            m.safety_interventions = self.core.safety.interventions
+            m.safety_infeasible = self.core.safety.infeasible
         return m
 
     def destroy_node(self) -> None:

@@ -30,6 +30,20 @@ AGENT_SPECS = [
     Param('lloyd_kd', 2.0, 'lloyd: derivative gain [1/s]', 0.0, 1e4),
     Param('tvd_kappa', 1.0, 'tvd: gain kappa toward the centroid [1/s]', 0.0, 1e4),
     Param('tvd_kv', 5.0, 'tvd: inner velocity-loop gain [1/s]', 0.0, 1e4),
+    # The safety filter (safety_filter.py; Wang, Ames, Egerstedt, IEEE T-RO 2017): on by
+    # default wherever bodies are set (body_radius > 0), under every controller.
+    Param('safety_filter', 'cbf', 'collision and boundary filter of every command when '
+          'body_radius > 0: cbf (barrier-certificate QP per agent) or off (the buffered cell '
+          'and stopping-point cut alone)', choices=('cbf', 'off')),
+    Param('safety_gamma', 5.0, 'class-K gain of the barrier condition h_dot >= -gamma h; '
+          'gamma x control period <= 1 [1/s]', 1e-3, 1e4),
+    Param('safety_disturbance', -1.0, 'bound on the acceleration disturbance |g| the filter is '
+          'robust to; -1 = the world\'s eq. 19 amplitude, disturbance_alpha x sqrt(2) (it acts '
+          'on both axes) [m/s^2]', -1.0, 1e4),
+    # PX4 v1.14 MPC_ACC_HOR_MAX = 5 m/s^2: the braking the filter plans with when the mission
+    # sets no accel_limit (the paper's unbounded case; no guarantee then, the log says so).
+    Param('safety_accel', 5.0, 'braking the filter plans with when accel_limit is 0 [m/s^2]',
+          1e-3, 1e4),
     # Runtime of the node: timeouts, rates and fault injection.
     Param('peer_timeout', 5.0, 'wall time to wait for a peer beacon before dropping it [s]',
           0.01, 1e5),

@@ -30,6 +30,7 @@ from uav_agent.tvd import centroid_jacobians, centroid_rate
 from uav_agent.sliding_mode import SmcGains
 from uav_agent.super_twisting import StaGains
 from uav_agent.safety import braking_margin, goal_in_buffer, stopping_filter, velocity_in_buffer
+from uav_agent.safety_filter import SafetyBounds, SafetyFilter, bodies_from
 from uav_agent.voronoi import (Cell, buffered_cell, ccw_polygon, closest_point_in_polygon,
                                voronoi_cell)
 
@@ -60,6 +61,36 @@ def make_controller(p: Mapping[str, Any], mission: Mapping[str, Any]) -> Control
                                           p['lambda_margin'], a), first)
 
 
+def safety_bounds(p: Mapping[str, Any], mission: Mapping[str, Any]) -> SafetyBounds:
+    """The safety filter's bounds of this agent's run (safety_filter.SafetyBounds)."""
+    accel = accel_bound(p, mission)
+    first = mission['dynamics'] == 'single_integrator'
+    if accel <= 0.0 and not first:
+        accel = float(p['safety_accel'])
+    dist = float(p['safety_disturbance'])
+    return SafetyBounds(float(mission['body_radius']), float(mission['safety_margin']), accel,
+                        0.0 if first else max(dist, 0.0), float(mission['actuator_tau']),
+                        1.0 / mission['control_rate'], float(p['safety_gamma']), first)
+
+
+def safety_warnings(bounds: SafetyBounds, mission: Mapping[str, Any]) -> list[str]:
+    """Why the filter's guarantee does not hold for these bounds (docs/safety.md); empty when
+    it does."""
+    out = []
+    if not bounds.first_order and mission['accel_limit'] <= 0.0:
+        out.append('accel_limit is 0: a peer may accelerate without bound between its beacons, '
+                   f'the filter plans with safety_accel = {bounds.accel} m/s^2 and guarantees '
+                   'nothing')
+    elif not bounds.first_order and bounds.braking <= 0.0:
+        out.append(f'accel_limit {bounds.accel} m/s^2 does not exceed the disturbance bound '
+                   f'{bounds.disturbance:.4g} m/s^2: no braking is left, the filter guarantees '
+                   'nothing')
+    if bounds.first_order and not bounds.guaranteed:
+        out.append(f'safety_gamma x control period = {bounds.gamma * bounds.period:.3g} > 1: '
+                   'a step may overshoot the barrier')
+    return out
+
+
 @dataclass(frozen=True)
 class AgentStep:
     """Everything an agent computed at one step (the content of AgentStatus)."""
@@ -84,6 +115,7 @@ class AgentStep:
     phase: int = COVERING  # payload phase (payload.py)
     tank_level: float = 0.0  # [m^3]
     refills: int = 0
+    safety_active: bool = False  # the safety filter changed the nominal command this step
 
 
 class AgentCore:
@@ -127,6 +159,17 @@ class AgentCore:
         self.transit_gain = float(params.get('transit_gain', 2.0))
         self.last_error_norm = float('inf')
         self.beacons_used = 0  # peers' beacons the cells were built from (radio steps) [1]
+        # Every body heard at the last radio step, whatever its phase (a UAV in transit is
+        # still a body): what the safety filter keeps clear of between beacons.
+        self.bodies: dict[int, Beacon] = {}
+        self.safety: SafetyFilter | None = None
+        self.safety_notes: list[str] = []  # for the node's log (the reference drops them)
+        self._next_infeasible_note = 0.0  # sim time [s] of the next note that may be logged
+        if self.body_radius > 0.0 and params.get('safety_filter', 'off') == 'cbf':
+            bounds = safety_bounds(params, mission)
+            self.safety = SafetyFilter(bounds, self.workspace)
+            self.safety_notes += [f'safety filter: {w}' for w in safety_warnings(bounds, mission)]
+        self.safety_guaranteed = self.safety is not None and not self.safety_notes
 
     def in_range(self, position: np.ndarray, beacons: Mapping[int, Beacon]
                  ) -> dict[int, Beacon]:
@@ -159,6 +202,8 @@ class AgentCore:
         are not heard: they enter neither the cell nor the vote."""
         own = beacons.get(self.agent_id)
         heard_at = own.position if own is not None else position
+        self.bodies = {i: b for i, b in self.in_range(heard_at, beacons).items()
+                       if i != self.agent_id}
         # Peers away for a refill are out of the partition: the covering ones re-tile.
         beacons = {i: b for i, b in self.in_range(heard_at, beacons).items()
                    if b.phase == COVERING or i == self.agent_id}
@@ -177,6 +222,8 @@ class AgentCore:
     def rebuild_cell(self, position: np.ndarray, beacons: Mapping[int, Beacon]) -> Cell:
         """The cell from these beacons' positions alone (no vote, no b_j): a first step that is
         not a radio step."""
+        self.bodies = {i: b for i, b in self.in_range(position, beacons).items()
+                       if i != self.agent_id}
         beacons = {i: b for i, b in self.in_range(position, beacons).items()
                    if b.phase == COVERING or i == self.agent_id}
         return self.update_cell(position, {**{i: b.position for i, b in beacons.items()},
@@ -271,10 +318,12 @@ class AgentCore:
         if away is not None:  # out of the partition: the transit controller alone
             u = transit_command(p, v, away, self.transit_speed, self.accel, self.first_order,
                                 self.transit_gain)
+            u, active = self.filtered(t, p, v, u)
             zero = np.zeros(2)
             return AgentStep(t, p, v, self.cell, mom, away, away, zero, zero, away - p, zero, u,
                              mom.cost(p), False, self.spraying, zero, away,
-                             self.payload.phase, self.payload.level, self.payload.refills)
+                             self.payload.phase, self.payload.level, self.payload.refills,
+                             active)
         if self.cell is not None and self.cell.empty:
             # Outside the workspace with no cell left: head for the nearest workspace point.
             c = closest_point_in_polygon(p, self.workspace)
@@ -288,8 +337,11 @@ class AgentCore:
         u = out.u
         if safe:
             cell = self.buffered(self.body_radius)
-            u = (velocity_in_buffer(p, u, cell, self.period) if self.first_order else
-                 stopping_filter(p, v, u, cell, self.accel, self.period))
+            if self.first_order:
+                u = velocity_in_buffer(p, u, cell, self.period)
+            elif self.safety is None:  # the barrier filter supersedes the stopping cut
+                u = stopping_filter(p, v, u, cell, self.accel, self.period)
+        u, active = self.filtered(t, p, v, u)
         self.last_tvd_b = out.tvd_b
         self.filter.advance(goal)
         err = float(np.hypot(out.error[0], out.error[1]))
@@ -298,4 +350,18 @@ class AgentCore:
         return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, out.error,
                          out.sliding_surface, u, mom.cost(p), self.converged, self.spraying,
                          out.tvd_b, goal, self.payload.phase, self.payload.level,
-                         self.payload.refills)
+                         self.payload.refills, active)
+
+    def filtered(self, t: float, p: np.ndarray, v: np.ndarray, u: np.ndarray
+                 ) -> tuple[np.ndarray, bool]:
+        """u through the safety filter (unchanged without one), and whether it changed."""
+        if self.safety is None:
+            return u, False
+        res = self.safety.filter(p, v, u, bodies_from(self.bodies, self.agent_id, t))
+        if not res.feasible and t >= self._next_infeasible_note:
+            self.safety_notes.append(
+                f'safety filter: t = {t:.2f} s, no command within the bound keeps every body '
+                f'and edge clear ({self.safety.infeasible} such steps so far); flying the '
+                'least violating one')
+            self._next_infeasible_note = t + 10.0
+        return res.u, res.active
