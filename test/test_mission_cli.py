@@ -27,6 +27,10 @@ from rosproc import ROOT
                                              "'/nonexistent/run.key': cannot read it"),
     (['--key-file', str(ROOT / 'README.md')], 'chmod 600'),
     (['--agents-per-process', '-1'], '--agents-per-process -1: must be >= 1'),
+    (['--agents', '2', '--set', 'body_radius=0.3', '--set', 'initial_positions=[5,5,5.4,5]'],
+     'agents 0 and 1 are 0.4 m apart, their bodies overlap'),
+    (['--set', 'initial_box=[18,18,28,28]'], "'initial_box' = [18.0, 18.0, 28.0, 28.0] is not "
+                                             'inside the workspace'),
 ])
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle):
     out = tmp_path / 'run'

@@ -361,6 +361,13 @@ def test_real_vehicles_fly_the_nodes_equal_to_the_reference(procs, tmp_path, veh
     assert summary['min_separation_m'] == pytest.approx(
         min(m.min_separation for m in rec.metrics), rel=1e-12)
     assert summary['separation_violations'] == rec.metrics[-1].separation_violations
+    # The safety filter is on by default with bodies; its counters come from the statuses
+    # (10 Hz) and the nodes fly one step more at the end time, so they agree to a few steps.
+    safety = summary['safety_filter']
+    assert safety['filter'] == 'cbf'
+    assert safety['guaranteed'] is False  # both vehicles lag (docs/safety.md)
+    assert safety['interventions'] > 0
+    assert safety['interventions'] == pytest.approx(rec.safety[0], rel=0.05)
     ch = summary['chattering']
     assert ch['command_unit'] == ('m/s' if vehicle == 'single' else 'm/s^2')
     assert len(ch['agents']) == 4 and ch['mean_total_variation_per_s'] > 0.0

@@ -26,6 +26,7 @@ setup(
             'bench = swarm_mission.bench:main',
             'study = swarm_mission.study:main',
             'radio_study = swarm_mission.radio_study:main',
+            'safety_study = swarm_mission.safety_study:main',
             'discovery_server = swarm_mission.discovery:main',
             'example_forecast = swarm_mission.forecast_files:main',
         ],

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import subprocess
@@ -94,6 +95,35 @@ def core_call_us(repeat: int = 2000) -> float:
         m.centroid()
         m.cost(pts[i])
     return 1e6 * (time.perf_counter() - t) / repeat
+
+
+def safety_filter_cost(sim_s: float = 6.0) -> tuple[float, float, float]:
+    """The safety filter's cost, in one run: (filter call [us] with 9 bodies and 4 edges,
+    reference agent-step [ms] with the filter, the same without it), ten UAVs of 0.3 m packed
+    0.7 m apart (the filter works hardest there)."""
+    from uav_agent.safety_filter import Body, SafetyBounds, SafetyFilter
+    from uav_agent.voronoi import ccw_polygon
+    rng = np.random.default_rng(1)
+    filt = SafetyFilter(SafetyBounds(0.3, 0.1, 5.0, 0.707, 0.0, 0.02, 5.0),
+                        ccw_polygon([0, 0, 20, 0, 20, 20, 0, 20]))
+    bodies = [Body(rng.uniform(8, 12, 2), rng.uniform(-1, 1, 2), 0.04) for _ in range(9)]
+    p, v = np.array([10.0, 10.0]), np.array([0.5, 0.0])
+    calls = 2000
+    t = time.perf_counter()
+    for k in range(calls):
+        filt.filter(p, v, np.array([5.0 * math.cos(k), 5.0 * math.sin(k)]), bodies)
+    call_us = 1e6 * (time.perf_counter() - t) / calls
+    side = 4
+    pos = [float(x) for k in range(10) for x in (9.0 + 0.7 * (k % side), 9.0 + 0.7 * (k // side))]
+    per_step = []
+    for mode in ('cbf', 'off'):
+        sc = load_scenario('paper_table1', {
+            '/**': {'body_radius': 0.3, 'accel_limit': 5.0},
+            'sim_world': {'duration': sim_s, 'initial_positions': pos, 'metrics_rate': 1.0},
+            '/**/uav_agent': {'safety_filter': mode}})
+        rec = run_reference(sc)
+        per_step.append(1e3 * rec.wall_time / len(rec.times) / 10)
+    return call_us, per_step[0], per_step[1]
 
 
 def executor_us_per_message(kind: str, domain: int, bursts: int = 300, burst: int = 10) -> float:
@@ -252,12 +282,21 @@ def main(argv: list[str] | None = None) -> None:
                     help='only the core, executor and authentication-cost measurements')
     ap.add_argument('--scale-only', action='store_true',
                     help="only issue 14's scale table (N = 10, 30, 100; one topic and tiles)")
+    ap.add_argument('--safety-only', action='store_true',
+                    help='only the safety filter cost (per call and per agent-step)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
     work.mkdir(parents=True)
     if args.scale_only:
         scale(work, args.domain)
+        print(f'\nlogs: {work}')
+        return
+    call_us, on_ms, off_ms = safety_filter_cost()
+    print(f'safety filter: {call_us:.0f} us per call (9 bodies, 4 edges); reference agent-step '
+          f'{on_ms:.3f} ms with it, {off_ms:.3f} ms without (clustered start, N = 10): '
+          f'on / off {on_ms / off_ms:.2f}x', flush=True)
+    if args.safety_only:
         print(f'\nlogs: {work}')
         return
     print(f'coverage core: {core_call_us():.0f} us per call (cell + mass + centroid + cost, '

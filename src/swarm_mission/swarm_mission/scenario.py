@@ -226,9 +226,7 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     except ValueError as exc:
         raise ConfigError(f"{path}: parameter 'workspace': {exc}") from None
     try:
-        start_positions(sc.mission['agents'], sc.world, sc.mission)
         vehicle_of(sc.mission, sc.world)
-        check_refill_base(sc)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     if sc.agent['safety_disturbance'] < 0.0:
@@ -246,6 +244,11 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     if sc.mission['agents'] > sc.max_agents():
         raise ConfigError(f"{path}: 'agents' = {sc.mission['agents']} exceeds the "
                           f'{sc.max_agents()} the workspace holds (one spray disc each)')
+    try:  # the layout last: it needs a workspace that holds the agents
+        start_positions(sc.mission['agents'], sc.world, sc.mission)
+        check_refill_base(sc)
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
     return sc
 
 

@@ -85,6 +85,10 @@ def safety_warnings(bounds: SafetyBounds, mission: Mapping[str, Any]) -> list[st
         out.append(f'accel_limit {bounds.accel} m/s^2 does not exceed the disturbance bound '
                    f'{bounds.disturbance:.4g} m/s^2: no braking is left, the filter guarantees '
                    'nothing')
+    if bounds.lag > 0.0:
+        out.append(f'actuator_tau = {bounds.lag:g} s: the applied command lags the filtered one; '
+                   'the filter plans the lag as reaction time and counts the steps it cannot '
+                   'make safe, but guarantees nothing')
     if bounds.first_order and not bounds.guaranteed:
         out.append(f'safety_gamma x control period = {bounds.gamma * bounds.period:.3g} > 1: '
                    'a step may overshoot the barrier')
