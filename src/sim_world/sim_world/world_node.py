@@ -35,7 +35,7 @@ from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, LATCHED_IN, STREAM_OUT, step_inputs
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
-from swarm_common.tiles import radio_links
+from swarm_common.tiles import effective_tile, radio_links
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
@@ -55,6 +55,7 @@ class WorldNode(Node):
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
             'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
             'body_radius', 'safety_margin', 'radio_range', 'radio_tile', 'removal'))
+        p['radio_tile'] = effective_tile(p['radio_tile'], p['radio_range'])
         auth = RunAuth.from_params(p)
         if not auth.on:
             self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '

@@ -34,10 +34,11 @@ MISSION_SPECS = [
     Param('radio_range', 0.0, 'range of the inter-UAV radio: an agent uses only beacons sent '
           'from within it, and its cell is the r-limited Voronoi cell, V_i within the disk of '
           'radius r/2 about p_i (Cortes, Martinez, Bullo 2005); 0 = unlimited [m]', 0.0, 1e7),
-    Param('radio_tile', 0.0, 'side of the square tiles the beacons are published on '
+    # The fast path is the default: with a range, beacons go on tiles of twice the range.
+    Param('radio_tile', -1.0, 'side of the square tiles the beacons are published on '
           '(/swarm/tile/x<ix>_y<iy>; each agent hears the tiles within one side of it), at '
-          'least radio_range; 0 = one topic, /swarm/states, that every agent hears [m]',
-          0.0, 1e7),
+          'least radio_range; -1 = 2 x radio_range when a range is set, else one topic; '
+          '0 = one topic, /swarm/states, that every agent hears [m]', -1.0, 1e7),
     # Issue 15: the spill model removes the oil the world's deposits disperse.
     Param('removal', False, 'dispersant removes the oil it lands on: the world sends each '
           "density period's deposits on /world/deposits and the spill model publishes the "

@@ -16,9 +16,21 @@ import numpy as np
 
 Tile = tuple[int, int]
 
+# Tiles of twice the range: 2 x 2 readers per agent instead of 3 x 3 at one range (the
+# readers are what a container's wake-up costs), for about twice the deliveries.
+TILE_PER_RANGE = 2.0
+
 TILE_PREFIX = '/swarm/tile/'
 # Topic names hold letters, digits and underscores: a negative index is written with an 'm'.
 TILE_TOPIC_RE = re.compile(r'^/swarm/tile/x(m?\d+)_y(m?\d+)$')
+
+
+def effective_tile(radio_tile: float, radio_range: float) -> float:
+    """The tile side a run uses [m]: radio_tile as given, or for -1 (the default)
+    TILE_PER_RANGE x radio_range when the radio has a range and 0 (one topic) when not."""
+    if radio_tile >= 0.0:
+        return radio_tile
+    return TILE_PER_RANGE * radio_range if radio_range > 0.0 else 0.0
 
 
 def tile_of(x: float, y: float, side: float) -> Tile:

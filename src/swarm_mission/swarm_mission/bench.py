@@ -21,6 +21,7 @@ import numpy as np
 
 from swarm_mission.launch import Process, cpu_report, exe, wait_for
 from swarm_mission.reference import run_reference
+from swarm_common.tiles import TILE_PER_RANGE
 from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import load_scenario, write_params
 
@@ -207,7 +208,6 @@ def paper_mission(work: Path, domain: int) -> dict:
 # lehr1984_realistic with 100 UAVs, 10 per process and 60 m, as the issue prescribes.
 SCALE_CASES = [(10, 'paper_table1', 2.0, 20.0, 0), (30, 'paper_table1', 1.0, 20.0, 0),
                (100, 'lehr1984_realistic', 60.0, 30.0, 10)]
-TILE_PER_RANGE = 2.0  # tiles twice the range: 2 x 2 readers per agent (README, tiled beacons)
 
 
 def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bool,
@@ -219,8 +219,7 @@ def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bo
     argv = [exe('swarm_mission', 'mission'), '--scenario', scenario, '--agents', str(n),
             '--duration', str(sim_s), '--rerun', 'off', '--out', str(out),
             '--agents-per-process', str(per_process), '--set', f'radio_range={radio_range}']
-    if tiled:
-        argv += ['--set', f'radio_tile={TILE_PER_RANGE * radio_range}']
+    argv += ['--set', f'radio_tile={TILE_PER_RANGE * radio_range if tiled else 0.0}']
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     t = time.monotonic()

@@ -20,6 +20,7 @@ from spill_model.source import spill_source, surface_oil_of
 from swarm_common.errors import ConfigError
 from swarm_common.mission import MISSION_SPECS, spray_radius
 from swarm_common.paramspec import resolve
+from swarm_common.tiles import effective_tile
 from sim_world.config import WORLD_SPECS
 from sim_world.dynamics import vehicle_of
 from sim_world.starts import edge_clearance, start_positions
@@ -236,6 +237,7 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
         raise ConfigError(f"{path}: 'radio_rate' = {sc.mission['radio_rate']} must divide "
                           f"'control_rate' = {sc.mission['control_rate']}")
+    sc.mission['radio_tile'] = effective_tile(sc.mission['radio_tile'], sc.mission['radio_range'])
     tile, rng = sc.mission['radio_tile'], sc.mission['radio_range']
     if tile > 0.0 and not 0.0 < rng <= tile:
         raise ConfigError(f"{path}: 'radio_tile' = {tile} needs 0 < 'radio_range' <= "

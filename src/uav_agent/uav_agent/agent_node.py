@@ -27,6 +27,7 @@ from swarm_common.qos import (LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT, S
                               step_inputs)
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
+from swarm_common.tiles import effective_tile
 from swarm_common.timebase import NS, period_ns
 from swarm_common.wire import read_agent_state, read_odometry
 from uav_agent.config import AGENT_SPECS
@@ -61,6 +62,7 @@ class AgentNode(Node):
             'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
             'accel_limit', 'actuator_tau', 'body_radius', 'safety_margin', 'radio_range',
             'radio_tile', 'spray_flow_rate'))
+        p['radio_tile'] = effective_tile(p['radio_tile'], p['radio_range'])
         self.id = p['agent_id']
         self.n = p['agents']
         if self.id >= self.n:

@@ -85,10 +85,10 @@ def safety_warnings(bounds: SafetyBounds, mission: Mapping[str, Any]) -> list[st
         out.append(f'accel_limit {bounds.accel} m/s^2 does not exceed the disturbance bound '
                    f'{bounds.disturbance:.4g} m/s^2: no braking is left, the filter guarantees '
                    'nothing')
-    if bounds.lag > 0.0:
-        out.append(f'actuator_tau = {bounds.lag:g} s: the applied command lags the filtered one; '
-                   'the filter plans the lag as reaction time and counts the steps it cannot '
-                   'make safe, but guarantees nothing')
+    if bounds.lag > 0.0 and bounds.first_order:
+        out.append(f'actuator_tau = {bounds.lag:g} s on a single integrator: the filter plans '
+                   'the lag as reaction time and counts the steps it cannot make safe, but '
+                   'guarantees nothing')
     if bounds.first_order and not bounds.guaranteed:
         out.append(f'safety_gamma x control period = {bounds.gamma * bounds.period:.3g} > 1: '
                    'a step may overshoot the barrier')
@@ -174,6 +174,11 @@ class AgentCore:
             self.safety = SafetyFilter(bounds, self.workspace)
             self.safety_notes += [f'safety filter: {w}' for w in safety_warnings(bounds, mission)]
         self.safety_guaranteed = self.safety is not None and not self.safety_notes
+        # The agent's model of its applied acceleration (the world's actuator lag, run on its
+        # own commands): what a lagging double integrator's filter starts from [m/s^2].
+        self.applied = np.zeros(2)
+        tau = float(mission.get('actuator_tau', 0.0))
+        self._lag_keep = math.exp(-self.period / tau) if tau > 0.0 else 0.0
 
     def in_range(self, position: np.ndarray, beacons: Mapping[int, Beacon]
                  ) -> dict[int, Beacon]:
@@ -361,7 +366,14 @@ class AgentCore:
         """u through the safety filter (unchanged without one), and whether it changed."""
         if self.safety is None:
             return u, False
-        res = self.safety.filter(p, v, u, bodies_from(self.bodies, self.agent_id, t))
+        res = self.safety.filter(p, v, u, bodies_from(self.bodies, self.agent_id, t),
+                                 self.applied)
+        cmd = res.u  # what the world applies: the command scaled to accel_limit
+        norm = float(np.hypot(cmd[0], cmd[1]))
+        lim = float(self.mission['accel_limit'])
+        if lim > 0.0 and norm > lim:
+            cmd = cmd * (lim / norm)
+        self.applied = cmd + (self.applied - cmd) * self._lag_keep
         if not res.feasible and t >= self._next_infeasible_note:
             self.safety_notes.append(
                 f'safety filter: t = {t:.2f} s, no command within the bound keeps every body '

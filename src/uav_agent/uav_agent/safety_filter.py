@@ -18,9 +18,12 @@ eq. 14 with both agents braking at b). Robust to what the agent cannot know:
   - a peer's beacon is `age` old: its state is extrapolated at constant velocity, and the pair
     distance D grows by the worst position error 0.5 A age^2 and h falls by the worst velocity
     error A age, A = a + g the peer's largest acceleration;
-  - the command acts for one period T and through an actuator lag tau: within a reaction time
-    T + tau the relative acceleration may be anything up to 2 A, so D grows by the distance that
-    covers at the present closing speed and h falls by the speed it gains;
+  - the command acts for one period T: within it the relative acceleration may be anything up
+    to 2 A, so D grows by the distance that covers at the present closing speed and h falls by
+    the speed it gains;
+  - an actuator lag tau (the applied acceleration a follows the command, a_dot = (u - a) /
+    tau): the rows apply to the lead state p + tau v, v + tau a, in which the lag is gone, with
+    the agent's own model of its applied acceleration (SafetyFilter.lead_rows);
   - its own disturbance g: every constraint is tightened by g along its normal.
 Single integrator (p_dot = u, the first-order robot) with a bound a on the velocity's change:
 it brakes like a double integrator, so the rows above constrain its acceleration (u - v) / T.
@@ -132,10 +135,13 @@ def lag_step_factors(period: float, lag: float) -> tuple[float, float]:
 
 
 def double_integrator_rows(p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
-                           bounds: SafetyBounds) -> tuple[np.ndarray, np.ndarray]:
+                           bounds: SafetyBounds, react: float | None = None,
+                           extra_d: np.ndarray | float = 0.0, extra_v: float = 0.0
+                           ) -> tuple[np.ndarray, np.ndarray]:
     """Rows G, k of G u <= k for each body heard: agent i's half of the pair barrier condition
     of Wang et al. (eq. 14 barrier, eq. 17 split), made robust to the beacons' age, the reaction
-    time T + tau and the disturbance (module docstring) [1], [m/s^2]."""
+    time T + tau and the disturbance (module docstring); react [s] overrides the reaction time,
+    extra_d [m] widens D per body and extra_v [m/s] is a further velocity error [1], [m/s^2]."""
     if not bodies:
         return np.zeros((0, 2)), np.zeros(0)
     q = np.array([b.position for b in bodies], float)
@@ -143,8 +149,8 @@ def double_integrator_rows(p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
     age = np.array([b.age for b in bodies], float)
     a_peer = bounds.accel + bounds.disturbance  # A: a peer's largest acceleration
     q = q + w * age[:, None]  # constant-velocity extrapolation to the step
-    e_p = 0.5 * a_peer * age * age
-    e_v = a_peer * age
+    e_p = 0.5 * a_peer * age * age + extra_d
+    e_v = a_peer * age + extra_v
     dp = p[None, :] - q
     dv = v[None, :] - w
     d = np.hypot(dp[:, 0], dp[:, 1])
@@ -152,7 +158,7 @@ def double_integrator_rows(p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
     n = dp / d[:, None]
     ndv = np.einsum('ij,ij->i', n, dv)
     closing = np.maximum(-ndv, 0.0) + e_v
-    react = bounds.period + bounds.lag
+    react = bounds.period + bounds.lag if react is None else react
     a_rel = 2.0 * a_peer
     big_d = pair_distance(bounds) + e_p + closing * react + 0.5 * a_rel * react * react
     a_s = 2.0 * PLAN_SHARE * max(bounds.braking, 1e-9)
@@ -170,14 +176,16 @@ def double_integrator_rows(p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
 
 
 def double_integrator_walls(p: np.ndarray, v: np.ndarray, normals: np.ndarray,
-                            offsets: np.ndarray, bounds: SafetyBounds
-                            ) -> tuple[np.ndarray, np.ndarray]:
+                            offsets: np.ndarray, bounds: SafetyBounds,
+                            react: float | None = None, extra_s: np.ndarray | float = 0.0,
+                            extra_v: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Rows of G u <= k keeping the body inside every edge: the barrier sqrt(2 b s) - m . v of
-    the distance s to the edge (the agent alone brakes), robust like the pair rows."""
+    the distance s to the edge (the agent alone brakes), robust like the pair rows; react,
+    extra_s [m] and extra_v [m/s] as for the pair rows."""
     a_own = bounds.accel + bounds.disturbance
-    react = bounds.period + bounds.lag
-    mv = normals @ v
-    s = offsets - normals @ p - bounds.body_radius - 0.25 * bounds.margin
+    react = bounds.period + bounds.lag if react is None else react
+    mv = normals @ v + extra_v
+    s = offsets - normals @ p - bounds.body_radius - 0.25 * bounds.margin - extra_s
     s = s - np.maximum(mv, 0.0) * react - 0.5 * a_own * react * react
     b = PLAN_SHARE * max(bounds.braking, 1e-9)
     root = np.sqrt(2.0 * b * np.maximum(s, _FLOOR))
@@ -284,10 +292,13 @@ class SafetyFilter:
         self.interventions = 0  # steps whose command the filter changed [1]
         self.infeasible = 0  # steps no command within the bound made safe [1]
 
-    def rows(self, p: np.ndarray, v: np.ndarray, bodies: Sequence[Body]
-             ) -> tuple[np.ndarray, np.ndarray]:
-        """Every safety row (bodies, then workspace edges) at state (p, v)."""
+    def rows(self, p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
+             applied: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Every safety row (bodies, then workspace edges) at state (p, v), with the applied
+        acceleration [m/s^2] of a lagging double integrator."""
         b = self.bounds
+        if not b.first_order and b.lag > 0.0:
+            return self.lead_rows(p, v, bodies, np.zeros(2) if applied is None else applied)
         if b.first_order and b.accel > 0.0:
             # A bounded velocity change makes the first-order robot brake like a double
             # integrator: the rows of its acceleration (u - v) / T.
@@ -304,11 +315,35 @@ class SafetyFilter:
             gw, kw = double_integrator_walls(p, v, self.normals, self.offsets, b)
         return np.vstack([gp, gw]), np.concatenate([kp, kw])
 
+    def lead_rows(self, p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
+                  applied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rows of a double integrator whose applied acceleration a lags the command with
+        time constant tau: in the lead state x = p + tau v, w = v + tau a the lag is gone
+        (w_dot = u + g exactly, x_dot = w + tau g), so the rows of an ideal double integrator
+        apply to it with one period of reaction. What the lead state hides is bounded: a
+        peer's applied acceleration (|a_j| <= a: its lead velocity within tau a of its
+        beacon's), the tau g drift of each lead position, and the bodies themselves, which are
+        tau |v_i - v_j| from where the lead states put them (tau |m . v| from an edge)."""
+        b = self.bounds
+        tau = b.lag
+        x = p + tau * v
+        w = v + tau * applied
+        lead = [Body(q.position + tau * q.velocity, q.velocity, q.age) for q in bodies]
+        extra_v = tau * (b.accel + 2.0 * b.disturbance)
+        dv = np.array([v - q.velocity for q in bodies], float).reshape(-1, 2)
+        gp, kp = double_integrator_rows(x, w, lead, b, b.period,
+                                        tau * np.hypot(dv[:, 0], dv[:, 1]), extra_v)
+        gw, kw = double_integrator_walls(x, w, self.normals, self.offsets, b, b.period,
+                                         tau * np.maximum(-(self.normals @ v), 0.0),
+                                         tau * b.disturbance)
+        return np.vstack([gp, gw]), np.concatenate([kp, kw])
+
     def filter(self, p: np.ndarray, v: np.ndarray, u_nom: np.ndarray,
-               bodies: Sequence[Body]) -> FilterResult:
-        """The command nearest u_nom that meets every safety row within the bound."""
+               bodies: Sequence[Body], applied: np.ndarray | None = None) -> FilterResult:
+        """The command nearest u_nom that meets every safety row within the bound (applied:
+        the lagging double integrator's applied acceleration [m/s^2])."""
         p, v, u_nom = (np.asarray(x, float) for x in (p, v, u_nom))
-        g, k = self.rows(p, v, bodies)
+        g, k = self.rows(p, v, bodies, applied)
         if np.all(g @ u_nom <= k + _TOL):
             return FilterResult(u_nom.copy(), False, True, len(k))
         gb, kb = bound_rows(self.bounds, v)
