@@ -365,7 +365,11 @@ def test_real_vehicles_fly_the_nodes_equal_to_the_reference(procs, tmp_path, veh
     # (10 Hz) and the nodes fly one step more at the end time, so they agree to a few steps.
     safety = summary['safety_filter']
     assert safety['filter'] == 'cbf'
-    assert safety['guaranteed'] is False  # both vehicles lag (docs/safety.md)
+    # A lagging double integrator is filtered in its lead state; a lagging single integrator
+    # has no guarantee (docs/safety.md).
+    assert safety['guaranteed'] is (vehicle == 'double')
+    if vehicle == 'double':  # a radio range alone puts the beacons on tiles (the default)
+        assert summary['radio']['radio_tile_m'] == 2.0 * sets['radio_range']
     assert safety['interventions'] > 0
     assert safety['interventions'] == pytest.approx(rec.safety[0], rel=0.05)
     ch = summary['chattering']
