@@ -10,6 +10,7 @@ from coverage_msgs.msg import AgentStatus
 
 from missions import odom_trajectories, run_mission
 from swarm_tools.bag_reader import read_bag
+from swarm_tools.run_folder import read_metrics_csv
 from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import write_params
 from swarm_mission.reference import run_reference
@@ -255,6 +256,15 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
     assert wall == pytest.approx(20.0, rel=0.1)
     assert summary['final_max_tracking_error_m'] < 0.1
     assert summary['converged_at_s'] is not None
+    # The world's own account of how it kept time, in summary.json and metrics.csv.
+    rt = summary['realtime']
+    assert len(rt['stale_command_steps_by_agent']) == 4
+    assert rt['stale_command_steps'] == sum(rt['stale_command_steps_by_agent'])
+    assert 0.0 <= rt['lateness_p50_ms'] <= rt['lateness_p99_ms'] <= rt['lateness_max_ms']
+    assert rt['lateness_max_ms'] < 2000.0  # no step of a 20 s run was seconds late
+    rows = read_metrics_csv(out / 'metrics.csv')
+    assert rows[-1]['lateness_max'] * 1e3 == pytest.approx(rt['lateness_max_ms'])
+    assert sum(rows[-1]['stale_commands']) == rt['stale_command_steps']
 
 
 def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance(procs,

@@ -32,6 +32,13 @@ uint64 separation_violations
 # connected components of the radio graph of the live agents (linked within radio_range; 1
 # with an unlimited radio) [1] (extension, 0.7.0)
 uint32 radio_components
+# realtime quality (zeros in lockstep): per agent, the steps the world integrated on a command
+# older than one control period, cumulative [1]; and the wall-clock lateness of the steps past
+# their ticks so far, median, 99th percentile and largest [s]
+uint32[] stale_commands
+float64 lateness_p50
+float64 lateness_p99
+float64 lateness_max
 # message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:

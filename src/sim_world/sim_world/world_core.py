@@ -40,6 +40,12 @@ class MetricsRow:
     min_separation: float = float('inf')  # least pair distance since the last row [m]
     separation_violations: int = 0  # (step, pair) closer than 2 body_radius, cumulative
     radio_components: int = 1  # connected components of the radio graph at t_k (issue 14)
+    # Realtime quality (realtime_quality.py; zeros in lockstep): steps flown on a stale
+    # command per agent, cumulative [1], and the steps' lateness so far [s].
+    stale_commands: tuple[int, ...] = ()
+    lateness_p50: float = 0.0
+    lateness_p99: float = 0.0
+    lateness_max: float = 0.0
 
 
 class WorldCore:

@@ -39,6 +39,7 @@ from swarm_common.tiles import effective_tile, radio_links
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
+from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, WorldCore
 
 RUNTIME_SPECS = [
@@ -64,6 +65,7 @@ class WorldNode(Node):
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.dose_every = max(1, int(round(p['dose_period'] * p['control_rate'])))
         self.n = p['agents']
+        self.quality: RealtimeQuality | None = None  # realtime runs only
         self.core = WorldCore(self.n, p, p)
         self.fields: FieldBook[Field] = FieldBook(period_ns(p['density_period']), keep=2)
         self.field_period_ns = period_ns(p['density_period'])
@@ -277,6 +279,9 @@ class WorldNode(Node):
         m.min_separation = row.min_separation
         m.separation_violations = row.separation_violations
         m.radio_components = row.radio_components
+        if self.quality is not None:
+            m.stale_commands = [int(c) for c in self.quality.stale]
+            m.lateness_p50, m.lateness_p99, m.lateness_max = self.quality.lateness_stats()
         self.metrics_pub.publish(m)
         self.sent['world/metrics'] += 1
 
@@ -400,6 +405,7 @@ class WorldNode(Node):
     def run_realtime(self) -> None:
         core = self.core
         period = core.dt
+        self.quality = RealtimeQuality(self.n, core.dt_ns)
         next_tick = time.monotonic()
         while not core.done and rclpy.ok():
             self.check_rivals()
@@ -416,6 +422,8 @@ class WorldNode(Node):
             next_tick += period
             self.spin_until(lambda: time.monotonic() >= next_tick,
                             max(0.0, next_tick - time.monotonic()))
+            self.quality.step(core.t_ns, time.monotonic() - next_tick,
+                              {i: s for i, (s, _) in self.cmds.items()}, core.alive)
             self.world_step({i: u for i, (s, u) in self.cmds.items()},
                             {i for i, (s, on) in self.sprays.items() if on})
 

@@ -22,7 +22,11 @@ def metrics_rows(content: BagContent) -> list[MetricsRow]:
                        m.real_time_factor, tuple(int(i) for i in m.lost_agents),
                        getattr(m, 'min_separation', float('inf')),
                        int(getattr(m, 'separation_violations', 0)),
-                       int(getattr(m, 'radio_components', 1)))
+                       int(getattr(m, 'radio_components', 1)),
+                       tuple(int(i) for i in getattr(m, 'stale_commands', ())),
+                       float(getattr(m, 'lateness_p50', 0.0)),
+                       float(getattr(m, 'lateness_p99', 0.0)),
+                       float(getattr(m, 'lateness_max', 0.0)))
             for m in content.metrics]
 
 

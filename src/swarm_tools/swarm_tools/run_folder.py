@@ -107,6 +107,20 @@ def radio_summary(series: list[tuple[float, int, int, int]], info: dict[str, Any
             'dropped_share': dropped / delivered if delivered else 0.0}
 
 
+def realtime_summary(final: MetricsRow, steps: int) -> dict[str, Any]:
+    """summary.json's realtime quality from the world's last metrics row: steps integrated on
+    a command older than one control period (per agent, in all, and as a share of the
+    agent-steps) and the steps' wall-clock lateness past their ticks [ms]."""
+    per = list(final.stale_commands)
+    total = int(sum(per))
+    agent_steps = steps * len(per)
+    return {'stale_command_steps': total, 'stale_command_steps_by_agent': per,
+            'stale_command_share': total / agent_steps if agent_steps else 0.0,
+            'lateness_p50_ms': 1e3 * final.lateness_p50,
+            'lateness_p99_ms': 1e3 * final.lateness_p99,
+            'lateness_max_ms': 1e3 * final.lateness_max}
+
+
 def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
                       cleaning: list[tuple[float, CleaningTotals]] | None = None,
                       radio: list[tuple[float, int, int, int]] | None = None) -> None:
@@ -119,6 +133,7 @@ def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
         for r in rows:
             row = asdict(r)
             row['lost_agents'] = ';'.join(str(i) for i in r.lost_agents)
+            row['stale_commands'] = ';'.join(str(i) for i in r.stale_commands)
             c = cleaning_at(cleaning or [], r.t)
             if c is not None:
                 row.update(surface_m3=c.surface, dispersed_m3=c.dispersed,
@@ -131,7 +146,7 @@ def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
 
 def read_metrics_csv(path: Path) -> list[dict[str, Any]]:
     def value(k: str, v: str) -> Any:
-        if k == 'lost_agents':
+        if k in ('lost_agents', 'stale_commands'):
             return [int(x) for x in v.split(';') if x]
         if v in ('True', 'False'):
             return v == 'True'
@@ -277,6 +292,8 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
     if sorties is not None and data.get('aircraft_baseline') is not None:
         data['aircraft_baseline']['cleaning'] = sorties[0]
     data['radio'] = radio_summary(run.radio, info, info.get('agents') or 0)
+    data['realtime'] = realtime_summary(final, run.steps) \
+        if final is not None and info.get('mode') == 'realtime' else None
     write_summary(data, out / 'summary.json')
     if not draw:
         return data
