@@ -4,6 +4,7 @@
 # Options: --sim S (sim seconds per step-time run, default 6) --no-paper --work DIR
 # --scale-only (issue 14: N = 10, 30, 100 with one beacon topic and with tiles, ~15 min)
 # --safety-only (the safety filter: us per call, agent-step with and without it)
+# --realtime-only (that, and realtime quality: stale commands and step lateness, N = 10 and 50)
 set -euo pipefail
 # shellcheck source=scripts/_env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"

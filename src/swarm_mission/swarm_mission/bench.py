@@ -127,6 +127,31 @@ def safety_filter_cost(sim_s: float = 6.0) -> tuple[float, float, float]:
     return call_us, per_step[0], per_step[1]
 
 
+REALTIME_CASES = [(10, 50.0), (50, 10.0)]  # (agents, control rate [Hz]): the issue's two
+
+
+def realtime_quality(work: Path, domain: int, sim_s: float = 20.0) -> list[dict]:
+    """Realtime missions as a user flies them (recorder on, Rerun and figures off): the share
+    of agent-steps the world integrated on a command older than one control period and the
+    steps' lateness, from summary.json's realtime entry."""
+    rows = []
+    for n, rate in REALTIME_CASES:
+        out = work / f'realtime-n{n}-{rate:g}hz'
+        argv = [exe('swarm_mission', 'mission'), '--agents', str(n), '--mode', 'realtime',
+                '--duration', str(sim_s), '--rerun', 'off', '--figures', 'off', '--out',
+                str(out), '--set', f'control_rate={rate}', '--set', f'radio_rate={rate / 5:g}']
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+        rt = json.loads((out / 'summary.json').read_text())['realtime']
+        rows.append({'agents': n, 'rate': rate, **rt})
+        print(f"realtime N={n} at {rate:g} Hz: {rt['stale_command_steps']} agent-steps on a "
+              f"stale command ({100 * rt['stale_command_share']:.2f} %, target <= 1 % at "
+              f"N = 10, 50 Hz); step lateness p50 {rt['lateness_p50_ms']:.2f} ms, p99 "
+              f"{rt['lateness_p99_ms']:.2f} ms, max {rt['lateness_max_ms']:.2f} ms", flush=True)
+    return rows
+
+
 def executor_us_per_message(kind: str, domain: int, bursts: int = 300, burst: int = 10) -> float:
     """CPU time [us] the receiving spin spends per delivered raw Odometry, in bursts that fit the
     stream's history (depth 20); one process, a private context, SPILL_EXECUTOR=kind's executor."""
@@ -283,6 +308,9 @@ def main(argv: list[str] | None = None) -> None:
                     help="only issue 14's scale table (N = 10, 30, 100; one topic and tiles)")
     ap.add_argument('--safety-only', action='store_true',
                     help='only the safety filter cost (per call and per agent-step)')
+    ap.add_argument('--realtime-only', action='store_true',
+                    help='only the safety filter cost and the realtime quality runs '
+                         '(N = 10 at 50 Hz, N = 50 at 10 Hz)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
@@ -296,6 +324,9 @@ def main(argv: list[str] | None = None) -> None:
           f'{on_ms:.3f} ms with it, {off_ms:.3f} ms without (clustered start, N = 10): '
           f'on / off {on_ms / off_ms:.2f}x', flush=True)
     if args.safety_only:
+        return
+    realtime_quality(work, args.domain)
+    if args.realtime_only:
         print(f'\nlogs: {work}')
         return
     print(f'coverage core: {core_call_us():.0f} us per call (cell + mass + centroid + cost, '
