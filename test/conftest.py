@@ -54,7 +54,7 @@ def _shm_in_use() -> set[str]:
 
 def remove_orphan_shm(before: set[str]) -> list[str]:
     """Fast DDS segments that appeared during a test and no live process uses any more (what a
-    SIGKILLed participant leaves behind, ROS-WHEELS.md); other runs' segments are kept."""
+    SIGKILLed participant leaves behind); other runs' segments are kept."""
     orphans = sorted((_shm_names() - before) - _shm_in_use())
     for name in orphans:
         try:

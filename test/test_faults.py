@@ -19,7 +19,7 @@ from swarm_common.qos import STREAM
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 
-# SIGKILLed processes leave Fast DDS shared-memory segments in /dev/shm (ROS-WHEELS.md): the
+# SIGKILLed processes leave Fast DDS shared-memory segments in /dev/shm: the
 # procs fixture removes, after each test, the segments that appeared and no live process uses.
 FAULT_ENV: dict[str, str] = {}
 LOG_STAMP = re.compile(r'\[(\d+\.\d+)\]')

@@ -265,6 +265,14 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
     rows = read_metrics_csv(out / 'metrics.csv')
     assert rows[-1]['lateness_max'] * 1e3 == pytest.approx(rt['lateness_max_ms'])
     assert sum(rows[-1]['stale_commands']) == rt['stale_command_steps']
+    # Timing is data: the world's and every agent's timing file, which the summary reads.
+    world = json.loads((out / 'timing' / 'sim_world.json').read_text())
+    assert world['steps'] == summary['steps'] and world['sim_s'] == pytest.approx(20.0)
+    assert summary['stepping_wall_s'] == world['stepping_wall_s']
+    assert summary['startup_wall_s'] is not None and summary['startup_wall_s'] > 0.0
+    for i in range(4):
+        agent = json.loads((out / 'timing' / f'uav_{i}.json').read_text())
+        assert agent['steps'] > 900 and agent['compute_ms_per_step'] > 0.0
 
 
 def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance(procs,

@@ -37,6 +37,7 @@ from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import effective_tile, radio_links
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
+from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
 from sim_world.realtime_quality import RealtimeQuality
@@ -46,6 +47,7 @@ RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
     Param('wait_for_recorder', False, 'start only once /recorder/ready exists, so the bag holds '
           'every message of the run'),
+    TIMING_SPEC,
 ]
 
 
@@ -352,6 +354,7 @@ class WorldNode(Node):
                 self.exit_code = NO_AGENT_FLEW
             return
         self.wall_start = time.monotonic()
+        ready_unix_s = time.time()  # epoch, as the launcher's clock
         if self.params['mode'] == 'lockstep':
             self.run_lockstep()
         else:
@@ -362,6 +365,9 @@ class WorldNode(Node):
             self.publish_dose()
             wall = time.monotonic() - self.wall_start
             sim = self.core.t_ns / NS
+            write_timing(self.params['timing_dir'], 'sim_world', {
+                'ready_unix_s': ready_unix_s, 'steps': self.core.k, 'sim_s': sim,
+                'stepping_wall_s': wall, 'lost': sorted(set(range(self.n)) - self.core.alive)})
             self.get_logger().info(
                 f'mission complete: {self.core.k} steps, sim {sim:.1f} s in {wall:.3f} s wall '
                 f'(real-time factor {sim / max(wall, 1e-9):.2f}), lost '

@@ -3,7 +3,7 @@ directly, queues drained.
 
 rclpy's SingleThreadedExecutor builds a task and a coroutine per callback and rebuilds its wait
 set through generic machinery on every spin; EventsExecutor is cheaper but misses data that
-arrived before it was attached and ignores SIGINT (ROS-WHEELS.md). A lockstep swarm moves ~50
+arrived before it was attached and ignores SIGINT (measured with the Jazzy wheels). A lockstep swarm moves ~50
 messages per control step, so the executor decides the step time. This one waits on the node's
 subscriptions, timers and services, then takes every message each ready subscription holds and
 runs its callback inline. Measured by `scripts/bench.sh` on the 2-core machine of README,

@@ -1,4 +1,4 @@
-"""QoS profiles of the contract topics (DESIGN.md, Topics), chosen per topic."""
+"""QoS profiles of the contract topics (docs/design.md, Topics), chosen per topic."""
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Fields and spill state are latched: a late subscriber (a tool, a restarted agent) gets the

@@ -2,7 +2,7 @@
 
 Every node of a run derives stamps from integers, so the spill model, the world, the agents,
 the reference simulator and the report all agree on which density field holds at t_k: the one
-stamped at the latest update boundary at or before t_k (DESIGN.md, lockstep protocol).
+stamped at the latest update boundary at or before t_k (docs/design.md, the lockstep protocol).
 """
 from __future__ import annotations
 

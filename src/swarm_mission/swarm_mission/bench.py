@@ -12,24 +12,24 @@ import argparse
 import json
 import math
 import os
-import re
 import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
+from swarm_common.auth import run_auth_params
+from swarm_common.tiles import TILE_PER_RANGE
+from swarm_common.timing import read_timing
 from swarm_mission.launch import Process, cpu_report, exe, wait_for
 from swarm_mission.reference import run_reference
-from swarm_common.tiles import TILE_PER_RANGE
-from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import load_scenario, write_params
 
 
 def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
                      domain: int, executor: str = 'lean', auth: bool = True,
                      tag_extra: str = '') -> dict:
-    """One lockstep run without the recorder; wall time per step from the world's log.
+    """One lockstep run without the recorder; wall time per step from the world's timing file.
     Authenticated, as mission.sh runs, unless auth is False."""
     sc = load_scenario('paper_table1', {'/**': {'agents': n, 'radio_rate': radio},
                                         'sim_world': {'duration': sim_s, 'metrics_rate': 1.0},
@@ -39,7 +39,8 @@ def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
     d = work / tag
     (d / 'logs').mkdir(parents=True, exist_ok=True)
     params = d / 'params.yaml'
-    write_params(sc, params, run_auth_params(d) if auth else None)
+    write_params(sc, params, {**(run_auth_params(d) if auth else {}),
+                              'timing_dir': str(d / 'timing')})
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1',
                SPILL_EXECUTOR=executor)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -59,13 +60,12 @@ def distributed_step(n: int, radio: float, null: bool, sim_s: float, work: Path,
     finally:
         for p in procs:
             p.stop(10.0)
-    m = re.search(r'mission complete: (\d+) steps, sim ([\d.]+) s in ([\d.]+) s wall',
-                  world.tail(50))
-    if not m:
+    done = read_timing(d / 'timing', 'sim_world')
+    if done is None:
         raise RuntimeError(f'{tag}: world did not complete:\n{world.tail()}')
-    steps, wall = int(m.group(1)), float(m.group(3))
-    comp = [float(x) for p in procs if p.name.startswith('uav_')
-            for x in re.findall(r'compute ([\d.]+) ms/step', p.tail(5))]
+    steps, wall = int(done['steps']), float(done['stepping_wall_s'])
+    comp = [t['compute_ms_per_step'] for i in range(n)
+            if (t := read_timing(d / 'timing', f'uav_{i}')) and t.get('compute_ms_per_step')]
     rss = [v['rss_mb'] for k, v in cpu.items() if k.startswith('uav_')]
     return {'run': tag, 'agents': n, 'radio_hz': radio, 'null': null, 'steps': steps,
             'wall_s': wall, 'step_ms': 1e3 * wall / steps,
@@ -220,8 +220,7 @@ def paper_mission(work: Path, domain: int) -> dict:
                    stdout=subprocess.DEVNULL)
     total = time.monotonic() - t
     s = json.loads((out / 'summary.json').read_text())
-    m = re.search(r'sim ([\d.]+) s in ([\d.]+) s wall', (out / 'logs' / 'sim_world.log').read_text())
-    run_wall = float(m.group(2))
+    run_wall = float((read_timing(out / 'timing', 'sim_world') or {})['stepping_wall_s'])
     return {'sim_s': s['sim_time_s'], 'run_wall_s': run_wall, 'rtf_run': s['sim_time_s'] / run_wall,
             'total_wall_s': total, 'rtf_total': s['sim_time_s'] / total,
             'final_max_error_m': s['final_max_tracking_error_m']}

@@ -2,14 +2,13 @@
 
 Each node is its own process (own process group), configured by one params file written into
 the run folder; progress comes from /world/metrics; at the end every process is stopped, the
-bag is closed and the run folder (DESIGN.md) is built from the bag.
+bag is closed and the run folder (docs/design.md) is built from the bag.
 """
 from __future__ import annotations
 
 import json
 import math
 import os
-import re
 import signal
 import sys
 import time
@@ -20,6 +19,7 @@ from swarm_mission.cli_args import parse_mission_args, run_dir
 from swarm_common.auth import RunAuth, read_key_file, run_auth_params
 from swarm_common.errors import ConfigError
 from swarm_common.node_main import LAUNCHER_ENV
+from swarm_common.timing import read_timing
 from swarm_mission.discovery import client_env, parse_server, server_argv, server_env
 from swarm_mission.launch import Process, claim_free_domain, cpu_report, exe, ros_param, wait_for
 from swarm_tools.recorder import RECORDING_LOST
@@ -102,6 +102,7 @@ class Run:
         self.sc = sc
         self.out = out
         self.logs = out / 'logs'
+        self.timing_dir = out / 'timing'  # each node's timing/<node>.json at its end
         self.params = out / 'params.yaml'
         self.info = sc.run_info()
         self.env = dict(os.environ)
@@ -124,7 +125,7 @@ class Run:
         """The run folder with params.yaml and run_info.json, before any process starts."""
         self.logs.mkdir(parents=True, exist_ok=True)
         auth = run_auth_params(self.out, self.key_file)
-        write_params(self.sc, self.params, auth)
+        write_params(self.sc, self.params, {**(auth or {}), 'timing_dir': str(self.timing_dir)})
         self.auth = RunAuth.from_params(auth)
         (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
 
@@ -260,18 +261,14 @@ class Run:
 
     def timing(self) -> dict[str, float | None]:
         """startup_wall_s (launch to the world's first step), stepping_wall_s and
-        stepping_real_time_factor (the steps alone), from the world's log; None where the
-        world did not get that far."""
-        log = (self.logs / 'sim_world.log')
-        text = log.read_text(errors='replace') if log.is_file() else ''
-        start = re.search(r'\[INFO\] \[(\d+\.\d+)\] \[sim_world\]: world: \d+ agents ready', text)
-        done = re.search(r'mission complete: \d+ steps, sim ([\d.]+) s in ([\d.]+) s wall', text)
+        stepping_real_time_factor (the steps alone), from the world's timing/sim_world.json;
+        None where the world did not get that far."""
+        t = read_timing(self.timing_dir, 'sim_world') or {}
         launched = getattr(self, 'launched', None)
-        sim, wall = (float(done.group(1)), float(done.group(2))) if done else (None, None)
-        return {'startup_wall_s': float(start.group(1)) - launched if start and launched
-                else None,
+        ready, sim, wall = t.get('ready_unix_s'), t.get('sim_s'), t.get('stepping_wall_s')
+        return {'startup_wall_s': ready - launched if ready is not None and launched else None,
                 'stepping_wall_s': wall,
-                'stepping_real_time_factor': sim / wall if done and wall > 0 else None}
+                'stepping_real_time_factor': sim / wall if sim is not None and wall else None}
 
 
 def print_summary(out: Path, data: dict) -> None:

@@ -1,6 +1,6 @@
 """The in-process reference simulator: a whole mission in one process, in lockstep order. Pure.
 
-It calls the same functions as the nodes in the same order (DESIGN.md, lockstep protocol):
+It calls the same functions as the nodes in the same order (docs/design.md, the lockstep protocol):
 world publishes (p, v) at t_k; at a radio step every agent rebuilds its cell from the beacon
 positions of t_k; every agent computes its control from the field valid at t_k (the field goes
 through the DensityField message and back, as in the nodes); the world integrates to t_{k+1}.

@@ -1,4 +1,4 @@
-"""The run folder of DESIGN.md, written in one place: metrics.csv, summary.json and figures/.
+"""The run folder of docs/design.md, written in one place: metrics.csv, summary.json and figures/.
 
 Two producers feed it the same RunData: the report (from a bag, report.py) and the reference
 simulator (from its in-process record). Pure: no rclpy.
@@ -168,7 +168,7 @@ def summary(*, scenario: str, agents: int, controller: str, mode: str, seed: int
             spray_started_at_s: float | None, final: MetricsRow | None,
             agents_lost: list[int], aircraft: dict[str, Any] | None = None,
             **extra: Any) -> dict[str, Any]:
-    """summary.json content with every field DESIGN.md requires."""
+    """summary.json content with every field docs/design.md requires."""
     d = DoseTotals(final.dispersant_sprayed, final.dispersant_on_oil,
                    final.dispersant_useful) if final else DoseTotals()
     out = {

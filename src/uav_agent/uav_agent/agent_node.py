@@ -1,4 +1,4 @@
-"""uav_agent node: one UAV's distributed coverage controller (DESIGN.md, lockstep protocol).
+"""uav_agent node: one UAV's distributed coverage controller (docs/design.md, the lockstep protocol).
 
 It hears only its own odometry, the other agents' beacons on /swarm/states and the spill field;
 it never reads another agent's odometry or the world's truth. The math is in AgentCore.
@@ -29,6 +29,7 @@ from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import effective_tile
 from swarm_common.timebase import NS, period_ns
+from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_agent_state, read_odometry
 from uav_agent.config import AGENT_SPECS
 from uav_agent.core import AgentCore, AgentStep
@@ -41,6 +42,7 @@ from uav_agent.tile_radio import TileRadio
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
           choices=('lockstep', 'realtime')),
+    TIMING_SPEC,
 ]
 
 
@@ -391,6 +393,9 @@ class AgentNode(Node):
                                f'others, {self.core.beacons_used} used for cells' +
                                (f'; tiles: {self.tiles.subscribed} readers created'
                                 if self.tiles is not None else ''))
+        write_timing(self.params['timing_dir'], f'uav_{self.id}', {
+            'steps': self.steps, 'compute_cpu_s': self.compute_s,
+            'compute_ms_per_step': 1e3 * self.compute_s / self.steps if self.steps else None})
         if self.steps:
             self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
                                    f'{1e3 * self.compute_s / self.steps:.3f} ms/step')

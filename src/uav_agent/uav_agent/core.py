@@ -1,6 +1,6 @@
 """One agent's whole computation per step, shared by the agent node and the reference simulator.
 
-Order (DESIGN.md, lockstep): at a radio step the cell is rebuilt from the beacon positions of
+Order (docs/design.md, the lockstep protocol): at a radio step the cell is rebuilt from the beacon positions of
 that step; at every step the centroid of the current cell in the current field feeds the eq. 17
 filter and the controller. Moments are cached per (cell, field) so that steps between radio and
 field updates cost only the filter and the control law. Pure: no rclpy.

@@ -1,4 +1,4 @@
-"""Bookkeeping of one agent's lockstep waits, keyed by stamp (DESIGN.md, lockstep). Pure.
+"""Bookkeeping of one agent's lockstep waits, keyed by stamp (docs/design.md, the lockstep protocol). Pure.
 
 The agent files odometry, beacons and fields here as they arrive in any order; the book
 answers which beacons of a stamp it holds, which live peers are still missing, and which field

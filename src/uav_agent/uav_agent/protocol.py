@@ -1,4 +1,4 @@
-"""One agent's side of the lockstep protocol (DESIGN.md), without DDS. Pure.
+"""One agent's side of the lockstep protocol (docs/design.md), without DDS. Pure.
 
 The node feeds it what arrives (odometry, beacons through the radio intake, fields) and the
 wall clock; it answers the protocol's questions: is a beacon due, can step k run now and with
