@@ -21,14 +21,14 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 
-from swarm_common.auth import AUTH_SPECS, RunAuth
+from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import OdometryWriter
 from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_msg, stamp_ns,
                                    time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
 from swarm_common.lean_executor import LeanExecutor
-from swarm_common.mission import mission_specs, radio_divider
+from swarm_common.mission import command_topic, mission_specs, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -42,6 +42,7 @@ from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, WorldCore
+from sim_world.world_protocol import WorldProtocol
 
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
@@ -60,9 +61,7 @@ class WorldNode(Node):
             'body_radius', 'safety_margin', 'radio_range', 'radio_tile', 'removal'))
         p['radio_tile'] = effective_tile(p['radio_tile'], p['radio_range'])
         auth = RunAuth.from_params(p)
-        if not auth.on:
-            self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
-                                      'any process on the domain can steer this run')
+        warn_if_unauthenticated(self, auth, 'steer this run')
         self.params = p
         self.divider = radio_divider(p['control_rate'], p['radio_rate'])
         self.dose_every = max(1, int(round(p['dose_period'] * p['control_rate'])))
@@ -72,9 +71,7 @@ class WorldNode(Node):
         self.fields: FieldBook[Field] = FieldBook(period_ns(p['density_period']), keep=2)
         self.field_period_ns = period_ns(p['density_period'])
         self.ticked = -1  # the field boundary of the last /world/clock [ns]
-        self.cmds: dict[int, tuple[int, np.ndarray]] = {}  # id -> (stamp, u)
-        self.last_cmd_wall: dict[int, float] = {}
-        self.sprays: dict[int, tuple[int, bool]] = {}  # id -> (stamp, nozzle open)
+        self.proto = WorldProtocol(self.core.alive, self.divider)
         self.dose_stamp = -1
         # /clock is rclpy's time source and the tools'; the spill model acts on /world/clock,
         # the same time with the run's code (0.7.0), sent only when the spill model has work:
@@ -100,8 +97,8 @@ class WorldNode(Node):
         self.odom_writers = [OdometryWriter(serialize_message(
             AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
         # The command's type says what it means: an acceleration or a velocity (0.6.0).
-        kind, self.cmd_name = ((AuthTwistStamped, 'cmd_vel') if self.core.vehicle.first_order
-                               else (AuthAccelStamped, 'cmd_accel'))
+        kind = AuthTwistStamped if self.core.vehicle.first_order else AuthAccelStamped
+        self.cmd_name = command_topic(p['dynamics'])
         self.read_cmd = read_twist_stamped if self.core.vehicle.first_order \
             else read_accel_stamped
         self.forgeries = Forgeries(self)
@@ -144,9 +141,7 @@ class WorldNode(Node):
             self.get_logger().error(f'/uav_{i}/{self.cmd_name}: dropped a command with non-finite '
                                     f'{part}.linear ({ux}, {uy})')
             return
-        self.cmds[i] = (sec * NS + nanosec, np.array([ux, uy]))
-        self.last_cmd_wall[i] = time.monotonic()
-        if i not in self.core.alive:
+        if self.proto.command(i, sec * NS + nanosec, np.array([ux, uy]), time.monotonic()):
             self.get_logger().info(f'agent {i} is back at t = {self.core.t_ns / NS:.3f} s: '
                                    f'commanding it again')
             self.core.alive.add(i)
@@ -157,7 +152,7 @@ class WorldNode(Node):
             self.get_logger().error(f'/uav_{i}/cmd_spray: dropped a command with agent_id '
                                     f'{msg.agent_id} on agent {i}\'s topic')
             return
-        self.sprays[i] = (stamp_ns(msg.header.stamp), bool(msg.spraying))
+        self.proto.spray(i, stamp_ns(msg.header.stamp), bool(msg.spraying))
 
     def on_density(self, data: bytes) -> None:
         msg = deserialize_message(data, DensityField)
@@ -305,8 +300,7 @@ class WorldNode(Node):
             self.publish_dose()
 
     def declare_lost(self, ids: set[int], why: str) -> None:
-        for i in sorted(ids):
-            self.core.alive.discard(i)
+        for i in self.proto.lose(ids):
             self.get_logger().warning(f'LOST agent {i} at t = {self.core.t_ns / NS:.3f} s: {why}; '
                                       f'holding it at zero input')
 
@@ -387,26 +381,18 @@ class WorldNode(Node):
             self.check_rivals()
             self.publish_state()
 
-            radio = core.k % self.divider == 0
+            radio = self.proto.is_radio(core.k)
 
-            def answered(i: int) -> bool:
-                return self.cmds.get(i, (-1,))[0] == t_ns and (
-                    not radio or self.sprays.get(i, (-1,))[0] == t_ns)
-
-            def have_all() -> bool:
-                return all(answered(i) for i in core.alive)
-
-            def due() -> list:
-                return [sub for i in core.alive if not answered(i)
+            def due() -> list:  # the readers the step still waits on
+                return [sub for i in self.proto.unanswered(t_ns, radio)
                         for sub in ((self.cmd_subs[i], self.spray_subs[i]) if radio
                                     else (self.cmd_subs[i],))]
-            if not self.spin_until(have_all, self.params['step_timeout'], due) and rclpy.ok():
-                late = {i for i in core.alive if not answered(i)}
-                self.declare_lost(late, f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
-                                        f'{self.params["step_timeout"]} s')
-            sprays = {i for i, (s, on) in self.sprays.items() if s == t_ns and on} if radio \
-                else None
-            self.world_step({i: u for i, (s, u) in self.cmds.items() if s == t_ns}, sprays)
+            if not self.spin_until(lambda: self.proto.all_answered(t_ns, radio),
+                                   self.params['step_timeout'], due) and rclpy.ok():
+                self.declare_lost(set(self.proto.unanswered(t_ns, radio)),
+                                  f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
+                                  f'{self.params["step_timeout"]} s')
+            self.world_step(*self.proto.step_inputs(t_ns, radio))
 
     def run_realtime(self) -> None:
         core = self.core
@@ -421,17 +407,15 @@ class WorldNode(Node):
             self.executor_.spin_once(timeout_sec=0.0)
             now = time.monotonic()
             timeout = self.params['step_timeout']
-            stale = {i for i in core.alive
-                     if now - self.last_cmd_wall.get(i, self.wall_start) > timeout}
+            stale = self.proto.silent(now, self.wall_start, timeout)
             if stale:
                 self.declare_lost(stale, f'no {self.cmd_name} within {timeout} s')
             next_tick += period
             self.spin_until(lambda: time.monotonic() >= next_tick,
                             max(0.0, next_tick - time.monotonic()))
             self.quality.step(core.t_ns, time.monotonic() - next_tick,
-                              {i: s for i, (s, _) in self.cmds.items()}, core.alive)
-            self.world_step({i: u for i, (s, u) in self.cmds.items()},
-                            {i for i, (s, on) in self.sprays.items() if on})
+                              self.proto.command_stamps(), core.alive)
+            self.world_step(*self.proto.newest_inputs())
 
 
     def destroy_node(self) -> None:

@@ -21,7 +21,7 @@ from spill_model.model import SPECS
 from spill_model.source import spill_source, surface_oil_of
 from spill_model.surface_oil import CleaningTotals, cleaning_totals
 from spill_model.thickness import Slick
-from swarm_common.auth import AUTH_SPECS, RunAuth
+from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.mission import mission_specs
 from swarm_common.convert import deposits_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
@@ -57,9 +57,7 @@ class SpillModelNode(Node):
         params = declare_parameters(self, SPECS + AUTH_SPECS + mission_specs(
             'density_period', 'workspace', 'control_rate', 'removal'))
         auth = RunAuth.from_params(params)
-        if not auth.on:
-            self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
-                                      'any process on the domain can move this spill in time')
+        warn_if_unauthenticated(self, auth, 'move this spill in time')
         self.model = spill_source(params)
         self.model.check_covers(params['workspace'])
         self.surface = surface_oil_of(self.model, params) if params['removal'] else None

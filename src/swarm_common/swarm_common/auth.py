@@ -18,6 +18,7 @@ import os
 import secrets
 import stat
 from pathlib import Path
+from typing import Any
 
 from swarm_common.errors import ConfigError
 from swarm_common.paramspec import Param
@@ -121,6 +122,14 @@ class TopicSeal:
         if len(data) < 4 + MAC_BYTES:
             return False
         return secrets.compare_digest(self.code(data), data[-MAC_BYTES:])
+
+
+def warn_if_unauthenticated(node: Any, auth: 'RunAuth', what: str) -> None:
+    """The one warning of a run without a key: any process on the domain can do what (to
+    this node)."""
+    if not auth.on:
+        node.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
+                                  f'any process on the domain can {what}')
 
 
 class RunAuth:

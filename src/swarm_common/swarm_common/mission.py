@@ -57,6 +57,13 @@ def spray_radius(height: float, angle_deg: float) -> float:
     return height * math.tan(math.radians(angle_deg) / 2.0)
 
 
+def command_topic(dynamics: str) -> str:
+    """The name, relative to /uav_<i>, of a vehicle's command topic: cmd_vel (a velocity) for a
+    single integrator, cmd_accel (an acceleration) for a double integrator; its type says what
+    the command means."""
+    return 'cmd_vel' if dynamics == 'single_integrator' else 'cmd_accel'
+
+
 def radio_divider(control_rate: float, radio_rate: float) -> int:
     """Control steps per radio step, >= 1 (the radio rate is rounded to a divisor)."""
     return max(1, int(round(control_rate / radio_rate)))

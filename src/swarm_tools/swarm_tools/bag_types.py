@@ -12,14 +12,18 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from swarm_common.mission import command_topic
+
 CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose')
 AGENT_TOPICS = {'odom': 'coverage_msgs/msg/AuthOdometry',
                 'cmd_accel': 'coverage_msgs/msg/AuthAccelStamped',
                 'status': 'coverage_msgs/msg/AgentStatus',
                 'cmd_spray': 'coverage_msgs/msg/SprayCommand'}
-# The command topic of each vehicle model (0.6.0): its type says what the command means.
-COMMAND_TOPICS = {'double_integrator': ('cmd_accel', 'coverage_msgs/msg/AuthAccelStamped'),
-                  'single_integrator': ('cmd_vel', 'coverage_msgs/msg/AuthTwistStamped')}
+# The command topic of each vehicle model (mission.command_topic names it): its type says
+# what the command means.
+COMMAND_TOPICS = {d: (command_topic(d), t) for d, t in (
+    ('double_integrator', 'coverage_msgs/msg/AuthAccelStamped'),
+    ('single_integrator', 'coverage_msgs/msg/AuthTwistStamped'))}
 GLOBAL_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/world/clock': 'coverage_msgs/msg/AuthClock',

@@ -15,11 +15,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
-from swarm_common.auth import AUTH_SPECS, RunAuth
+from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import AgentStateWriter, StampedLinearWriter
 from swarm_common.convert import density_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage, ConfigError
-from swarm_common.mission import mission_specs, radio_divider
+from swarm_common.mission import command_topic, mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -72,13 +72,11 @@ class AgentNode(Node):
                               f"for 'agents' = {self.n}")
         self.params = p
         self.auth = RunAuth.from_params(p)
-        if not self.auth.on:
-            self.get_logger().warning('auth_key_file is empty: messages are not authenticated; '
-                                      'any process on the domain can steer this agent')
+        warn_if_unauthenticated(self, self.auth, 'steer this agent')
         self.core = AgentCore(self.id, p, p)
-        # The command's type says what it means (0.6.0): a velocity or an acceleration.
-        self.cmd_type, self.cmd_name = ((AuthTwistStamped, 'cmd_vel') if self.core.first_order
-                                        else (AuthAccelStamped, 'cmd_accel'))
+        # The command's type says what it means: a velocity or an acceleration.
+        self.cmd_type = AuthTwistStamped if self.core.first_order else AuthAccelStamped
+        self.cmd_name = command_topic(p['dynamics'])
         # Commands and beacons go out as patched templates (cdr.py), sealed in place.
         self.cmd_writer = StampedLinearWriter(serialize_message(self.template(self.cmd_type())))
         self.beacon_writer = AgentStateWriter(serialize_message(self.template(AgentState())))

@@ -1,0 +1,65 @@
+"""The world's side of the protocols (pure, no DDS): due, answered, stale, lost and rejoin,
+worked by hand."""
+import numpy as np
+
+from sim_world.world_protocol import WorldProtocol
+
+T = 20_000_000  # one 50 Hz step [ns]
+
+
+def book(alive=(0, 1, 2), divider=5) -> WorldProtocol:
+    return WorldProtocol(set(alive), divider)
+
+
+def test_a_step_is_answered_by_the_command_of_its_stamp_and_at_a_radio_step_the_nozzle_too():
+    w = book()
+    assert w.is_radio(0) and not w.is_radio(3) and w.is_radio(5)
+    for i in (0, 1, 2):
+        w.command(i, 3 * T, np.array([1.0, 0.0]), 0.0)
+    assert w.all_answered(3 * T, radio=False)
+    # A radio step needs the nozzle state of its own stamp as well.
+    for i in (0, 1, 2):
+        w.command(i, 5 * T, np.zeros(2), 0.0)
+    w.spray(0, 5 * T, True)
+    w.spray(1, 4 * T, True)  # an older nozzle state does not answer step 5
+    assert w.unanswered(5 * T, radio=True) == [1, 2]
+    w.spray(1, 5 * T, False)
+    w.spray(2, 5 * T, True)
+    assert w.all_answered(5 * T, radio=True)
+    commands, sprays = w.step_inputs(5 * T, radio=True)
+    assert sorted(commands) == [0, 1, 2] and sprays == {0, 2}
+    assert w.step_inputs(5 * T, radio=False)[1] is None  # between radio steps nozzles hold
+
+
+def test_a_stale_command_does_not_answer_and_does_not_fly_in_lockstep():
+    w = book()
+    w.command(0, 6 * T, np.array([2.0, 2.0]), 0.0)
+    w.command(1, 7 * T, np.array([3.0, 3.0]), 0.0)
+    assert w.unanswered(7 * T, radio=False) == [0, 2]
+    commands, _ = w.step_inputs(7 * T, radio=False)
+    assert list(commands) == [1]
+    # Realtime flies the newest of each, whatever its stamp.
+    newest, _ = w.newest_inputs()
+    assert sorted(newest) == [0, 1] and w.command_stamps() == {0: 6 * T, 1: 7 * T}
+
+
+def test_a_lost_agent_is_not_waited_for_and_rejoins_with_its_next_command():
+    w = book()
+    assert w.lose({2, 1}) == [1, 2]
+    assert w.alive == {0}
+    w.command(0, T, np.zeros(2), 0.0)
+    assert w.all_answered(T, radio=False)  # lost agents hold nobody
+    assert w.command(2, 2 * T, np.zeros(2), 0.0) is True  # back: commanded again
+    assert w.command(2, 3 * T, np.zeros(2), 0.0) is False
+    assert w.alive == {0, 2}
+
+
+def test_realtime_silence_counts_from_the_last_command_or_the_start():
+    w = book()
+    w.command(0, T, np.zeros(2), 100.0)
+    w.command(1, T, np.zeros(2), 108.0)
+    # Start at 99 s, timeout 5 s, now 110 s: agent 0 silent 10 s, agent 1 2 s, agent 2 never
+    # heard since the start 11 s ago.
+    assert w.silent(110.0, 99.0, 5.0) == {0, 2}
+    w.lose({0, 2})
+    assert w.silent(110.0, 99.0, 5.0) == set()  # the lost are not silent again
