@@ -6,9 +6,16 @@ source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh"
 cd "$SPILL_ROOT"
 set +e
+# --quick: the unit tests of the pure modules alone (no ROS process), for a fast loop.
+args=()
+quick=()
+for a in "$@"; do
+  if [[ $a == --quick ]]; then quick=(-m 'unit and not slow'); else args+=("$a"); fi
+done
 targets=(test)
-for a in "$@"; do [[ $a != -* ]] && targets=(); done
-python -m pytest "${targets[@]}" -p no:cacheprovider -q -rfEs --durations=25 "$@"
+for a in "${args[@]}"; do [[ $a != -* ]] && targets=(); done
+python -m pytest "${targets[@]}" -p no:cacheprovider -q -rfEs --durations=25 "${quick[@]}" \
+  "${args[@]}"
 rc=$?
 set -e
 if ((rc == 5)); then echo "test.sh: no test ran" >&2; exit 1; fi

@@ -83,3 +83,18 @@ def ros(domain_id):
     node = TestNode(domain_id)
     yield node
     node.close()
+
+
+# Markers: a test that starts ROS nodes or the project's scripts is an integration test (it
+# uses the procs, ros or domain_id fixtures, or its module says so); every other test is a unit
+# test of the pure modules. `scripts/test.sh --quick` runs the unit tests alone.
+INTEGRATION_FIXTURES = {'procs', 'ros', 'domain_id'}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        fixtures = set(getattr(item, 'fixturenames', ()))
+        if fixtures & INTEGRATION_FIXTURES or item.get_closest_marker('integration'):
+            item.add_marker(pytest.mark.integration)
+        else:
+            item.add_marker(pytest.mark.unit)

@@ -212,6 +212,7 @@ def test_the_nozzle_opens_in_the_spray_phase_only_over_oil_above_its_threshold()
         assert core.nozzle(np.array([-3.0, 1.5]), f) is clean  # off the grid: no oil
 
 
+@pytest.mark.slow  # a mission in the reference simulator
 def test_time_to_50_and_90_come_from_the_recorded_oil_budget(tmp_path):
     """A 20 L spill under four always-open nozzles (reference run folder): summary.json's
     time_to_50_s / time_to_90_s are the first rows of metrics.csv whose dispersed oil reaches

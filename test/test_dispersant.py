@@ -130,6 +130,7 @@ def test_agreement_rule():
     assert not swarm_starts_spraying({}, 500.0, 120.0)  # hears nobody, not even itself
 
 
+@pytest.mark.slow  # a mission in the reference simulator
 def test_paper_scenario_swarm_wastes_less_than_the_aircraft():
     """60 s of the paper mission in the reference: agents converge, spray, and beat the baseline.
     The paper's own setting: the oil stays (removal off) and a nozzle opens over any water, so

@@ -24,9 +24,10 @@ from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 from test_faults import area, assert_tiles_and_converged
 
-pytestmark = pytest.mark.skipif(os.geteuid() != 0 or not os.path.exists('/usr/sbin/ip') and
-                                not os.path.exists('/sbin/ip'),
-                                reason='needs root and iproute2 to create network namespaces')
+pytestmark = [pytest.mark.integration,
+              pytest.mark.skipif(os.geteuid() != 0 or not os.path.exists('/usr/sbin/ip') and
+                                 not os.path.exists('/sbin/ip'),
+                                 reason='needs root and iproute2 to create network namespaces')]
 
 SUBNET = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}  # inside our namespaces only
 METRICS = re.compile(r'metrics t=([\d.]+) alive=(\d+)')

@@ -7,6 +7,8 @@ import pytest
 
 from rosproc import ROOT
 
+pytestmark = pytest.mark.integration  # every test here runs mission.sh
+
 
 @pytest.mark.parametrize('args,needle', [
     (['--scenario', 'no_such_scenario'], "unknown scenario 'no_such_scenario'"),

@@ -2,12 +2,14 @@
 import json
 
 import numpy as np
+import pytest
 
 from swarm_mission.reference import run_reference
 from swarm_mission.reference_cli import write_outputs
 from swarm_mission.scenario import load_scenario
 
 
+@pytest.mark.slow  # a mission in the reference simulator
 def test_paper_scenario_converges_and_writes_the_run_folder(tmp_path):
     # 90 s of the paper's 312 (the suite's time budget; the mission script flies all of it):
     # the swarm converges within 30 s, so the last third is steady state.

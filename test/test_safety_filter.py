@@ -163,6 +163,7 @@ def clustered(n: int, spacing: float) -> list[float]:
                                                   9.0 + spacing * (k // side))]
 
 
+@pytest.mark.slow  # a mission in the reference simulator
 @pytest.mark.parametrize('controller', ['smc', 'smc_smooth', 'lloyd', 'tvd'])
 def test_a_clustered_start_of_ten_with_the_disturbance_has_no_violation(controller):
     """Ten UAVs of radius 0.3 m packed 0.7 m apart, the paper's disturbance, accel_limit

@@ -76,6 +76,7 @@ def test_centroid_rate_of_a_translating_density_is_its_velocity():
     np.testing.assert_allclose(centroid_rate(m1, half, dt), [0.0, 0.0], atol=1e-12)
 
 
+@pytest.mark.slow  # a mission in the reference simulator
 @pytest.mark.parametrize('controller', ['smc', 'lloyd', 'tvd'])
 def test_each_controller_drives_a_static_swarm_to_a_centroidal_configuration(controller):
     """Static density, no disturbance: cost decreases and every error ends under tolerance."""

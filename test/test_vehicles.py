@@ -156,6 +156,7 @@ def clustered(n: int, spacing: float) -> list[float]:
                                                   9.0 + spacing * (k // side))]
 
 
+@pytest.mark.slow  # a mission in the reference simulator
 @pytest.mark.parametrize('dynamics,controller', [('single_integrator', 'lloyd'),
                                                 ('single_integrator', 'smc'),
                                                 ('double_integrator', 'smc_smooth'),
@@ -207,6 +208,7 @@ def test_chattering_figures_of_known_signals():
     assert reversal_rate(np.ones((100, 2)), dt) == 0.0
 
 
+@pytest.mark.slow  # a mission in the reference simulator
 def test_chattering_ranks_smc_above_smc_smooth_above_lloyd():
     """The paper scenario, 40 s, from the convergence time on: the SMC's switching term
     chatters most, the super-twisting variant far less, Lloyd's PD least."""
