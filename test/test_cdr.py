@@ -81,9 +81,10 @@ def test_agent_state_fields_match_rclpy(frame, aid):
     m.tracking_error = 0.0625
     m.converged, m.spraying, m.phase = True, False, 3
     m.tvd_b.x, m.tvd_b.y, m.tvd_b.z = -0.75, 2.5, 1.0
+    m.acceleration.x, m.acceleration.y, m.acceleration.z = 4.5, -1e-3, 7.0
     assert agent_state_fields(serialize_message(m)) == (12, 340_000_000, aid, 1.25, -3.5, 0.5,
                                                         -0.25, 0.0625, True, False, -0.75, 2.5,
-                                                        3)
+                                                        3, 4.5, -1e-3)
 
 
 @pytest.mark.parametrize('frame', ['', 'm', 'map', 'abcdefg'])
@@ -109,7 +110,7 @@ def test_command_and_beacon_writers_decode_to_the_messages_they_stand_for(frame)
     t.header.frame_id = frame
     w = AgentStateWriter(serialize_message(t))
     data = bytes(w.patch(3, 100_000_000, 4_000_000_000, 1.5, -2.5, 0.25, 3e8, 0.001, True, False,
-                         -4.0, 5.0, 2))
+                         -4.0, 5.0, 2, -2.5, 3.25))
     m = deserialize_message(data, AgentState)
     assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.agent_id) == \
         (3, 100_000_000, frame, 4_000_000_000)
@@ -117,3 +118,4 @@ def test_command_and_beacon_writers_decode_to_the_messages_they_stand_for(frame)
         (1.5, -2.5, 0.0, 0.25, 3e8)
     assert (m.tracking_error, m.converged, m.spraying, m.tvd_b.x, m.tvd_b.y, m.phase) == \
         (0.001, True, False, -4.0, 5.0, 2)
+    assert (m.acceleration.x, m.acceleration.y, m.acceleration.z) == (-2.5, 3.25, 0.0)

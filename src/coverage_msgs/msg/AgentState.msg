@@ -20,6 +20,9 @@ uint8 phase
 # what the controller shares with its Voronoi neighbours [m/s, map]: for tvd the TVD-D1 term
 # b_i = kappa (C_i - p_i) + dC_i/dt; zeros for smc and lloyd
 geometry_msgs/Vector3 tvd_b
+# the applied acceleration the agent models for its vehicle (its actuator lag run on its own
+# commands; the command itself without a lag) [m/s^2, map]: peers' safety filters plan with it
+geometry_msgs/Vector3 acceleration
 # message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:

@@ -97,11 +97,12 @@ def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
 # padding, so tvd_b stays where it was)
 _BEACON = struct.Struct('<7d??B')
 _BEACON_B = struct.Struct('<5x3d')  # tvd_b xyz, after the two bools and phase padded to 8
+_BEACON_A = struct.Struct('<3d')  # acceleration xyz, right after tvd_b
 
 
 def agent_state_fields(data: bytes) -> tuple | None:
     """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by,
-    phase) of a CDR little-endian coverage_msgs/AgentState; None if not that encoding.
+    phase, ax, ay) of a CDR little-endian coverage_msgs/AgentState; None if not that encoding.
 
     A lockstep agent hears N beacons per radio step; building each as a Python message (nested
     Header, Point, Vector3) cost more than the rest of its step.
@@ -115,7 +116,8 @@ def agent_state_fields(data: bytes) -> tuple | None:
     off = _align(off + 4, 8)
     px, py, _, vx, vy, _, err, conv, spray, phase = _BEACON.unpack_from(body, off)
     bx, by, _ = _BEACON_B.unpack_from(body, off + _BEACON.size)
-    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by, phase
+    ax, ay, _ = _BEACON_A.unpack_from(body, off + _BEACON.size + _BEACON_B.size)
+    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by, phase, ax, ay
 
 
 def _template(template: bytes) -> tuple[bytearray, int]:
@@ -153,10 +155,10 @@ class AgentStateWriter:
 
     def patch(self, sec: int, nanosec: int, agent_id: int, px: float, py: float, vx: float,
               vy: float, tracking_error: float, converged: bool, spraying: bool, bx: float,
-              by: float, phase: int = 0) -> bytearray:
+              by: float, phase: int = 0, ax: float = 0.0, ay: float = 0.0) -> bytearray:
         _STAMP.pack_into(self.buf, 4, sec, nanosec)
         _U32.pack_into(self.buf, self.id_off, agent_id)
         _BEACON.pack_into(self.buf, self.vec_off, px, py, 0.0, vx, vy, 0.0, tracking_error,
                           converged, spraying, phase)
-        struct.pack_into('<3d', self.buf, self.b_off, bx, by, 0.0)
+        struct.pack_into('<6d', self.buf, self.b_off, bx, by, 0.0, ax, ay, 0.0)
         return self.buf

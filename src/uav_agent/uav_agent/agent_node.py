@@ -333,7 +333,7 @@ class AgentNode(Node):
             sec, nanosec, self.id, float(b.position[0]), float(b.position[1]),
             float(b.velocity[0]), float(b.velocity[1]), float(b.tracking_error),
             bool(b.converged), bool(b.spraying), float(b.tvd_b[0]), float(b.tvd_b[1]),
-            int(b.phase))
+            int(b.phase), float(b.acceleration[0]), float(b.acceleration[1]))
         if self.tiles is None:
             self.beacon_pub.publish_buffer(buf)
         else:

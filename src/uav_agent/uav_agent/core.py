@@ -259,7 +259,8 @@ class AgentCore:
         err = self.last_error_norm
         return Beacon(self.agent_id, t_ns, np.array(position, float), np.array(velocity, float),
                       err if math.isfinite(err) else UNKNOWN_ERROR, self.converged,
-                      self.spraying, self.last_tvd_b.copy(), self.payload.phase)
+                      self.spraying, self.last_tvd_b.copy(), self.payload.phase,
+                      self.applied.copy())
 
     def nozzle(self, position: np.ndarray, field: Field | None) -> bool:
         """The nozzle state for the radio period starting now, booked against the tank: open
@@ -361,19 +362,28 @@ class AgentCore:
                          out.tvd_b, goal, self.payload.phase, self.payload.level,
                          self.payload.refills, active)
 
-    def filtered(self, t: float, p: np.ndarray, v: np.ndarray, u: np.ndarray
-                 ) -> tuple[np.ndarray, bool]:
-        """u through the safety filter (unchanged without one), and whether it changed."""
-        if self.safety is None:
-            return u, False
-        res = self.safety.filter(p, v, u, bodies_from(self.bodies, self.agent_id, t),
-                                 self.applied)
-        cmd = res.u  # what the world applies: the command scaled to accel_limit
+    def track_applied(self, u: np.ndarray) -> None:
+        """Advance the model of the applied acceleration by one held step of command u (the
+        world's law: u scaled to accel_limit, then the first-order lag); zeros on a single
+        integrator, whose command is a velocity [m/s^2]."""
+        if self.first_order:
+            return
+        cmd = np.asarray(u, float)
         norm = float(np.hypot(cmd[0], cmd[1]))
         lim = float(self.mission['accel_limit'])
         if lim > 0.0 and norm > lim:
             cmd = cmd * (lim / norm)
         self.applied = cmd + (self.applied - cmd) * self._lag_keep
+
+    def filtered(self, t: float, p: np.ndarray, v: np.ndarray, u: np.ndarray
+                 ) -> tuple[np.ndarray, bool]:
+        """u through the safety filter (unchanged without one), and whether it changed."""
+        if self.safety is None:
+            self.track_applied(u)
+            return u, False
+        res = self.safety.filter(p, v, u, bodies_from(self.bodies, self.agent_id, t),
+                                 self.applied)
+        self.track_applied(res.u)
         if not res.feasible and t >= self._next_infeasible_note:
             self.safety_notes.append(
                 f'safety filter: t = {t:.2f} s, no command within the bound keeps every body '

@@ -26,7 +26,8 @@ class Beacon:
     converged: bool
     spraying: bool
     tvd_b: np.ndarray = field(default_factory=lambda: np.zeros(2))  # TVD-D1 b_i [m/s]
-    phase: int = 0  # payload.COVERING, TRANSIT, REFILLING, RETURNING (issue 15)
+    phase: int = 0  # payload.COVERING, TRANSIT, REFILLING, RETURNING
+    acceleration: np.ndarray = field(default_factory=lambda: np.zeros(2))  # modelled [m/s^2]
 
 
 class LockstepBook:

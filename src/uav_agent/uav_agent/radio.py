@@ -45,7 +45,9 @@ class BeaconFields(NamedTuple):
     spraying: bool
     bx: float
     by: float
-    phase: int = 0  # 0.8.0
+    phase: int = 0
+    ax: float = 0.0  # the sender's modelled applied acceleration [m/s^2]
+    ay: float = 0.0
 
 
 
@@ -135,9 +137,9 @@ class RadioIntake:
             return Intake(problem=f'{TOPIC}: dropped a beacon from agent_id {aid}, not in this '
                                   f'run (0..{self.agents - 1})')
         if not all(math.isfinite(x) for x in (f.px, f.py, f.vx, f.vy, f.tracking_error,
-                                              f.bx, f.by)):
-            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: '
-                                  f'position/velocity/tracking_error/tvd_b not finite')
+                                              f.bx, f.by, f.ax, f.ay)):
+            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: position/velocity/'
+                                  f'tracking_error/acceleration/tvd_b not finite')
         if not 0 <= int(f.phase) < len(PHASES):
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: phase '
                                   f'{int(f.phase)} is not a payload phase (0..{len(PHASES) - 1})')
@@ -157,7 +159,7 @@ class RadioIntake:
             return Intake()  # my own beacon, in the book already
         b = Beacon(aid, stamp, np.array([f.px, f.py]), np.array([f.vx, f.vy]),
                    f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]),
-                   int(f.phase))
+                   int(f.phase), np.array([f.ax, f.ay]))
         if self.loss is not None and self.bounds is not None and self.loss.lost(
                 aid, stamp // self.bounds.radio_period_ns):
             self.dropped += 1
@@ -196,4 +198,6 @@ class RadioIntake:
                     f'[{ymin:g}, {ymax:g}] (the workspace and a margin)')
         if b.speed > 0.0 and math.hypot(f.vx, f.vy) > b.speed:
             return f'velocity ({f.vx:.6g}, {f.vy:.6g}) is faster than {b.speed:g} m/s'
+        if b.accel > 0.0 and math.hypot(f.ax, f.ay) > b.accel * (1.0 + 1e-9):
+            return f'acceleration ({f.ax:.6g}, {f.ay:.6g}) exceeds accel_limit {b.accel:g} m/s^2'
         return None

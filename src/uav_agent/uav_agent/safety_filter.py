@@ -98,6 +98,7 @@ class Body:
     position: np.ndarray  # [m, map] at the beacon's stamp
     velocity: np.ndarray  # [m/s, map] at the beacon's stamp
     age: float  # step time - beacon stamp, >= 0 [s]
+    acceleration: np.ndarray | None = None  # the peer's modelled applied one [m/s^2, map]
 
 
 @dataclass(frozen=True)
@@ -322,17 +323,22 @@ class SafetyFilter:
         (w_dot = u + g exactly, x_dot = w + tau g), so the rows of an ideal double integrator
         apply to it with one period of reaction. What the lead state hides is bounded: a
         peer's applied acceleration (|a_j| <= a: its lead velocity within tau a of its
-        beacon's), the tau g drift of each lead position, and the bodies themselves, which are
-        tau |v_i - v_j| from where the lead states put them (tau |m . v| from an edge)."""
+        beacon's unless its beacon carries it), the tau g drift of each lead position, and the
+        bodies themselves, which are tau |v_i - v_j| from where the lead states put them
+        (tau |m . v| from an edge)."""
         b = self.bounds
         tau = b.lag
         x = p + tau * v
         w = v + tau * applied
-        lead = [Body(q.position + tau * q.velocity, q.velocity, q.age) for q in bodies]
-        extra_v = tau * (b.accel + 2.0 * b.disturbance)
+        known = all(q.acceleration is not None for q in bodies)
+        lead = [Body(q.position + tau * q.velocity, q.velocity + tau * (
+            q.acceleration if q.acceleration is not None else 0.0), q.age) for q in bodies]
+        extra_v = tau * (2.0 * b.disturbance + (0.0 if known else b.accel))
         dv = np.array([v - q.velocity for q in bodies], float).reshape(-1, 2)
+        age = np.array([q.age for q in bodies], float)
         gp, kp = double_integrator_rows(x, w, lead, b, b.period,
-                                        tau * np.hypot(dv[:, 0], dv[:, 1]), extra_v)
+                                        tau * np.hypot(dv[:, 0], dv[:, 1]) +
+                                        tau * b.disturbance * age, extra_v)
         gw, kw = double_integrator_walls(x, w, self.normals, self.offsets, b, b.period,
                                          tau * np.maximum(-(self.normals @ v), 0.0),
                                          tau * b.disturbance)
@@ -363,6 +369,8 @@ def bodies_from(beacons: Mapping[int, object], own_id: int, t: float) -> list[Bo
         if j == own_id:
             continue
         b = beacons[j]
+        acc = getattr(b, 'acceleration', None)
         out.append(Body(np.asarray(b.position, float), np.asarray(b.velocity, float),
-                        max(0.0, t - b.stamp_ns / NS)))
+                        max(0.0, t - b.stamp_ns / NS),
+                        None if acc is None else np.asarray(acc, float)))
     return out
