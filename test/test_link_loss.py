@@ -105,3 +105,22 @@ def test_the_radio_study_runs_a_case_and_tabulates_it():
     assert lossy['components_final'] == 1 and len(lossy['costs']) == len(lossy['metric_times'])
     text = table([clean, lossy])
     assert '| unlimited | none |' in text and '| unlimited | Bernoulli 20 % |' in text
+
+
+def test_a_beacon_with_a_bad_acceleration_is_named_and_dropped_and_a_good_one_is_kept():
+    """The beacon's modelled acceleration feeds the peers' safety filters: not finite, or
+    beyond accel_limit, it is refused by name; within the bound it reaches the book."""
+    ws = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])
+    intake = RadioIntake(0, 3, None, BeaconBounds.of_workspace(ws, 100_000_000, accel=5.0))
+    book = LockstepBook(0, {0, 1, 2}, 10 ** 9)
+
+    def heard(ax: float, ay: float, k: int):
+        return intake.receive(BeaconFields(0, k * 100_000_000, 1, 5.0, 5.0, 0.0, 0.0, 0.1,
+                                           False, False, 0.0, 0.0, 0, ax, ay), book)
+    bad = heard(float('nan'), 0.0, 0)
+    assert bad.beacon is None and 'acceleration (nan, 0.0) not finite' in bad.problem
+    fast = heard(4.0, 3.5, 1)  # |a| = 5.32 m/s^2 > 5
+    assert fast.beacon is None and 'exceeds accel_limit 5' in fast.problem
+    ok = heard(3.0, -4.0, 2)  # |a| = 5 exactly: on the bound
+    assert ok.problem is None
+    np.testing.assert_array_equal(ok.beacon.acceleration, [3.0, -4.0])

@@ -137,9 +137,12 @@ class RadioIntake:
             return Intake(problem=f'{TOPIC}: dropped a beacon from agent_id {aid}, not in this '
                                   f'run (0..{self.agents - 1})')
         if not all(math.isfinite(x) for x in (f.px, f.py, f.vx, f.vy, f.tracking_error,
-                                              f.bx, f.by, f.ax, f.ay)):
-            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: position/velocity/'
-                                  f'tracking_error/acceleration/tvd_b not finite')
+                                              f.bx, f.by)):
+            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: '
+                                  f'position/velocity/tracking_error/tvd_b not finite')
+        if not (math.isfinite(f.ax) and math.isfinite(f.ay)):
+            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: acceleration '
+                                  f'({f.ax}, {f.ay}) not finite')
         if not 0 <= int(f.phase) < len(PHASES):
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: phase '
                                   f'{int(f.phase)} is not a payload phase (0..{len(PHASES) - 1})')
