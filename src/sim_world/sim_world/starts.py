@@ -12,6 +12,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarm_common.errors import ConfigError
+from uav_agent.safety_filter import workspace_edges
 from uav_agent.voronoi import ccw_polygon
 
 DRAWS_PER_AGENT = 1000  # redraws allowed per agent before a box counts as too small
@@ -20,11 +21,7 @@ DRAWS_PER_AGENT = 1000  # redraws allowed per agent before a box counts as too s
 def edge_clearance(points: np.ndarray, workspace: list[float]) -> np.ndarray:
     """Signed distance of each point (K, 2) inside the convex workspace polygon (flat
     [x0, y0, ...]) to its nearest edge: < 0 outside [m]."""
-    verts = ccw_polygon(workspace)
-    edge = np.roll(verts, -1, axis=0) - verts
-    normals = np.column_stack([edge[:, 1], -edge[:, 0]])
-    normals /= np.hypot(normals[:, 0], normals[:, 1])[:, None]
-    offsets = np.einsum('ij,ij->i', normals, verts)
+    normals, offsets = workspace_edges(ccw_polygon(workspace))
     return np.min(offsets[None, :] - np.asarray(points, float) @ normals.T, axis=1)
 
 

@@ -173,7 +173,6 @@ class AgentCore:
             bounds = safety_bounds(params, mission)
             self.safety = SafetyFilter(bounds, self.workspace)
             self.safety_notes += [f'safety filter: {w}' for w in safety_warnings(bounds, mission)]
-        self.safety_guaranteed = self.safety is not None and not self.safety_notes
         # The agent's model of its applied acceleration (the world's actuator lag, run on its
         # own commands): what a lagging double integrator's filter starts from [m/s^2].
         self.applied = np.zeros(2)
