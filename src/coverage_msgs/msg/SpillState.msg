@@ -19,6 +19,27 @@ float64 left_grid
 float64 dispersant_applied
 # dispersant removes oil in this run (parameter removal)
 bool removal
+# the oil budget by fate at stamp (issue 29, 0.12.0) [kg]: budget_released = budget_surface +
+# budget_evaporated + budget_dispersed_natural + budget_dispersed_treated + budget_stranded +
+# budget_biodegraded + budget_left_grid. The analytic model has only surface, treated and
+# left_grid; openoil books every fate from OpenOil's elements (spill_model/openoil.py).
+# oil released so far [kg]
+float64 budget_released
+# surface oil on the grid [kg]
+float64 budget_surface
+# evaporated [kg]
+float64 budget_evaporated
+# dispersed into the water column without treatment (OpenOil's weathering and wave
+# entrainment) [kg]
+float64 budget_dispersed_natural
+# dispersed by the swarm's dispersant [kg]
+float64 budget_dispersed_treated
+# stranded on the coast [kg]
+float64 budget_stranded
+# biodegraded [kg]
+float64 budget_biodegraded
+# on the surface off the grid, or retired by the model for any other reason [kg]
+float64 budget_left_grid
 # message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:

@@ -8,6 +8,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from spill_model.geo import LocalFrame
+from spill_model.openoil_params import OPENOIL_SPECS
 from spill_model.spreading import (PRESETS, SpreadingPreset, drift_heading, drift_velocity,
                                    lehr_axes, slick_area)
 from spill_model.thickness import Slick, gaussian_sigmas, rasterise
@@ -36,8 +37,9 @@ SPECS = [
     Param('sigma_floor', 0.01, 'smallest Gaussian sigma, keeps age 0 finite [m]', 1e-6, 1e4),
     # Forecast files (forecast.py): source netcdf_grid or opendrift instead of the analytic model.
     Param('source', 'analytic', 'analytic (Lehr, eqs. 1-4), netcdf_grid (a CF-NetCDF time series '
-          'of a 2-D field) or opendrift (an OpenDrift trajectory file)',
-          choices=('analytic', 'netcdf_grid', 'opendrift')),
+          'of a 2-D field), opendrift (an OpenDrift trajectory file) or openoil (OpenDrift\'s '
+          'OpenOil run in the loop, treated by the swarm)',
+          choices=('analytic', 'netcdf_grid', 'opendrift', 'openoil')),
     Param('input_file', '', 'forecast file of netcdf_grid / opendrift (a relative path is taken '
           'from the scenario folder, then SPILL_ROOT)'),
     Param('input_variable', '', 'netcdf_grid: the density variable, dims (time, y, x) [m] or '
@@ -64,7 +66,7 @@ SPECS = [
           'finer than the density grid in both scenarios [cells]', 16, 4096),
     Param('bandwidth', 0.0, 'opendrift: Gaussian smoothing of the binned particles, sigma '
           '[m]; 0 = none', 0.0, 1e5),
-]
+] + OPENOIL_SPECS
 
 
 def scenario_grid(p: Mapping[str, Any]) -> Grid:

@@ -44,24 +44,24 @@ def _vertices(g: Any) -> int:
     return n
 
 
-def read_outline(path: str):
+def read_outline(path: str, param: str = 'initial_slick'):
     """The (multi)polygon of a GeoJSON file (RFC 7946: lon/lat [deg], WGS84). Refused, naming
     the file: a file over MAX_OUTLINE_BYTES (before it is read), NaN or Infinity (not JSON),
     nesting too deep to parse, more than MAX_OUTLINE_VERTICES positions."""
     from shapely.geometry import shape
     p = Path(path)
     if not p.is_file():
-        raise ConfigError(f"initial_slick '{path}' does not exist")
+        raise ConfigError(f"{param} '{path}' does not exist")
     size = p.stat().st_size
     if size > MAX_OUTLINE_BYTES:
-        raise ConfigError(f"initial_slick '{path}': {size} bytes, above the limit of "
+        raise ConfigError(f"{param} '{path}': {size} bytes, above the limit of "
                           f'{MAX_OUTLINE_BYTES} for an outline')
     try:
         doc = json.loads(p.read_text(), parse_constant=_refuse_constant)
     except RecursionError:
-        raise ConfigError(f"initial_slick '{path}': nested too deep to be GeoJSON") from None
+        raise ConfigError(f"{param} '{path}': nested too deep to be GeoJSON") from None
     except (OSError, ValueError) as exc:
-        raise ConfigError(f"initial_slick '{path}': not JSON ({exc})") from None
+        raise ConfigError(f"{param} '{path}': not JSON ({exc})") from None
     geoms = []
     kind = doc.get('type') if isinstance(doc, dict) else None
     items = doc.get('features', []) if kind == 'FeatureCollection' else [doc]
@@ -72,18 +72,18 @@ def read_outline(path: str):
         if isinstance(g, dict) and g.get('type') in ('Polygon', 'MultiPolygon'):
             total += _vertices(g)
             if total > MAX_OUTLINE_VERTICES:
-                raise ConfigError(f"initial_slick '{path}': more than {MAX_OUTLINE_VERTICES} "
+                raise ConfigError(f"{param} '{path}': more than {MAX_OUTLINE_VERTICES} "
                                   f'vertices')
             try:
                 geoms.append(shape(g))
             except (ValueError, TypeError, AttributeError, IndexError) as exc:
-                raise ConfigError(f"initial_slick '{path}': bad {g['type']} ({exc})") from None
+                raise ConfigError(f"{param} '{path}': bad {g['type']} ({exc})") from None
     if not geoms:
-        raise ConfigError(f"initial_slick '{path}': no Polygon or MultiPolygon in it")
+        raise ConfigError(f"{param} '{path}': no Polygon or MultiPolygon in it")
     from shapely.ops import unary_union
     outline = unary_union(geoms)
     if outline.is_empty or not outline.is_valid or outline.area <= 0.0:
-        raise ConfigError(f"initial_slick '{path}': the outline is empty or not a valid polygon")
+        raise ConfigError(f"{param} '{path}': the outline is empty or not a valid polygon")
     return outline
 
 
@@ -165,7 +165,7 @@ def polygon_slick(p: Mapping[str, Any]) -> PolygonSlick:
     outline = read_outline(path)
     coords = np.array([xy for poly in getattr(outline, 'geoms', [outline])
                        for xy in poly.exterior.coords])
-    check_lat_lon(coords[:, 1], coords[:, 0], f"initial_slick '{path}'")
+    check_lat_lon(coords[:, 1], coords[:, 0], f"{param} '{path}'")
     if p['reference_from_input']:
         c = outline.centroid
         geo = LocalFrame(float(c.y), float(c.x))

@@ -14,13 +14,17 @@ from spill_model.polygon_slick import PolygonSlick, polygon_slick
 from spill_model.surface_oil import SurfaceOil
 from swarm_common.errors import ConfigError
 
-SOURCES = ('analytic', 'netcdf_grid', 'opendrift')
+SOURCES = ('analytic', 'netcdf_grid', 'opendrift', 'openoil')
 
-SpillSource = Union[SpillModel, FrameSeries, PolygonSlick]
+SpillSource = Union[SpillModel, FrameSeries, PolygonSlick, Any]  # Any: OpenOilSpill (lazy)
 
 
-def spill_source(p: Mapping[str, Any]) -> SpillSource:
-    """The source named by p['source'], built and checked; ConfigError names what is wrong."""
+def spill_source(p: Mapping[str, Any], check_only: bool = False) -> SpillSource:
+    """The source named by p['source'], built and checked; ConfigError names what is wrong.
+    check_only: every start-up check, without seeding and running OpenOil (the launcher's)."""
+    if p['source'] == 'openoil':
+        from spill_model.openoil import openoil_source
+        return openoil_source(p, scenario_grid(p), build=not check_only)
     if p['source'] == 'analytic':
         if p['initial_slick']:
             return polygon_slick(p)
@@ -36,7 +40,10 @@ def spill_source(p: Mapping[str, Any]) -> SpillSource:
 
 def surface_oil_of(model: SpillSource, p: Mapping[str, Any]) -> SurfaceOil:
     """The remaining surface oil of a run with removal on; ConfigError for a source that
-    cannot carry it (only the analytic point sources move as known Lagrangian maps)."""
+    cannot carry it (a forecast file cannot react; the analytic point sources move as known
+    Lagrangian maps; openoil treats its own elements)."""
+    if getattr(model, 'budget_kg', None) is not None:
+        return model  # openoil: the model itself carries the treated oil
     if not isinstance(model, SpillModel):
         what = 'an initial_slick outline' if isinstance(model, PolygonSlick) else \
             f"source {p['source']}"

@@ -48,6 +48,8 @@ def cleaning_to_msg(state: SpillState, c: CleaningTotals, removal: bool) -> None
     state.released, state.surface, state.dispersed = c.released, c.surface, c.dispersed
     state.left_grid, state.dispersant_applied = c.left_grid, c.dispersant_applied
     state.removal = removal
+    for k, v in (c.budget_kg or {}).items():
+        setattr(state, 'budget_' + k, float(v))
 
 
 class SpillModelNode(Node):
@@ -185,6 +187,11 @@ class SpillModelNode(Node):
             self.get_logger().info(f'spill_model: dispersed {c.dispersed:.6g} of '
                                    f'{c.released:.6g} m^3 released with {c.dispersant_applied:.6g} m^3 '
                                    f'of dispersant')
+        costs = getattr(self.model, 'step_costs', None)
+        if costs:  # openoil: what a model step held the run back, measured
+            ms = sorted(1e3 * c for c in costs)
+            self.get_logger().info(f'spill_model: {len(ms)} OpenOil steps, wall time p50 '
+                                   f'{ms[len(ms) // 2]:.1f} ms, max {ms[-1]:.1f} ms')
         self.forgeries.log_summary()
         super().destroy_node()
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 
@@ -41,6 +42,10 @@ from swarm_common.grid import Field, Grid
 
 TRUNCATION = 8.0  # [sigma] per axis; the square holds all but 2.5e-15 of a Gaussian's mass
 MAX_SPLIT = 8  # points per (u, v) cell and axis
+# The oil budget by fate, summary.json's cleaning.budget_kg (issue 29); the parts sum to
+# released.
+BUDGET_KEYS = ('released', 'surface', 'evaporated', 'dispersed_natural', 'dispersed_treated',
+               'stranded', 'biodegraded', 'left_grid')
 
 
 def normal_cell_masses(n: int, half_width: float = TRUNCATION) -> np.ndarray:
@@ -91,6 +96,9 @@ class CleaningTotals:
     dispersed: float
     left_grid: float  # on the surface, off the grid
     dispersant_applied: float  # dispersant landed on the grid so far
+    # The budget by fate [kg] (issue 29): released, surface, evaporated, dispersed_natural,
+    # dispersed_treated, stranded, biodegraded, left_grid; None where no model gives it.
+    budget_kg: Mapping[str, float] | None = None
 
 
 class SurfaceOil:
@@ -199,8 +207,11 @@ class SurfaceOil:
 
     def totals(self) -> CleaningTotals:
         """The budget at the last rendering."""
-        return CleaningTotals(self.released, float(self._oil.sum()), self.dispersed,
-                              self._left_grid, self.applied)
+        surface = float(self._oil.sum())
+        return CleaningTotals(self.released, surface, self.dispersed, self._left_grid,
+                              self.applied, analytic_budget(self.model.rho_oil, self.released,
+                                                            surface, self.dispersed,
+                                                            self._left_grid))
 
 
 def cleaning_totals(model, surface: SurfaceOil | None, field: Field) -> CleaningTotals:
@@ -208,7 +219,19 @@ def cleaning_totals(model, surface: SurfaceOil | None, field: Field) -> Cleaning
     is dispersed and what the grid does not hold counts as off it."""
     if surface is not None:
         return surface.totals()
+    if hasattr(model, 'budget_kg'):  # openoil: the model books every fate itself
+        return model.totals()
     on = field.integral()
     volumes = getattr(model, 'volumes', None)
     released = float(np.sum(volumes)) if volumes is not None else on
     return CleaningTotals(released, on, 0.0, max(released - on, 0.0), 0.0)
+
+
+def analytic_budget(rho_oil: float, released: float, surface: float, dispersed: float,
+                    left_grid: float) -> dict[str, float]:
+    """The budget by fate [kg] of the analytic model [m^3 in]: it has no weathering, so only
+    the surface, the treated share and what left the grid are not zero."""
+    b = dict.fromkeys(BUDGET_KEYS, 0.0)
+    b.update(released=released * rho_oil, surface=surface * rho_oil,
+             dispersed_treated=dispersed * rho_oil, left_grid=left_grid * rho_oil)
+    return b

@@ -209,10 +209,13 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
                       resolve(AGENT_SPECS, sections[AGENT_KEY], AGENT_KEY), doc)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
-    for key in ('input_file', 'initial_slick'):
+    for key in ('input_file', 'initial_slick', 'release_outline'):
         sc.spill[key] = input_path(sc.spill[key], path)
+    sc.spill['forcing_files'] = ','.join(input_path(f.strip(), path) for f in
+                                         sc.spill['forcing_files'].split(',') if f.strip())
     try:
-        src = spill_source(sc.spill)  # the spill node's own checks, and its file's
+        # The spill node's own checks, and its file's (OpenOil is checked, not run).
+        src = spill_source(sc.spill, check_only=True)
         src.check_covers(sc.mission['workspace'])
         src.check_duration(sc.world['duration'])
         if sc.mission['removal']:

@@ -14,7 +14,7 @@ import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from spill_model.surface_oil import CleaningTotals
+from spill_model.surface_oil import BUDGET_KEYS, CleaningTotals
 from swarm_common import cdr
 from swarm_common.auth import RunAuth
 from swarm_common.convert import field_from_msg
@@ -201,8 +201,11 @@ def _on_metrics(out: BagContent, msg: Any, _m: Any) -> None:
 def _on_spill_state(out: BagContent, msg: Any, _m: Any) -> None:
     if hasattr(msg, 'released'):  # bags older than the oil budget have none
         out.removal = out.removal or bool(msg.removal)
+        budget = ({k: float(getattr(msg, 'budget_' + k)) for k in BUDGET_KEYS}
+                  if hasattr(msg, 'budget_released') else None)  # 0.12.0 on
         out.cleaning.append((stamp_s(msg.header), CleaningTotals(
-            msg.released, msg.surface, msg.dispersed, msg.left_grid, msg.dispersant_applied)))
+            msg.released, msg.surface, msg.dispersed, msg.left_grid, msg.dispersant_applied,
+            budget)))
 
 
 def _on_density(out: BagContent, msg: Any, _m: Any) -> None:

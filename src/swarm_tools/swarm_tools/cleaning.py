@@ -7,9 +7,18 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-from spill_model.surface_oil import CleaningTotals
+from spill_model.surface_oil import BUDGET_KEYS, CleaningTotals
 
-CLEANING_COLUMNS = ('surface_m3', 'dispersed_m3', 'left_grid_m3')
+BUDGET_COLUMNS = tuple(f'budget_{k}_kg' for k in BUDGET_KEYS)
+CLEANING_COLUMNS = ('surface_m3', 'dispersed_m3', 'left_grid_m3') + BUDGET_COLUMNS
+
+
+def cleaning_row(c: CleaningTotals) -> dict[str, float]:
+    """metrics.csv's oil-budget columns of one budget [m^3, kg]."""
+    row = {'surface_m3': c.surface, 'dispersed_m3': c.dispersed, 'left_grid_m3': c.left_grid}
+    if c.budget_kg is not None:
+        row.update({f'budget_{k}_kg': c.budget_kg[k] for k in BUDGET_KEYS})
+    return row
 
 
 def time_to_fraction(series: Sequence[tuple[float, CleaningTotals]], fraction: float
@@ -24,7 +33,7 @@ def time_to_fraction(series: Sequence[tuple[float, CleaningTotals]], fraction: f
 
 def cleaning_summary(series: Sequence[tuple[float, CleaningTotals]], dispersant_used: float,
                      removal: bool, refills: int = 0) -> dict[str, Any] | None:
-    """summary.json's cleaning: the final budget [m^3], the dispersant that left the nozzles
+    """summary.json's cleaning: the final budget [m^3] and by fate (budget_kg), the dispersant that left the nozzles
     [m^3], times to 50 % and 90 % dispersed [s] (null when not reached); None without a
     series."""
     if not series:
@@ -37,7 +46,8 @@ def cleaning_summary(series: Sequence[tuple[float, CleaningTotals]], dispersant_
             'dispersant_per_dispersed': (dispersant_used / last.dispersed
                                          if last.dispersed > 0.0 else None),
             'time_to_50_s': time_to_fraction(series, 0.5),
-            'time_to_90_s': time_to_fraction(series, 0.9), 'refills': refills}
+            'time_to_90_s': time_to_fraction(series, 0.9), 'refills': refills,
+            'budget_kg': dict(last.budget_kg) if last.budget_kg is not None else None}
 
 
 def cleaning_at(series: Sequence[tuple[float, CleaningTotals]], t: float

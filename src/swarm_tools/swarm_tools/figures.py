@@ -128,6 +128,38 @@ def fig_dose(dose: Field, oil: Field, workspace: np.ndarray, path: Path) -> None
     plt.close(fig)
 
 
+BUDGET_FATES = (('surface', 'surface (on the grid)', '#1f3b73'),
+                ('left_grid', 'surface, off the grid', '#7f8fb3'),
+                ('dispersed_treated', 'dispersed by the swarm', '#2ca02c'),
+                ('dispersed_natural', 'dispersed naturally', '#98df8a'),
+                ('evaporated', 'evaporated', '#ff7f0e'),
+                ('stranded', 'stranded', '#8c564b'),
+                ('biodegraded', 'biodegraded', '#e377c2'))
+
+
+def fig_budget(swarm: Sequence, aircraft: Sequence | None, path: Path) -> None:
+    """Issue 29: the oil budget by fate over time [t], stacked as OpenDrift's plot_oil_budget
+    draws it, for the swarm and for the aircraft under the same OpenOil run and forcing."""
+    runs = [('UAV swarm', swarm)] + ([('aircraft sorties', aircraft)] if aircraft else [])
+    fig, axes = plt.subplots(1, len(runs), figsize=(6.2 * len(runs), 4.6), sharey=True)
+    for ax, (name, series) in zip(np.atleast_1d(axes), runs):
+        pts = [(t, c.budget_kg) for t, c in series if c.budget_kg is not None]
+        t = np.array([p[0] for p in pts])
+        parts = [np.array([p[1][k] for p in pts]) / 1e3 for k, _, _ in BUDGET_FATES]
+        ax.stackplot(t, *parts, labels=[lab for _, lab, _ in BUDGET_FATES],
+                     colors=[c for _, _, c in BUDGET_FATES], step='post' if name !=
+                     'UAV swarm' else None)
+        ax.plot(t, np.array([p[1]['released'] for p in pts]) / 1e3, 'k--', lw=1,
+                label='released')
+        ax.set_xlabel('t [s]')
+        ax.set_title(f'Oil budget: {name}')
+    np.atleast_1d(axes)[0].set_ylabel('oil mass [t]')
+    np.atleast_1d(axes)[-1].legend(fontsize=7, loc='lower left')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def fig_cleaning(swarm: Sequence, aircraft: Sequence | None, final: Field | None,
                  workspace: np.ndarray, path: Path) -> None:
     """Issue 15: oil not yet dispersed (released - dispersed) over time, the swarm against the

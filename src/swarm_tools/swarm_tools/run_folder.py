@@ -17,7 +17,7 @@ import numpy as np
 from swarm_common.grid import Field
 from spill_model.surface_oil import CleaningTotals
 from swarm_tools.chattering import chattering
-from swarm_tools.cleaning import CLEANING_COLUMNS, cleaning_at, cleaning_summary
+from swarm_tools.cleaning import CLEANING_COLUMNS, cleaning_at, cleaning_row, cleaning_summary
 from sim_world.config import WORLD_SPECS
 from sim_world.dispersant import DoseTotals, aircraft_pass
 from sim_world.world_core import MetricsRow
@@ -140,8 +140,7 @@ def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
             row['stale_commands'] = ';'.join(str(i) for i in r.stale_commands)
             c = cleaning_at(cleaning or [], r.t)
             if c is not None:
-                row.update(surface_m3=c.surface, dispersed_m3=c.dispersed,
-                           left_grid_m3=c.left_grid)
+                row.update(cleaning_row(c))
             b = radio_at(radio or [], r.t)
             if b is not None:
                 row.update(zip(RADIO_COLUMNS, b))
@@ -326,6 +325,10 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
     if run.cleaning and run.removal:
         figures.fig_cleaning(run.cleaning, sorties[1] if sorties is not None else None,
                              run.final_field, ws, fig / 'cleaning.png')
+    if run.cleaning and run.cleaning[-1][1].budget_kg is not None and \
+            info.get('spill', {}).get('source') == 'openoil':
+        figures.fig_budget(run.cleaning, sorties[1] if sorties is not None else None,
+                           fig / 'oil_budget.png')
     if run.metrics:
         figures.fig6_cost(np.array([r.t for r in run.metrics]),
                           np.array([r.coverage_cost for r in run.metrics]),
