@@ -164,8 +164,18 @@ def test_the_instant_rule_disperses_effectiveness_x_dor_x_dose_at_once():
     assert b1['dispersed_treated'] - b0['dispersed_treated'] == pytest.approx(
         b0['surface'] - b1['surface'], rel=1e-9)
     # More dispersant than the cell's oil can take: all of it goes, no more.
+    # (an element keeps 1e-9 of its oil, openoil.KEPT).
     assert src.apply(np.array([c]), np.array([10.0 * oil]), 10.0, 0.0) == pytest.approx(
-        0.75 * oil, rel=1e-9)
+        0.75 * oil, rel=1e-8)
+    # The weathering steps after it do not give the oil back: the budget still closes.
+    for t in (60.0, 300.0, 600.0):
+        src.render(t)
+        b = src.budget_kg()
+        assert sum(v for k, v in b.items() if k != 'released') == pytest.approx(
+            b['released'], rel=1e-9), (t, b)
+        assert b['dispersed_treated'] == pytest.approx(b1['dispersed_treated'] + 0.75 * oil
+                                                       * b1['dispersed_treated'] /
+                                                       (0.25 * oil), rel=1e-6)
 
 
 def _forcing(path, names, hours):

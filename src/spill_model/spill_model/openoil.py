@@ -45,10 +45,12 @@ from typing import Any, Mapping
 import numpy as np
 
 from spill_model.geo import LocalFrame
-from spill_model.surface_oil import BUDGET_KEYS, CleaningTotals
+from spill_model.surface_oil import BUDGET_KEYS, CleaningTotals, landed_dispersant
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, Grid
 
+
+KEPT = 1e-9  # [1] the share of its oil an element keeps under the instant rule
 
 # What OpenOil with weathering reads from its readers (verified: ../OPENDRIFT.md of the
 # project's design notes); the first four must come from a file or the constants.
@@ -257,9 +259,10 @@ def check_on_water(cfg: OpenOilConfig) -> None:
     """ConfigError when the release (its point, or any outline vertex) is on land in GSHHG."""
     if not cfg.landmask:
         return
-    from roaring_landmask import RoaringLandmask
+    # OpenDrift loads the GSHHG mask once, at import (about 7 s here): the same one, not another.
+    from opendrift.models.basemodel import rl as landmask
     lon = (np.asarray(cfg.release_lon, float) + 180.0) % 360.0 - 180.0
-    land = RoaringLandmask.new().contains_many(lon, np.asarray(cfg.release_lat, float))
+    land = landmask.contains_many(lon, np.asarray(cfg.release_lat, float))
     if np.any(land):
         k = int(np.flatnonzero(land)[0])
         where = 'release_outline' if cfg.outline is not None else 'release_x, release_y'
@@ -425,14 +428,9 @@ class OpenOilSpill:
         """Treat the elements under dispersant volumes [m^3] landed on flat grid cells during
         the period starting at sim time at [s]; returns the oil dispersed at once [m^3] (0 for
         treatment ift: the waves disperse it later). ratio = effectiveness x DOR."""
-        cells = np.asarray(cells, np.int64)
-        volumes = np.asarray(volumes, float)
-        if cells.size == 0:
+        landed = landed_dispersant(self, cells, volumes, at)
+        if landed is None:
             return 0.0
-        if self.placed_at != at:
-            self.render(at)
-        landed = np.bincount(cells, weights=volumes, minlength=self.grid.size)
-        self.applied += float(volumes.sum())
         on = self._on
         oil_c = np.bincount(self._cells[on], weights=self._vol[on], minlength=self.grid.size)
         e = self.model.elements
@@ -445,8 +443,14 @@ class OpenOilSpill:
         else:
             taken = np.minimum(oil_c, ratio * landed)
             frac = np.divide(taken[c], oil_c[c], out=np.zeros(idx.size), where=oil_c[c] > 0)
+            # An element keeps at least KEPT of its oil: OpenOil's weathering divides by it.
+            frac = np.minimum(frac, 1.0 - KEPT)
             lost = e.mass_oil[idx] * frac
             e.mass_oil[idx] -= lost
+            # OpenOil's NOAA weathering rebuilds mass_oil from its per-component masses each
+            # step: take the share from them too, as its own biodegradation does.
+            mc = self.model.noaa_mass_balance['mass_components']
+            mc[e.ID[idx], :] = mc[e.ID[idx], :] * (1.0 - frac)[:, np.newaxis]
             e.mass_treated[idx] += lost
             e.dispersant[idx] += landed[c] * share
             removed = float((lost / e.density[idx]).sum())

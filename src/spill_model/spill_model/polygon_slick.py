@@ -165,7 +165,7 @@ def polygon_slick(p: Mapping[str, Any]) -> PolygonSlick:
     outline = read_outline(path)
     coords = np.array([xy for poly in getattr(outline, 'geoms', [outline])
                        for xy in poly.exterior.coords])
-    check_lat_lon(coords[:, 1], coords[:, 0], f"{param} '{path}'")
+    check_lat_lon(coords[:, 1], coords[:, 0], f"initial_slick '{path}'")
     if p['reference_from_input']:
         c = outline.centroid
         geo = LocalFrame(float(c.y), float(c.x))

@@ -181,14 +181,9 @@ class SurfaceOil:
         """Remove the oil that dispersant volumes [m^3], landed on flat grid cells during the
         period starting at sim time at [s], disperse from the oil as it lay then; returns the
         oil dispersed [m^3]. ratio = effectiveness x DOR [m^3 oil / m^3 dispersant]."""
-        cells = np.asarray(cells, np.int64)
-        volumes = np.asarray(volumes, float)
-        if cells.size == 0:
+        landed = landed_dispersant(self, cells, volumes, at)
+        if landed is None:
             return 0.0
-        if self.placed_at != at:
-            self.render(at)
-        landed = np.bincount(cells, weights=volumes, minlength=self.grid.size)
-        self.applied += float(volumes.sum())
         oil = self._oil
         taken = np.minimum(oil, ratio * landed)
         rho = np.divide(taken, oil, out=np.zeros_like(oil), where=oil > 0.0)
@@ -212,6 +207,20 @@ class SurfaceOil:
                               self.applied, analytic_budget(self.model.rho_oil, self.released,
                                                             surface, self.dispersed,
                                                             self._left_grid))
+
+
+def landed_dispersant(surface, cells, volumes, at: float) -> np.ndarray | None:
+    """Dispersant per grid cell [m^3] of deposits (flat cells, volumes [m^3]) landed in the
+    period starting at sim time at [s], booked as applied, with surface rendered at at (the
+    oil they meet); None for no deposit. Shared by every surface with removal."""
+    cells = np.asarray(cells, np.int64)
+    volumes = np.asarray(volumes, float)
+    if cells.size == 0:
+        return None
+    if surface.placed_at != at:
+        surface.render(at)
+    surface.applied += float(volumes.sum())
+    return np.bincount(cells, weights=volumes, minlength=surface.grid.size)
 
 
 def cleaning_totals(model, surface: SurfaceOil | None, field: Field) -> CleaningTotals:
