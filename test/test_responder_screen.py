@@ -8,6 +8,7 @@ import base64
 import json
 import signal
 import subprocess
+import time
 import sys
 from pathlib import Path
 
@@ -26,6 +27,8 @@ pytestmark = [pytest.mark.integration]
 
 ORIGIN = (60.3913, 5.3221)  # [deg] the map origin the mission is placed at (Bergen harbour)
 CHROMIUM = Path('/usr/bin/chromium')
+VIEWER_ENTITIES = ('/map/agents', '/map/cells', '/map/density', '/map/slick_outline',
+                   '/geo/uavs', '/geo/slick_outline', '/fleet/table', '/plots/coverage_cost')
 RERUN = str(Path(sys.executable).parent / 'rerun')
 # What a headless Chromium needs on a machine with no GPU and no outside network: software
 # WebGL (SwiftShader), and no lookups or background connections beyond loopback.
@@ -90,21 +93,26 @@ def test_the_browser_viewer_receives_the_run(served, tmp_path):
             page.goto(url + '&renderer=webgl')
             page.wait_for_function('window._handle !== undefined', timeout=120_000)
             assert not page.evaluate('window._handle.has_panicked()')
-            # The viewer's recording grows as the proxy replays the run into it.
-            page.wait_for_function(
-                '(() => { try { return window._handle.save_recording().length > 50000 }'
-                ' catch (e) { return false } })()', timeout=120_000, polling=500)
-            data = page.evaluate('(() => { const a = window._handle.save_recording(); '
-                                 'let s = ""; for (let i = 0; i < a.length; i++) '
-                                 's += String.fromCharCode(a[i]); return btoa(s); })()')
+            # The viewer's recording grows as the proxy replays the run into it: read it back
+            # until every entity has arrived (a size alone was reached before the swarm's
+            # entities once, on a loaded host), with a deadline.
+            got = tmp_path / 'from_browser.rrd'
+            deadline = time.monotonic() + 120.0
+            while True:
+                data = page.evaluate(
+                    '(() => { try { const a = window._handle.save_recording(); '
+                    'let s = ""; for (let i = 0; i < a.length; i++) '
+                    's += String.fromCharCode(a[i]); return btoa(s); } catch (e) '
+                    '{ return ""; } })()')
+                got.write_bytes(base64.b64decode(data))
+                text = rrd_entities(got) if data else ''
+                missing = [e for e in VIEWER_ENTITIES if f' - {e} ' not in text]
+                if not missing or time.monotonic() > deadline:
+                    break
+                page.wait_for_timeout(1000)  # the viewer's next chunks, then look again
         finally:
             browser.close()
-    got = tmp_path / 'from_browser.rrd'
-    got.write_bytes(base64.b64decode(data))
-    text = rrd_entities(got)
-    for entity in ('/map/agents', '/map/cells', '/map/density', '/map/slick_outline',
-                   '/geo/uavs', '/geo/slick_outline', '/fleet/table', '/plots/coverage_cost'):
-        assert f' - {entity} ' in text, entity
+    assert not missing, missing
 
 
 def test_the_mission_ends_cleanly_when_the_user_stops_serving(served):
