@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from pathlib import Path
 
 import pytest
 from coverage_msgs.msg import AgentState, AuthAccelStamped, AuthOdometry, SprayCommand
@@ -123,3 +124,22 @@ def test_key_files_are_made_private_and_bad_ones_refused_naming_the_file(tmp_pat
         read_key_file(short)
     with pytest.raises(ConfigError, match='cannot read it'):
         read_key_file(tmp_path / 'missing.key')
+
+
+def test_a_key_file_is_checked_on_the_open_file_not_through_a_link(tmp_path):
+    """Issue 27: a symbolic link to a key is refused (it could be swapped between a check and
+    the open); so is a key of another user. The checks read the open descriptor."""
+    key = Path(run_auth_params(tmp_path)['auth_key_file'])
+    link = tmp_path / 'link.key'
+    link.symlink_to(key)
+    with pytest.raises(ConfigError, match=r"'auth_key_file' = .*link.key.*symbolic link"):
+        read_key_file(link)
+    assert len(read_key_file(key)) == 32
+    if os.geteuid() != 0:
+        pytest.skip('giving a file to another user needs root')
+    theirs = tmp_path / 'theirs.key'
+    theirs.write_bytes(key.read_bytes())
+    theirs.chmod(0o600)
+    os.chown(theirs, 54321, 54321)
+    with pytest.raises(ConfigError, match=r'theirs.key.*owned by uid 54321'):
+        read_key_file(theirs)

@@ -1,6 +1,7 @@
 """mission.sh refuses bad arguments before starting anything, naming what was wrong, takes
 awkward paths, and fails a mission in which no agent flew."""
 import json
+import os
 import subprocess
 
 import pytest
@@ -160,3 +161,36 @@ def test_the_domain_stays_claimed_while_a_node_of_the_run_lives(tmp_path):
     again, lock = claim_free_domain(spare)
     lock.close()
     assert domain == again == 231
+
+
+def test_the_domain_lock_directory_and_files_are_never_followed_through_links(tmp_path,
+                                                                             monkeypatch):
+    """Issue 27: the lock directory is this user's own 0700 directory; a planted link (the
+    directory, or a lock file in it) is refused with a message naming it, exit 2 in
+    mission.sh, and nothing is written through it."""
+    from swarm_common.errors import ConfigError
+    from swarm_mission.launch import claim_free_domain
+    spare = range(232, 233)
+    monkeypatch.setenv('XDG_RUNTIME_DIR', str(tmp_path))
+    domain, lock = claim_free_domain(spare)
+    lock.close()
+    root = tmp_path / 'spill-swarm'
+    assert domain == 232 and os.stat(root).st_mode & 0o777 == 0o700
+    victim = tmp_path / 'victim'
+    victim.write_text('precious\n')
+    (root / 'domain-232.lock').unlink()
+    (root / 'domain-232.lock').symlink_to(victim)
+    with pytest.raises(ConfigError, match=r'the domain lock = .*domain-232.lock.*symbolic link'):
+        claim_free_domain(spare)
+    assert victim.read_text() == 'precious\n'
+    elsewhere = tmp_path / 'elsewhere'
+    elsewhere.mkdir()
+    monkeypatch.setenv('XDG_RUNTIME_DIR', str(elsewhere))
+    (elsewhere / 'spill-swarm').symlink_to(root)
+    with pytest.raises(ConfigError, match=r'domain-lock directory .*not a directory'):
+        claim_free_domain(spare)
+    (elsewhere / 'spill-swarm').unlink()
+    (elsewhere / 'spill-swarm').mkdir(mode=0o777)
+    os.chmod(elsewhere / 'spill-swarm', 0o777)
+    with pytest.raises(ConfigError, match=r'writable by group or others'):
+        claim_free_domain(spare)

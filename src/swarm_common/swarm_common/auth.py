@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm_common.errors import ConfigError
+from swarm_common.private_files import open_private
 from swarm_common.paramspec import Param
 
 MAC_BYTES = 16
@@ -61,18 +62,14 @@ def run_auth_params(folder: Path, key_file: str | Path | None = None) -> dict[st
 
 
 def read_key_file(path: str | Path) -> bytes:
-    """The master key in path; ConfigError naming the file if it is missing, malformed, or
-    readable by group or others (as ssh refuses such a private key)."""
+    """The master key in path; ConfigError naming the file if it is missing, malformed, a
+    symbolic link, not this user's, or readable by group or others (as ssh refuses such a
+    private key). Checked on the open file, so it cannot be swapped after the check."""
     p = Path(path)
-    try:
-        mode = p.stat().st_mode
-        text = p.read_text().strip()
-    except OSError as exc:
-        raise ConfigError(f"parameter 'auth_key_file' = {str(p)!r}: cannot read it ({exc})"
-                          ) from None
-    if mode & (stat.S_IRWXG | stat.S_IRWXO):
-        raise ConfigError(f"parameter 'auth_key_file' = {str(p)!r}: the key file is open to "
-                          f"group or others (mode {stat.S_IMODE(mode):o}); chmod 600 it")
+    fd = open_private(p, os.O_RDONLY, "parameter 'auth_key_file'")
+    with os.fdopen(fd, 'rb') as f:
+        raw = f.read(4 * KEY_BYTES + 2)  # a key and its newline, and a little more
+    text = raw.decode('ascii', 'replace').strip()
     try:
         key = bytes.fromhex(text)
     except ValueError:

@@ -30,10 +30,16 @@ def claim_free_domain(domains: range = DOMAINS):
     launcher ends, however it ends (its nodes die with it, node_main.die_with_launcher)."""
     import fcntl
     import tempfile
-    root = Path(os.environ.get('XDG_RUNTIME_DIR') or tempfile.gettempdir()) / 'spill-swarm'
-    root.mkdir(parents=True, exist_ok=True)
+    from swarm_common.private_files import open_private, private_dir
+    # Without XDG_RUNTIME_DIR (a per-user 0700 directory), a per-user one in /tmp: a shared
+    # one could be planted (issue 27). Every lock is opened without following links.
+    xdg = os.environ.get('XDG_RUNTIME_DIR')
+    root = private_dir(Path(xdg) / 'spill-swarm' if xdg else
+                       Path(tempfile.gettempdir()) / f'spill-swarm-{os.geteuid()}',
+                       'the domain-lock directory')
     for d in domains:
-        fh = open(root / f'domain-{d}.lock', 'w')
+        fh = os.fdopen(open_private(root / f'domain-{d}.lock', os.O_RDWR | os.O_CREAT,
+                                    'the domain lock'), 'r+')
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
