@@ -335,3 +335,54 @@ def test_out_of_range_node_parameters_are_refused_at_start(procs):
         p = procs.node(pkg, exe, '-p', bad, name=f'{exe}-{bad.split(":")[0]}')
         assert p.wait_exit(60.0) == 2, p.output()
         assert needle in p.output(), p.output()
+
+
+def test_a_genuine_command_and_spray_sent_again_fast_change_nothing(procs, ros, tmp_path):
+    """Issue 27's replay: a process without the key copies agent 3's first genuine sealed
+    spray command and acceleration command off the wire and sends them again, hundreds a
+    second, for the whole run. Before the world booked by stamp, the replay landing between
+    the agent's spray and its command hid the one that was due and the world lost agent 3.
+    Now the run flies the reference's trajectories to the bit and the world names the drops."""
+    from coverage_msgs.msg import SprayCommand as Spray
+    from rclpy.qos import QoSProfile
+    n, duration, seed = 4, 6.0, 2
+    out = tmp_path / 'replay'
+    mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
+                            '--seed', str(seed), '--set', 'spray_deadline=1.0')
+    node = ros.node
+    copies: dict[str, bytes] = {}
+    pubs = {}
+    inbound = QoSProfile(depth=100, reliability=STREAM_OUT.reliability,
+                         durability=STREAM_OUT.durability)
+    kinds = {'/uav_3/cmd_spray': Spray, '/uav_3/cmd_accel': AuthAccelStamped}
+    for topic, kind in kinds.items():
+        node.create_subscription(kind, topic, lambda data, topic=topic: copies.setdefault(
+            topic, data), inbound, raw=True)
+    sent = [0]
+
+    def replay() -> None:
+        for topic, data in copies.items() if len(pubs) == 2 else ():
+            pubs[topic].publish(data)  # the genuine bytes, code and all
+            sent[0] += 1
+    node.create_timer(0.002, replay)
+    ros.wait(lambda: len(copies) == 2, 120.0, "agent 3's first spray and command")
+    # The replaying writers appear once agent 3 flies (an idle writer before take-off is
+    # the squatting case, another attack).
+    for topic, kind in kinds.items():
+        pubs[topic] = node.create_publisher(kind, topic, STREAM_OUT)
+    ros.wait(lambda: mission.popen.poll() is not None, 300.0, 'the mission to end')
+    assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
+    assert sent[0] > 500, sent  # fast: hundreds a second through the run
+    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
+        'duration': duration, 'seed': seed}, '/**/uav_agent': {'spray_deadline': 1.0}})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['agents_lost'] == []
+    log = out / 'logs' / 'sim_world.log'
+    log_line(log, r'/uav_3/cmd_spray: dropped a message stamped [\d.]+ s, not newer than the '
+                  r'one booked \(sent again\)')
+    log_line(log, r'/uav_3/cmd_accel: dropped a message stamped .* \(sent again\)')
+    log_line(log, r'sim_world: dropped, sent again: \d+ commands, \d+ sprays')

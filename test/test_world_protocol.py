@@ -36,11 +36,34 @@ def test_a_stale_command_does_not_answer_and_does_not_fly_in_lockstep():
     w.command(0, 6 * T, np.array([2.0, 2.0]), 0.0)
     w.command(1, 7 * T, np.array([3.0, 3.0]), 0.0)
     assert w.unanswered(7 * T, radio=False) == [0, 2]
-    commands, _ = w.step_inputs(7 * T, radio=False)
-    assert list(commands) == [1]
     # Realtime flies the newest of each, whatever its stamp.
     newest, _ = w.newest_inputs()
     assert sorted(newest) == [0, 1] and w.command_stamps() == {0: 6 * T, 1: 7 * T}
+    commands, _ = w.step_inputs(7 * T, radio=False)
+    assert list(commands) == [1]
+
+
+def test_a_message_sent_again_is_dropped_and_never_hides_the_one_that_is_due():
+    """Issue 27: a replay copied off the wire (an older stamp) or a duplicate (the same
+    stamp) is dropped and counted; the step takes the message of its own stamp."""
+    w = book(alive=(3,))
+    w.command(3, 4 * T, np.array([1.0, 0.0]), 0.0)
+    w.spray(3, 5 * T, True)
+    w.command(3, 5 * T, np.array([0.5, 0.5]), 1.0)
+    for _ in range(100):  # the replay lands between the spray and the command, fast
+        assert w.spray(3, 5 * T, False) == 'dropped'
+        assert w.command(3, 4 * T, np.array([9.0, 9.0]), 50.0) == 'dropped'
+    assert w.dropped == {'command': 100, 'spray': 100}
+    assert w.all_answered(5 * T, radio=True)
+    commands, sprays = w.step_inputs(5 * T, radio=True)
+    np.testing.assert_array_equal(commands[3], [0.5, 0.5])
+    assert sprays == {3}
+    # A replay does not count as hearing the agent (it would keep a dead one alive).
+    assert w.heard_wall[3] == 1.0
+    # Nor does a replayed command of a lost agent bring it back.
+    w.lose({3})
+    assert w.command(3, 5 * T, np.zeros(2), 60.0) == 'dropped' and w.alive == set()
+    assert w.command(3, 6 * T, np.zeros(2), 61.0) == 'rejoined' and w.alive == {3}
 
 
 def test_a_lost_agent_is_not_waited_for_and_rejoins_with_its_next_command():
@@ -49,8 +72,8 @@ def test_a_lost_agent_is_not_waited_for_and_rejoins_with_its_next_command():
     assert w.alive == {0}
     w.command(0, T, np.zeros(2), 0.0)
     assert w.all_answered(T, radio=False)  # lost agents hold nobody
-    assert w.command(2, 2 * T, np.zeros(2), 0.0) is True  # back: commanded again
-    assert w.command(2, 3 * T, np.zeros(2), 0.0) is False
+    assert w.command(2, 2 * T, np.zeros(2), 0.0) == 'rejoined'  # back: commanded again
+    assert w.command(2, 3 * T, np.zeros(2), 0.0) == 'booked'
     assert w.alive == {0, 2}
 
 

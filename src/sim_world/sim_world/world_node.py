@@ -42,7 +42,7 @@ from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, WorldCore
-from sim_world.world_protocol import WorldProtocol
+from sim_world.world_protocol import DROPPED, REJOINED, WorldProtocol
 
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
@@ -141,10 +141,14 @@ class WorldNode(Node):
             self.get_logger().error(f'/uav_{i}/{self.cmd_name}: dropped a command with non-finite '
                                     f'{part}.linear ({ux}, {uy})')
             return
-        if self.proto.command(i, sec * NS + nanosec, np.array([ux, uy]), time.monotonic()):
+        stamp = sec * NS + nanosec
+        booked = self.proto.command(i, stamp, np.array([ux, uy]), time.monotonic())
+        if booked == REJOINED:
             self.get_logger().info(f'agent {i} is back at t = {self.core.t_ns / NS:.3f} s: '
                                    f'commanding it again')
             self.core.alive.add(i)
+        elif booked == DROPPED:
+            self.log_sent_again(f'/uav_{i}/{self.cmd_name}', stamp)
 
     def on_spray(self, i: int, data: bytes) -> None:
         msg = deserialize_message(data, SprayCommand)
@@ -152,7 +156,17 @@ class WorldNode(Node):
             self.get_logger().error(f'/uav_{i}/cmd_spray: dropped a command with agent_id '
                                     f'{msg.agent_id} on agent {i}\'s topic')
             return
-        self.proto.spray(i, stamp_ns(msg.header.stamp), bool(msg.spraying))
+        stamp = stamp_ns(msg.header.stamp)
+        if self.proto.spray(i, stamp, bool(msg.spraying)) == DROPPED:
+            self.log_sent_again(f'/uav_{i}/cmd_spray', stamp)
+
+    def log_sent_again(self, topic: str, stamp: int) -> None:
+        """A sealed message whose stamp is not newer than the newest booked: a replay or a
+        duplicate, dropped (issue 27)."""
+        self.throttle.log(self.get_logger().warning,
+                          f'{topic}: dropped a message stamped {stamp / NS:.3f} s, not newer '
+                          f'than the one booked (sent again); {sum(self.proto.dropped.values())} '
+                          f'so far', time.monotonic())
 
     def on_density(self, data: bytes) -> None:
         msg = deserialize_message(data, DensityField)
@@ -420,6 +434,9 @@ class WorldNode(Node):
 
     def destroy_node(self) -> None:
         self.forgeries.log_summary()
+        if any(self.proto.dropped.values()):
+            self.get_logger().info('sim_world: dropped, sent again: ' + ', '.join(
+                f'{n} {k}s' for k, n in self.proto.dropped.items()))
         super().destroy_node()
 
 

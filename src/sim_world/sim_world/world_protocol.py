@@ -1,6 +1,6 @@
 """The world's side of the lockstep and realtime protocols (docs/design.md), without DDS. Pure.
 
-The world files each agent's newest command and nozzle state as they arrive. It then answers
+The world books each agent's commands and nozzle states by stamp as they arrive. It then answers
 these questions: which live agents have answered step t_k (their command of t_k and, at a radio
 step, their nozzle state of t_k), which have not, what flies at the step, and, in realtime,
 which agents have been silent too long. A lost agent that commands again is live again
@@ -13,39 +13,64 @@ from dataclasses import dataclass, field
 import numpy as np
 
 NONE = -1  # the stamp of a command never received [ns]
+BOOK = 64  # stamps booked per agent and stream at most (a key holder's future stamps)
+
+BOOKED, REJOINED, DROPPED = 'booked', 'rejoined', 'dropped'
 
 
 @dataclass
 class WorldProtocol:
-    """Books of the newest command and nozzle state per agent, and who is alive (the very set
-    the WorldCore integrates)."""
+    """Books of each agent's commands and nozzle states by stamp, and who is alive (the very
+    set the WorldCore integrates).
+
+    A message is booked under its stamp only if that stamp is newer than every one booked for
+    the agent on that stream: a genuine message sent again (a replay copied off the wire, or a
+    duplicate) is dropped and counted, and never overwrites the one a step is due (issue 27:
+    a fast replay of agent 3's spray command made the world lose agent 3 at every radio step).
+    A lockstep step takes the entries of its own stamp, whatever arrived after them."""
 
     alive: set[int]
     divider: int  # control steps per radio step
-    commands: dict[int, tuple[int, np.ndarray]] = field(default_factory=dict)  # id -> (t, u)
-    sprays: dict[int, tuple[int, bool]] = field(default_factory=dict)  # id -> (t, open)
+    commands: dict[int, dict[int, np.ndarray]] = field(default_factory=dict)  # id -> {t: u}
+    sprays: dict[int, dict[int, bool]] = field(default_factory=dict)  # id -> {t: open}
+    newest: dict[tuple[str, int], int] = field(default_factory=dict)  # (stream, id) -> t
     heard_wall: dict[int, float] = field(default_factory=dict)  # id -> wall time [s]
+    dropped: dict[str, int] = field(default_factory=lambda: {'command': 0, 'spray': 0})
 
-    def command(self, i: int, stamp_ns: int, u: np.ndarray, wall_s: float) -> bool:
-        """File agent i's command of stamp_ns; True when it was lost and so rejoins."""
-        self.commands[i] = (stamp_ns, u)
-        self.heard_wall[i] = wall_s
-        if i in self.alive:
+    def _book(self, stream: str, books: dict, i: int, stamp_ns: int, value) -> bool:
+        if stamp_ns <= self.newest.get((stream, i), NONE):
+            self.dropped[stream] += 1
             return False
-        self.alive.add(i)
+        self.newest[(stream, i)] = stamp_ns
+        book = books.setdefault(i, {})
+        book[stamp_ns] = value
+        if len(book) > BOOK:
+            del book[min(book)]
         return True
 
-    def spray(self, i: int, stamp_ns: int, open_: bool) -> None:
-        self.sprays[i] = (stamp_ns, open_)
+    def command(self, i: int, stamp_ns: int, u: np.ndarray, wall_s: float) -> str:
+        """Book agent i's command of stamp_ns: BOOKED, REJOINED (it was lost and commands
+        again) or DROPPED (a stamp not newer than its newest: sent again)."""
+        if not self._book('command', self.commands, i, stamp_ns, u):
+            return DROPPED
+        self.heard_wall[i] = wall_s  # a replay does not keep a silent agent alive
+        if i in self.alive:
+            return BOOKED
+        self.alive.add(i)
+        return REJOINED
+
+    def spray(self, i: int, stamp_ns: int, open_: bool) -> str:
+        """Book agent i's nozzle state of stamp_ns: BOOKED or DROPPED (as command)."""
+        return BOOKED if self._book('spray', self.sprays, i, stamp_ns, open_) else DROPPED
 
     def is_radio(self, k: int) -> bool:
         """Step k is a radio step (beacons, nozzle states)."""
         return k % self.divider == 0
 
     def answered(self, i: int, t_ns: int, radio: bool) -> bool:
-        """Agent i's command of t_ns is in and, at a radio step, its nozzle state of t_ns."""
-        return self.commands.get(i, (NONE,))[0] == t_ns and (
-            not radio or self.sprays.get(i, (NONE,))[0] == t_ns)
+        """Agent i's command of t_ns is booked and, at a radio step, its nozzle state of t_ns."""
+        return t_ns in self.commands.get(i, {}) and (
+            not radio or t_ns in self.sprays.get(i, {}))
 
     def unanswered(self, t_ns: int, radio: bool) -> list[int]:
         """Live agents that have not answered step t_ns, ascending."""
@@ -61,20 +86,28 @@ class WorldProtocol:
 
     def step_inputs(self, t_ns: int, radio: bool) -> tuple[dict[int, np.ndarray], set[int] | None]:
         """Lockstep: the commands of t_ns, and at a radio step the agents whose nozzle of t_ns is
-        open (None between radio steps: the nozzles hold)."""
-        commands = {i: u for i, (s, u) in self.commands.items() if s == t_ns}
-        sprays = {i for i, (s, on) in self.sprays.items() if s == t_ns and on} if radio else None
+        open (None between radio steps: the nozzles hold). Entries up to t_ns are then done."""
+        commands = {i: b[t_ns] for i, b in self.commands.items() if t_ns in b}
+        sprays = {i for i, b in self.sprays.items() if b.get(t_ns)} if radio else None
+        for books in (self.commands, self.sprays) if radio else (self.commands,):
+            for b in books.values():
+                for s in [s for s in b if s <= t_ns]:
+                    del b[s]
         return commands, sprays
 
     def newest_inputs(self) -> tuple[dict[int, np.ndarray], set[int]]:
         """Realtime: every agent's newest command and the agents whose newest nozzle state is
         open (a zero-order hold)."""
-        return ({i: u for i, (_, u) in self.commands.items()},
-                {i for i, (_, on) in self.sprays.items() if on})
+        for books in (self.commands, self.sprays):
+            for b in books.values():
+                for s in sorted(b)[:-1]:
+                    del b[s]
+        return ({i: b[max(b)] for i, b in self.commands.items() if b},
+                {i for i, b in self.sprays.items() if b and b[max(b)]})
 
     def command_stamps(self) -> dict[int, int]:
         """Each agent's newest command stamp [ns]."""
-        return {i: s for i, (s, _) in self.commands.items()}
+        return {i: t for (stream, i), t in self.newest.items() if stream == 'command'}
 
     def silent(self, now_s: float, since_s: float, timeout_s: float) -> set[int]:
         """Realtime: live agents whose last command is older than timeout_s [s] of wall time
