@@ -386,3 +386,31 @@ def test_a_genuine_command_and_spray_sent_again_fast_change_nothing(procs, ros, 
                   r'one booked \(sent again\)')
     log_line(log, r'/uav_3/cmd_accel: dropped a message stamped .* \(sent again\)')
     log_line(log, r'sim_world: dropped, sent again: \d+ commands, \d+ sprays')
+
+
+def test_idle_endpoints_on_a_uavs_topics_before_take_off_change_nothing(procs, ros, tmp_path):
+    """Issue 27's squatting: before the mission starts, a process without the key opens a
+    writer of the project's type on /uav_3/cmd_accel and one of a foreign type on
+    /uav_3/cmd_spray, and never publishes. Before, agent 3 took the first for a twin and held
+    back while the world, counting it as agent 3, started and lost it at t = 0. Now the world
+    starts on sealed hellos and the agent on sealed commands: the run equals the reference."""
+    from std_msgs.msg import String
+    node = ros.node
+    squat = [node.create_publisher(AuthAccelStamped, '/uav_3/cmd_accel', STREAM_OUT),
+             node.create_publisher(String, '/uav_3/cmd_spray', STREAM_OUT)]
+    n, duration, seed = 4, 4.0, 5
+    out = tmp_path / 'squat'
+    mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
+                            '--seed', str(seed))
+    ros.wait(lambda: mission.popen.poll() is not None, 300.0, 'the mission to end')
+    assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
+    assert all(p.get_subscription_count() >= 0 for p in squat)  # they stayed, idle
+    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
+        'duration': duration, 'seed': seed}})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['agents_lost'] == []
+    assert 'listening' not in (out / 'logs' / 'uav_3.log').read_text()  # no twin wait

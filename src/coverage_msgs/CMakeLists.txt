@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AuthClock.msg"
   "msg/SprayDeposits.msg"
   "msg/RadioLinks.msg"
+  "msg/AgentHello.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs rosgraph_msgs
 )
 

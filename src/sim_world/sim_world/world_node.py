@@ -13,9 +13,9 @@ from functools import partial
 
 import numpy as np
 import rclpy
-from coverage_msgs.msg import (AuthAccelStamped, AuthClock, AuthOdometry, AuthTwistStamped,
-                               CoverageMetrics, DensityField, RadioLinks, SprayCommand,
-                               SprayDeposits)
+from coverage_msgs.msg import (AgentHello, AuthAccelStamped, AuthClock, AuthOdometry,
+                               AuthTwistStamped, CoverageMetrics, DensityField, RadioLinks,
+                               SprayCommand, SprayDeposits)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -112,6 +112,11 @@ class WorldNode(Node):
         sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
                             auth,
                             self.forgeries)
+        # Who is there is who has sent a sealed hello of this run (issue 27): an idle or
+        # foreign endpoint on a UAV's topics does not make the world start without it.
+        self.hellos: set[int] = set()
+        sealed_subscription(self, AgentHello, '/swarm/hello', self.on_hello, LATCHED_IN, auth,
+                            self.forgeries)
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
         self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0,
@@ -167,6 +172,14 @@ class WorldNode(Node):
                           f'{topic}: dropped a message stamped {stamp / NS:.3f} s, not newer '
                           f'than the one booked (sent again); {sum(self.proto.dropped.values())} '
                           f'so far', time.monotonic())
+
+    def on_hello(self, data: bytes) -> None:
+        aid = deserialize_message(data, AgentHello).agent_id
+        if aid >= self.n:
+            self.get_logger().error(f'/swarm/hello: dropped a hello of agent_id {aid}, not in '
+                                    f'this run of {self.n}')
+            return
+        self.hellos.add(aid)
 
     def on_density(self, data: bytes) -> None:
         msg = deserialize_message(data, DensityField)
@@ -321,7 +334,7 @@ class WorldNode(Node):
     # --- start-up ----------------------------------------------------------------------------
     def wait_for_agents(self) -> bool:
         def ready() -> set[int]:
-            return {i for i in range(self.n) if self.cmd_subs[i].get_publisher_count() > 0 and
+            return {i for i in self.hellos if self.cmd_subs[i].get_publisher_count() > 0 and
                     self.spray_subs[i].get_publisher_count() > 0 and
                     self.odom_pubs[i].get_subscription_count() > 0 and
                     (not self.links_pubs or self.links_pubs[i].get_subscription_count() > 0)}

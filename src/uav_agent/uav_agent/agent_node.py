@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import time
 
-from coverage_msgs.msg import (AgentState, AgentStatus, AuthAccelStamped, AuthOdometry,
-                               AuthTwistStamped, DensityField, RadioLinks, SprayCommand)
+from coverage_msgs.msg import (AgentHello, AgentState, AgentStatus, AuthAccelStamped,
+                               AuthOdometry, AuthTwistStamped, DensityField, RadioLinks,
+                               SprayCommand)
 from geometry_msgs.msg import Point32
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -23,8 +24,8 @@ from swarm_common.mission import command_topic, mission_specs, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import (LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT, STREAM_OUT,
-                              step_inputs)
+from swarm_common.qos import (LATCHED, LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT,
+                              STREAM_OUT, step_inputs)
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import effective_tile
@@ -128,6 +129,15 @@ class AgentNode(Node):
                                             step_inputs(self.proto.lockstep), auth,
                                             self.forgeries)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
+        # Who else commands my id is told by sealed commands of this run on my topic, not by
+        # the graph's count of its writers: an idle or foreign endpoint there changes nothing
+        # (issue 27's squatting). Read until I fly.
+        self.twin_commands = 0
+        self.own_cmd_sub = sealed_subscription(self, self.cmd_type, self.cmd_name,
+                                               self.on_own_cmd, step_inputs(self.proto.lockstep),
+                                               auth, self.forgeries)
+        # The world starts on sealed hellos, not on graph counts (AgentHello.msg).
+        self.hello_pub = SealedPublisher(self, AgentHello, '/swarm/hello', LATCHED, auth)
         self.gate = JoinGate(self.id, self.now_s(), p['ready_timeout'], p['join_listen'],
                              p['peer_timeout'], self.cmd_name)
         self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall) \
@@ -201,7 +211,7 @@ class AgentNode(Node):
         # A publisher on my command topic: even authenticated it may be a twin holding the key,
         # and its beacons, which tell, can take longer than join_listen to arrive (a CI run
         # saw a twin fly when it did not wait), so listen peer_timeout first.
-        rivals = self.count_publishers(f'/uav_{self.id}/{self.cmd_name}')
+        rivals = self.twin_commands
         others = [b.stamp_ns for i, b in self.proto.radio.last.items() if i != self.id]
         go = self.gate.may_fly(self.now_s(), heard_all, bool(self.proto.book.fields),
                                self.proto.radio.impostors, rivals,
@@ -213,12 +223,20 @@ class AgentNode(Node):
         if self.ready_timer is not None:
             self.ready_timer.cancel()
         self.cmd_pub = SealedPublisher(self, self.cmd_type, self.cmd_name, STREAM_OUT, self.auth)
+        self.destroy_subscription(self.own_cmd_sub)
+        self.hello_pub.publish(AgentHello(agent_id=self.id))
         self.get_logger().info(
             f'agent {self.id} ready ({self.params["controller"]}, {self.params["mode"]}); '
             + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
                if self.tiles is None else f'tiled radio, {self.params["radio_tile"]:g} m tiles'))
 
     # --- inputs ----------------------------------------------------------------------------
+    def on_own_cmd(self, data: bytes) -> None:
+        """A sealed command of this run on my command topic before I fly: a twin commands my
+        id (it must then also beacon with it, which refuses me; JoinGate listens for that)."""
+        if self.cmd_pub is None:
+            self.twin_commands += 1
+
     def on_density(self, data: bytes) -> None:
         msg = deserialize_message(data, DensityField)
         try:

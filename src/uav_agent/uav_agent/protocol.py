@@ -286,8 +286,10 @@ class AgentProtocol:
 class JoinGate:
     """When a starting agent may fly: it has a field, has heard every peer (or waited
     ready_timeout), has listened join_listen more (a twin shows itself by its beacons), and,
-    if its command topic (cmd_accel or cmd_vel) already has a publisher, has listened
-    peer_timeout for a twin."""
+    if sealed commands of this run came on its command topic (cmd_accel or cmd_vel) from
+    another process, has listened peer_timeout for a twin. (Before 0.12.0 the trigger was the
+    graph's count of writers on the topic: an idle endpoint there held the agent back until
+    the world lost it.)"""
 
     def __init__(self, agent_id: int, started: float, ready_timeout: float, join_listen: float,
                  peer_timeout: float, command: str = 'cmd_accel') -> None:
@@ -317,15 +319,15 @@ class JoinGate:
         if now - self.heard_all_since < self.join_listen:
             return False
         if cmd_publishers > 0:
-            # Another process commands my id: a live twin (its beacons carry my id and refuse
-            # me above) or the graph's memory of a killed predecessor (silent: go on).
+            # Another process commands my id, sealed: a live twin (its beacons carry my id and
+            # refuse me above) or a predecessor's last commands (silent since: go on).
             if self.twin_since is None:
                 self.twin_since = now
                 self.twin_stamp = newest_ns
-                self.notes.append(('warning', f'agent {self.agent_id}: /uav_{self.agent_id}/'
-                                              f'{self.command} already has a publisher; listening '
-                                              f'{self.peer_timeout} s for beacons with my id '
-                                              f'before flying'))
+                self.notes.append(('warning', f'agent {self.agent_id}: another process sent '
+                                              f'sealed commands on /uav_{self.agent_id}/'
+                                              f'{self.command}; listening {self.peer_timeout} s '
+                                              f'for beacons with my id before flying'))
             if now - self.twin_since < self.peer_timeout:
                 return False
             # A twin beacons only while the swarm steps: a run stalled while this agent
