@@ -54,6 +54,13 @@ STREAM_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+# How a viewer that may join late reads the per-step streams (the live Rerun bridge, 0.12.0):
+# transient local, so a late match still gets the writers' history (STREAM_OUT keeps the last
+# 100), as the recorder does. A volatile bridge that matched the agents' status writers after
+# a short run had ended drew no UAV in the browser (two fresh-clone CI runs under load).
+TOOL_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The radio, as an agent reads it: every agent's beacon reaches every agent. KEEP_ALL (0.9.3;
 # it kept 200), for STREAM_IN's reason: no burst of forged beacons displaces a genuine one.
 RADIO = QoSProfile(history=HistoryPolicy.KEEP_ALL,

@@ -19,7 +19,7 @@ from swarm_common.errors import ConfigError
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from swarm_common.qos import LATCHED, RADIO_BEST_EFFORT, STREAM
+from swarm_common.qos import LATCHED, RADIO_BEST_EFFORT, TOOL_IN
 from swarm_common.sealed import Forgeries, sealed_subscription
 from swarm_tools.rerun_export import BEACON_TOPIC_RE, RerunLogger, open_recording
 
@@ -66,7 +66,7 @@ class RerunBridge(Node):
         self.take(DensityField, '/spill/density', self.log.on_density, LATCHED)
         self.take(DensityField, '/world/dose', self.log.on_dose, LATCHED)
         self.take(SpillState, '/spill/state', self.log.on_spill_state, LATCHED)
-        self.take(CoverageMetrics, '/world/metrics', self.log.on_metrics, STREAM)
+        self.take(CoverageMetrics, '/world/metrics', self.log.on_metrics, TOOL_IN)
         self.seen: set[str] = set()
         for i in range(p['agents']):
             self.subscribe_status(f'/uav_{i}/status')
@@ -96,7 +96,7 @@ class RerunBridge(Node):
 
     def subscribe_status(self, topic: str) -> None:
         self.seen.add(topic)
-        self.take(AgentStatus, topic, self.log.on_status, STREAM)
+        self.take(AgentStatus, topic, self.log.on_status, TOOL_IN)
 
     def destroy_node(self) -> None:
         self.forgeries.log_summary()
