@@ -337,6 +337,22 @@ def test_out_of_range_node_parameters_are_refused_at_start(procs):
         assert needle in p.output(), p.output()
 
 
+def finish_like_the_reference(ros, mission, out, n: int, duration: float, seed: int,
+                              more: dict) -> None:
+    """Spin the test node until the attacked mission ends (exit 0), then check it flew the
+    reference paper_table1 trajectories of (n, duration, seed, more) to the bit, no agent
+    lost."""
+    ros.wait(lambda: mission.popen.poll() is not None, 300.0, 'the mission to end')
+    assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
+    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
+        'duration': duration, 'seed': seed}, **more})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
+    assert json.loads((out / 'summary.json').read_text())['agents_lost'] == []
+
+
 def test_a_genuine_command_and_spray_sent_again_fast_change_nothing(procs, ros, tmp_path):
     """Issue 27's replay: a process without the key copies agent 3's first genuine sealed
     spray command and acceleration command off the wire and sends them again, hundreds a
@@ -370,17 +386,9 @@ def test_a_genuine_command_and_spray_sent_again_fast_change_nothing(procs, ros, 
     # the squatting case, another attack).
     for topic, kind in kinds.items():
         pubs[topic] = node.create_publisher(kind, topic, STREAM_OUT)
-    ros.wait(lambda: mission.popen.poll() is not None, 300.0, 'the mission to end')
-    assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
+    finish_like_the_reference(ros, mission, out, n, duration, seed,
+                              {'/**/uav_agent': {'spray_deadline': 1.0}})
     assert sent[0] > 500, sent  # fast: hundreds a second through the run
-    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
-        'duration': duration, 'seed': seed}, '/**/uav_agent': {'spray_deadline': 1.0}})
-    ref = np.array(run_reference(sc).positions)
-    got = odom_trajectories(out / 'bag')
-    for i in range(n):
-        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
-    summary = json.loads((out / 'summary.json').read_text())
-    assert summary['agents_lost'] == []
     log = out / 'logs' / 'sim_world.log'
     log_line(log, r'/uav_3/cmd_spray: dropped a message stamped [\d.]+ s, not newer than the '
                   r'one booked \(sent again\)')
@@ -402,15 +410,6 @@ def test_idle_endpoints_on_a_uavs_topics_before_take_off_change_nothing(procs, r
     out = tmp_path / 'squat'
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
                             '--seed', str(seed))
-    ros.wait(lambda: mission.popen.poll() is not None, 300.0, 'the mission to end')
-    assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
+    finish_like_the_reference(ros, mission, out, n, duration, seed, {})
     assert all(p.get_subscription_count() >= 0 for p in squat)  # they stayed, idle
-    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
-        'duration': duration, 'seed': seed}})
-    ref = np.array(run_reference(sc).positions)
-    got = odom_trajectories(out / 'bag')
-    for i in range(n):
-        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
-    summary = json.loads((out / 'summary.json').read_text())
-    assert summary['agents_lost'] == []
     assert 'listening' not in (out / 'logs' / 'uav_3.log').read_text()  # no twin wait
