@@ -336,7 +336,6 @@ class OpenOilSpill:
         self.placed_at: float | None = None
         self._field: Field | None = None
         self.rho_ref = float(np.mean(self.model.elements_scheduled.density))  # [kg/m^3]
-        self.untreated_dispersed_seen = 0.0
 
     # --- the SpillSource interface ------------------------------------------------------
     def age(self, t: float) -> float:
