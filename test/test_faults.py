@@ -108,7 +108,11 @@ def test_kill9_one_then_three_of_ten_agents_in_lockstep(procs, ros, tmp_path):
     """SIGKILL agent 3 at 3 s, then 5 and 7 at 6 s: lost within the timeouts, the other seven
     re-tile the sea and re-converge, the run completes and names the lost ids."""
     out = tmp_path / 'kill'
-    step_timeout, peer_timeout = 2.0, 1.0
+    # step_timeout above peer_timeout plus two transport stalls: after 5 and 7 are killed at
+    # once, a live agent waits peer_timeout for their beacons, and Fast DDS's shared memory may
+    # hold each of its writes to a dead reader up to 1 s (healthy_check_timeout_ms). With 2 s
+    # a CI run lost agent 4 too, 0.9 s after it had moved on.
+    step_timeout, peer_timeout = 3.0, 1.0
     mission = start_mission(procs, out, '--agents', '10', '--duration', '16', '--set',
                             f'step_timeout={step_timeout}', '--set', f'peer_timeout={peer_timeout}')
     pids = pids_of(out, mission)
