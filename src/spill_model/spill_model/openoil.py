@@ -91,7 +91,7 @@ def _utc(text: str) -> datetime:
 
 
 def _model_classes():
-    """OpenOil and its element type, subclassed for per-element treatment (imported lazily:
+    """OpenOil with its element type, subclassed for per-element treatment (imported lazily:
     OpenDrift takes about 20 s to import here)."""
     from opendrift.models.openoil.openoil import Oil, OpenOil
     from opendrift.models.physics_methods import oil_wave_entrainment_rate_li2017
@@ -176,7 +176,7 @@ def _model_classes():
                 self.pause()
             super().update()
 
-    return TreatedOpenOil, OpenOil
+    return TreatedOpenOil
 
 
 @dataclass(frozen=True)
@@ -212,14 +212,11 @@ class OpenOilConfig:
 
 def openoil_config(p: Mapping[str, Any], geo: LocalFrame) -> OpenOilConfig:
     """The run the parameters describe; ConfigError names a bad one."""
-    from spill_model.polygon_slick import read_outline
+    from spill_model.polygon_slick import outline_vertices, read_outline
     outline = None
     if p['release_outline']:
         outline = read_outline(str(p['release_outline']), 'release_outline')
-        lon, lat = (np.asarray(c, float) for c in outline.exterior.xy) \
-            if hasattr(outline, 'exterior') else \
-            (np.concatenate([np.asarray(g.exterior.xy[k]) for g in outline.geoms])
-             for k in (0, 1))
+        lon, lat = outline_vertices(outline).T
     else:
         lat, lon = geo.to_geo(np.array([p['release_x']]), np.array([p['release_y']]))
     files = tuple(f.strip() for f in p['forcing_files'].split(',') if f.strip())
@@ -315,7 +312,7 @@ class OpenOilSpill:
         self._budget: dict[str, float] = dict.fromkeys(BUDGET_KEYS, 0.0)
         if not build:  # the launcher's checks only
             return
-        model_cls, _ = _model_classes()
+        model_cls = _model_classes()
         outside = np.random.get_state()
         try:
             self.model = build_model(model_cls, cfg, readers, given, self.oil_name)

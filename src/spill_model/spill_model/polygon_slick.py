@@ -87,6 +87,12 @@ def read_outline(path: str, param: str = 'initial_slick'):
     return outline
 
 
+def outline_vertices(outline) -> np.ndarray:
+    """(lon, lat) rows [deg] of every exterior ring vertex of a (multi)polygon outline."""
+    return np.array([xy for poly in getattr(outline, 'geoms', [outline])
+                     for xy in poly.exterior.coords])
+
+
 def cell_fractions(outline, grid: Grid) -> np.ndarray:
     """Share of each grid cell's area inside outline, (height, width) in [0, 1]."""
     import shapely
@@ -163,8 +169,7 @@ def polygon_slick(p: Mapping[str, Any]) -> PolygonSlick:
     import shapely
     path = p['initial_slick']
     outline = read_outline(path)
-    coords = np.array([xy for poly in getattr(outline, 'geoms', [outline])
-                       for xy in poly.exterior.coords])
+    coords = outline_vertices(outline)
     check_lat_lon(coords[:, 1], coords[:, 0], f"initial_slick '{path}'")
     if p['reference_from_input']:
         c = outline.centroid
