@@ -51,6 +51,15 @@ if [[ "$(cat "$VENV/.requirements.sha256" 2>/dev/null || true)" != "$REQ_HASH" ]
   fi
   echo "$REQ_HASH" > "$VENV/.requirements.sha256"
 fi
+# Bytecode, once per lock: uv writes none, and where PYTHONDONTWRITEBYTECODE is set (as on CI
+# hosts) nothing ever does, so every node process compiled some 400 modules at each start
+# (2.4 CPU-s of a 4-agent mission's 3.5 per agent; a test mission took 21 s against 12 s with
+# bytecode). Some packages ship files for other Pythons that do not compile: not an error.
+if [[ "$(cat "$VENV/.bytecode.sha256" 2>/dev/null || true)" != "$REQ_HASH" ]]; then
+  say "compiling the venv's bytecode"
+  "$VENV/bin/python" -m compileall -q -j 0 "$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" >/dev/null 2>&1 || true
+  echo "$REQ_HASH" > "$VENV/.bytecode.sha256"
+fi
 
 # --- CMake fix-up: the wheels name the include dirs of the machine they were built on ----------
 "$VENV/bin/python" - "$VENV" <<'PY'
@@ -123,6 +132,12 @@ if ((${#changed[@]})); then
     tail -40 build/colcon.log >&2
     die "colcon build failed (full log: build/colcon.log)"
   fi
+  # The project's own modules too (their __pycache__ is beside the sources, ignored by git).
+  for pkg in "${changed[@]}"; do
+    if [[ -d "build/$pkg/$pkg" ]]; then
+      "$VENV/bin/python" -m compileall -q "build/$pkg/$pkg" >/dev/null || die "$pkg does not compile"
+    fi
+  done
   for pkg in "${changed[@]}"; do mv "$STAMPS/$pkg.new" "$STAMPS/$pkg"; done
 fi
 rm -f "$STAMPS"/*.new

@@ -5,6 +5,8 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 bash "$SPILL_ROOT/scripts/setup.sh"
 cd "$SPILL_ROOT"
+# The helper processes the tests spawn import these modules: bytecode once, not at every spawn.
+python -m compileall -q test >/dev/null || true
 set +e
 # --quick: the unit tests of the pure modules alone (no ROS process), for a fast loop.
 args=()

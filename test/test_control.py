@@ -152,3 +152,20 @@ def test_speed_bound_caps_the_speed():
     p, v, _ = integrate(np.zeros((1, 2)), np.zeros((1, 2)), np.array([[10.0, 0.0]]), 0.0, 1.0,
                      Disturbance(0.0, 1.0), np.zeros(1), 10, v_max=2.0)
     assert np.hypot(*v[0]) == pytest.approx(2.0)
+
+
+def test_small_expm_matches_scipy_and_the_closed_form_of_a_critically_damped_filter():
+    from scipy.linalg import expm
+    from uav_agent.centroid_filter import filter_matrices, small_expm
+    rng = np.random.default_rng(3)
+    for scale in (1e-3, 0.3, 4.0, 40.0):
+        m = rng.normal(size=(3, 3)) * scale
+        np.testing.assert_allclose(small_expm(m), expm(m), rtol=1e-12, atol=1e-300)
+    # xi = 1: x'' + 2 th x' + th^2 x = th^2 C from rest at x = 0 with C = 1 held for T gives
+    # x(T) = 1 - (1 + th T) e^(-th T), x'(T) = th^2 T e^(-th T) (Gamma), and for C = 0 from x = 1:
+    # x(T) = (1 + th T) e^(-th T), x'(T) = -th^2 T e^(-th T) (Phi's first column).
+    th, t = 5.0, 0.02
+    phi, gamma = filter_matrices(1.0, th, t)
+    e = math.exp(-th * t)
+    np.testing.assert_allclose(gamma, [1 - (1 + th * t) * e, th * th * t * e], rtol=1e-13)
+    np.testing.assert_allclose(phi[:, 0], [(1 + th * t) * e, -th * th * t * e], rtol=1e-13)

@@ -136,8 +136,8 @@ class Run:
         return Process(name, argv, self.logs, env or self.env, self.keep_fds, die_with_parent)
 
     def start(self) -> None:
-        """Recorder first (and ready), then the spill model, the agents and the world; a
-        discovery server before them all when the run has one."""
+        """The recorder, the spill model, the agents and the world together; a discovery server
+        before them all when the run has one."""
         self.launched = time.time()  # epoch [s], as the nodes' log stamps
         sc, n = self.sc, self.sc.mission['agents']
         if self.opts.discovery is not None:
@@ -160,9 +160,6 @@ class Run:
             '-p', f'compression:={self.opts.bag_compression}'] +
             (['-p', "best_effort:=['/swarm/states']"] if lossy else []))
         self.procs.append(rec)
-        if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
-                or not rec.running:
-            raise RuntimeError(f'recorder did not start:\n{rec.tail()}')
         self.procs.append(self._spawn('spill_model', [exe('spill_model', 'spill_model'),
                                                       '--ros-args', *pf]))
         k = self.opts.agents_per_process
@@ -179,6 +176,13 @@ class Run:
         self.world = self._spawn('sim_world', [exe('sim_world', 'sim_world'), '--ros-args',
                                                *pf, '-p', 'wait_for_recorder:=true'])
         self.procs.append(self.world)
+        # The recorder starts beside the nodes, not before them: the world steps only once
+        # /recorder/ready says every contract publisher is matched, and what is published
+        # before the first step is latched. Waiting for it first cost a 4-agent test mission
+        # 2 s of its 12.
+        if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
+                or not rec.running:
+            raise RuntimeError(f'recorder did not start:\n{rec.tail()}')
         # Who runs where: fault-injection tools and users find each node's pid here.
         (self.out / 'pids.json').write_text(json.dumps(
             {p.name: p.popen.pid for p in self.procs}, indent=2) + '\n')

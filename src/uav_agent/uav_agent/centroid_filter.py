@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 
 @dataclass
@@ -20,6 +19,26 @@ class FilterState:
     velocity: np.ndarray
 
 
+def small_expm(m: np.ndarray) -> np.ndarray:
+    """e^M of a small square matrix: Taylor series of M / 2^s (norm <= 1/4), squared s times.
+
+    Here rather than scipy.linalg.expm because importing SciPy cost every agent process 0.37 s of
+    its start-up; the series is cut where its terms fall below a double's rounding.
+    """
+    m = np.asarray(m, dtype=float)
+    norm = float(np.max(np.sum(np.abs(m), axis=1))) if m.size else 0.0
+    s = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0.25 else 0
+    a = m / float(2 ** s)
+    term = np.eye(m.shape[0])
+    out = term.copy()
+    for k in range(1, 19):  # 0.25^19 / 19! < 1e-28: far below rounding
+        term = term @ a / k
+        out = out + term
+    for _ in range(s):
+        out = out @ out
+    return out
+
+
 def filter_matrices(xi: float, theta: float, period: float) -> tuple[np.ndarray, np.ndarray]:
     """(Phi, Gamma) of the exact ZOH discretisation of eq. 17 over period [s]."""
     a = np.array([[0.0, 1.0], [-theta * theta, -2.0 * xi * theta]])
@@ -27,7 +46,7 @@ def filter_matrices(xi: float, theta: float, period: float) -> tuple[np.ndarray,
     aug = np.zeros((3, 3))
     aug[:2, :2] = a * period
     aug[:2, 2] = b * period
-    e = expm(aug)
+    e = small_expm(aug)
     return e[:2, :2], e[:2, 2]
 
 
