@@ -76,6 +76,19 @@ def procs(domain_id, tmp_path):
         pytest.fail('teardown: ' + '; '.join(problems))
 
 
+@pytest.fixture(scope='module')
+def module_procs(tmp_path_factory):
+    """procs for a run shared by a module's tests (a mission flown once, each concern checked
+    by a test of its own), on a domain of its own; stopped when the module is done."""
+    before = _shm_names()
+    ps = ProcessSet(_domain_for_test(), tmp_path_factory.mktemp('module'))
+    yield ps
+    problems = ps.stop_all()
+    remove_orphan_shm(before)
+    if problems:
+        pytest.fail('teardown: ' + '; '.join(problems))
+
+
 @pytest.fixture
 def ros(domain_id):
     """The test's own rclpy node in a private Context on the test's domain."""
@@ -88,7 +101,7 @@ def ros(domain_id):
 # Markers: a test that starts ROS nodes or the project's scripts is an integration test (it
 # uses the procs, ros or domain_id fixtures, or its module says so); every other test is a unit
 # test of the pure modules. `scripts/test.sh --quick` runs the unit tests alone.
-INTEGRATION_FIXTURES = {'procs', 'ros', 'domain_id'}
+INTEGRATION_FIXTURES = {'procs', 'module_procs', 'ros', 'domain_id'}
 
 
 def pytest_collection_modifyitems(config, items):

@@ -19,9 +19,9 @@ from swarm_common.grid import Field, Grid
 from swarm_common.paramspec import resolve
 from swarm_tools.cleaning import cleaning_summary, time_to_fraction
 from spill_model.surface_oil import CleaningTotals
-from uav_agent.config import AGENT_SPECS
+from uav_agent.config import AgentConfig
 from uav_agent.core import AgentCore
-from swarm_common.mission import MISSION_SPECS
+from swarm_common.mission import MissionConfig
 
 
 def model(**over) -> SpillModel:
@@ -197,14 +197,13 @@ def test_time_to_fraction_and_the_cleaning_summary():
 
 
 def test_the_nozzle_opens_in_the_spray_phase_only_over_oil_above_its_threshold():
-    mission = resolve(MISSION_SPECS, {}, '/**')
+    mission = MissionConfig.resolve({})
     g = Grid(0.0, 0.0, 1.0, 4, 4)
     data = np.zeros((4, 4))
     data[1, 2] = 1e-5  # the cell x in [2, 3), y in [1, 2)
     f = Field(g, data)
     for threshold, over, clean in ((5e-6, True, False), (0.0, True, True), (2e-5, False, False)):
-        core = AgentCore(0, {**resolve(AGENT_SPECS, {'nozzle_threshold': threshold},
-                                       'uav_agent'), 'agent_id': 0}, mission)
+        core = AgentCore(0, AgentConfig.resolve({'nozzle_threshold': threshold}), mission)
         assert not core.nozzle(np.array([2.5, 1.5]), f)  # not in the dispersant phase
         core.spraying = True
         assert core.nozzle(np.array([2.5, 1.5]), f) is over

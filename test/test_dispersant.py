@@ -141,11 +141,11 @@ def test_paper_scenario_swarm_wastes_less_than_the_aircraft():
     rec = run_reference(sc)
     m = rec.metrics[-1]
     assert rec.spray_started_at is not None and rec.spray_started_at < 30.0
-    flow = sc.mission['spray_flow_rate']
-    steps_spraying = round((60.0 - rec.spray_started_at) * sc.mission['control_rate'])
+    flow = sc.mission.spray_flow_rate
+    steps_spraying = round((60.0 - rec.spray_started_at) * sc.mission.control_rate)
     assert m.dispersant_sprayed == pytest.approx(flow * 0.02 * steps_spraying * 10, rel=1e-9)
     assert rec.dose.integral() == pytest.approx(m.dispersant_sprayed, rel=1e-9)
-    air = aircraft_baseline(rec.spray_start_field, m.dispersant_sprayed, sc.world,
+    air = aircraft_baseline(rec.spray_start_field, m.dispersant_sprayed, sc.world.as_dict(),
                             rec.spray_started_at)
     swarm_wasted = 1 - m.dispersant_on_oil / m.dispersant_sprayed
     print(f'wasted fraction: swarm {swarm_wasted:.4f}, aircraft {air["wasted_fraction"]:.4f}')

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_world.config import WORLD_SPECS
+from sim_world.config import WorldConfig
 from sim_world.starts import start_positions
 from spill_model.geo import LocalFrame
 from spill_model.model import SPECS
@@ -223,13 +223,13 @@ def test_a_scenario_is_refused_when_its_file_does_not_cover_the_workspace_or_the
 
 
 def test_initial_positions_place_the_agents_and_a_wrong_count_is_refused():
-    w = resolve(WORLD_SPECS, {'initial_layout': 'positions',
-                              'initial_positions': [-1.0, 2.0, 3.5, -4.0]}, 'sim_world')
+    w = WorldConfig.resolve({'initial_layout': 'positions',
+                             'initial_positions': [-1.0, 2.0, 3.5, -4.0]})
     np.testing.assert_array_equal(start_positions(2, w), [[-1.0, 2.0], [3.5, -4.0]])
     with pytest.raises(ConfigError, match=r"'initial_positions' has 4 values: need 2 x agents "
                                           r'= 6'):
         start_positions(3, w)
-    box = resolve(WORLD_SPECS, {'initial_box': [-5.0, -5.0, -4.0, -4.0]}, 'sim_world')
+    box = WorldConfig.resolve({'initial_box': [-5.0, -5.0, -4.0, -4.0]})
     p = start_positions(50, box)
     assert p.min() >= -5.0 and p.max() <= -4.0
 
@@ -277,14 +277,14 @@ def test_a_mission_flies_a_generated_forecast_in_a_sea_with_negative_coordinates
     got = odom_trajectories(out / 'bag')
     for i in range(6):
         np.testing.assert_array_equal(got[i][:150, 1:], np.array(rec.positions)[:, i, :])
-        np.testing.assert_array_equal(got[i][0, 1:], sc.world['initial_positions'][2 * i:
+        np.testing.assert_array_equal(got[i][0, 1:], sc.world.initial_positions[2 * i:
                                                                                    2 * i + 2])
     with netCDF4.Dataset(nc) as ds:
         frames = np.asarray(ds['oil_thickness'][:2], float)
         x_edges = np.concatenate([ds['x'][:] - 0.5, [ds['x'][-1] + 0.5]])
         y_edges = np.concatenate([ds['y'][:] - 0.5, [ds['y'][-1] + 0.5]])
     c = read_bag(out / 'bag', keep_fields=False)
-    ws = Polygon(np.array(sc.mission['workspace']).reshape(-1, 2))
+    ws = Polygon(np.array(sc.mission.workspace).reshape(-1, 2))
     assert ws.area == 2400.0
     checked = 0
     for t in (0.0, 1.0, 2.0):  # status times every agent reported

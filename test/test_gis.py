@@ -11,6 +11,8 @@ from pyproj import Geod
 from swarm_common.grid import Field, Grid
 from swarm_tools import gis
 
+from geojson_rules import rfc7946_problems, signed_area
+
 pytestmark = pytest.mark.unit
 
 
@@ -21,36 +23,6 @@ def disc_field(r_in: float, r_out: float, res: float = 0.05, half: float = 5.0) 
     x, y = np.meshgrid(c, c)
     d = np.hypot(x, y)
     return Field(g, np.where((d < r_out) & (d >= r_in), 1e-3, 0.0), 12.0)
-
-
-def signed_area(ring) -> float:
-    """Shoelace: > 0 counterclockwise."""
-    p = np.asarray(ring, float)
-    return 0.5 * float(np.sum(p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1]))
-
-
-def rfc7946_problems(doc: dict) -> list[str]:
-    """The rules of RFC 7946 sections 3.1.1, 3.1.6 and 4 for [lon, lat] positions."""
-    out = []
-    for f in doc['features']:
-        geom = f['geometry']
-        polys = [geom['coordinates']] if geom['type'] == 'Polygon' else []
-        lines = [geom['coordinates']] if geom['type'] == 'LineString' else []
-        for poly in polys:
-            for k, ring in enumerate(poly):
-                if ring[0] != ring[-1]:
-                    out.append('ring not closed')
-                if len(ring) < 4:
-                    out.append('ring of fewer than 4 positions')
-                a = signed_area(ring)
-                if (k == 0 and a <= 0) or (k > 0 and a >= 0):
-                    out.append(f'ring {k} wound the wrong way ({a})')
-            lines += poly
-        for line in lines:
-            arr = np.asarray(line)
-            if not (np.all(np.abs(arr[:, 0]) <= 180) and np.all(np.abs(arr[:, 1]) <= 90)):
-                out.append('position out of range')
-    return out
 
 
 def test_disc_region_area_and_winding():

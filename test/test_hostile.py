@@ -7,6 +7,8 @@ an outsider without it, who plays the well-formed, in-bound forgeries that only 
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import json
 import math
 
@@ -26,7 +28,7 @@ from swarm_common.convert import density_from_msg, deposits_to_msg, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
 from swarm_common.qos import LATCHED, RADIO_OUT, STREAM, STREAM_OUT
-from test_faults import SimWatch, log_line, start_mission
+from faultkit import SimWatch, log_line, start_mission
 from uav_agent.core import AgentCore
 from uav_agent.lockstep import Beacon, LockstepBook
 
@@ -281,7 +283,7 @@ def test_density_checks_name_the_field(data, needle):
 
 def test_an_agent_far_outside_the_workspace_heads_back_with_a_finite_command():
     sc, f = paper()
-    core = AgentCore(0, {**sc.agent, 'agent_id': 0}, sc.mission)
+    core = AgentCore(0, replace(sc.agent, agent_id=0), sc.mission)
     core.set_field(f)
     far = np.array([1e6, -3e5])
     core.update_cell(far, {0: far, 1: np.array([5.0, 5.0])})
@@ -296,7 +298,7 @@ def test_coincident_and_collinear_agents_give_finite_commands():
            3: np.array([2.0, 2.0]), 4: np.array([4.0, 4.0]), 5: np.array([8.0, 8.0])}
     total = 0.0
     for i, p in pos.items():
-        core = AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission)
+        core = AgentCore(i, replace(sc.agent, agent_id=i), sc.mission)
         core.set_field(f)
         core.update_cell(p, pos)
         step = core.step(0.0, p, np.zeros(2))
@@ -308,7 +310,7 @@ def test_coincident_and_collinear_agents_give_finite_commands():
 def test_an_all_zero_density_steers_to_the_cell_centre_without_nan():
     sc, f = paper()
     zero = Field(f.grid, np.zeros_like(f.data))
-    core = AgentCore(0, {**sc.agent, 'agent_id': 0}, sc.mission)
+    core = AgentCore(0, replace(sc.agent, agent_id=0), sc.mission)
     core.set_field(zero)
     core.update_cell(np.array([3.0, 3.0]), {0: np.array([3.0, 3.0])})
     step = core.step(0.0, np.array([3.0, 3.0]), np.zeros(2))

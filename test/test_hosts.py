@@ -22,7 +22,7 @@ from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import write_params
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
-from test_faults import area, assert_tiles_and_converged
+from faultkit import area, assert_tiles_and_converged
 
 pytestmark = [pytest.mark.integration,
               pytest.mark.skipif(os.geteuid() != 0 or not os.path.exists('/usr/sbin/ip') and

@@ -62,7 +62,7 @@ def test_the_payload_phases_follow_the_tank_and_the_base():
 
 def test_a_dry_tank_sends_the_agent_to_the_base_its_peers_retile_and_it_comes_back_full():
     sc = load_scenario('paper_table1', SHORT)
-    ws = Polygon(np.array(sc.mission['workspace']).reshape(-1, 2))
+    ws = Polygon(np.array(sc.mission.workspace).reshape(-1, 2))
     seen = {'retiled': 0}
 
     def observe(world, cores) -> None:

@@ -9,12 +9,11 @@ import pytest
 
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, Grid
-from swarm_common.mission import MISSION_SPECS
-from swarm_common.paramspec import resolve
+from swarm_common.mission import MissionConfig
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
-from sim_world.config import WORLD_SPECS
+from sim_world.config import WorldConfig
 from sim_world.world_core import WorldCore
-from uav_agent.config import AGENT_SPECS
+from uav_agent.config import AgentConfig
 from uav_agent.core import UNKNOWN_ERROR, AgentCore
 from uav_agent.lockstep import Beacon
 from uav_agent.link_loss import RadioLoss
@@ -138,7 +137,7 @@ def test_radio_intake_files_good_beacons_and_names_what_is_wrong_with_bad_ones()
 
 def test_own_beacon_loopback_is_mine_and_a_beacon_with_my_id_i_did_not_send_is_an_impostor():
     pr = protocol()
-    core = AgentCore(0, resolve(AGENT_SPECS, {}, 'a'), resolve(MISSION_SPECS, {}, 'm'))
+    core = AgentCore(0, AgentConfig.resolve({}), MissionConfig.resolve({}))
     mine = core.beacon(0, np.array([3.0, 4.0]), np.zeros(2))
     pr.own_beacon(mine)
     got = pr.beacon(beacon_fields(0, 0, x=3.0, y=4.0))
@@ -286,8 +285,7 @@ def test_a_twin_check_waits_for_the_swarm_to_step_while_it_listens():
 
 # --- what agents broadcast and what the world does with their commands ------------------------
 def test_beacon_carries_a_finite_error_before_the_first_step_and_the_last_error_after():
-    core = AgentCore(1, {**resolve(AGENT_SPECS, {}, 'a'), 'agent_id': 1},
-                     resolve(MISSION_SPECS, {}, 'm'))
+    core = AgentCore(1, AgentConfig.resolve({'agent_id': 1}), MissionConfig.resolve({}))
     b = core.beacon(0, [2.0, 3.0], [0.5, 0.0])
     assert (b.agent_id, b.stamp_ns, b.tracking_error) == (1, 0, UNKNOWN_ERROR)
     assert b.position.tolist() == [2.0, 3.0] and not b.converged and not b.spraying
@@ -302,10 +300,9 @@ def test_beacon_carries_a_finite_error_before_the_first_step_and_the_last_error_
 
 
 def test_world_step_reports_the_state_at_t_k_sprays_there_and_integrates_exactly():
-    world = resolve(WORLD_SPECS, {'disturbance_alpha': 0.0, 'initial_box': [5.0, 5.0, 6.0, 6.0],
-                                  'metrics_rate': 50.0}, 'w')
-    mission = resolve(MISSION_SPECS, {'workspace': [0.0, 0.0, 20.0, 0.0, 20.0, 20.0, 0.0, 20.0]},
-                      'm')
+    world = WorldConfig.resolve({'disturbance_alpha': 0.0, 'initial_box': [5.0, 5.0, 6.0, 6.0],
+                                 'metrics_rate': 50.0})
+    mission = MissionConfig.resolve({'workspace': [0.0, 0.0, 20.0, 0.0, 20.0, 20.0, 0.0, 20.0]})
     w = WorldCore(2, world, mission)
     p0, dt = w.p.copy(), w.dt
     u = {0: np.array([1.0, -2.0]), 1: np.array([0.0, 0.0])}
@@ -317,10 +314,10 @@ def test_world_step_reports_the_state_at_t_k_sprays_there_and_integrates_exactly
     assert w.k == 1
     row = w.step(oil(), u)  # nozzles held: agent 1 sprays again
     assert row.spraying and row.dispersant_sprayed == pytest.approx(
-        mission['spray_flow_rate'] * dt)  # the deposit of step 0, before step 1's
-    assert w.dose_totals().sprayed == pytest.approx(2 * mission['spray_flow_rate'] * dt)
+        mission.spray_flow_rate * dt)  # the deposit of step 0, before step 1's
+    assert w.dose_totals().sprayed == pytest.approx(2 * mission.spray_flow_rate * dt)
     w.step(oil(), u, spraying=set())
-    assert w.dose_totals().sprayed == pytest.approx(2 * mission['spray_flow_rate'] * dt)
+    assert w.dose_totals().sprayed == pytest.approx(2 * mission.spray_flow_rate * dt)
 
 
 def test_log_throttle_lets_one_line_of_each_kind_through_per_period():

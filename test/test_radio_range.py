@@ -3,6 +3,8 @@ analytic areas and an independent shapely construction; out-of-range peers enter
 cell, nor the spray vote, nor a lockstep wait."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import math
 
 import numpy as np
@@ -57,17 +59,17 @@ def test_the_disk_is_clipped_to_the_workspace_as_shapely_clips_it():
 
 def test_a_peer_beyond_range_enters_neither_the_cell_nor_the_vote():
     sc = load_scenario('paper_table1')
-    mission = {**sc.mission, 'radio_range': 6.0}
+    mission = replace(sc.mission, radio_range=6.0)
     p, far = np.array([5.0, 5.0]), np.array([5.0, 11.5])  # 6.5 m apart
     beacons = {0: Beacon(0, 0, p, np.zeros(2), 0.0, True, False),
                1: Beacon(1, 0, far, np.zeros(2), 5.0, False, False)}
-    limited = AgentCore(0, {**sc.agent, 'agent_id': 0}, mission)
+    limited = AgentCore(0, replace(sc.agent, agent_id=0), mission)
     limited.converged = True
     cell = limited.hear(1.0, p, beacons)
     alone = voronoi_cell(0, p, {0: p}, limited.workspace, radius=3.0)
     np.testing.assert_array_equal(cell.vertices, alone.vertices)
     assert cell.neighbours == [] and limited.spraying  # its one heard voter agrees
-    full = AgentCore(0, {**sc.agent, 'agent_id': 0}, sc.mission)
+    full = AgentCore(0, replace(sc.agent, agent_id=0), sc.mission)
     full.converged = True
     assert full.hear(1.0, p, beacons).neighbours == [1] and not full.spraying
 
@@ -76,12 +78,12 @@ def test_with_a_latency_range_is_judged_from_where_the_agent_was_when_the_beacon
     """A beacon of a radio period ago: heard if it came from within range of this agent's own
     beacon of that stamp (where it was then), whatever the distance to where it is now."""
     sc = load_scenario('paper_table1')
-    mission = {**sc.mission, 'radio_range': 6.0}
+    mission = replace(sc.mission, radio_range=6.0)
     then, now = np.array([5.0, 5.0]), np.array([5.0, 1.0])
     peer = np.array([5.0, 10.0])  # 5 m from then, 9 m from now
     beacons = {0: Beacon(0, 0, then, np.zeros(2), 0.0, False, False),
                1: Beacon(1, 0, peer, np.zeros(2), 5.0, False, False)}
-    core = AgentCore(0, {**sc.agent, 'agent_id': 0}, mission)
+    core = AgentCore(0, replace(sc.agent, agent_id=0), mission)
     core.hear(1.0, now, beacons)
     assert list(core.neighbour_b) == [1] and core.beacons_used == 1
     assert core.generators[0].tolist() == now.tolist()  # the cell is of where it is now

@@ -16,7 +16,7 @@ def test_paper_scenario_converges_and_writes_the_run_folder(tmp_path):
     sc = load_scenario('paper_table1', {'sim_world': {'duration': 90.0}})
     rec = run_reference(sc)
     assert len(rec.times) == 4500
-    tol = sc.agent['tolerance']
+    tol = sc.agent.tolerance
     final = np.array(rec.errors[-1])
     assert np.all(final < tol), final
     # Every agent's error stays under tolerance for the whole last third of the mission.

@@ -21,7 +21,7 @@ from conftest import _domain_for_test
 from missions import one_agent_per_process
 from rosproc import ROOT, ProcessSet
 from swarm_tools.bag_reader import read_bag
-from test_gis import rfc7946_problems
+from geojson_rules import rfc7946_problems
 
 pytestmark = [pytest.mark.integration]
 

@@ -2,7 +2,9 @@
 import json
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -27,76 +29,109 @@ def reference_positions(sc):
     return np.array(rec.positions), rec
 
 
-def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
-    """N = 4, 200 steps: every odom position equals the reference's; a second run is identical.
+@dataclass
+class PaperRun:
+    """The 4-agent mission flown once for the module: one agent per process with a Rerun
+    recording (a), the same packed two per container (b), and the reference."""
 
-    The spray deadline (2 s) starts the dispersant phase mid-run over the slick, so deposition,
-    the nozzle rule, the spray agreement and the removal of oil (the paper scenario's default)
-    are part of the comparison.
-    """
+    a: Path
+    b: Path
+    sc: Any
+    ref: np.ndarray
+    rec: Any
+
+
+@pytest.fixture(scope='module')
+def paper_run(module_procs, tmp_path_factory) -> PaperRun:
+    """N = 4, 200 steps. The spray deadline (2 s) starts the dispersant phase mid-run over the
+    slick, so deposition, the nozzle rule, the spray agreement and the removal of oil (the paper
+    scenario's default) are part of every comparison below."""
+    root = tmp_path_factory.mktemp('paper')
     args = ('--agents', '4', '--duration', '4.0', '--seed', '7', '--set', 'spray_deadline=2.0',
             '--set', f'initial_box={ON_SLICK}')
-    run_mission(procs, tmp_path / 'a', *args, '--rerun', 'save')
-    # The same mission with the agents packed two per process (issue 14): containers talk over
-    # DDS only, so they fly the same trajectories to the bit.
-    run_mission(procs, tmp_path / 'b', *args, '--agents-per-process', '2')
+    run_mission(module_procs, root / 'a', *args, '--rerun', 'save')
+    # Containers talk over DDS only, so they fly the same trajectories to the bit.
+    run_mission(module_procs, root / 'b', *args, '--agents-per-process', '2')
     sc = load_scenario('paper_table1', {'/**': {'agents': 4}, 'sim_world': {
         'duration': 4.0, 'seed': 7, 'initial_box': ON_SLICK},
         '/**/uav_agent': {'spray_deadline': 2.0}})
     ref, rec = reference_positions(sc)
-    a = odom_trajectories(tmp_path / 'a' / 'bag')
-    b = odom_trajectories(tmp_path / 'b' / 'bag')
+    return PaperRun(root / 'a', root / 'b', sc, ref, rec)
+
+
+def test_lockstep_odometry_equals_the_reference_to_the_bit(paper_run):
+    a = odom_trajectories(paper_run.a / 'bag')
     worst = 0.0
     for i in range(4):
         assert len(a[i]) == 201  # steps 0..200, the last published at the end time
         k = np.rint(a[i][:200, 0] * 50).astype(int)
         np.testing.assert_array_equal(k, np.arange(200))
-        worst = max(worst, float(np.max(np.abs(a[i][:200, 1:] - ref[:, i, :]))))
-        np.testing.assert_array_equal(a[i], b[i])  # determinism, containers: bit-identical
-    assert worst <= 1e-9
+        worst = max(worst, float(np.max(np.abs(a[i][:200, 1:] - paper_run.ref[:, i, :]))))
     assert worst == 0.0, f'not bit-exact: {worst}'  # what we observe; the contract is 1e-9
+
+
+def test_agents_packed_in_containers_fly_the_same_trajectories(paper_run):
+    a = odom_trajectories(paper_run.a / 'bag')
+    b = odom_trajectories(paper_run.b / 'bag')
+    for i in range(4):
+        np.testing.assert_array_equal(a[i], b[i])
     # Two containers of two agents each, with their CPU and peak RSS in processes.json.
-    packed = json.loads((tmp_path / 'b' / 'processes.json').read_text())
+    packed = json.loads((paper_run.b / 'processes.json').read_text())
     assert {'uav_0-1', 'uav_2-3'} <= packed.keys() and not {'uav_0', 'uav_3'} & packed.keys()
-    assert all(packed[c]['rss_mb'] > 0 for c in ('uav_0-1', 'uav_2-3'))
-    log = (tmp_path / 'b' / 'logs' / 'uav_2-3.log').read_text()
+    assert all(packed[c]['rss_mb'] > 0 and packed[c]['cpu_s'] > 0 for c in ('uav_0-1', 'uav_2-3'))
+    # The world exits by itself: its account is the kernel's, taken when it was reaped.
+    assert packed['sim_world']['cpu_s'] > 0 and packed['sim_world']['rss_mb'] > 0
+    log = (paper_run.b / 'logs' / 'uav_2-3.log').read_text()
     assert 'agent 2: published' in log and 'agent 3: published' in log
-    # Metrics: the same coverage cost and errors at every metrics step.
-    m = read_bag(tmp_path / 'a' / 'bag', keep_fields=False).metrics
-    assert len(m) == len(rec.metrics)
-    for got, want in zip(m, rec.metrics):
+
+
+def test_metrics_equal_the_reference_at_every_metrics_step(paper_run):
+    m = read_bag(paper_run.a / 'bag', keep_fields=False).metrics
+    assert len(m) == len(paper_run.rec.metrics)
+    for got, want in zip(m, paper_run.rec.metrics):
         assert got.step == want.step
         assert got.coverage_cost == want.coverage_cost
         assert got.max_tracking_error == want.max_tracking_error
         assert got.spraying == want.spraying
         assert (got.dispersant_sprayed, got.dispersant_on_oil, got.dispersant_useful) == (
             want.dispersant_sprayed, want.dispersant_on_oil, want.dispersant_useful)
-    summary = json.loads((tmp_path / 'a' / 'summary.json').read_text())
+
+
+def test_every_agent_sprays_from_the_deadline_at_the_flow_rate(paper_run):
+    summary = json.loads((paper_run.a / 'summary.json').read_text())
     # Every agent opened its nozzle at the same step, the one the reference did.
-    assert rec.spray_started_at == 2.0
+    assert paper_run.rec.spray_started_at == 2.0
     assert summary['spray_started_by_agent_s'] == {str(i): 2.0 for i in range(4)}
     assert summary['spray_started_at_s'] == 2.0
     # 2 s of 4 agents at the flow rate (every one over oil thicker than the nozzle threshold),
     # all of it in the dose map (the disc stays on the grid).
-    want_v = sc.mission['spray_flow_rate'] * 2.0 * 4
+    want_v = paper_run.sc.mission.spray_flow_rate * 2.0 * 4
     assert summary['dispersant']['sprayed_m3'] == pytest.approx(want_v, rel=1e-9)
-    content = read_bag(tmp_path / 'a' / 'bag')
-    dose = content.doses
+    dose = read_bag(paper_run.a / 'bag').doses
     assert dose[max(dose)].integral() == pytest.approx(want_v, rel=1e-9)
-    # Removal: the deposits of [2, 3) and [3, 4) s left the surface before the fields of 3 and
-    # 4 s, each cell giving min(oil, 0.5 x 20 x dispersant): all of it here (thick oil).
+
+
+def test_removal_disperses_the_dose_times_the_ratio_and_conserves_the_oil(paper_run):
+    # The deposits of [2, 3) and [3, 4) s left the surface before the fields of 3 and 4 s,
+    # each cell giving min(oil, 0.5 x 20 x dispersant): all of it here (thick oil).
+    summary = json.loads((paper_run.a / 'summary.json').read_text())
+    want_v = paper_run.sc.mission.spray_flow_rate * 2.0 * 4
     c = summary['cleaning']
     assert c['removal'] is True and c['dispersant_used_m3'] == pytest.approx(want_v, rel=1e-9)
     assert c['dispersed_m3'] == pytest.approx(10.0 * want_v, rel=1e-9)
     assert c['released_m3'] == pytest.approx(c['surface_m3'] + c['dispersed_m3'] +
                                              c['left_grid_m3'], rel=1e-9)
+    content = read_bag(paper_run.a / 'bag')
     assert content.fields[4.0].integral() == pytest.approx(c['surface_m3'], rel=1e-12)
-    assert [(t, x.dispersed) for t, x in content.cleaning] == [(t, x.dispersed)
-                                                               for t, x in rec.cleaning]
+    assert [(t, x.dispersed) for t, x in content.cleaning] == [
+        (t, x.dispersed) for t, x in paper_run.rec.cleaning]
+
+
+def test_the_bag_holds_exactly_what_the_publishers_counted(paper_run):
+    summary = json.loads((paper_run.a / 'summary.json').read_text())
     assert summary['steps'] == 200 and summary['agents'] == 4 and summary['agents_lost'] == []
-    # The bag holds exactly the messages the publishers say they sent (counted in the nodes).
     counts = summary['messages']
-    logs = tmp_path / 'a' / 'logs'
+    logs = paper_run.a / 'logs'
     world = _published(logs / 'sim_world.log')
     assert counts['/clock'] == world['clock'] == 201  # steps 0..200
     assert sum(counts[f'/uav_{i}/odom'] for i in range(4)) == world['odom'] == 4 * 201
@@ -111,34 +146,40 @@ def test_lockstep_equals_the_reference_and_is_deterministic(procs, tmp_path):
         assert counts[f'/uav_{i}/cmd_spray'] == sent['cmd_spray'] == 41  # radio steps 0..200
         beacons += sent['swarm/states']
     assert counts['/swarm/states'] == beacons >= 4 * 40
-    # The Rerun recording exists and loads.
-    rrd = tmp_path / 'a' / 'mission.rrd'
-    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'verify', str(rrd)],
-                       capture_output=True, text=True, timeout=120)
+
+
+def test_the_rerun_recording_verifies_and_holds_every_entity(paper_run):
+    rerun = str(Path(sys.executable).parent / 'rerun')
+    rrd = paper_run.a / 'mission.rrd'
+    r = subprocess.run([rerun, 'rrd', 'verify', str(rrd)], capture_output=True, text=True,
+                       timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
-    r = subprocess.run([str(Path(sys.executable).parent / 'rerun'), 'rrd', 'print', str(rrd)],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run([rerun, 'rrd', 'print', str(rrd)], capture_output=True, text=True,
+                       timeout=120)
     for entity in ('/map/density', '/map/agents', '/map/cells', '/map/centroids',
                    '/map/centroids_filtered', '/map/spray', '/map/trails', '/map/dose',
                    '/plots/dispersant/on_oil', '/plots/coverage_cost', '/plots/oil/dispersed',
                    '/plots/oil/surface', '/plots/phase',
                    '/plots/tracking_error', '/plots/control/x', '/plots/control/y'):
         assert entity in r.stdout, entity
-    # report.sh rebuilds the same summary from the bag alone.
+
+
+def test_report_sh_rebuilds_the_summary_from_the_bag_and_draws_the_figures(paper_run):
     from swarm_tools.report import build_report, load_run_info
-    again = build_report(tmp_path / 'a' / 'bag', tmp_path / 'again',
-                         load_run_info(tmp_path / 'a'))
+    from swarm_tools.report_cli import main as report_main
+    a = paper_run.a
+    summary = json.loads((a / 'summary.json').read_text())
+    again = build_report(a / 'bag', a.parent / 'again', load_run_info(a))
     for key in ('steps', 'converged_at_s', 'final_coverage_cost', 'final_max_tracking_error_m',
                 'agents_lost', 'messages', 'dispersant', 'aircraft_baseline',
                 'spray_started_at_s', 'cleaning'):
-        assert again[key] == summary[key]
+        assert again[key] == summary[key], key
     # The run flew with --figures off (the tests' default); report.sh draws them into the run
     # folder later and keeps what only the mission measured (its timing).
-    from swarm_tools.report_cli import main as report_main
-    assert not (tmp_path / 'a' / 'figures').exists()
-    report_main([str(tmp_path / 'a')])
-    assert (tmp_path / 'a' / 'figures' / 'fig5_tracking_errors.png').stat().st_size > 10_000
-    rebuilt = json.loads((tmp_path / 'a' / 'summary.json').read_text())
+    assert not (a / 'figures').exists()
+    report_main([str(a)])
+    assert (a / 'figures' / 'fig5_tracking_errors.png').stat().st_size > 10_000
+    rebuilt = json.loads((a / 'summary.json').read_text())
     assert summary['startup_wall_s'] > 0
     for key in ('startup_wall_s', 'stepping_real_time_factor', 'final_coverage_cost'):
         assert rebuilt[key] == summary[key], key

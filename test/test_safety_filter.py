@@ -2,6 +2,7 @@
 pairs flown through the world's own dynamics with the paper's disturbance and stale beacons, the
 workspace edge, a clustered start of ten under every controller, and the starts' refusals."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -187,13 +188,13 @@ def test_random_starts_keep_bodies_apart_inside_the_workspace():
                                         WORLD: {'initial_box': [9.0, 9.0, 11.0, 11.0]}})
     p = start_positions(10, sc.world, sc.mission)
     d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
-    assert d[np.triu_indices(10, 1)].min() >= 0.3 + sc.mission['safety_margin']
+    assert d[np.triu_indices(10, 1)].min() >= 0.3 + sc.mission.safety_margin
     assert p.min() >= 9.0 and p.max() <= 11.0
     np.testing.assert_array_equal(p, start_positions(10, sc.world, sc.mission))
     # With no bodies the draw is the old one: uniform (n, 2) from the seed.
     flat = load_scenario('paper_table1')
-    rng = np.random.default_rng(flat.world['seed'])
-    box = np.array(flat.world['initial_box'])
+    rng = np.random.default_rng(flat.world.seed)
+    box = np.array(flat.world.initial_box)
     np.testing.assert_array_equal(start_positions(10, flat.world, flat.mission),
                                   box[:2] + rng.random((10, 2)) * (box[2:] - box[:2]))
 
@@ -219,7 +220,7 @@ def test_starts_a_swarm_could_not_fly_are_refused_naming_the_parameter(over, nee
 def test_initial_positions_alone_mean_what_they_say():
     sc = load_scenario('paper_table1', {MISSION: {'agents': 2},
                                         WORLD: {'initial_positions': [5.0, 5.0, 6.0, 5.0]}})
-    assert sc.world['initial_layout'] == 'positions'
+    assert sc.world.initial_layout == 'positions'
     np.testing.assert_array_equal(start_positions(2, sc.world, sc.mission), [[5, 5], [6, 5]])
 
 
@@ -230,8 +231,8 @@ def test_no_braking_left_is_said_and_counted():
     sc = load_scenario('paper_table1', {MISSION: {'body_radius': 0.3, 'accel_limit': 0.6},
                                         WORLD: {'disturbance_alpha': 0.5}})
     assert sc.run_info()['safety_guaranteed'] is False
-    core = AgentCore(0, {**sc.agent, 'agent_id': 0}, sc.mission)
+    core = AgentCore(0, replace(sc.agent, agent_id=0), sc.mission)
     assert any('no braking is left' in n for n in core.safety_notes)
     ok = load_scenario('paper_table1', {MISSION: {'body_radius': 0.3, 'accel_limit': 5.0}})
     assert ok.run_info()['safety_guaranteed'] is True
-    assert ok.agent['safety_disturbance'] == pytest.approx(0.5 * math.sqrt(2.0))
+    assert ok.agent.safety_disturbance == pytest.approx(0.5 * math.sqrt(2.0))

@@ -89,9 +89,9 @@ def test_each_controller_drives_a_static_swarm_to_a_centroidal_configuration(con
     assert cost[-1] < 0.5 * cost[0]
     late = cost[len(cost) * 2 // 3:]
     assert late.max() - late.min() < 1e-3 * cost[0]  # settled
-    assert np.all(rec.errors[-1] < sc.agent['tolerance']), rec.errors[-1]
+    assert np.all(rec.errors[-1] < sc.agent.tolerance), rec.errors[-1]
     # A centroidal configuration: each agent sits on its own cell's centroid (recomputed here).
     pos = {i: p for i, p in enumerate(rec.final_positions)}
     f = paper_field(0.0)
     for i, p in pos.items():
-        assert np.hypot(*(p - centroid_of(i, pos, f))) < sc.agent['tolerance']
+        assert np.hypot(*(p - centroid_of(i, pos, f))) < sc.agent.tolerance

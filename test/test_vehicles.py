@@ -9,9 +9,11 @@ from shapely.geometry import Point, Polygon, box
 
 from sim_world.dynamics import (Disturbance, Vehicle, applied_command, integrate,
                                 integrate_first_order, vehicle_of)
+from sim_world.config import WorldConfig
 from sim_world.world_core import WorldCore
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, Grid
+from swarm_common.mission import MissionConfig
 from swarm_mission.reference import StaticField, run_reference
 from swarm_mission.scenario import load_scenario
 from swarm_tools.chattering import reversal_rate, total_variation_rate
@@ -71,8 +73,8 @@ def test_the_world_bounds_every_command_it_applies():
 
 def test_a_single_integrator_refuses_the_acceleration_disturbance():
     with pytest.raises(ConfigError, match='disturbance_alpha'):
-        vehicle_of({'dynamics': 'single_integrator', 'accel_limit': 0.0, 'actuator_tau': 0.0},
-                   {'max_speed': 0.0, 'disturbance_alpha': 0.5})
+        vehicle_of(MissionConfig.resolve({'dynamics': 'single_integrator', 'accel_limit': 0.0}),
+                   WorldConfig.resolve({'disturbance_alpha': 0.5}))
     with pytest.raises(ConfigError, match='disturbance_alpha'):
         load_scenario('paper_table1', {MISSION: {'dynamics': 'single_integrator'}})
 
@@ -185,7 +187,7 @@ def test_a_clustered_start_with_bodies_ends_without_a_violation(dynamics, contro
     assert np.median(moved) > 1.0  # they did spread out to cover the slick
     if dynamics != 'single_integrator':
         return
-    ws = sc.mission['workspace']
+    ws = sc.mission.workspace
     ws = list(zip(ws[0::2], ws[1::2]))
     for k0 in range(0, len(pos) - 5, 5 * 7):  # every 7th radio step
         for i in range(10):

@@ -1,5 +1,5 @@
 """Parameters of the world (the `sim_world` section of a scenario). Pure."""
-from swarm_common.paramspec import Param
+from swarm_common.paramspec import Param, config_type
 
 NO_AGENT_FLEW = 3  # the world's exit code when no agent was ready within start_timeout
 
@@ -48,3 +48,6 @@ WORLD_SPECS = [
     Param('step_timeout', 10.0, 'wall time to wait for an agent command before declaring it '
           'lost [s]', 0.01, 1e5),
 ]
+
+WorldConfig = config_type('WorldConfig', WORLD_SPECS, 'sim_world', 'The world\'s parameters (the '
+                          '`sim_world` section), typed and frozen.')

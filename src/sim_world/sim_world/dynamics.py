@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
 
 import numpy as np
 
 from swarm_common.errors import ConfigError
+from swarm_common.mission import MissionConfig
+from sim_world.config import WorldConfig
 
 
 @dataclass(frozen=True)
@@ -35,13 +36,13 @@ class Vehicle:
         return self.dynamics == 'single_integrator'
 
 
-def vehicle_of(mission: Mapping[str, Any], world: Mapping[str, Any]) -> Vehicle:
+def vehicle_of(mission: MissionConfig, world: WorldConfig) -> Vehicle:
     """The Vehicle of a run; ConfigError for a combination the models do not define."""
-    v = Vehicle(mission['dynamics'], mission['accel_limit'], mission['actuator_tau'],
-                world['max_speed'])
-    if v.first_order and world['disturbance_alpha'] > 0.0:
+    v = Vehicle(mission.dynamics, mission.accel_limit, mission.actuator_tau,
+                world.max_speed)
+    if v.first_order and world.disturbance_alpha > 0.0:
         raise ConfigError("parameter 'disturbance_alpha' = "
-                          f"{world['disturbance_alpha']} is the acceleration disturbance of eq. 19: "
+                          f"{world.disturbance_alpha} is the acceleration disturbance of eq. 19: "
                           "a single_integrator has no acceleration to disturb; set "
                           "disturbance_alpha: 0 or use dynamics: double_integrator")
     return v

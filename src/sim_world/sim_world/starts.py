@@ -7,11 +7,11 @@ very sequence of one (n, 2) uniform draw, so the old starts are unchanged).
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
-
 import numpy as np
 
 from swarm_common.errors import ConfigError
+from swarm_common.mission import MissionConfig
+from sim_world.config import WorldConfig
 from uav_agent.safety_filter import workspace_edges
 from coverage_core.voronoi import ccw_polygon
 
@@ -53,13 +53,12 @@ def initial_positions(n: int, box: list[float], seed: int, spacing: float = 0.0,
     return np.array(kept)
 
 
-def start_positions(n: int, world: Mapping[str, Any],
-                    mission: Mapping[str, Any] | None = None) -> np.ndarray:
+def start_positions(n: int, world: WorldConfig, mission: MissionConfig | None = None) -> np.ndarray:
     """The n agents' positions at t = 0 [m, map], (n, 2): initial_positions given one pair per
     agent, or drawn in initial_box from the seed. With the mission's workspace and bodies,
     ConfigError for a start outside the workspace or bodies that overlap."""
-    if world['initial_layout'] == 'positions':
-        flat = list(world['initial_positions'])
+    if world.initial_layout == 'positions':
+        flat = list(world.initial_positions)
         if len(flat) != 2 * n:
             raise ConfigError(f"parameter 'initial_positions' has {len(flat)} values: need "
                               f'2 x agents = {2 * n} ([x0, y0, x1, y1, ...])')
@@ -67,31 +66,31 @@ def start_positions(n: int, world: Mapping[str, Any],
         if mission is not None:
             check_positions(p, mission)
         return p
-    box = list(world['initial_box'])
+    box = list(world.initial_box)
     if mission is None:
-        return initial_positions(n, box, world['seed'])
-    r = float(mission['body_radius'])
+        return initial_positions(n, box, world.seed)
+    r = float(mission.body_radius)
     corners = np.array([[box[0], box[1]], [box[2], box[1]], [box[2], box[3]], [box[0], box[3]]])
-    if np.any(edge_clearance(corners, mission['workspace']) < 0.0):
+    if np.any(edge_clearance(corners, mission.workspace) < 0.0):
         raise ConfigError(f"parameter 'initial_box' = {box} is not inside the workspace "
-                          f"{list(mission['workspace'])}: the UAVs would start outside the sea "
+                          f"{list(mission.workspace)}: the UAVs would start outside the sea "
                           'area')
-    spacing = 2.0 * r + float(mission.get('safety_margin', 0.0)) if r > 0.0 else 0.0
-    return initial_positions(n, box, world['seed'], spacing,
-                             (mission['workspace'], r) if r > 0.0 else None)
+    spacing = 2.0 * r + float(mission.safety_margin) if r > 0.0 else 0.0
+    return initial_positions(n, box, world.seed, spacing,
+                             (mission.workspace, r) if r > 0.0 else None)
 
 
-def check_positions(p: np.ndarray, mission: Mapping[str, Any]) -> None:
+def check_positions(p: np.ndarray, mission: MissionConfig) -> None:
     """ConfigError naming the first agent outside the workspace (its body included) or the
     first pair of bodies that overlap (closer than 2 body_radius)."""
-    r = float(mission['body_radius'])
-    clear = edge_clearance(p, mission['workspace'])
+    r = float(mission.body_radius)
+    clear = edge_clearance(p, mission.workspace)
     for i in range(len(p)):
         if clear[i] < r:
             where = 'outside' if clear[i] < 0.0 else f'within body_radius {r:g} m of the edge of'
             raise ConfigError(f"parameter 'initial_positions': agent {i} at "
                               f'({p[i, 0]:g}, {p[i, 1]:g}) is {where} the workspace '
-                              f"{list(mission['workspace'])}")
+                              f"{list(mission.workspace)}")
     if r <= 0.0:
         return
     for i in range(len(p)):

@@ -8,12 +8,13 @@ of a run derives the same stamps.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 
 from swarm_common.grid import Field
-from swarm_common.mission import spray_radius
+from swarm_common.mission import MissionConfig, spray_radius
+from sim_world.config import WorldConfig
 from swarm_common.timebase import NS
 from sim_world.dispersant import Deposits, DoseLedger, DoseTotals
 from sim_world.dynamics import (Disturbance, applied_command, disturbance_phases, integrate,
@@ -51,31 +52,31 @@ class MetricsRow:
 class WorldCore:
     """Ground truth of every agent: positions self.p [m] and velocities self.v [m/s], (N, 2)."""
 
-    def __init__(self, n: int, world: Mapping[str, Any], mission: Mapping[str, Any]) -> None:
+    def __init__(self, n: int, world: WorldConfig, mission: MissionConfig) -> None:
         self.n = n
-        self.dt_ns = int(round(NS / mission['control_rate']))
+        self.dt_ns = int(round(NS / mission.control_rate))
         self.dt = self.dt_ns / NS
-        self.steps_total = int(round(world['duration'] * NS / self.dt_ns))
+        self.steps_total = int(round(world.duration * NS / self.dt_ns))
         self.p = start_positions(n, world, mission)
         self.v = np.zeros((n, 2))
-        self.phase = disturbance_phases(n, world['seed'], world['disturbance_random_phase'])
-        self.dist = Disturbance(world['disturbance_alpha'], world['disturbance_omega'])
-        self.substeps = world['substeps']
+        self.phase = disturbance_phases(n, world.seed, world.disturbance_random_phase)
+        self.dist = Disturbance(world.disturbance_alpha, world.disturbance_omega)
+        self.substeps = world.substeps
         self.vehicle = vehicle_of(mission, world)
         self.a = np.zeros((n, 2))  # applied acceleration (lag state of the double integrator)
         self.applied = np.zeros((n, 2))  # the last command after the vehicle's limits
-        self.separation = SeparationLog(mission['body_radius'])
-        self.workspace = ccw_polygon(mission['workspace'])
-        self.radio_range = float(mission.get('radio_range', 0.0))  # [m], 0 = unlimited
+        self.separation = SeparationLog(mission.body_radius)
+        self.workspace = ccw_polygon(mission.workspace)
+        self.radio_range = float(mission.radio_range)  # [m], 0 = unlimited
         self.k = 0
         self.alive = set(range(n))
-        self.metrics_every = max(1, int(round(mission['control_rate'] / world['metrics_rate'])))
-        self.spray_radius = spray_radius(mission['spray_height'], mission['spray_angle'])
-        self.flow_rate = mission['spray_flow_rate']
-        self.oil_threshold, self.dor = world['oil_threshold'], world['dor']
-        self.removal = bool(mission.get('removal', False))
+        self.metrics_every = max(1, int(round(mission.control_rate / world.metrics_rate)))
+        self.spray_radius = spray_radius(mission.spray_height, mission.spray_angle)
+        self.flow_rate = mission.spray_flow_rate
+        self.oil_threshold, self.dor = world.oil_threshold, world.dor
+        self.removal = bool(mission.removal)
         # Oil dispersed per dispersant volume (SprayDeposits.oil_per_dispersant) [m^3/m^3].
-        self.oil_per_dispersant = float(world.get('dispersant_effectiveness', 0.5)) * self.dor
+        self.oil_per_dispersant = float(world.dispersant_effectiveness) * self.dor
         self.spraying: set[int] = set()  # agents whose nozzle is open from t_k on (held)
         self.ledger: DoseLedger | None = None  # created on the first field (its grid)
 

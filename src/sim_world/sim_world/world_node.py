@@ -28,18 +28,18 @@ from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_ms
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
 from swarm_common.lean_executor import LeanExecutor
-from swarm_common.mission import command_topic, mission_specs, radio_divider
+from swarm_common.mission import MISSION_SPECS, command_topic, mission_config, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, LATCHED_IN, STREAM_OUT, step_inputs
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
-from swarm_common.tiles import effective_tile, radio_links
+from swarm_common.tiles import radio_links
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
 from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_accel_stamped, read_twist_stamped
-from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS
+from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS, WorldConfig
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, WorldCore
 from sim_world.world_protocol import DROPPED, REJOINED, WorldProtocol
@@ -55,21 +55,20 @@ RUNTIME_SPECS = [
 class WorldNode(Node):
     def __init__(self) -> None:
         super().__init__('sim_world')
-        p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
-            'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'spray_height',
-            'spray_angle', 'spray_flow_rate', 'dynamics', 'accel_limit', 'actuator_tau',
-            'body_radius', 'safety_margin', 'radio_range', 'radio_tile', 'removal'))
-        p['radio_tile'] = effective_tile(p['radio_tile'], p['radio_range'])
+        p = declare_parameters(self, WORLD_SPECS + RUNTIME_SPECS + AUTH_SPECS + MISSION_SPECS)
+        self.config = cfg = WorldConfig.of(p)
+        self.mission = m = mission_config(p)
+        self.exit_when_done, self.wait_for_recorder = p['exit_when_done'], p['wait_for_recorder']
+        self.timing_dir = p['timing_dir']
         auth = RunAuth.from_params(p)
         warn_if_unauthenticated(self, auth, 'steer this run')
-        self.params = p
-        self.divider = radio_divider(p['control_rate'], p['radio_rate'])
-        self.dose_every = max(1, int(round(p['dose_period'] * p['control_rate'])))
-        self.n = p['agents']
+        self.divider = radio_divider(m.control_rate, m.radio_rate)
+        self.dose_every = max(1, int(round(cfg.dose_period * m.control_rate)))
+        self.n = m.agents
         self.quality: RealtimeQuality | None = None  # realtime runs only
-        self.core = WorldCore(self.n, p, p)
-        self.fields: FieldBook[Field] = FieldBook(period_ns(p['density_period']), keep=2)
-        self.field_period_ns = period_ns(p['density_period'])
+        self.core = WorldCore(self.n, cfg, m)
+        self.fields: FieldBook[Field] = FieldBook(period_ns(m.density_period), keep=2)
+        self.field_period_ns = period_ns(m.density_period)
         self.ticked = -1  # the field boundary of the last /world/clock [ns]
         self.proto = WorldProtocol(self.core.alive, self.divider)
         self.dose_stamp = -1
@@ -92,17 +91,17 @@ class WorldNode(Node):
         # lockstep agent knows whose beacon to wait for without hearing everyone.
         self.links_pubs = [SealedPublisher(self, RadioLinks, f'/uav_{i}/radio_links', STREAM_OUT,
                                            auth) for i in range(self.n)] \
-            if p['radio_tile'] > 0.0 else []
+            if m.radio_tile > 0.0 else []
         # Raw both ways: odom bytes are patched templates, commands are read in place.
         self.odom_writers = [OdometryWriter(serialize_message(
             AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
         # The command's type says what it means: an acceleration or a velocity (0.6.0).
         kind = AuthTwistStamped if self.core.vehicle.first_order else AuthAccelStamped
-        self.cmd_name = command_topic(p['dynamics'])
+        self.cmd_name = command_topic(m.dynamics)
         self.read_cmd = read_twist_stamped if self.core.vehicle.first_order \
             else read_accel_stamped
         self.forgeries = Forgeries(self)
-        qos = step_inputs(p['mode'] == 'lockstep')  # no forged burst displaces a command
+        qos = step_inputs(cfg.mode == 'lockstep')  # no forged burst displaces a command
         self.cmd_subs = [sealed_subscription(self, kind, f'/uav_{i}/{self.cmd_name}',
                                              partial(self.on_cmd, i), qos, auth,
                                              self.forgeries) for i in range(self.n)]
@@ -257,7 +256,7 @@ class WorldNode(Node):
         """Each live agent's audible peers at this radio step (tiles.radio_links), before its
         odometry."""
         for i, peers in radio_links(self.core.p, self.core.alive,
-                                    self.params['radio_range']).items():
+                                    self.mission.radio_range).items():
             m = RadioLinks(agent_id=i, peers=peers)
             m.header.stamp = stamp
             m.header.frame_id = 'map'
@@ -277,7 +276,7 @@ class WorldNode(Node):
     def field_now(self) -> Field:
         """The field valid at t_k, waited for up to step_timeout; else the newest held."""
         t_ns = self.core.t_ns
-        self.spin_until(lambda: self.fields.at(t_ns) is not None, self.params['step_timeout'])
+        self.spin_until(lambda: self.fields.at(t_ns) is not None, self.config.step_timeout)
         f = self.fields.at_or_newest(t_ns)
         assert f is not None, 'the run starts only once a field is held, and none is forgotten'
         return f
@@ -338,11 +337,11 @@ class WorldNode(Node):
                     self.spray_subs[i].get_publisher_count() > 0 and
                     self.odom_pubs[i].get_subscription_count() > 0 and
                     (not self.links_pubs or self.links_pubs[i].get_subscription_count() > 0)}
-        deadline = time.monotonic() + self.params['start_timeout']
+        deadline = time.monotonic() + self.config.start_timeout
         next_note = time.monotonic() + 5.0
         while rclpy.ok():
             have = ready()
-            recorder_ok = (not self.params['wait_for_recorder'] or
+            recorder_ok = (not self.wait_for_recorder or
                            self.count_publishers('/recorder/ready') > 0)
             # The deposits are volatile: the spill model must hear the first one.
             spill_ok = self.deposits_pub is None or \
@@ -352,10 +351,10 @@ class WorldNode(Node):
             if time.monotonic() > deadline:
                 missing = set(range(self.n)) - have
                 if not have:
-                    self.get_logger().error(f'no agent ready within {self.params["start_timeout"]} s '
+                    self.get_logger().error(f'no agent ready within {self.config.start_timeout} s '
                                             f'(expected ids 0..{self.n - 1}); giving up')
                     return False
-                self.declare_lost(missing, f'not ready within {self.params["start_timeout"]} s')
+                self.declare_lost(missing, f'not ready within {self.config.start_timeout} s')
                 break
             if time.monotonic() > next_note:
                 self.get_logger().info(f'waiting for agents {sorted(set(range(self.n)) - have)}'
@@ -365,7 +364,7 @@ class WorldNode(Node):
                 next_note += 5.0
             self.executor_.spin_once(timeout_sec=0.05)
         self.get_logger().info(f'world: {len(self.core.alive)} agents ready, starting '
-                               f'{self.params["mode"]} run of {self.core.steps_total} steps')
+                               f'{self.config.mode} run of {self.core.steps_total} steps')
         return rclpy.ok()
 
     # --- the run -----------------------------------------------------------------------------
@@ -376,7 +375,7 @@ class WorldNode(Node):
             return
         self.wall_start = time.monotonic()
         ready_unix_s = time.time()  # epoch, as the launcher's clock
-        if self.params['mode'] == 'lockstep':
+        if self.config.mode == 'lockstep':
             self.run_lockstep()
         else:
             self.run_realtime()
@@ -386,7 +385,7 @@ class WorldNode(Node):
             self.publish_dose()
             wall = time.monotonic() - self.wall_start
             sim = self.core.t_ns / NS
-            write_timing(self.params['timing_dir'], 'sim_world', {
+            write_timing(self.timing_dir, 'sim_world', {
                 'ready_unix_s': ready_unix_s, 'steps': self.core.k, 'sim_s': sim,
                 'stepping_wall_s': wall, 'lost': sorted(set(range(self.n)) - self.core.alive)})
             self.get_logger().info(
@@ -397,7 +396,7 @@ class WorldNode(Node):
                 f'{t} {n}' for t, n in self.sent.items()))
             # Let subscribers take the last messages before the process exits.
             self.spin_until(lambda: False, 0.3)
-        if not self.params['exit_when_done']:
+        if not self.exit_when_done:
             while rclpy.ok():
                 self.executor_.spin_once(timeout_sec=0.1)
 
@@ -415,10 +414,10 @@ class WorldNode(Node):
                         for sub in ((self.cmd_subs[i], self.spray_subs[i]) if radio
                                     else (self.cmd_subs[i],))]
             if not self.spin_until(lambda: self.proto.all_answered(t_ns, radio),
-                                   self.params['step_timeout'], due) and rclpy.ok():
+                                   self.config.step_timeout, due) and rclpy.ok():
                 self.declare_lost(set(self.proto.unanswered(t_ns, radio)),
                                   f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
-                                  f'{self.params["step_timeout"]} s')
+                                  f'{self.config.step_timeout} s')
             self.world_step(*self.proto.step_inputs(t_ns, radio))
 
     def run_realtime(self) -> None:
@@ -433,7 +432,7 @@ class WorldNode(Node):
             # reader's transport) must not make every agent look silent.
             self.executor_.spin_once(timeout_sec=0.0)
             now = time.monotonic()
-            timeout = self.params['step_timeout']
+            timeout = self.config.step_timeout
             stale = self.proto.silent(now, self.wall_start, timeout)
             if stale:
                 self.declare_lost(stale, f'no {self.cmd_name} within {timeout} s')

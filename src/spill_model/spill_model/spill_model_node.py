@@ -22,7 +22,7 @@ from spill_model.source import spill_source, surface_oil_of
 from spill_model.surface_oil import CleaningTotals, cleaning_totals
 from spill_model.thickness import Slick
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
-from swarm_common.mission import mission_specs
+from swarm_common.mission import MISSION_SPECS, mission_config
 from swarm_common.convert import deposits_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.throttle import LogThrottle
@@ -56,19 +56,19 @@ class SpillModelNode(Node):
     def __init__(self) -> None:
         super().__init__('spill_model',
                          parameter_overrides=[Parameter('use_sim_time', value=True)])
-        params = declare_parameters(self, SPECS + AUTH_SPECS + mission_specs(
-            'density_period', 'workspace', 'control_rate', 'removal'))
+        params = declare_parameters(self, SPECS + AUTH_SPECS + MISSION_SPECS)
+        mission = mission_config(params)
         auth = RunAuth.from_params(params)
         warn_if_unauthenticated(self, auth, 'move this spill in time')
         self.model = spill_source(params)
-        self.model.check_covers(params['workspace'])
-        self.surface = surface_oil_of(self.model, params) if params['removal'] else None
-        self.period_s = params['density_period']
+        self.model.check_covers(mission.workspace)
+        self.surface = surface_oil_of(self.model, params) if mission.removal else None
+        self.period_s = mission.density_period
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
         self.heard_clock = False  # a first clock may be far ahead: this node joined a run late
         # Boundaries one /clock step of the world can cross: a later stamp is not the world's.
-        self.reach = 1 + math.ceil(period_ns(1.0 / params['control_rate']) / self.period_ns)
+        self.reach = 1 + math.ceil(period_ns(1.0 / mission.control_rate) / self.period_ns)
         self.throttle = LogThrottle(1.0)
         self.past_end = False
         self.sent = {'spill/density': 0, 'spill/state': 0}  # published, by topic

@@ -2,8 +2,11 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+from typing import Any, Mapping
 
-from swarm_common.paramspec import Param
+from swarm_common.paramspec import Param, config_type
+from swarm_common.tiles import effective_tile
 
 DYNAMICS = ('double_integrator', 'single_integrator')
 
@@ -51,6 +54,16 @@ MISSION_SPECS = [
           'edge [m]', 0.0, 1e4),
 ]
 
+MissionConfig = config_type('MissionConfig', MISSION_SPECS, '/**', 'The mission-wide parameters '
+                            '(the `/**` section), typed and frozen; every node holds them all.')
+
+
+def mission_config(values: Mapping[str, Any]) -> Any:
+    """The MissionConfig of validated values, its radio_tile made effective: tiles wherever a
+    radio range is set, unless the run chose (tiles.effective_tile)."""
+    m = MissionConfig.of(values)
+    return replace(m, radio_tile=effective_tile(m.radio_tile, m.radio_range))
+
 
 def spray_radius(height: float, angle_deg: float) -> float:
     """Actuation radius r = h tan(angle / 2) of the circle S_i [m] (angle = full cone [deg])."""
@@ -69,7 +82,3 @@ def radio_divider(control_rate: float, radio_rate: float) -> int:
     return max(1, int(round(control_rate / radio_rate)))
 
 
-def mission_specs(*names: str) -> list[Param]:
-    """The mission-wide specs with these names (a node declares only those it uses)."""
-    by_name = {s.name: s for s in MISSION_SPECS}
-    return [by_name[n] for n in names]

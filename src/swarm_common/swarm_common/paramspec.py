@@ -6,7 +6,7 @@ declare, so a value a node would refuse is refused in-process too, with the same
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields, make_dataclass
 from typing import Any, Iterable, Mapping, Sequence
 
 from swarm_common.errors import ConfigError
@@ -98,3 +98,51 @@ def resolve(specs: Sequence[Param], given: Mapping[str, Any], section: str) -> d
         raise ConfigError(f"section '{section}': unknown parameter(s) {', '.join(unknown)}; "
                           f"known: {', '.join(sorted(names))}")
     return {s.name: validate(s, given.get(s.name, s.default)) for s in specs}
+
+
+_FIELD_TYPES = {'bool': bool, 'integer': int, 'double': float, 'string': str,
+                'string array': tuple[str, ...], 'bool array': tuple[bool, ...],
+                'integer array': tuple[int, ...], 'double array': tuple[float, ...]}
+
+
+def _frozen(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+class ConfigBase:
+    """What every typed configuration can do; config_type makes the fields."""
+
+    __slots__ = ()
+    SECTION = ''
+    SPECS: tuple[Param, ...] = ()
+
+    @classmethod
+    def resolve(cls, given: Mapping[str, Any], section: str | None = None) -> Any:
+        """Defaults overridden by given, each validated (ConfigError names the bad one)."""
+        return cls.of(resolve(cls.SPECS, given, section or cls.SECTION))
+
+    @classmethod
+    def of(cls, values: Mapping[str, Any]) -> Any:
+        """The configuration of validated values (a node's declared parameters, a scenario
+        section); other keys are ignored, a missing one is an error, never a silent default."""
+        missing = [s.name for s in cls.SPECS if s.name not in values]
+        if missing:
+            raise ConfigError(f'{cls.__name__}: no value for {", ".join(missing)}')
+        return cls(**{s.name: _frozen(values[s.name]) for s in cls.SPECS})
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values (tuples as lists), as a params file or JSON holds them."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    def names(self) -> list[str]:
+        return [f.name for f in fields(self)]
+
+
+def config_type(name: str, specs: Sequence[Param], section: str, doc: str) -> type:
+    """A frozen dataclass with one field per spec, typed by its default (lists as tuples):
+    the specs declare each parameter once, for the nodes and the reference alike."""
+    cls = make_dataclass(
+        name, [(s.name, _FIELD_TYPES.get(_kind(s.default), Any)) for s in specs],
+        bases=(ConfigBase,), frozen=True, slots=True,
+        namespace={'SPECS': tuple(specs), 'SECTION': section, '__doc__': doc})
+    return cls

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import os
-import re
 import signal
 import subprocess
 import threading
@@ -91,8 +90,32 @@ class Process:
                 list(argv), env=env, stdin=subprocess.DEVNULL, stdout=log,
                 stderr=subprocess.STDOUT, start_new_session=True, pass_fds=tuple(keep_fds),
                 preexec_fn=_sigterm_when_parent_dies(os.getpid()) if die_with_parent else None)
+        self.usage: dict[str, float] | None = None  # the kernel's account once reaped
+        self._reap_lock = threading.Lock()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
+
+    def poll(self) -> int | None:
+        """The exit code once the child has exited, else None. This launcher reaps its
+        children with wait4 so that the kernel's rusage of each (CPU time, peak RSS) is data
+        the run folder keeps, not a line parsed from its log."""
+        with self._reap_lock:
+            if self.popen.returncode is None:
+                try:
+                    pid, status, ru = os.wait4(self.popen.pid, os.WNOHANG)
+                except ChildProcessError:  # reaped elsewhere: no account, the code unknown
+                    self.popen.returncode = self.popen.returncode or 0
+                    return self.popen.returncode
+                if pid:
+                    self.usage = {'cpu_s': round(ru.ru_utime + ru.ru_stime, 2),
+                                  'rss_mb': round(ru.ru_maxrss / 1e3, 1)}  # ru_maxrss [KiB]
+                    self.popen.returncode = os.waitstatus_to_exitcode(status)
+            return self.popen.returncode
+
+    def wait(self, timeout: float) -> int | None:
+        """The exit code, waiting up to timeout [s] (None if still running)."""
+        wait_for(lambda: self.poll() is not None, timeout, poll=0.02)
+        return self.poll()
 
     def _read(self) -> None:
         """Follow the log until the child has exited and all it wrote is read."""
@@ -100,7 +123,7 @@ class Process:
         partial = ''
         with open(self.log_path, errors='replace') as log:
             while True:
-                exited = self.popen.poll() is not None  # before the read: nothing comes after
+                exited = self.poll() is not None  # before the read: nothing comes after
                 chunk = log.read()
                 if chunk:
                     *whole, partial = (partial + chunk).split('\n')
@@ -127,7 +150,7 @@ class Process:
 
     @property
     def running(self) -> bool:
-        return self.popen.poll() is None
+        return self.poll() is None
 
     def signal(self, sig: int) -> None:
         try:
@@ -139,11 +162,9 @@ class Process:
         """SIGINT the group; SIGKILL after grace [s]; return the exit code."""
         if self.running:
             self.signal(signal.SIGINT)
-            try:
-                self.popen.wait(timeout=grace)
-            except subprocess.TimeoutExpired:
+            if self.wait(grace) is None:
                 self.signal(signal.SIGKILL)
-                self.popen.wait(timeout=10.0)
+                self.wait(10.0)
         else:
             self.signal(signal.SIGKILL)  # stray children of an exited leader
         self._reader.join(timeout=2.0)
@@ -172,16 +193,10 @@ def _peak_rss_mb(ps) -> float:
     return ps.memory_info().rss / 1e6
 
 
-def _usage_line(p: Process) -> dict[str, float] | None:
-    """CPU seconds and peak RSS of an exited process, from its closing [usage] line."""
-    p._reader.join(timeout=5.0)  # the log's last lines: the process has exited
-    m = re.search(r'\[usage\] cpu_s=([\d.]+) peak_rss_mb=([\d.]+)', p.tail(40))
-    return {'cpu_s': float(m.group(1)), 'rss_mb': float(m.group(2))} if m else None
-
-
 def cpu_report(procs: list[Process]) -> dict[str, dict[str, float]]:
     """CPU seconds and peak RSS [MB] of each process (its whole group), read before stopping;
-    a process that has exited already (the world) from its closing [usage] line."""
+    a process that has exited already (the world) from the kernel's account when it was
+    reaped."""
     import psutil
     out = {}
     for p in procs:
@@ -194,7 +209,6 @@ def cpu_report(procs: list[Process]) -> dict[str, dict[str, float]]:
             rss = max(_peak_rss_mb(x) for x in group)
             out[p.name] = {'cpu_s': round(t, 2), 'rss_mb': round(rss, 1)}
         except psutil.Error:
-            got = _usage_line(p)
-            if got is not None:
-                out[p.name] = got
+            if p.poll() is not None and p.usage is not None:
+                out[p.name] = dict(p.usage)
     return out

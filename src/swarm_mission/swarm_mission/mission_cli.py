@@ -77,11 +77,11 @@ class Progress:
         if m is None:
             return '[mission] starting: waiting for every agent to announce itself'
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-        tol = self.sc.agent['tolerance']
+        tol = self.sc.agent.tolerance
         phase = 'spraying' if m.spraying else (
             'converged' if m.max_tracking_error < tol else 'converging')
-        return (f'[mission] sim {t:7.1f} / {self.sc.world["duration"]:.0f} s  rtf '
-                f'{m.real_time_factor:4.1f}x  agents {m.agents_alive}/{self.sc.mission["agents"]}'
+        return (f'[mission] sim {t:7.1f} / {self.sc.world.duration:.0f} s  rtf '
+                f'{m.real_time_factor:4.1f}x  agents {m.agents_alive}/{self.sc.mission.agents}'
                 f'  max|e| {m.max_tracking_error:7.4f} m  {phase}')
 
     def show(self, final: bool = False) -> None:
@@ -139,7 +139,7 @@ class Run:
         """The recorder, the spill model, the agents and the world together; a discovery server
         before them all when the run has one."""
         self.launched = time.time()  # epoch [s], as the nodes' log stamps
-        sc, n = self.sc, self.sc.mission['agents']
+        sc, n = self.sc, self.sc.mission.agents
         if self.opts.discovery is not None:
             server = self._spawn('discovery_server', server_argv(*self.opts.discovery),
                                  server_env(self.env), die_with_parent=True)
@@ -150,12 +150,12 @@ class Run:
         pf = ['--params-file', str(self.params)]
         if self.viewer is not None:
             self.serve(pf)
-        lossy = sc.agent['radio_reliability'] == 'best_effort'
+        lossy = sc.agent.radio_reliability == 'best_effort'
         rec = self._spawn('recorder', [
             exe('swarm_tools', 'recorder'), '--ros-args', '-p',
             ros_param('out', str(self.out / 'bag')), '-p', f'agents:={n}',
-            '-p', f'dynamics:={sc.mission["dynamics"]}', '-p', f'max_bytes:={self.opts.max_bag_bytes}',
-            '-p', f'tiled:={str(sc.mission["radio_tile"] > 0.0).lower()}',
+            '-p', f'dynamics:={sc.mission.dynamics}', '-p', f'max_bytes:={self.opts.max_bag_bytes}',
+            '-p', f'tiled:={str(sc.mission.radio_tile > 0.0).lower()}',
             '-p', f'profile:={self.opts.record}',
             '-p', f'compression:={self.opts.bag_compression}'] +
             (['-p', "best_effort:=['/swarm/states']"] if lossy else []))
@@ -198,7 +198,7 @@ class Run:
         geo = self.info.get('geo_reference')
         self.procs.append(self._spawn('rerun_bridge', [
             exe('swarm_tools', 'rerun_bridge'), '--ros-args', *pf,
-            '-p', ros_param('connect', v.grpc_url), '-p', f'agents:={self.sc.mission["agents"]}',
+            '-p', ros_param('connect', v.grpc_url), '-p', f'agents:={self.sc.mission.agents}',
             '-p', f'spray_radius:={self.info["spray_radius"]!r}',
             '-p', f'body_radius:={float(self.info["body_radius"])!r}',
             '-p', f'radio_range:={float(self.info["radio_range"])!r}',
@@ -215,7 +215,7 @@ class Run:
         gone: set[str] = set()
         w = self.sc.world
         # Longest legitimate silence of /world/metrics: start-up, then a lost agent's timeouts.
-        hang_s = w['start_timeout'] + 3.0 * w['step_timeout'] + 30.0
+        hang_s = w.start_timeout + 3.0 * w.step_timeout + 30.0
         while world.running and not self.interrupted:
             progress.spin(0.5)
             progress.show()
@@ -245,7 +245,7 @@ class Run:
             return False
         if world.popen.returncode == NO_AGENT_FLEW:
             raise RuntimeError(f'no agent flew: none was ready within start_timeout = '
-                               f'{self.sc.world["start_timeout"]} s (agent logs in {self.logs})')
+                               f'{self.sc.world.start_timeout} s (agent logs in {self.logs})')
         if world.popen.returncode != 0:
             raise RuntimeError(f'sim_world exited with code {world.popen.returncode}:\n'
                                f'{world.tail()}')
@@ -414,7 +414,7 @@ def mission_options(args, sc: Scenario, root: Path) -> MissionOptions:
         figures=args.figures == 'on', record=args.record, bag_compression=args.bag_compression,
         max_bag_bytes=args.max_bag_bytes, key_file=args.key_file,
         agents_per_process=args.agents_per_process or default_packing(
-            sc.mission['agents'], os.cpu_count() or 1), discovery=discovery)
+            sc.mission.agents, os.cpu_count() or 1), discovery=discovery)
 
 
 def claim_domain() -> Any:
@@ -444,9 +444,9 @@ def fly(sc: Scenario, opts: MissionOptions, domain_lock: Any) -> bool:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     k = opts.agents_per_process
-    print(f'[mission] {sc.name}: {sc.mission["agents"]} agents '
-          f'({math.ceil(sc.mission["agents"] / k)} agent process(es) of up to {k}), '
-          f'{sc.agent["controller"]}, {sc.world["mode"]}, {sc.world["duration"]:.0f} s; run '
+    print(f'[mission] {sc.name}: {sc.mission.agents} agents '
+          f'({math.ceil(sc.mission.agents / k)} agent process(es) of up to {k}), '
+          f'{sc.agent.controller}, {sc.world.mode}, {sc.world.duration:.0f} s; run '
           f'folder {opts.out}', flush=True)
     wall0 = time.monotonic()
     progress = None

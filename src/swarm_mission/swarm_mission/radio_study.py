@@ -41,8 +41,8 @@ def one_run(agents: int, radio_range: float, loss: str, duration: float, seed: i
     rec = run_reference(sc, observe=lambda world, cores: used.append(
         sum(c.beacons_used for c in cores)) if world.k == world.steps_total - 1 else None)
     costs = np.array([m.coverage_cost for m in rec.metrics])
-    radio_steps = len(rec.times) // max(1, round(sc.mission['control_rate'] /
-                                                 sc.mission['radio_rate']))
+    radio_steps = len(rec.times) // max(1, round(sc.mission.control_rate /
+                                                 sc.mission.radio_rate))
     return {'agents': agents, 'radio_range_m': radio_range, 'loss': loss, 'seed': seed,
             'converged_at_s': first_all_converged(rec.times, rec.converged),
             'final_cost': float(costs[-1]), 'mean_cost': float(np.mean(costs)),

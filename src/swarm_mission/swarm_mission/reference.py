@@ -9,7 +9,7 @@ A lockstep run of the nodes must match it to the last bit.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -132,23 +132,23 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                   ) -> RunRecord:
     """Run the scenario to its duration (with the spill model's fields unless given);
     observe, if given, sees the world and every agent after each step's controls."""
-    n = sc.mission['agents']
+    n = sc.mission.agents
     world = WorldCore(n, sc.world, sc.mission)
     if fields is None:
         src = spill_source(sc.spill)
-        fields = FieldSource(src, sc.mission['density_period'],
-                             surface_oil_of(src, sc.spill) if sc.mission['removal'] else None)
-    cores = [AgentCore(i, {**sc.agent, 'agent_id': i}, sc.mission) for i in range(n)]
-    divider = radio_divider(sc.mission['control_rate'], sc.mission['radio_rate'])
+        fields = FieldSource(src, sc.mission.density_period,
+                             surface_oil_of(src, sc.spill) if sc.mission.removal else None)
+    cores = [AgentCore(i, replace(sc.agent, agent_id=i), sc.mission) for i in range(n)]
+    divider = radio_divider(sc.mission.control_rate, sc.mission.radio_rate)
     # The radio as the agents model it: loss per (receiver, sender, radio period) and a
     # latency of whole radio periods (the beacons of each stamp kept that long).
-    losses = [radio_loss_of(sc.agent, i, sc.mission['radio_rate']) for i in range(n)]
-    latency = int(sc.agent['radio_latency'])
+    losses = [radio_loss_of(sc.agent, i, sc.mission.radio_rate) for i in range(n)]
+    latency = int(sc.agent.radio_latency)
     sent: dict[int, dict[int, Beacon]] = {}  # radio period -> every beacon sent then
-    rec = RunRecord(sc.name, n, sc.agent['controller'], sc.world['seed'])
+    rec = RunRecord(sc.name, n, sc.agent.controller, sc.world.seed)
     rec.command_unit = 'm/s' if world.vehicle.first_order else 'm/s^2'
     snaps = [min(round(t * NS / world.dt_ns), world.steps_total - 1)
-             for t in snapshot_times(sc.world['duration'])]
+             for t in snapshot_times(sc.world.duration)]
     start = time.perf_counter()
     while not world.done:
         f = fields.at(world.t_ns, world)

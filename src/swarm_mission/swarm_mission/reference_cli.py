@@ -13,7 +13,7 @@ from swarm_tools.run_folder import write_run_folder
 
 def write_outputs(rec: RunRecord, sc: Scenario, out: Path, mode: str = 'reference') -> dict:
     """metrics.csv, summary.json and figures/ of a reference run (the run folder's one writer)."""
-    return write_run_folder(rec.run_data(sc.world['duration']), sc.run_info(mode), out)
+    return write_run_folder(rec.run_data(sc.world.duration), sc.run_info(mode), out)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -21,8 +21,8 @@ def main(argv: list[str] | None = None) -> None:
     out = run_dir(args, sc, Path(os.environ.get('SPILL_ROOT', os.getcwd())))
 
     def progress(k: int, total: int, wall: float) -> None:
-        t = k / sc.mission['control_rate']
-        print(f'\r[reference] sim {t:7.1f} s / {sc.world["duration"]:.0f} s  '
+        t = k / sc.mission.control_rate
+        print(f'\r[reference] sim {t:7.1f} s / {sc.world.duration:.0f} s  '
               f'rtf {t / max(wall, 1e-9):5.1f}x', end='', file=sys.stderr, flush=True)
 
     rec = run_reference(sc, progress)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -18,13 +18,12 @@ import yaml
 from spill_model.model import SPECS as SPILL_SPECS
 from spill_model.source import spill_source, surface_oil_of
 from swarm_common.errors import ConfigError
-from swarm_common.mission import MISSION_SPECS, spray_radius
+from swarm_common.mission import MissionConfig, mission_config, spray_radius
 from swarm_common.paramspec import resolve
-from swarm_common.tiles import effective_tile
-from sim_world.config import WORLD_SPECS
+from sim_world.config import WorldConfig
 from sim_world.dynamics import vehicle_of
 from sim_world.starts import edge_clearance, start_positions
-from uav_agent.config import AGENT_SPECS
+from uav_agent.config import AgentConfig
 from coverage_core.voronoi import Cell, ccw_polygon
 
 MISSION_KEY = '/**'
@@ -74,54 +73,55 @@ class Scenario:
 
     name: str
     path: Path
-    mission: dict[str, Any]
-    spill: dict[str, Any]
-    world: dict[str, Any]
-    agent: dict[str, Any]
+    mission: MissionConfig
+    spill: dict[str, Any]  # the spill source's parameters (which depend on the source)
+    world: WorldConfig
+    agent: AgentConfig
     raw: dict[str, Any] = field(repr=False, default_factory=dict)
     geo_reference: dict[str, Any] | None = None  # the map origin of a lat/lon input
 
     def max_agents(self) -> int:
         """Agents the workspace can hold: one spray disc of radius h tan(angle/2) each."""
-        area = Cell(ccw_polygon(self.mission['workspace'])).area()
+        area = Cell(ccw_polygon(self.mission.workspace)).area()
         r = self.spray_radius()
         return max(1, int(area / (math.pi * r * r)))
 
     def spray_radius(self) -> float:
         """Actuation radius h tan(angle / 2) [m]."""
-        return spray_radius(self.mission['spray_height'], self.mission['spray_angle'])
+        return spray_radius(self.mission.spray_height, self.mission.spray_angle)
 
     def safety_guaranteed(self) -> bool | None:
         """Whether the safety filter's bounds hold a guarantee (docs/safety.md); None
         without a filter."""
         from uav_agent.core import safety_bounds, safety_warnings
-        if self.mission['body_radius'] <= 0.0 or self.agent['safety_filter'] != 'cbf':
+        if self.mission.body_radius <= 0.0 or self.agent.safety_filter != 'cbf':
             return None
         return not safety_warnings(safety_bounds(self.agent, self.mission), self.mission)
 
     def run_info(self, mode: str | None = None) -> dict[str, Any]:
         """run_info.json: what the tools need to know of the run beyond its bag."""
-        return {'scenario': self.name, 'agents': self.mission['agents'],
-                'controller': self.agent['controller'], 'mode': mode or self.world['mode'],
-                'seed': self.world['seed'], 'duration': self.world['duration'],
-                'workspace': self.mission['workspace'], 'tolerance': self.agent['tolerance'],
-                'spray_radius': self.spray_radius(), 'dynamics': self.mission['dynamics'],
-                'accel_limit': self.mission['accel_limit'],
-                'body_radius': self.mission['body_radius'],
-                'safety_margin': self.mission['safety_margin'],
-                'safety_filter': self.agent['safety_filter'],
+        return {'scenario': self.name, 'agents': self.mission.agents,
+                'controller': self.agent.controller, 'mode': mode or self.world.mode,
+                'seed': self.world.seed, 'duration': self.world.duration,
+                'workspace': list(self.mission.workspace), 'tolerance': self.agent.tolerance,
+                'spray_radius': self.spray_radius(), 'dynamics': self.mission.dynamics,
+                'accel_limit': self.mission.accel_limit,
+                'body_radius': self.mission.body_radius,
+                'safety_margin': self.mission.safety_margin,
+                'safety_filter': self.agent.safety_filter,
                 'safety_guaranteed': self.safety_guaranteed(),
-                'control_rate': self.mission['control_rate'],
-                'spray_flow_rate': self.mission['spray_flow_rate'],
-                'oil_threshold': self.world['oil_threshold'], 'dor': self.world['dor'],
-                'aircraft_swath_width': self.world['aircraft_swath_width'],
-                **{k: self.world[k] for k in ('aircraft_hopper_volume',
+                'control_rate': self.mission.control_rate,
+                'spray_flow_rate': self.mission.spray_flow_rate,
+                'oil_threshold': self.world.oil_threshold, 'dor': self.world.dor,
+                'aircraft_swath_width': self.world.aircraft_swath_width,
+                **{k: getattr(self.world, k) for k in ('aircraft_hopper_volume',
                                               'aircraft_application_rate',
                                               'aircraft_turnaround',
                                               'dispersant_effectiveness')},
-                'removal': self.mission['removal'],
-                'density_period': self.mission['density_period'],
-                **{k: self.mission[k] for k in ('radio_rate', 'radio_range', 'radio_tile')},
+                'removal': self.mission.removal,
+                'density_period': self.mission.density_period,
+                **{k: getattr(self.mission, k) for k in ('radio_rate', 'radio_range',
+                                                         'radio_tile')},
                 'spill': dict(self.spill),
                 'scenario_file': str(self.path), 'spill_source': self.spill['source'],
                 'geo_reference': self.geo_reference}
@@ -143,10 +143,10 @@ def write_params(sc: Scenario, path: Path, auth: Mapping[str, str] | None = None
     """The effective parameters of every node, explicit, in one ROS 2 params file; auth (the
     run's auth_key_file and run_id, auth.run_auth_params) goes to every node."""
     doc = {
-        MISSION_KEY: {'ros__parameters': {**sc.mission, **(auth or {})}},
+        MISSION_KEY: {'ros__parameters': {**sc.mission.as_dict(), **(auth or {})}},
         SPILL_KEY: {'ros__parameters': dict(sc.spill)},
-        WORLD_KEY: {'ros__parameters': dict(sc.world)},
-        AGENT_KEY: {'ros__parameters': {**sc.agent, 'mode': sc.world['mode']}},
+        WORLD_KEY: {'ros__parameters': sc.world.as_dict()},
+        AGENT_KEY: {'ros__parameters': {**sc.agent.as_dict(), 'mode': sc.world.mode}},
     }
     doc[AGENT_KEY]['ros__parameters'].pop('agent_id', None)
     path.write_text(yaml.dump(_quote_strings(doc), Dumper=_ParamsDumper, sort_keys=False))
@@ -203,10 +203,11 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     implied_layout(sections[WORLD_KEY], path)
     try:
         sc = Scenario(path.stem, path,
-                      resolve(MISSION_SPECS, sections[MISSION_KEY], MISSION_KEY),
+                      mission_config(resolve(MissionConfig.SPECS, sections[MISSION_KEY],
+                                             MISSION_KEY)),
                       resolve(SPILL_SPECS, sections[SPILL_KEY], SPILL_KEY),
-                      resolve(WORLD_SPECS, sections[WORLD_KEY], WORLD_KEY),
-                      resolve(AGENT_SPECS, sections[AGENT_KEY], AGENT_KEY), doc)
+                      WorldConfig.resolve(sections[WORLD_KEY]),
+                      AgentConfig.resolve(sections[AGENT_KEY]), doc)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     for key in ('input_file', 'initial_slick', 'release_outline'):
@@ -216,41 +217,41 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     try:
         # The spill node's own checks, and its file's (OpenOil is checked, not run).
         src = spill_source(sc.spill, check_only=True)
-        src.check_covers(sc.mission['workspace'])
-        src.check_duration(sc.world['duration'])
-        if sc.mission['removal']:
+        src.check_covers(sc.mission.workspace)
+        src.check_duration(sc.world.duration)
+        if sc.mission.removal:
             surface_oil_of(src, sc.spill)  # refuses a source removal cannot follow
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     sc.geo_reference = src.geo.as_dict() if src.geo is not None else None
-    if len(sc.world['initial_box']) != 4:
+    if len(sc.world.initial_box) != 4:
         raise ConfigError(f"{path}: parameter 'initial_box' needs 4 values [xmin, ymin, xmax, ymax]")
     try:
-        ccw_polygon(sc.mission['workspace'])
+        ccw_polygon(sc.mission.workspace)
     except ValueError as exc:
         raise ConfigError(f"{path}: parameter 'workspace': {exc}") from None
     try:
         vehicle_of(sc.mission, sc.world)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
-    if sc.agent['safety_disturbance'] < 0.0:
+    if sc.agent.safety_disturbance < 0.0:
         # Eq. 19's g acts with one amplitude on both axes: |g| <= alpha sqrt(2).
-        sc.agent['safety_disturbance'] = sc.world['disturbance_alpha'] * math.sqrt(2.0)
-    ratio = sc.mission['control_rate'] / sc.mission['radio_rate']
+        sc.agent = replace(sc.agent,
+                           safety_disturbance=sc.world.disturbance_alpha * math.sqrt(2.0))
+    ratio = sc.mission.control_rate / sc.mission.radio_rate
     if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
-        raise ConfigError(f"{path}: 'radio_rate' = {sc.mission['radio_rate']} must divide "
-                          f"'control_rate' = {sc.mission['control_rate']}")
-    sc.mission['radio_tile'] = effective_tile(sc.mission['radio_tile'], sc.mission['radio_range'])
-    tile, rng = sc.mission['radio_tile'], sc.mission['radio_range']
+        raise ConfigError(f"{path}: 'radio_rate' = {sc.mission.radio_rate} must divide "
+                          f"'control_rate' = {sc.mission.control_rate}")
+    tile, rng = sc.mission.radio_tile, sc.mission.radio_range
     if tile > 0.0 and not 0.0 < rng <= tile:
         raise ConfigError(f"{path}: 'radio_tile' = {tile} needs 0 < 'radio_range' <= "
                           f"'radio_tile' (radio_range = {rng}): a peer in range must publish "
                           f'on a tile next to the receiver')
-    if sc.mission['agents'] > sc.max_agents():
-        raise ConfigError(f"{path}: 'agents' = {sc.mission['agents']} exceeds the "
+    if sc.mission.agents > sc.max_agents():
+        raise ConfigError(f"{path}: 'agents' = {sc.mission.agents} exceeds the "
                           f'{sc.max_agents()} the workspace holds (one spray disc each)')
     try:  # the layout last: it needs a workspace that holds the agents
-        start_positions(sc.mission['agents'], sc.world, sc.mission)
+        start_positions(sc.mission.agents, sc.world, sc.mission)
         check_refill_base(sc)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
@@ -274,10 +275,10 @@ def implied_layout(world: dict[str, Any], path: Path) -> None:
 def check_refill_base(sc: Scenario) -> None:
     """A refill base the bodies can reach: inside the workspace with a body radius to spare
     (the safety filter keeps every body there)."""
-    if sc.agent['tank_volume'] <= 0.0:
+    if sc.agent.tank_volume <= 0.0:
         return
-    base = np.array([list(sc.agent['refill_base'])[:2]], float)
-    if edge_clearance(base, sc.mission['workspace'])[0] < sc.mission['body_radius']:
-        raise ConfigError(f"parameter 'refill_base' = {list(sc.agent['refill_base'])} is not "
-                          f"inside the workspace {list(sc.mission['workspace'])} by "
-                          f"body_radius {sc.mission['body_radius']:g} m: no UAV could reach it")
+    base = np.array([list(sc.agent.refill_base)[:2]], float)
+    if edge_clearance(base, sc.mission.workspace)[0] < sc.mission.body_radius:
+        raise ConfigError(f"parameter 'refill_base' = {list(sc.agent.refill_base)} is not "
+                          f"inside the workspace {list(sc.mission.workspace)} by "
+                          f"body_radius {sc.mission.body_radius:g} m: no UAV could reach it")

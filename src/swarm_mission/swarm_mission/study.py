@@ -98,11 +98,11 @@ def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
     conv = first_all_converged(rec.times, rec.converged)
     costs = np.array([m.coverage_cost for m in rec.metrics])
     last = rec.metrics[-1]
-    air = aircraft_baseline(rec.spray_start_field, last.dispersant_sprayed, sc.world,
+    air = aircraft_baseline(rec.spray_start_field, last.dispersant_sprayed, sc.world.as_dict(),
                             rec.spray_started_at)
     out = {'condition': condition, 'controller': controller, 'seed': seed,
            **run_stats(times, np.array(rec.errors), np.array(rec.controls), 1.0 /
-                       sc.mission['control_rate'], conv, costs),
+                       sc.mission.control_rate, conv, costs),
            'spray_started_at_s': rec.spray_started_at,
            'wasted_fraction': wasted(last.dispersant_sprayed, last.dispersant_on_oil),
            'aircraft_wasted_fraction': air['wasted_fraction'] if air else None,
@@ -119,7 +119,7 @@ def cleaning_stats(rec, sc: Scenario, sprayed: float) -> dict[str, Any]:
     """Issue 15's columns: share dispersed, times to 50 % and 90 %, dispersant per m^3
     dispersed, for the swarm and for the aircraft's sorties (None without removal)."""
     swarm = cleaning_summary(rec.cleaning, sprayed, rec.removal, sum(rec.refills))
-    air = aircraft_sorties(sc.run_info(), rec.spray_started_at, sc.world['duration'])
+    air = aircraft_sorties(sc.run_info(), rec.spray_started_at, sc.world.duration)
     out: dict[str, Any] = {}
     for who, c in (('swarm', swarm if rec.removal else None), ('aircraft', air[0] if air
                                                                  else None)):

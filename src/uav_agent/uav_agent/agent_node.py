@@ -20,7 +20,7 @@ from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import AgentStateWriter, StampedLinearWriter
 from swarm_common.convert import density_from_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage, ConfigError
-from swarm_common.mission import command_topic, mission_specs, radio_divider
+from swarm_common.mission import MISSION_SPECS, command_topic, mission_config, radio_divider
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -28,11 +28,10 @@ from swarm_common.qos import (LATCHED, LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RAD
                               STREAM_OUT, step_inputs)
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
-from swarm_common.tiles import effective_tile
 from swarm_common.timebase import NS, period_ns
 from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_agent_state, read_odometry
-from uav_agent.config import AGENT_SPECS
+from uav_agent.config import AGENT_SPECS, AgentConfig
 from uav_agent.core import AgentCore, AgentStep
 from uav_agent.link_loss import radio_loss_of
 from uav_agent.lockstep import Beacon
@@ -61,37 +60,36 @@ class AgentNode(Node):
             over.append(Parameter('agent_id', value=agent_id))
             extra['namespace'] = f'/uav_{agent_id}'
         super().__init__('uav_agent', parameter_overrides=over, **extra)
-        p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + mission_specs(
-            'agents', 'control_rate', 'radio_rate', 'density_period', 'workspace', 'dynamics',
-            'accel_limit', 'actuator_tau', 'body_radius', 'safety_margin', 'radio_range',
-            'radio_tile', 'spray_flow_rate'))
-        p['radio_tile'] = effective_tile(p['radio_tile'], p['radio_range'])
-        self.id = p['agent_id']
-        self.n = p['agents']
+        p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + MISSION_SPECS)
+        self.config = cfg = AgentConfig.of(p)
+        self.mission = m = mission_config(p)
+        self.lockstep = p['mode'] == 'lockstep'
+        self.timing_dir = p['timing_dir']
+        self.id = cfg.agent_id
+        self.n = m.agents
         if self.id >= self.n:
             raise ConfigError(f"parameter 'agent_id' = {self.id} is outside [0, {self.n - 1}] "
                               f"for 'agents' = {self.n}")
-        self.params = p
         self.auth = RunAuth.from_params(p)
         warn_if_unauthenticated(self, self.auth, 'steer this agent')
-        self.core = AgentCore(self.id, p, p)
+        self.core = AgentCore(self.id, cfg, m)
         # The command's type says what it means: a velocity or an acceleration.
         self.cmd_type = AuthTwistStamped if self.core.first_order else AuthAccelStamped
-        self.cmd_name = command_topic(p['dynamics'])
+        self.cmd_name = command_topic(m.dynamics)
         # Commands and beacons go out as patched templates (cdr.py), sealed in place.
         self.cmd_writer = StampedLinearWriter(serialize_message(self.template(self.cmd_type())))
         self.beacon_writer = AgentStateWriter(serialize_message(self.template(AgentState())))
-        self.divider = radio_divider(p['control_rate'], p['radio_rate'])
-        dt_ns = int(round(NS / p['control_rate']))
+        self.divider = radio_divider(m.control_rate, m.radio_rate)
+        dt_ns = int(round(NS / m.control_rate))
         self.radio_ns = self.divider * dt_ns  # the radio period [ns]
-        self.status_every = max(1, int(round(p['control_rate'] / p['status_rate'])))
+        self.status_every = max(1, int(round(m.control_rate / cfg.status_rate)))
         self.proto = AgentProtocol(self.id, self.n, dt_ns,
-                                   self.divider, period_ns(p['density_period']),
-                                   p['mode'] == 'lockstep', p['peer_timeout'],
-                                   p['stale_timeout'],
-                                   radio_loss_of(p, self.id, p['radio_rate']),
-                                   self.beacon_bounds(), p['radio_range'],
-                                   p['radio_tile'] > 0.0, p['radio_latency'])
+                                   self.divider, period_ns(m.density_period),
+                                   self.lockstep, cfg.peer_timeout,
+                                   cfg.stale_timeout,
+                                   radio_loss_of(cfg, self.id, m.radio_rate),
+                                   self.beacon_bounds(), m.radio_range,
+                                   m.radio_tile > 0.0, cfg.radio_latency)
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0
@@ -100,14 +98,14 @@ class AgentNode(Node):
         self.throttle = LogThrottle(1.0)
 
         # A beacon reader and writer: the lossy radio is best effort and volatile both ways.
-        radio, radio_out = (RADIO, RADIO_OUT) if p['radio_reliability'] == 'reliable' \
+        radio, radio_out = (RADIO, RADIO_OUT) if cfg.radio_reliability == 'reliable' \
             else (RADIO_BEST_EFFORT, RADIO_BEST_EFFORT)
         auth = self.auth
         self.forgeries = Forgeries(self)
         # One topic every agent hears, or the tiles near each agent (issue 14).
-        self.tiles = TileRadio(self, p['radio_tile'], p['radio_range'], auth, self.forgeries,
+        self.tiles = TileRadio(self, m.radio_tile, m.radio_range, auth, self.forgeries,
                                self.on_beacon) \
-            if p['radio_tile'] > 0.0 else None
+            if m.radio_tile > 0.0 else None
         self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio_out, auth) \
             if self.tiles is None else None
         self.status_pub = SealedPublisher(self, AgentStatus, 'status', STREAM_OUT, auth)
@@ -138,8 +136,8 @@ class AgentNode(Node):
                                                auth, self.forgeries)
         # The world starts on sealed hellos, not on graph counts (AgentHello.msg).
         self.hello_pub = SealedPublisher(self, AgentHello, '/swarm/hello', LATCHED, auth)
-        self.gate = JoinGate(self.id, self.now_s(), p['ready_timeout'], p['join_listen'],
-                             p['peer_timeout'], self.cmd_name)
+        self.gate = JoinGate(self.id, self.now_s(), cfg.ready_timeout, cfg.join_listen,
+                             cfg.peer_timeout, self.cmd_name)
         self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall) \
             if timers else None
         self.timeout_timer = self.create_timer(0.1, self.check_timeouts, clock=self.wall) \
@@ -162,8 +160,8 @@ class AgentNode(Node):
         """What a peer's beacon can hold (radio.py): in realtime a receiver may fall behind its
         peers (a transport stall), so a beacon may lead its newest odometry by two
         stale_timeouts more than the radio period."""
-        p = self.params
-        ahead = 0 if p['mode'] == 'lockstep' else self.radio_ns + int(2 * p['stale_timeout'] * NS)
+        ahead = 0 if self.lockstep else \
+            self.radio_ns + int(2 * self.config.stale_timeout * NS)
         return BeaconBounds.of_workspace(self.core.workspace, self.radio_ns, self.core.accel,
                                          ahead_ns=ahead)
 
@@ -226,9 +224,9 @@ class AgentNode(Node):
         self.destroy_subscription(self.own_cmd_sub)
         self.hello_pub.publish(AgentHello(agent_id=self.id))
         self.get_logger().info(
-            f'agent {self.id} ready ({self.params["controller"]}, {self.params["mode"]}); '
+            f'agent {self.id} ready ({self.config.controller}, {"lockstep" if self.lockstep else "realtime"}); '
             + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
-               if self.tiles is None else f'tiled radio, {self.params["radio_tile"]:g} m tiles'))
+               if self.tiles is None else f'tiled radio, {self.mission.radio_tile:g} m tiles'))
 
     # --- inputs ----------------------------------------------------------------------------
     def on_own_cmd(self, data: bytes) -> None:
@@ -300,7 +298,7 @@ class AgentNode(Node):
         if inputs is None:
             return
         self.compute_started = time.thread_time()
-        if not self.params['null_agent'] and inputs.beacons is not None:
+        if not self.config.null_agent and inputs.beacons is not None:
             if inputs.cell_only:
                 self.core.rebuild_cell(inputs.position, inputs.beacons)
             else:
@@ -310,7 +308,7 @@ class AgentNode(Node):
     def run_step(self, s: StepInputs) -> None:
         if s.radio:
             self.publish_spray(s.t_ns, self.core.nozzle(s.position, s.field))
-        if self.params['null_agent']:
+        if self.config.null_agent:
             self.publish_cmd(s.t_ns, 0.0, 0.0)
             self.proto.done(s.k)
             return
@@ -344,7 +342,7 @@ class AgentNode(Node):
 
     def broadcast(self, b: Beacon) -> None:
         self.proto.own_beacon(b)
-        if self.params['radio_mute']:
+        if self.config.radio_mute:
             return
         sec, nanosec = divmod(b.stamp_ns, NS)
         buf = self.beacon_writer.patch(
@@ -369,7 +367,7 @@ class AgentNode(Node):
         m.header.stamp = time_msg(t_ns)
         m.header.frame_id = 'map'
         m.agent_id = self.id
-        m.controller = self.params['controller']
+        m.controller = self.config.controller
         m.position.x, m.position.y = float(s.position[0]), float(s.position[1])
         m.cell.points = [Point32(x=float(x), y=float(y)) for x, y in s.cell.vertices]
         m.neighbours = [int(j) for j in s.cell.neighbours]
@@ -409,7 +407,7 @@ class AgentNode(Node):
                                f'others, {self.core.beacons_used} used for cells' +
                                (f'; tiles: {self.tiles.subscribed} readers created'
                                 if self.tiles is not None else ''))
-        write_timing(self.params['timing_dir'], f'uav_{self.id}', {
+        write_timing(self.timing_dir, f'uav_{self.id}', {
             'steps': self.steps, 'compute_cpu_s': self.compute_s,
             'compute_ms_per_step': 1e3 * self.compute_s / self.steps if self.steps else None})
         if self.steps:

@@ -1,5 +1,5 @@
 """Parameters of one agent (the `/**/uav_agent` section of a scenario). Pure."""
-from swarm_common.paramspec import Param
+from swarm_common.paramspec import Param, config_type
 
 CONTROLLERS = ('smc', 'smc_smooth', 'lloyd', 'tvd')
 
@@ -98,3 +98,6 @@ AGENT_SPECS = [
     Param('spray_deadline', 120.0, 'sim time at which the swarm sprays even if some live agent '
           'has not converged [s]', 0.0, 1e7),
 ]
+
+AgentConfig = config_type('AgentConfig', AGENT_SPECS, '/**/uav_agent', 'One agent\'s parameters '
+                          '(the `/**/uav_agent` section and its agent_id), typed and frozen.')

@@ -14,7 +14,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarm_common.grid import Field
-from swarm_common.mission import radio_divider
+from swarm_common.mission import MissionConfig, radio_divider
+from uav_agent.config import AgentConfig
 from swarm_common.tiles import within_range
 from swarm_common.timebase import NS
 from uav_agent.centroid_filter import CentroidFilter
@@ -38,46 +39,46 @@ from coverage_core.voronoi import (Cell, buffered_cell, ccw_polygon, closest_poi
 UNKNOWN_ERROR = 1e9  # beacon tracking_error before the first step [m]
 
 
-def accel_bound(p: Mapping[str, Any], mission: Mapping[str, Any]) -> float:
+def accel_bound(p: AgentConfig, mission: MissionConfig) -> float:
     """The tighter of the agent's accel_max and the mission's accel_limit (0 = none) [m/s^2]."""
-    bounds = [b for b in (p['accel_max'], mission['accel_limit']) if b > 0.0]
+    bounds = [b for b in (p.accel_max, mission.accel_limit) if b > 0.0]
     return min(bounds) if bounds else 0.0
 
 
-def make_controller(p: Mapping[str, Any], mission: Mapping[str, Any]) -> Controller:
-    """The controller named by p['controller'] with its gains from p, in the form of the
+def make_controller(p: AgentConfig, mission: MissionConfig) -> Controller:
+    """The controller named by p.controller with its gains from p, in the form of the
     mission's vehicle (an acceleration or a velocity command)."""
-    first = mission['dynamics'] == 'single_integrator'
+    first = mission.dynamics == 'single_integrator'
     a = accel_bound(p, mission)
-    if p['controller'] == 'lloyd':
-        return LloydController(p['lloyd_kp'], p['lloyd_kd'], a, first, p['lloyd_kappa'])
-    if p['controller'] == 'tvd':
-        return TvdController(p['tvd_kappa'], p['tvd_kv'], a, first)
-    if p['controller'] == 'smc_smooth':
+    if p.controller == 'lloyd':
+        return LloydController(p.lloyd_kp, p.lloyd_kd, a, first, p.lloyd_kappa)
+    if p.controller == 'tvd':
+        return TvdController(p.tvd_kappa, p.tvd_kv, a, first)
+    if p.controller == 'smc_smooth':
         return SmoothSlidingModeController(
-            StaGains(p['beta'], p['sta_k1'], p['sta_k2'], p['z1_layer']),
-            1.0 / mission['control_rate'], a, first)
-    return SlidingModeController(SmcGains(p['beta'], p['m_gain'], p['eps'], p['delta'],
-                                          p['lambda_margin'], a), first)
+            StaGains(p.beta, p.sta_k1, p.sta_k2, p.z1_layer),
+            1.0 / mission.control_rate, a, first)
+    return SlidingModeController(SmcGains(p.beta, p.m_gain, p.eps, p.delta,
+                                          p.lambda_margin, a), first)
 
 
-def safety_bounds(p: Mapping[str, Any], mission: Mapping[str, Any]) -> SafetyBounds:
+def safety_bounds(p: AgentConfig, mission: MissionConfig) -> SafetyBounds:
     """The safety filter's bounds of this agent's run (safety_filter.SafetyBounds)."""
     accel = accel_bound(p, mission)
-    first = mission['dynamics'] == 'single_integrator'
+    first = mission.dynamics == 'single_integrator'
     if accel <= 0.0 and not first:
-        accel = float(p['safety_accel'])
-    dist = float(p['safety_disturbance'])
-    return SafetyBounds(float(mission['body_radius']), float(mission['safety_margin']), accel,
-                        0.0 if first else max(dist, 0.0), float(mission['actuator_tau']),
-                        1.0 / mission['control_rate'], float(p['safety_gamma']), first)
+        accel = float(p.safety_accel)
+    dist = float(p.safety_disturbance)
+    return SafetyBounds(float(mission.body_radius), float(mission.safety_margin), accel,
+                        0.0 if first else max(dist, 0.0), float(mission.actuator_tau),
+                        1.0 / mission.control_rate, float(p.safety_gamma), first)
 
 
-def safety_warnings(bounds: SafetyBounds, mission: Mapping[str, Any]) -> list[str]:
+def safety_warnings(bounds: SafetyBounds, mission: MissionConfig) -> list[str]:
     """Why the filter's guarantee does not hold for these bounds (docs/safety.md); empty when
     it does."""
     out = []
-    if not bounds.first_order and mission['accel_limit'] <= 0.0:
+    if not bounds.first_order and mission.accel_limit <= 0.0:
         out.append('accel_limit is 0: a peer may accelerate without bound between its beacons, '
                    f'the filter plans with safety_accel = {bounds.accel} m/s^2 and guarantees '
                    'nothing')
@@ -123,20 +124,19 @@ class AgentStep:
 
 
 class AgentCore:
-    def __init__(self, agent_id: int, params: Mapping[str, Any],
-                 mission: Mapping[str, Any]) -> None:
+    def __init__(self, agent_id: int, params: AgentConfig, mission: MissionConfig) -> None:
         self.agent_id = agent_id
         self.params, self.mission = params, mission
-        self.workspace = ccw_polygon(mission['workspace'])
-        self.period = 1.0 / mission['control_rate']
-        self.filter = CentroidFilter(params['xi'], params['theta'], self.period)
+        self.workspace = ccw_polygon(mission.workspace)
+        self.period = 1.0 / mission.control_rate
+        self.filter = CentroidFilter(params.xi, params.theta, self.period)
         self.controller = make_controller(params, mission)
         self.first_order = self.controller.first_order
-        self.body_radius = float(mission['body_radius'])
-        self.radio_range = float(mission.get('radio_range', 0.0))  # 0 = unlimited [m]
+        self.body_radius = float(mission.body_radius)
+        self.radio_range = float(mission.radio_range)  # 0 = unlimited [m]
         self.accel = accel_bound(params, mission)
         self._buffered: dict[float, np.ndarray] = {}  # margin -> buffered cell of this cell
-        self.monitor = ConvergenceMonitor(params['tolerance'], params['hold_time'])
+        self.monitor = ConvergenceMonitor(params.tolerance, params.hold_time)
         self.cell: Cell | None = None
         self.field: Field | None = None
         self.previous_field: Field | None = None  # the field before self.field (dphi/dt)
@@ -148,19 +148,19 @@ class AgentCore:
         self.last_tvd_b = np.zeros(2)  # the b_i of the last step, for the next beacon
         self.converged = False
         self.spraying = False
-        self.spray_enabled = bool(params['spray'])
-        self.spray_deadline = float(params['spray_deadline'])
-        self.nozzle_threshold = float(params.get('nozzle_threshold', 0.0))
+        self.spray_enabled = bool(params.spray)
+        self.spray_deadline = float(params.spray_deadline)
+        self.nozzle_threshold = float(params.nozzle_threshold)
         # One open radio period of spray at the world's step (dt in whole ns, as WorldCore).
-        dt = round(NS / mission['control_rate']) / NS
-        per_radio = float(mission.get('spray_flow_rate', 0.0)) * dt * radio_divider(
-            mission['control_rate'], mission['radio_rate'])
-        self.payload = Payload(float(params.get('tank_volume', 0.0)), per_radio,
-                               np.array(params.get('refill_base', [0.0, 0.0]), float)[:2],
-                               float(params.get('refill_time', 60.0)),
-                               float(params.get('refill_radius', 1.0)))
-        self.transit_speed = float(params.get('transit_speed', 1.0))
-        self.transit_gain = float(params.get('transit_gain', 2.0))
+        dt = round(NS / mission.control_rate) / NS
+        per_radio = float(mission.spray_flow_rate) * dt * radio_divider(
+            mission.control_rate, mission.radio_rate)
+        self.payload = Payload(float(params.tank_volume), per_radio,
+                               np.array(params.refill_base, float)[:2],
+                               float(params.refill_time),
+                               float(params.refill_radius))
+        self.transit_speed = float(params.transit_speed)
+        self.transit_gain = float(params.transit_gain)
         self.last_error_norm = float('inf')
         self.beacons_used = 0  # peers' beacons the cells were built from (radio steps) [1]
         # Every body heard at the last radio step, whatever its phase (a UAV in transit is
@@ -169,14 +169,14 @@ class AgentCore:
         self.safety: SafetyFilter | None = None
         self.safety_notes: list[str] = []  # for the node's log (the reference drops them)
         self._next_infeasible_note = 0.0  # sim time [s] of the next note that may be logged
-        if self.body_radius > 0.0 and params.get('safety_filter', 'off') == 'cbf':
+        if self.body_radius > 0.0 and params.safety_filter == 'cbf':
             bounds = safety_bounds(params, mission)
             self.safety = SafetyFilter(bounds, self.workspace)
             self.safety_notes += [f'safety filter: {w}' for w in safety_warnings(bounds, mission)]
         # The agent's model of its applied acceleration (the world's actuator lag, run on its
         # own commands): what a lagging double integrator's filter starts from [m/s^2].
         self.applied = np.zeros(2)
-        tau = float(mission.get('actuator_tau', 0.0))
+        tau = float(mission.actuator_tau)
         self._lag_keep = math.exp(-self.period / tau) if tau > 0.0 else 0.0
 
     def in_range(self, position: np.ndarray, beacons: Mapping[int, Beacon]
@@ -241,9 +241,9 @@ class AgentCore:
         """Back from a refill: the centroid filter, the controller's state and convergence
         start as at take-off (their history is of another place)."""
         p = self.params
-        self.filter = CentroidFilter(p['xi'], p['theta'], self.period)
+        self.filter = CentroidFilter(p.xi, p.theta, self.period)
         self.controller = make_controller(p, self.mission)
-        self.monitor = ConvergenceMonitor(p['tolerance'], p['hold_time'])
+        self.monitor = ConvergenceMonitor(p.tolerance, p.hold_time)
         self.converged = False
         self.last_error_norm = float('inf')
         self.last_tvd_b = np.zeros(2)
@@ -369,7 +369,7 @@ class AgentCore:
             return
         cmd = np.asarray(u, float)
         norm = float(np.hypot(cmd[0], cmd[1]))
-        lim = float(self.mission['accel_limit'])
+        lim = float(self.mission.accel_limit)
         if lim > 0.0 and norm > lim:
             cmd = cmd * (lim / norm)
         self.applied = cmd + (self.applied - cmd) * self._lag_keep

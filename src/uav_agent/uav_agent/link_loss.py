@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from uav_agent.config import AgentConfig
+
 
 @dataclass(frozen=True)
 class GilbertElliott:
@@ -123,12 +125,12 @@ class RadioLoss:
         return self.bursts is not None and self.bursts.lost(sender, m)
 
 
-def radio_loss_of(params, agent_id: int, radio_rate: float) -> RadioLoss:
+def radio_loss_of(params: AgentConfig, agent_id: int, radio_rate: float) -> RadioLoss:
     """The loss models of an agent's parameters (radio_drop_fraction, radio_burst_*)."""
     bursts = None
-    if params['radio_burst_good_s'] > 0.0:
+    if params.radio_burst_good_s > 0.0:
         bursts = LinkLoss(GilbertElliott.of_seconds(
-            params['radio_burst_good_s'], params['radio_burst_bad_s'],
-            params['radio_burst_loss_good'], params['radio_burst_loss_bad'], radio_rate),
+            params.radio_burst_good_s, params.radio_burst_bad_s,
+            params.radio_burst_loss_good, params.radio_burst_loss_bad, radio_rate),
             agent_id)
-    return RadioLoss(agent_id, float(params['radio_drop_fraction']), bursts)
+    return RadioLoss(agent_id, float(params.radio_drop_fraction), bursts)
