@@ -27,6 +27,20 @@ command -v cc >/dev/null 2>&1 || command -v gcc >/dev/null 2>&1 ||
 command -v c++ >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 ||
   die "no C++ compiler found: install one (Debian: apt-get install g++)"
 
+# --- nothing changed since the last complete setup: done ---------------------------------------
+# Every script runs this file first: hashing the sources cost each mission.sh 0.8 s. A file
+# edited, added or removed under src/ (its folder's mtime), the lock or this script is newer
+# than the marker of the last setup that completed, which is stamped when that setup began.
+READY="$ROOT/build/.setup-complete"
+if [[ -f "$READY" && -x "$VENV/bin/python" && -d "$ROOT/install" ]] &&
+   [[ -z "$(find src requirements.txt scripts/setup.sh -newer "$READY" -print -quit 2>/dev/null)" ]]; then
+  say "ready (nothing changed since $(date -r "$READY" '+%F %T'))"
+  exit 0
+fi
+mkdir -p "$ROOT/build"
+STARTED="$(mktemp "$ROOT/build/.setup-started.XXXXXX")"
+trap 'rm -f "$STARTED"' EXIT
+
 # --- venv and pinned requirements ------------------------------------------------------------
 if [[ ! -x "$VENV/bin/python" ]]; then
   PY="$(pick_python)" || die "no usable Python: need CPython 3.11 to 3.13 with venv and ensurepip (Debian: apt-get install python3 python3-venv), or set PYTHON=/path/to/python3.X"
@@ -116,7 +130,7 @@ for pkgxml in src/*/package.xml; do
   if [[ "$(cat "$STAMPS/$pkg" 2>/dev/null || true)" != "$h" || ! -d "install/$pkg" ]]; then
     changed+=("$pkg")
   fi
-  echo "$h" > "$STAMPS/$pkg.new"
+  echo "$h" > "$STAMPS/$pkg.new.$$"
 done
 if ((${#changed[@]})); then
   say "colcon build: ${changed[*]}"
@@ -138,7 +152,8 @@ if ((${#changed[@]})); then
       "$VENV/bin/python" -m compileall -q "build/$pkg/$pkg" >/dev/null || die "$pkg does not compile"
     fi
   done
-  for pkg in "${changed[@]}"; do mv "$STAMPS/$pkg.new" "$STAMPS/$pkg"; done
+  for pkg in "${changed[@]}"; do mv "$STAMPS/$pkg.new.$$" "$STAMPS/$pkg"; done
 fi
-rm -f "$STAMPS"/*.new
+rm -f "$STAMPS"/*.new."$$"  # this setup's own: another may be hashing beside it
+mv -f "$STARTED" "$READY"
 say "ready ($(ls -d install/*/ 2>/dev/null | wc -l) packages in install/)"

@@ -12,18 +12,30 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from rosproc import ProcessSet  # noqa: E402
 
-_counter = [0]
+TEST_DOMAINS = range(1, 101)  # below mission.sh's own (launch.DOMAINS)
+_next = [0]
 
 
-def _domain_for_test() -> int:
-    """A domain id in 1..100 distinct for consecutive tests of this run and for concurrent runs."""
-    _counter[0] += 1
-    return 1 + (os.getpid() * 7 + _counter[0]) % 100
+def _claim_domain():
+    """(domain id, lock) of a ROS_DOMAIN_ID that no other test holds, in this run (pytest-xdist
+    runs tests side by side) or another: the launcher's flock per id. Consecutive claims start
+    further along, so a test does not reuse the domain its predecessor just left."""
+    from swarm_mission.launch import claim_free_domain
+    _next[0] = (_next[0] + 1) % len(TEST_DOMAINS)
+    order = list(TEST_DOMAINS[_next[0]:]) + list(TEST_DOMAINS[:_next[0]])
+    for d in order:
+        try:
+            return claim_free_domain(range(d, d + 1))
+        except RuntimeError:
+            continue
+    raise RuntimeError(f'every test domain {TEST_DOMAINS.start}..{TEST_DOMAINS.stop - 1} is held')
 
 
 @pytest.fixture
-def domain_id() -> int:
-    return _domain_for_test()
+def domain_id():
+    domain, lock = _claim_domain()
+    yield domain
+    lock.close()
 
 
 SHM = Path('/dev/shm')
@@ -81,9 +93,11 @@ def module_procs(tmp_path_factory):
     """procs for a run shared by a module's tests (a mission flown once, each concern checked
     by a test of its own), on a domain of its own; stopped when the module is done."""
     before = _shm_names()
-    ps = ProcessSet(_domain_for_test(), tmp_path_factory.mktemp('module'))
+    domain, lock = _claim_domain()
+    ps = ProcessSet(domain, tmp_path_factory.mktemp('module'))
     yield ps
     problems = ps.stop_all()
+    lock.close()
     remove_orphan_shm(before)
     if problems:
         pytest.fail('teardown: ' + '; '.join(problems))

@@ -47,7 +47,7 @@ def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
     import coverage_msgs.msg as cm
     sealed = [getattr(cm, n) for n in dir(cm) if hasattr(getattr(cm, n), 'get_fields_and_field_types')
               and 'mac' in getattr(cm, n).get_fields_and_field_types()]
-    assert len(sealed) == 13  # AgentHello (0.12.0) the newest
+    assert len(sealed) == 13  # AgentHello the newest
     for typ in sealed:
         for frame in ('', 'm', 'ma', 'map'):
             m = typ()

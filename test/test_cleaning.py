@@ -1,4 +1,4 @@
-"""Removal of oil by dispersant (issue 15), pure: the surface oil's budget, where a treated
+"""Removal of oil by dispersant, pure: the surface oil's budget, where a treated
 patch goes, overlapping slicks, the deposits message and the nozzle rule.
 
 Independent references: the analytic raster of eq. 4 (thickness.py), the self-similar map of

@@ -16,6 +16,10 @@ from swarm_tools.bag_reader import read_bag
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 
+# Each test times real processes (kills, realtime, timeouts): alone on the cores.
+pytestmark = pytest.mark.serial
+
+
 def test_kill9_one_then_three_of_ten_agents_in_lockstep(procs, ros, tmp_path):
     """SIGKILL agent 3 at 3 s, then 5 and 7 at 6 s: lost within the timeouts, the other seven
     re-tile the sea and re-converge, the run completes and names the lost ids."""

@@ -1,4 +1,4 @@
-"""The dose-map figure renders from a dose field over a slick (the data issue 7 will publish)."""
+"""The dose-map figure renders from a dose field over a slick."""
 import numpy as np
 
 from swarm_tools.figures import fig_dose

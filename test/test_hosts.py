@@ -24,7 +24,7 @@ from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 from faultkit import area, assert_tiles_and_converged
 
-pytestmark = [pytest.mark.integration,
+pytestmark = [pytest.mark.integration, pytest.mark.serial,
               pytest.mark.skipif(os.geteuid() != 0 or not os.path.exists('/usr/sbin/ip') and
                                  not os.path.exists('/sbin/ip'),
                                  reason='needs root and iproute2 to create network namespaces')]

@@ -1,4 +1,4 @@
-"""Finite tanks and refills (issue 15), pure and in the reference simulator: an agent whose
+"""Finite tanks and refills, pure and in the reference simulator: an agent whose
 tank runs dry leaves, its peers re-tile without it, it refills and comes back full."""
 import math
 

@@ -75,7 +75,7 @@ def bounded(accel: float = 5.0) -> AgentProtocol:
 
 
 def test_beacons_outside_what_the_run_can_hold_are_dropped_and_named():
-    """The attacks of issue 16 on the radio: a finite 1e160 position two seconds ahead, a beacon
+    """The attacks on the radio: a finite 1e160 position two seconds ahead, a beacon
     far in the future, one between radio steps, and a jump no multirotor makes."""
     pr = bounded()
     pr.odometry(odom(10 * 5 * DT))  # the agent is at t = 1 s

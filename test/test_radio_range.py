@@ -1,4 +1,4 @@
-"""Range-limited radio (issue 14) without DDS: the r-limited Voronoi cell against the disk's
+"""Range-limited radio without DDS: the r-limited Voronoi cell against the disk's
 analytic areas and an independent shapely construction; out-of-range peers enter neither a
 cell, nor the spray vote, nor a lockstep wait."""
 from __future__ import annotations

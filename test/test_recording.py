@@ -90,7 +90,7 @@ def test_bag_is_read_back_without_the_project_message_packages(procs, tmp_path):
         sent += int(line.split('status ')[1].split(',')[0])
     assert sent >= 10  # 2 agents at 10 Hz over 0.5 s
     assert f'statuses {sent}' in r.stdout  # every status the agents sent, decoded
-    # By default the bag's MCAP chunks are zstd-compressed (issue 14), and still read above.
+    # By default the bag's MCAP chunks are zstd-compressed, and still read above.
     full = mcap_chunk_compressions(next((tmp_path / 'live' / 'bag').glob('*.mcap')))
     assert full and set(full) == {'zstd'}
 

@@ -17,13 +17,12 @@ import numpy as np
 import pytest
 from pyproj import Geod
 
-from conftest import _domain_for_test
-from missions import one_agent_per_process
-from rosproc import ROOT, ProcessSet
-from swarm_tools.bag_reader import read_bag
 from geojson_rules import rfc7946_problems
+from missions import one_agent_per_process
+from rosproc import ROOT
+from swarm_tools.bag_reader import read_bag
 
-pytestmark = [pytest.mark.integration]
+pytestmark = [pytest.mark.integration, pytest.mark.serial]
 
 ORIGIN = (60.3913, 5.3221)  # [deg] the map origin the mission is placed at (Bergen harbour)
 CHROMIUM = Path('/usr/bin/chromium')
@@ -39,10 +38,10 @@ CHROMIUM_ARGS = ['--no-sandbox', '--disable-gpu', '--enable-unsafe-swiftshader',
 
 
 @pytest.fixture(scope='module')
-def served(tmp_path_factory):
+def served(module_procs, tmp_path_factory):
     """The mission, finished and still served: (its Proc, run folder, page URL)."""
     tmp = tmp_path_factory.mktemp('served')
-    ps = ProcessSet(_domain_for_test(), tmp)
+    ps = module_procs
     out = tmp / 'run'
     args = one_agent_per_process([
         '--agents', '3', '--duration', '4.0', '--seed', '3', '--set', 'spray_deadline=1.0',
@@ -54,8 +53,6 @@ def served(tmp_path_factory):
     url = proc.wait_for_line(r'serving the run at (http://127\.0\.0\.1:\d+/\S+) until',
                              400.0).group(1)
     yield proc, out, url
-    problems = ps.stop_all()
-    assert not problems, problems
 
 
 def rrd_entities(path: Path, verbosity: str = '-v') -> str:

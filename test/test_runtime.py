@@ -218,6 +218,7 @@ def test_rclpys_own_executor_flies_the_same_lockstep_mission(procs, tmp_path):
         np.testing.assert_array_equal(got[i][:100, 1:], ref[:, i, :])
 
 
+@pytest.mark.serial  # a 0.5 s peer_timeout
 def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(procs, ros,
                                                                             tmp_path):
     """Agent 2 never broadcasts: agents 0 and 1 drop it and their cells tile the workspace."""
@@ -285,6 +286,7 @@ def _area_np(v) -> float:
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)))
 
 
+@pytest.mark.serial
 def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
     out = tmp_path / 'rt'
     run_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration', '20')
@@ -352,7 +354,7 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     want = {'/clock': world['clock'], '/world/metrics': world['world/metrics'],
             '/world/dose': world['world/dose'], '/spill/density': spill['spill/density'],
             '/spill/state': spill['spill/state'], '/world/deposits': world['world/deposits']}
-    # The oil the swarm dispersed left the surface (removal, issue 15): the budget closes.
+    # The oil the swarm dispersed left the surface (removal): the budget closes.
     c = summary['cleaning']
     print(f"cleaning: {c}")
     # At most the dispersant-to-oil ratio's 10 parts of oil per part (all on oil: equal, to
@@ -377,7 +379,7 @@ VEHICLES = {
                               'accel_limit': 4.0, 'body_radius': 0.3,
                               'disturbance_alpha': 0.0}),
     # The paper's point mass with a real multirotor's bound and lag, and bodies.
-    # ... and a range-limited radio (issue 14): r-limited cells, waits for peers in reach only.
+    # ... and a range-limited radio: r-limited cells, waits for peers in reach only.
     'double': ('smc', {'dynamics': 'double_integrator', 'actuator_tau': 0.15,
                        'accel_limit': 2.0, 'body_radius': 0.3, 'radio_range': 8.0}),
 }

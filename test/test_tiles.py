@@ -1,4 +1,4 @@
-"""Tiled beacon topics (issue 14): the tile geometry, the channel's audible sets and the
+"""Tiled beacon topics: the tile geometry, the channel's audible sets and the
 lockstep wait on them. Pure: no rclpy."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Voronoi cells: tiling, nearest-generator property and the degenerate layouts of issue 4.
+"""Voronoi cells: tiling, nearest-generator property and the degenerate layouts.
 
 Checked against shapely geometry and brute-force nearest-agent queries, not the code's own output.
 """

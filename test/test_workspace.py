@@ -67,3 +67,29 @@ def test_message_round_trips_between_processes(procs, ros, name):
     # Publish until the echo answers: discovery of the return path may lag the forward path.
     ros.wait(lambda: got or pub.publish(sent), 20.0, f'{name} echoed back')
     assert got[0] == sent
+
+
+@pytest.mark.integration
+@pytest.mark.serial  # it makes every setup.sh beside it hash the sources again
+def test_setup_returns_at_once_when_nothing_changed_and_looks_again_after_an_edit():
+    """Every script runs setup.sh first: with nothing changed it stops at its marker; a source
+    newer than the marker makes it hash the packages again (and, the content being the same,
+    rebuild nothing)."""
+    import os
+    import subprocess
+    import time
+
+    def setup() -> str:
+        r = subprocess.run(['bash', str(ROOT / 'scripts' / 'setup.sh')], capture_output=True,
+                           text=True, timeout=600)
+        assert r.returncode == 0, r.stdout + r.stderr
+        return r.stdout
+    setup()
+    assert 'nothing changed' in setup()
+    src = ROOT / 'src' / 'uav_agent' / 'uav_agent' / 'core.py'
+    now = time.time()  # after the marker's stamp (the start of the last setup), not ahead
+    assert (ROOT / 'build' / '.setup-complete').stat().st_mtime < now
+    os.utime(src, (now, now))
+    out = setup()
+    assert 'nothing changed' not in out and 'colcon build' not in out, out
+    assert 'nothing changed' in setup()

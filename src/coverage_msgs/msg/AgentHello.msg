@@ -1,4 +1,4 @@
-# An agent's hello (issue 27, 0.12.0): agent i -> sim_world on /swarm/hello, latched, once it
+# An agent's hello: agent i -> sim_world on /swarm/hello, latched, once it
 # is ready to fly (its command writer exists and its readers of the world's streams matched).
 # The world starts on the agents that have sent a sealed hello of this run, not on the graph's
 # count of endpoints, which an idle or foreign endpoint on a UAV's topic would fool.

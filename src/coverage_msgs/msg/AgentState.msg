@@ -14,7 +14,7 @@ float64 tracking_error
 bool converged
 # the agent is spraying dispersant
 bool spraying
-# its payload phase (issue 15, 0.8.0): 0 covering, 1 transit to the refill base, 2 refilling,
+# its payload phase: 0 covering, 1 transit to the refill base, 2 refilling,
 # 3 returning; peers partition the workspace among the covering agents only
 uint8 phase
 # what the controller shares with its Voronoi neighbours [m/s, map]: for tvd the TVD-D1 term
@@ -23,7 +23,7 @@ geometry_msgs/Vector3 tvd_b
 # the applied acceleration the agent models for its vehicle (its actuator lag run on its own
 # commands; the command itself without a lag) [m/s^2, map]: peers' safety filters plan with it
 geometry_msgs/Vector3 acceleration
-# message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
+# message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:
 # DDS pads a payload to 4 bytes on the wire without saying so, which would hide where the code

@@ -34,19 +34,19 @@ float64 cell_cost
 bool converged
 # the agent is spraying dispersant
 bool spraying
-# payload phase (issue 15, 0.8.0): 0 covering, 1 transit, 2 refilling, 3 returning
+# payload phase: 0 covering, 1 transit, 2 refilling, 3 returning
 uint8 phase
 # dispersant left in the tank [m^3]; 0 with an unlimited tank (tank_volume 0)
 float64 tank_level
 # refills completed since the start
 uint32 refills
 # velocity command u_i of a single integrator [m/s, map]; zeros on a double integrator
-# (extension, 0.6.0)
+# (extension)
 geometry_msgs/Vector3 velocity_command
 # the goal the controller tracks: the centroid projected into the buffered Voronoi cell (the
 # raw centroid when body_radius = 0) [m, map]
 geometry_msgs/Point goal
-# the radio since the start (issue 14, 0.9.0): beacons of other agents delivered to this agent
+# the radio since the start: beacons of other agents delivered to this agent
 # by DDS (on /swarm/states, or the tiles it reads), of them dropped by the loss model
 # (radio_drop_fraction, Gilbert-Elliott bursts), and peers' beacons its cells were built from
 # (within radio_range) [1]
@@ -57,7 +57,7 @@ uint32 beacons_used
 # command it changed, and steps no command within the bound kept every body and edge clear [1]
 uint32 safety_interventions
 uint32 safety_infeasible
-# message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
+# message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:
 # DDS pads a payload to 4 bytes on the wire without saying so, which would hide where the code

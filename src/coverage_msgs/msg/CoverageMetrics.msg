@@ -22,15 +22,15 @@ float64 dispersant_on_oil
 float64 dispersant_useful
 # sim time advanced per wall time [1]
 float64 real_time_factor
-# ids of the agents the world has declared lost and no longer waits for (extension, 0.2.0)
+# ids of the agents the world has declared lost and no longer waits for (extension)
 uint32[] lost_agents
 # least distance between two live agents over the steps since the previous metrics message
-# (inf with fewer than two) [m] (extension, 0.6.0)
+# (inf with fewer than two) [m] (extension)
 float64 min_separation
 # (step, pair) instances with two live agents closer than 2 body_radius, cumulative [1]
 uint64 separation_violations
 # connected components of the radio graph of the live agents (linked within radio_range; 1
-# with an unlimited radio) [1] (extension, 0.7.0)
+# with an unlimited radio) [1] (extension)
 uint32 radio_components
 # realtime quality (zeros in lockstep): per agent, the steps the world integrated on a command
 # older than one control period, cumulative [1]; and the wall-clock lateness of the steps past
@@ -39,7 +39,7 @@ uint32[] stale_commands
 float64 lateness_p50
 float64 lateness_p99
 float64 lateness_max
-# message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
+# message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:
 # DDS pads a payload to 4 bytes on the wire without saying so, which would hide where the code

@@ -15,7 +15,7 @@ string unit
 float64[] data
 # sum of data times cell area [unit * m^2], e.g. oil volume [m^3]
 float64 integral
-# message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
+# message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:
 # DDS pads a payload to 4 bytes on the wire without saying so, which would hide where the code

@@ -6,7 +6,7 @@ std_msgs/Header header
 float64 age
 # one entry per source
 SpillSlick[] slicks
-# the oil budget at stamp (issue 15, 0.8.0): released = surface + dispersed + left_grid
+# the oil budget at stamp: released = surface + dispersed + left_grid
 # oil released by every source [m^3]
 float64 released
 # oil on the surface and on the grid, the integral of /spill/density [m^3]
@@ -19,7 +19,7 @@ float64 left_grid
 float64 dispersant_applied
 # dispersant removes oil in this run (parameter removal)
 bool removal
-# the oil budget by fate at stamp (issue 29, 0.12.0) [kg]: budget_released = budget_surface +
+# the oil budget by fate at stamp [kg]: budget_released = budget_surface +
 # budget_evaporated + budget_dispersed_natural + budget_dispersed_treated + budget_stranded +
 # budget_biodegraded + budget_left_grid. The analytic model has only surface, treated and
 # left_grid; openoil books every fate from OpenOil's elements (spill_model/openoil.py).
@@ -40,7 +40,7 @@ float64 budget_stranded
 float64 budget_biodegraded
 # on the surface off the grid, or retired by the model for any other reason [kg]
 float64 budget_left_grid
-# message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
+# message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:
 # DDS pads a payload to 4 bytes on the wire without saying so, which would hide where the code

@@ -8,7 +8,7 @@ uint32 agent_id
 # nozzle open: spray the scenario's spray_flow_rate [m^3/s] over the circle of radius
 # spray_height * tan(spray_angle / 2) [m] under the UAV
 bool spraying
-# message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
+# message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:
 # DDS pads a payload to 4 bytes on the wire without saying so, which would hide where the code

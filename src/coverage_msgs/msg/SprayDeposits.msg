@@ -1,4 +1,4 @@
-# Dispersant that landed on the density grid during one density period (issue 15, 0.8.0):
+# Dispersant that landed on the density grid during one density period:
 # sim_world -> spill_model on /world/deposits, at the first step of each period, with removal on.
 # The spill model owns the oil, the world owns where the spray lands: before it publishes the
 # field of header.stamp, the spill model disperses min(oil in cell, oil_per_dispersant * volume)
@@ -16,7 +16,7 @@ float64 oil_per_dispersant
 uint32[] cells
 # dispersant landed in each of cells during the period [m^3], same length as cells
 float64[] volumes
-# message authentication code (extension, 0.7.0; swarm_common/auth.py): keyed BLAKE2b-128 under
+# message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned.
 uint32[4] mac

@@ -1,4 +1,4 @@
-"""Dispersant deposition, dose accounting and the aircraft baseline (issue 7). Pure.
+"""Dispersant deposition, dose accounting and the aircraft baseline. Pure.
 
 A spraying UAV at height h with a nozzle of full cone angle a covers the circle S_i of radius
 r = h tan(a / 2) (Fig. 7). Over one control step it deposits flow * dt [m^3] uniformly over that

@@ -40,7 +40,7 @@ class MetricsRow:
     lost_agents: tuple[int, ...] = ()
     min_separation: float = float('inf')  # least pair distance since the last row [m]
     separation_violations: int = 0  # (step, pair) closer than 2 body_radius, cumulative
-    radio_components: int = 1  # connected components of the radio graph at t_k (issue 14)
+    radio_components: int = 1  # connected components of the radio graph at t_k
     # Realtime quality (realtime_quality.py; zeros in lockstep): steps flown on a stale
     # command per agent, cumulative [1], and the steps' lateness so far [s].
     stale_commands: tuple[int, ...] = ()

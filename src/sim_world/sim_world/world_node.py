@@ -73,12 +73,12 @@ class WorldNode(Node):
         self.proto = WorldProtocol(self.core.alive, self.divider)
         self.dose_stamp = -1
         # /clock is rclpy's time source and the tools'; the spill model acts on /world/clock,
-        # the same time with the run's code (0.7.0), sent only when the spill model has work:
+        # the same time with the run's code, sent only when the spill model has work:
         # at the first step of each density period, and at the end (one message a period, not
         # one a step: an extra delivery per step cost about 5 % of the lockstep step).
         self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_OUT)
         self.tick_pub = SealedPublisher(self, AuthClock, '/world/clock', STREAM_OUT, auth)
-        # Removal on (issue 15): what landed in each density period, sent just before the
+        # Removal on: what landed in each density period, sent just before the
         # clock of the next; the spill model acts on it instead of the clock.
         self.deposits_pub = SealedPublisher(self, SprayDeposits, '/world/deposits', STREAM_OUT,
                                             auth) if self.core.removal else None
@@ -87,7 +87,7 @@ class WorldNode(Node):
         self.dose_pub = SealedPublisher(self, DensityField, '/world/dose', LATCHED, auth)
         self.odom_pubs = [SealedPublisher(self, AuthOdometry, f'/uav_{i}/odom', STREAM_OUT, auth)
                           for i in range(self.n)]
-        # Tiled beacons (issue 14): the channel's audible set of each radio step, so that a
+        # Tiled beacons: the channel's audible set of each radio step, so that a
         # lockstep agent knows whose beacon to wait for without hearing everyone.
         self.links_pubs = [SealedPublisher(self, RadioLinks, f'/uav_{i}/radio_links', STREAM_OUT,
                                            auth) for i in range(self.n)] \
@@ -95,7 +95,7 @@ class WorldNode(Node):
         # Raw both ways: odom bytes are patched templates, commands are read in place.
         self.odom_writers = [OdometryWriter(serialize_message(
             AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
-        # The command's type says what it means: an acceleration or a velocity (0.6.0).
+        # The command's type says what it means: an acceleration or a velocity.
         kind = AuthTwistStamped if self.core.vehicle.first_order else AuthAccelStamped
         self.cmd_name = command_topic(m.dynamics)
         self.read_cmd = read_twist_stamped if self.core.vehicle.first_order \
@@ -111,7 +111,7 @@ class WorldNode(Node):
         sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
                             auth,
                             self.forgeries)
-        # Who is there is who has sent a sealed hello of this run (issue 27): an idle or
+        # Who is there is who has sent a sealed hello of this run: an idle or
         # foreign endpoint on a UAV's topics does not make the world start without it.
         self.hellos: set[int] = set()
         sealed_subscription(self, AgentHello, '/swarm/hello', self.on_hello, LATCHED_IN, auth,
@@ -166,7 +166,7 @@ class WorldNode(Node):
 
     def log_sent_again(self, topic: str, stamp: int) -> None:
         """A sealed message whose stamp is not newer than the newest booked: a replay or a
-        duplicate, dropped (issue 27)."""
+        duplicate, dropped."""
         self.throttle.log(self.get_logger().warning,
                           f'{topic}: dropped a message stamped {stamp / NS:.3f} s, not newer '
                           f'than the one booked (sent again); {sum(self.proto.dropped.values())} '

@@ -25,8 +25,8 @@ class WorldProtocol:
 
     A message is booked under its stamp only if that stamp is newer than every one booked for
     the agent on that stream: a genuine message sent again (a replay copied off the wire, or a
-    duplicate) is dropped and counted, and never overwrites the one a step is due (issue 27:
-    a fast replay of agent 3's spray command made the world lose agent 3 at every radio step).
+    duplicate) is dropped and counted, and never overwrites the one a step is due (a fast
+    replay of agent 3's spray command made the world lose agent 3 at every radio step).
     A lockstep step takes the entries of its own stamp, whatever arrived after them."""
 
     alive: set[int]

@@ -1,4 +1,4 @@
-"""The spill source `openoil` (issue 29): OpenDrift's OpenOil runs in-process, and the swarm's
+"""The spill source `openoil`: OpenDrift's OpenOil runs in-process, and the swarm's
 dispersant treats its elements. Pure (no rclpy); the spill node, the reference simulator and the
 report's aircraft baseline build it through the same functions.
 

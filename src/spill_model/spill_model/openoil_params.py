@@ -1,4 +1,4 @@
-"""Parameters of the spill source `openoil` (issue 29): OpenDrift's OpenOil in-process. Pure.
+"""Parameters of the spill source `openoil`: OpenDrift's OpenOil in-process. Pure.
 
 Kept apart from openoil.py so that declaring them never imports OpenDrift (about 20 s here).
 The map frame is ENU about (reference_lat, reference_lon); positions are in its metres, as for

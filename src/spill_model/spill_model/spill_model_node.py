@@ -1,5 +1,5 @@
 """spill_model node: publishes /spill/density and /spill/state at every update boundary of the
-world's authenticated clock (/world/clock), or with removal on (issue 15) of the world's
+world's authenticated clock (/world/clock), or with removal on of the world's
 deposits (/world/deposits, sent at the same instants): the oil they disperse leaves the surface
 before the field of their stamp is published.
 
@@ -74,7 +74,7 @@ class SpillModelNode(Node):
         self.sent = {'spill/density': 0, 'spill/state': 0}  # published, by topic
         self.density_pub = SealedPublisher(self, DensityField, 'spill/density', LATCHED, auth)
         self.state_pub = SealedPublisher(self, SpillState, 'spill/state', LATCHED, auth)
-        # Not /clock: any process can publish a plain Clock (0.7.0).
+        # Not /clock: any process can publish a plain Clock.
         self.forgeries = Forgeries(self)
         if self.surface is None:
             sealed_subscription(self, AuthClock, '/world/clock', self.on_clock, STREAM_IN,

@@ -1,4 +1,4 @@
-"""Surface oil under dispersant removal (issue 15): the analytic slicks as Lagrangian maps. Pure.
+"""Surface oil under dispersant removal: the analytic slicks as Lagrangian maps. Pure.
 
 Each slick of eq. 4 (product form, thickness.py) spreads self-similarly: in its own frame,
 u = along-heading offset / sigma_major(t), v = cross offset / sigma_minor(t), the oil is a fixed
@@ -42,7 +42,7 @@ from swarm_common.grid import Field, Grid
 
 TRUNCATION = 8.0  # [sigma] per axis; the square holds all but 2.5e-15 of a Gaussian's mass
 MAX_SPLIT = 8  # points per (u, v) cell and axis
-# The oil budget by fate, summary.json's cleaning.budget_kg (issue 29); the parts sum to
+# The oil budget by fate, summary.json's cleaning.budget_kg; the parts sum to
 # released.
 BUDGET_KEYS = ('released', 'surface', 'evaporated', 'dispersed_natural', 'dispersed_treated',
                'stranded', 'biodegraded', 'left_grid')
@@ -96,7 +96,7 @@ class CleaningTotals:
     dispersed: float
     left_grid: float  # on the surface, off the grid
     dispersant_applied: float  # dispersant landed on the grid so far
-    # The budget by fate [kg] (issue 29): released, surface, evaporated, dispersed_natural,
+    # The budget by fate [kg]: released, surface, evaporated, dispersed_natural,
     # dispersed_treated, stranded, biodegraded, left_grid; None where no model gives it.
     budget_kg: Mapping[str, float] | None = None
 

@@ -1,4 +1,4 @@
-"""Message authentication with a per-run key (issue 16). Pure (no rclpy).
+"""Message authentication with a per-run key. Pure (no rclpy).
 
 Every project message ends in a 16-byte `mac` (four uint32, so it ends 4-byte aligned): keyed BLAKE2b (RFC 7693, a MAC by design, about
 2 us for a beacon here against 4 us for HMAC-SHA256) under the run key, over the topic name and

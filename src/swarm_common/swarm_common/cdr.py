@@ -93,7 +93,7 @@ def accel_stamped_fields(data: bytes) -> tuple[int, int, float, float] | None:
     return sec, nanosec, ax, ay
 
 
-# position xyz, velocity xyz, tracking_error, converged, spraying, phase (0.8.0: in what was
+# position xyz, velocity xyz, tracking_error, converged, spraying, phase (in what was
 # padding, so tvd_b stays where it was)
 _BEACON = struct.Struct('<7d??B')
 _BEACON_B = struct.Struct('<5x3d')  # tvd_b xyz, after the two bools and phase padded to 8

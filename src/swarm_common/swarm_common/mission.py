@@ -22,7 +22,7 @@ MISSION_SPECS = [
     Param('spray_height', 1.0, 'flight height h [m]', 0.01, 1000.0),
     Param('spray_angle', 30.0, 'full cone angle of the spray nozzle [deg]', 0.1, 179.0),
     Param('spray_flow_rate', 1e-4, 'dispersant flow of one spraying UAV [m^3/s]', 0.0, 1e3),
-    # The vehicle (0.6.0): the world integrates it, every agent plans for it.
+    # The vehicle: the world integrates it, every agent plans for it.
     Param('dynamics', 'double_integrator', 'vehicle model: double_integrator (eq. 19, the '
           'command an acceleration on /uav_<i>/cmd_accel) or single_integrator (p_dot = u, the '
           'command a velocity on /uav_<i>/cmd_vel)', choices=DYNAMICS),

@@ -1,5 +1,5 @@
 """Files only this user may have made: opened without following links, checked on the open
-file (issue 27). Pure.
+file. Pure.
 
 A path checked and then opened can be swapped in between (a symlink planted in /tmp, a key
 file replaced after its stat); so the file is opened with O_NOFOLLOW and its type, owner and

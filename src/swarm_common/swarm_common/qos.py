@@ -12,7 +12,7 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 # With depth 1 a second writer on the topic (a rogue one, even without the run's key) could
 # overwrite the genuine field in the reader's queue before the node took it: a CI run lost the
 # field of t = 4 s that way and stalled. Depth 16 only raised the burst that took it;
-# KEEP_ALL (0.9.3), as STREAM_IN, takes none.
+# KEEP_ALL, as STREAM_IN, takes none.
 LATCHED_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -23,7 +23,7 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 
-# What the nodes read their step inputs with (0.9.3): the world the commands, an agent its
+# What the nodes read their step inputs with: the world the commands, an agent its
 # odometry and radio links, the spill model its clock or deposits. KEEP_ALL: a KEEP_LAST queue
 # is shared by every writer of the topic, so a burst from another process could push the
 # genuine message out before the node took it. A CI run lost agent 0's command of t = 5.2 s
@@ -45,7 +45,7 @@ def step_inputs(lockstep: bool) -> QoSProfile:
 # KEEP_LAST writer keeps only `depth` samples for a reader that has not acknowledged them, so a
 # recorder starved of CPU for longer than depth / rate lost messages (25 of 1501 once with 20);
 # realtime subscribers keep depth 20 (step_inputs), so a lagging agent skips to recent data.
-# Transient local (0.9.2) for the recorder alone, which reads it so: discovery is two one-sided
+# Transient local for the recorder alone, which reads it so: discovery is two one-sided
 # matches, and a writer that matches a reader after its first sample gives a volatile reader
 # nothing older (eProsima/Fast-DDS#2641). The recorder cannot see the writer's side; a CI run's
 # bag lacked two agents' first beacons that way. A transient local reader gets the writer's
@@ -54,15 +54,15 @@ STREAM_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-# How a viewer that may join late reads the per-step streams (the live Rerun bridge, 0.12.0):
+# How a viewer that may join late reads the per-step streams (the live Rerun bridge):
 # transient local, so a late match still gets the writers' history (STREAM_OUT keeps the last
 # 100), as the recorder does. A volatile bridge that matched the agents' status writers after
 # a short run had ended drew no UAV in the browser (two fresh-clone CI runs under load).
 TOOL_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# The radio, as an agent reads it: every agent's beacon reaches every agent. KEEP_ALL (0.9.3;
-# it kept 200), for STREAM_IN's reason: no burst of forged beacons displaces a genuine one.
+# The radio, as an agent reads it: every agent's beacon reaches every agent. KEEP_ALL, for
+# STREAM_IN's reason: no burst of forged beacons displaces a genuine one.
 RADIO = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
@@ -79,7 +79,7 @@ RADIO_BEST_EFFORT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                                reliability=ReliabilityPolicy.BEST_EFFORT,
                                durability=DurabilityPolicy.VOLATILE)
 
-# Tiled beacons (issue 14, tile_radio.py): transient local, so a reader created when its agent
+# Tiled beacons (tile_radio.py): transient local, so a reader created when its agent
 # enters a tile still gets what its peers sent there just before. A writer keeps the last 10
 # beacons (agents of a lockstep run are never more than one radio step apart; the recorder
 # discovers a new tile within its discover_period); a reader keeps all it has not taken, as
@@ -87,6 +87,6 @@ RADIO_BEST_EFFORT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
 TILE_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-TILE_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL,  # as RADIO (0.9.3)
+TILE_IN = QoSProfile(history=HistoryPolicy.KEEP_ALL,  # as RADIO
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

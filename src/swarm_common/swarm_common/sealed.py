@@ -1,4 +1,4 @@
-"""Authenticated topics for a node (issue 16): publishers that seal what they send and raw
+"""Authenticated topics for a node: publishers that seal what they send and raw
 subscriptions that drop what does not carry the run's code. The code itself is auth.py."""
 from __future__ import annotations
 

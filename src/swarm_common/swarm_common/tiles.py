@@ -1,4 +1,4 @@
-"""Spatially partitioned beacon topics (issue 14): the radio's DDS cost O(N k), not O(N^2). Pure.
+"""Spatially partitioned beacon topics: the radio's DDS cost O(N k), not O(N^2). Pure.
 
 The plane is cut into square tiles of side `radio_tile` >= `radio_range`. An agent publishes its
 beacon on the tile its position lies in and subscribes to the tiles that meet the square of

@@ -260,8 +260,8 @@ def executor_us_per_message(kind: str, domain: int, bursts: int = 300, burst: in
 
 
 def auth_cost(args, work: Path, pairs: int = 5) -> None:
-    """Lockstep step time with and without message authentication (issue 16's budget: at
-    most 10 % more), in interleaved pairs so that a change of machine load hits both."""
+    """Lockstep step time with and without message authentication (the budget:
+    at most 10 % more), in interleaved pairs so that a change of machine load hits both."""
     for n, radio in ((10, 10.0), (10, 50.0)):
         on, off = [], []
         for k in range(pairs):
@@ -379,7 +379,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--auth-only', action='store_true',
                     help='only the core, executor and authentication-cost measurements')
     ap.add_argument('--scale-only', action='store_true',
-                    help="only issue 14's scale table (N = 10, 30, 100; one topic and tiles)")
+                    help="only the scale table (N = 10, 30, 100; one topic and tiles)")
     ap.add_argument('--core-only', action='store_true',
                     help='only the coverage core: ours beside CoverageControl on one field')
     ap.add_argument('--safety-only', action='store_true',

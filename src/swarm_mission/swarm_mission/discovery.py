@@ -1,4 +1,4 @@
-"""A Fast DDS Discovery Server for runs that span hosts (issue 14).
+"""A Fast DDS Discovery Server for runs that span hosts.
 
 Fast DDS discovers peers by multicast by default: every participant announces itself to every
 other, and across hosts multicast must be routed. With a discovery server every node is a

@@ -31,7 +31,7 @@ def claim_free_domain(domains: range = DOMAINS):
     import tempfile
     from swarm_common.private_files import open_private, private_dir
     # Without XDG_RUNTIME_DIR (a per-user 0700 directory), a per-user one in /tmp: a shared
-    # one could be planted (issue 27). Every lock is opened without following links.
+    # one could be planted. Every lock is opened without following links.
     xdg = os.environ.get('XDG_RUNTIME_DIR')
     root = private_dir(Path(xdg) / 'spill-swarm' if xdg else
                        Path(tempfile.gettempdir()) / f'spill-swarm-{os.geteuid()}',

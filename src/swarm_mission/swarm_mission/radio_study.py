@@ -1,4 +1,4 @@
-"""radio_study: coverage against the radio's range and loss (issue 14), as a table and a figure.
+"""radio_study: coverage against the radio's range and loss, as a table and a figure.
 
 N UAVs (30 by default) fly the paper scenario through the in-process reference simulator, which
 a lockstep run of the nodes equals to the bit with every radio feature on (test_tiles,
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> None:
               f'{r["converged_at_s"]}, final cost {r["final_cost"]:.2f}', flush=True)
     (out / 'radio.json').write_text(json.dumps(runs, indent=1) + '\n')
     figure(runs, out / 'radio.png')
-    md = (f'# Coverage against the radio (issue 14)\n\n`scripts/radio_study.sh --agents '
+    md = (f'# Coverage against the radio\n\n`scripts/radio_study.sh --agents '
           f'{args.agents} --duration {args.duration:g} --seed {args.seed}` '
           f'({time.monotonic() - start:.0f} s on this machine): the paper scenario with '
           f'{args.agents} UAVs, the reference simulator (lockstep equals it to the bit).\n\n'

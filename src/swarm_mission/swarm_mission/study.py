@@ -322,7 +322,7 @@ def main(argv: list[str] | None = None) -> None:
     table = markdown_table(runs, seeds)
     clean = cleaning_table(runs, seeds)
     if clean:
-        table += '\n## Cleaning (issue 15)\n\n' + clean
+        table += '\n## Cleaning\n\n' + clean
     (out / 'study.md').write_text(f'Scenario {a.scenario}, {a.agents} agents, {a.duration:g} s, '
                                   f'runtime {a.runtime}.\n\n' + table)
     (out / 'study.json').write_text(json.dumps(runs, indent=1) + '\n')

@@ -1,4 +1,4 @@
-"""The aircraft baseline under the swarm's removal physics (issue 15): sorties. Pure.
+"""The aircraft baseline under the swarm's removal physics: sorties. Pure.
 
 A dispersant aircraft flies sorties from the swarm's spray start on, one every turnaround. A
 sortie sprays its hopper in east-west swaths over the slick's current extent (the box of cells

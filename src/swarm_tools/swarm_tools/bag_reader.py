@@ -103,9 +103,9 @@ class AgentSeries:
     neighbours: list[list[int]] = field(default_factory=list)
     converged: list[bool] = field(default_factory=list)
     spraying: list[bool] = field(default_factory=list)
-    phases: list[int] = field(default_factory=list)  # payload phase (0.8.0)
+    phases: list[int] = field(default_factory=list)  # payload phase
     refills: list[int] = field(default_factory=list)
-    # the radio's counters since the start (0.9.0): delivered, dropped by loss, used for cells
+    # the radio's counters since the start: delivered, dropped by loss, used for cells
     beacons: list[tuple[int, int, int]] = field(default_factory=list)
     # the safety filter's counters since the start: interventions, infeasible steps
     safety: list[tuple[int, int]] = field(default_factory=list)

@@ -32,12 +32,12 @@ GLOBAL_TOPICS = {
     '/swarm/states': 'coverage_msgs/msg/AgentState',
     '/world/metrics': 'coverage_msgs/msg/CoverageMetrics',
     '/world/dose': 'coverage_msgs/msg/DensityField',
-    # Removal on only (0.8.0): subscribed from the start, not awaited (expected_publishers).
+    # Removal on only: subscribed from the start, not awaited (expected_publishers).
     '/world/deposits': 'coverage_msgs/msg/SprayDeposits',
 }
 AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_vel|cmd_spray|status)$')
 # Every topic the recorder keeps without being told (the tiles' beacons included). Each of
-# their writers offers transient local (0.9.2; the lossy radio's best effort ones excepted).
+# their writers offers transient local (the lossy radio's best effort ones excepted).
 CONTRACT_TOPIC_RE = re.compile(r'^/(clock|spill/\w+|swarm/states|swarm/tile/x\w+|world/\w+|'
                                r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status))$')
 

@@ -1,4 +1,4 @@
-"""How fast the spill is treated (issue 15): the cleaning entries of summary.json. Pure.
+"""How fast the spill is treated: the cleaning entries of summary.json. Pure.
 
 The series is the spill model's oil budget at every density boundary (SpillState, or the
 reference simulator's record of the same numbers).

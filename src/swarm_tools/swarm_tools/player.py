@@ -51,7 +51,7 @@ def subscriber_targets(entries: list[str], topics: list[str]) -> dict[str, int]:
 
 def _qos(conn) -> QoSProfile:
     """The recorded QoS. A latched field keeps its last message alone, as its writer does; a
-    contract stream (transient local since 0.9.2, for a late-matching recorder) keeps 1000."""
+    contract stream (transient local, for a late-matching recorder) keeps 1000."""
     offered = list(getattr(conn.ext, 'offered_qos_profiles', []) or [])
     reliable = not offered or all(q.reliability != QosReliability.BEST_EFFORT for q in offered)
     latched = bool(offered) and all(q.durability == QosDurability.TRANSIENT_LOCAL

@@ -41,7 +41,7 @@ SPECS = [
           'radio_reliability best_effort): subscribed best effort before they appear'),
     Param('dynamics', 'double_integrator', 'vehicle model of the run: which command topic '
           '(cmd_accel or cmd_vel) each agent has', choices=tuple(COMMAND_TOPICS)),
-    Param('tiled', False, 'the beacons are on tile topics (radio_tile > 0, issue 14): '
+    Param('tiled', False, 'the beacons are on tile topics (radio_tile > 0): '
           '/swarm/states is not awaited, and each /swarm/tile/... is recorded once it appears'),
     Param('profile', 'full', "what to record: full (every contract topic) or light (all but "
           "the per-step odom and commands and the beacons: the report, figures and Rerun still "

@@ -55,7 +55,7 @@ class RerunLogger(StatusBatcher):
         self.beacon_t: dict[int, float] = {}  # agent id -> stamp of its newest beacon [s]
         self.lost: set[int] = set()
         self.table_t = -math.inf
-        self.radio_range = radio_range  # [m]; > 0 draws the radio links (issue 14)
+        self.radio_range = radio_range  # [m]; > 0 draws the radio links
         self.radius = spray_radius
         self.body_radius = body_radius  # [m]; > 0 draws each UAV's disk
         self.cmap = matplotlib.colormaps['inferno']

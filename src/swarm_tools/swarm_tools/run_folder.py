@@ -64,11 +64,11 @@ class RunData:
     command_times: np.ndarray | None = None  # stamps of every control step's command [s], (K,)
     commands: np.ndarray | None = None  # every agent's command then, (K, N, 2); NaN = none
     command_unit: str = 'm/s^2'  # m/s^2 (cmd_accel) or m/s (cmd_vel)
-    # The spill model's oil budget at every density boundary (SpillState, issue 15).
+    # The spill model's oil budget at every density boundary (SpillState).
     cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)
     removal: bool = False
     refills: int = 0  # completed by every agent together
-    # The swarm's radio counters (t [s], delivered, dropped, used), AgentStatus (issue 14).
+    # The swarm's radio counters (t [s], delivered, dropped, used), AgentStatus.
     radio: list[tuple[float, int, int, int]] = field(default_factory=list)
     # The safety filter's counters summed over the agents at the end (interventions,
     # infeasible steps); None when no agent ran it.

@@ -49,10 +49,10 @@ RUNTIME_SPECS = [
 class AgentNode(Node):
     def __init__(self, agent_id: int | None = None, timers: bool = True) -> None:
         """One agent; agent_id given: in namespace /uav_<agent_id> with that agent_id (a
-        container's node, issue 14), else both from the command line. timers False: the
+        container's node), else both from the command line. timers False: the
         start-up and timeout checks are left to the caller (a container calls poll() of all
         its nodes from one timer)."""
-        # Time is the odometry's stamp (issue 14, 0.9.0): an agent no longer hears /clock, one
+        # Time is the odometry's stamp: an agent no longer hears /clock, one
         # delivery per agent per step fewer, and its timers are wall-clock waits anyway.
         over = [Parameter('use_sim_time', value=False)]
         extra = {}
@@ -102,7 +102,7 @@ class AgentNode(Node):
             else (RADIO_BEST_EFFORT, RADIO_BEST_EFFORT)
         auth = self.auth
         self.forgeries = Forgeries(self)
-        # One topic every agent hears, or the tiles near each agent (issue 14).
+        # One topic every agent hears, or the tiles near each agent.
         self.tiles = TileRadio(self, m.radio_tile, m.radio_range, auth, self.forgeries,
                                self.on_beacon) \
             if m.radio_tile > 0.0 else None
@@ -129,7 +129,7 @@ class AgentNode(Node):
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         # Who else commands my id is told by sealed commands of this run on my topic, not by
         # the graph's count of its writers: an idle or foreign endpoint there changes nothing
-        # (issue 27's squatting). Read until I fly.
+        # (a squatter). Read until I fly.
         self.twin_commands = 0
         self.own_cmd_sub = sealed_subscription(self, self.cmd_type, self.cmd_name,
                                                self.on_own_cmd, step_inputs(self.proto.lockstep),

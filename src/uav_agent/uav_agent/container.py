@@ -1,4 +1,4 @@
-"""uav_agent_container: K agent nodes in one process (issue 14, `mission.sh --agents-per-process`).
+"""uav_agent_container: K agent nodes in one process (`mission.sh --agents-per-process`).
 
 Each node is the same AgentNode as a one-agent process: its own namespace /uav_<i>, parameters
 (the params file's /**/uav_agent section with its own agent_id), state and DDS endpoints.

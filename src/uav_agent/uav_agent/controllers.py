@@ -3,7 +3,7 @@
 A controller maps one Observation (the agent's own state and its centroid estimates) to a
 ControlOutput (u plus the diagnostics of AgentStatus). Baselines implement the same interface,
 so the node and the reference simulator never know which one runs. Every controller has a form
-for each vehicle (0.6.0): first_order = False commands an acceleration [m/s^2] (eq. 19's double
+for each vehicle: first_order = False commands an acceleration [m/s^2] (eq. 19's double
 integrator), first_order = True a velocity [m/s] (p_dot = u).
 """
 from __future__ import annotations

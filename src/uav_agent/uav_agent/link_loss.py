@@ -1,4 +1,4 @@
-"""Burst loss on the radio: a Gilbert-Elliott channel per directed link (issue 14). Pure.
+"""Burst loss on the radio: a Gilbert-Elliott channel per directed link. Pure.
 
 Real radios lose beacons in bursts (fading, occlusion), not one by one: Gilbert (1960) and
 Elliott (1963) model a link as a two-state Markov chain, good and bad, each with its own loss

@@ -1,4 +1,4 @@
-"""A UAV's dispersant tank and its trips to the refill base (issue 15). Pure.
+"""A UAV's dispersant tank and its trips to the refill base. Pure.
 
 Phases, decided at radio steps so that every beacon carries the one its peers act on:
 

@@ -61,11 +61,11 @@ class AgentProtocol:
         self.stale_ns = int(stale_timeout * NS)  # sim [ns]
         self.book = LockstepBook(agent_id, set(range(agents)), field_period_ns)
         self.radio = RadioIntake(agent_id, agents, loss, bounds)
-        # Radio latency (issue 14): a radio step's cell is built from the beacons sent this
+        # Radio latency: a radio step's cell is built from the beacons sent this
         # many radio periods before it (lockstep; none heard before the first arrives).
         self.latency_ns = latency * divider * dt_ns
         self.radio_range = radio_range  # [m], 0 = unlimited
-        # Tiled beacons (issue 14): whose beacon a lockstep radio step waits for is what the
+        # Tiled beacons: whose beacon a lockstep radio step waits for is what the
         # world's channel says (radio_links), not everyone's.
         self.tiled = tiled
         self.links: dict[int, set[int]] = {}  # radio stamp [ns] -> audible peers
@@ -287,9 +287,8 @@ class JoinGate:
     """When a starting agent may fly: it has a field, has heard every peer (or waited
     ready_timeout), has listened join_listen more (a twin shows itself by its beacons), and,
     if sealed commands of this run came on its command topic (cmd_accel or cmd_vel) from
-    another process, has listened peer_timeout for a twin. (Before 0.12.0 the trigger was the
-    graph's count of writers on the topic: an idle endpoint there held the agent back until
-    the world lost it.)"""
+    another process, has listened peer_timeout for a twin. Not the graph's count of writers on
+    the topic: an idle endpoint there would hold the agent back until the world lost it."""
 
     def __init__(self, agent_id: int, started: float, ready_timeout: float, join_listen: float,
                  peer_timeout: float, command: str = 'cmd_accel') -> None:

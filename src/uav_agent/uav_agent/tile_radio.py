@@ -1,4 +1,4 @@
-"""The tiled radio of one agent node (issue 14): beacon writers and readers per tile.
+"""The tiled radio of one agent node: beacon writers and readers per tile.
 
 An agent publishes each beacon on the tile it is in (swarm_common/tiles.py) and reads the
 tiles that meet the square of half-width radio_range about it, so it hears every peer within
