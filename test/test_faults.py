@@ -16,10 +16,8 @@ from swarm_tools.bag_reader import read_bag
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 
-# Each test times real processes (kills, realtime, timeouts): alone on the cores.
-pytestmark = pytest.mark.serial
 
-
+@pytest.mark.serial  # it times real processes
 def test_kill9_one_then_three_of_ten_agents_in_lockstep(procs, ros, tmp_path):
     """SIGKILL agent 3 at 3 s, then 5 and 7 at 6 s: lost within the timeouts, the other seven
     re-tile the sea and re-converge, the run completes and names the lost ids."""
@@ -60,6 +58,7 @@ def test_kill9_one_then_three_of_ten_agents_in_lockstep(procs, ros, tmp_path):
     print(f'lost agent 3 noticed by the world {world_t - killed_at:.2f} s after SIGKILL')
 
 
+@pytest.mark.serial  # it times real processes
 def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros, tmp_path):
     out = tmp_path / 'rt'
     # Above 1 s: when a process is SIGKILLed, Fast DDS's shared-memory transport may hold a
@@ -104,6 +103,7 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
     print(f'rejoined {back - killed_at:.1f} s after the SIGKILL')
 
 
+@pytest.mark.serial  # it times real processes
 def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_path):
     out = tmp_path / 'loss'
     mission = start_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration',

@@ -7,10 +7,10 @@ an outsider without it, who plays the well-formed, in-bound forgeries that only 
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 import json
 import math
+import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -178,7 +178,7 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     # Nothing else stopped or changed: every agent flew the reference trajectory to the bit.
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['agents_lost'] == [] and summary['steps'] == int(duration * 50)
-    # Issue 14's timing split: start-up, and the steps alone (faster than the whole run).
+    # The timing split: start-up, and the steps alone (faster than the whole run).
     assert 0.0 < summary['startup_wall_s'] < summary['wall_time_s']
     assert summary['stepping_real_time_factor'] > summary['real_time_factor'] > 0.0
     sc = load_scenario('paper_table1', {'/**': {'agents': n},
@@ -190,10 +190,16 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
         np.testing.assert_array_equal(rows[:len(ref), 1:], ref[:, i, :])
     for i in range(n):
         assert f'agent {i}: published' in (logs / f'uav_{i}.log').read_text()
-    # The recorder took the forgeries too; the report skipped them (and counted them).
-    skipped = summary['bag_skipped']
-    for topic in ('/uav_0/cmd_accel', '/uav_1/cmd_accel', '/uav_1/cmd_spray'):
-        assert skipped.get(topic, 0) >= 1, skipped
+    # The recorder, holding the run's key, wrote none of the forgeries: it named each topic
+    # once and counted them in its closing line.
+    rec_log = (logs / 'recorder.log').read_text()
+    m = re.search(r"refused (\d+) without the run's code \((.*)\)", rec_log)
+    assert m is not None, rec_log[-2000:]
+    by_topic = {t: int(c) for t, c in re.findall(r'(/\S+): (\d+)', m.group(2))}
+    for topic in ('/uav_0/cmd_accel', '/uav_1/cmd_accel', '/uav_1/cmd_spray', '/swarm/states',
+                  '/spill/density'):
+        assert by_topic.get(topic, 0) >= 1, by_topic
+        assert f"{topic}: not recording a message that does not carry the run's code" in rec_log
     refused = {name: refusals((logs / f'{name}.log').read_text())
                for name in ('sim_world', 'spill_model', 'uav_0', 'uav_1', 'uav_2')}
     assert refused['sim_world'].keys() == {'/uav_0/cmd_accel', '/uav_1/cmd_accel',
@@ -207,7 +213,6 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
 
 def refusals(log: str) -> dict[str, int]:
     """topic -> messages refused for their code, from a node's closing line."""
-    import re
     m = re.search(r'refused (\d+) unauthenticated message\(s\): (.*)', log)
     if m is None:
         return {}

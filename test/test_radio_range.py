@@ -3,9 +3,8 @@ analytic areas and an independent shapely construction; out-of-range peers enter
 cell, nor the spray vote, nor a lockstep wait."""
 from __future__ import annotations
 
-from dataclasses import replace
-
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest

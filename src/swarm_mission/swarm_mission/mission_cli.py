@@ -67,10 +67,17 @@ class Progress:
             self.last_advance = time.monotonic()
         self.last = msg
 
-    def spin(self, seconds: float) -> None:
+    def spin(self, seconds: float, until=None) -> None:
+        """Take metrics for seconds [s], or until until() holds."""
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        while time.monotonic() < end and not (until is not None and until()):
             self.exec.spin_once(timeout_sec=max(0.0, min(0.1, end - time.monotonic())))
+
+    def at_end(self) -> bool:
+        """The world's metrics of the mission's end time have arrived."""
+        m = self.last
+        return m is not None and \
+            m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 >= self.sc.world.duration - 1e-9
 
     def line(self) -> str:
         m = self.last
@@ -127,6 +134,7 @@ class Run:
         auth = run_auth_params(self.out, self.opts.key_file)
         write_params(self.sc, self.params, {**(auth or {}), 'timing_dir': str(self.timing_dir)})
         self.auth = RunAuth.from_params(auth)
+        self.auth_params = auth or {}
         (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
 
     def _spawn(self, name: str, argv: list[str], env: dict[str, str] | None = None,
@@ -158,6 +166,7 @@ class Run:
             '-p', f'tiled:={str(sc.mission.radio_tile > 0.0).lower()}',
             '-p', f'profile:={self.opts.record}',
             '-p', f'compression:={self.opts.bag_compression}'] +
+            [a for k, v in self.auth_params.items() for a in ('-p', ros_param(k, v))] +
             (['-p', "best_effort:=['/swarm/states']"] if lossy else []))
         self.procs.append(rec)
         self.procs.append(self._spawn('spill_model', [exe('spill_model', 'spill_model'),
@@ -217,7 +226,8 @@ class Run:
         # Longest legitimate silence of /world/metrics: start-up, then a lost agent's timeouts.
         hang_s = w.start_timeout + 3.0 * w.step_timeout + 30.0
         while world.running and not self.interrupted:
-            progress.spin(0.5)
+            # Back as soon as the world exits: the stop and the report wait on this loop.
+            progress.spin(0.5, until=lambda: not world.running)
             progress.show()
             stuck = time.monotonic() - progress.last_advance
             if stuck > hang_s:
@@ -238,7 +248,7 @@ class Run:
                 gone.add(p.name)
                 print(f'\n[mission] {p.name} exited with code {p.popen.returncode} during the '
                       f'run: the swarm goes on without it', flush=True)
-        progress.spin(0.5)
+        progress.spin(0.5, until=progress.at_end)  # the last metrics, if still on the way
         progress.show(final=True)
         if self.interrupted:
             print('[mission] interrupted: stopping every process', flush=True)

@@ -20,6 +20,7 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                QosTime)
 
+from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.errors import ConfigError
 from swarm_common.lean_executor import LeanExecutor, take_all
 from swarm_common.node_main import exit_with, make_executor, run_node
@@ -94,7 +95,7 @@ def _bag_qos(q: QoSProfile) -> Qos:
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__('recorder')
-        p = declare_parameters(self, SPECS)
+        p = declare_parameters(self, SPECS + AUTH_SPECS)
         if not p['out']:
             raise ConfigError("parameter 'out' is empty: give the bag directory to create")
         out = Path(p['out'])
@@ -126,6 +127,12 @@ class RecorderNode(Node):
             p['agents'], p['dynamics'], p['tiled']) if p['agents'] else {}).items()
             if self.kept(t)}
         self.by_topic = {}
+        # With the run's key, a project topic keeps only what carries the run's code: what a
+        # process without it sends is counted and named, never written, and never counts
+        # against max_bytes (an outsider could otherwise stop the recording).
+        self.auth = RunAuth.from_params(p)
+        self.seals: dict[str, object] = {}
+        self.refused: dict[str, int] = {}
         self.batch_period = p['batch_period']
         for topic, typ in self.wanted.items():
             self.subscribe(topic, typ)
@@ -208,8 +215,25 @@ class RecorderNode(Node):
         self.subs.append(sub)
         self.by_topic[topic] = sub
 
+    def sealed(self, topic: str, data: bytes) -> bool:
+        """Whether data may be written: it carries the run's code, or the topic is not a sealed
+        project topic (/clock is a plain Clock, extra topics are the user's), or the run is
+        unauthenticated."""
+        if not self.auth.on or topic == '/clock' or not CONTRACT_TOPIC_RE.match(topic):
+            return True
+        seal = self.seals.get(topic)
+        if seal is None:
+            seal = self.seals[topic] = self.auth.topic(topic)
+        if seal.check(data):
+            return True
+        self.refused[topic] = self.refused.get(topic, 0) + 1
+        if self.refused[topic] == 1:
+            self.get_logger().warning(f"{topic}: not recording a message that does not carry "
+                                      f"the run's code (counted; named once per topic)")
+        return False
+
     def on_message(self, topic: str, data: bytes) -> None:
-        if self.failed:
+        if self.failed or not self.sealed(topic, data):
             return
         try:
             if self.max_bytes and self.bytes + len(data) > self.max_bytes:
@@ -255,8 +279,10 @@ class RecorderNode(Node):
         self.close()
         total = sum(self.counts.values())
         lines = ', '.join(f'{t}: {c}' for t, c in sorted(self.counts.items()) if c)
+        refused = ', '.join(f'{t}: {c}' for t, c in sorted(self.refused.items()))
         print(f'[recorder] closed {self.out}: {total} messages ({lines}); {late} of them taken '
-              f'at the close', flush=True)
+              f'at the close; refused {sum(self.refused.values())} without the run\'s code'
+              + (f' ({refused})' if refused else ''), flush=True)
         super().destroy_node()
 
 
