@@ -9,17 +9,25 @@ from rosproc import ROOT, ProcessSet
 from swarm_tools.bag_reader import read_bag
 
 
-def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0,
-                env: dict[str, str] | None = None):
-    """Run mission.sh with args into out; return the Proc after it exited with code 0. One
-    process per agent, no figures and no Rerun recording unless args say otherwise (tests read each agent's own
+def spawn_mission(procs: ProcessSet, out: Path, *args: str, env: dict[str, str] | None = None):
+    """Start mission.sh with args into out and return its Proc at once. One process per agent,
+    no figures and no Rerun recording unless args say otherwise (tests read each agent's own
     log)."""
-    proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
-                        *one_agent_per_process(args)],
-                       name=f'mission-{out.name}', env=env)
+    return procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
+                        *one_agent_per_process(args)], name=f'mission-{out.name}', env=env)
+
+
+def finish_mission(proc, timeout: float = 600.0):
+    """The Proc of a spawned mission, once it has exited with code 0."""
     code = proc.wait_exit(timeout)
     assert code == 0, proc.output()[-4000:]
     return proc
+
+
+def run_mission(procs: ProcessSet, out: Path, *args: str, timeout: float = 600.0,
+                env: dict[str, str] | None = None):
+    """Run mission.sh with args into out (spawn_mission); the Proc after it exited with 0."""
+    return finish_mission(spawn_mission(procs, out, *args, env=env), timeout)
 
 
 def one_agent_per_process(args) -> list[str]:

@@ -234,6 +234,7 @@ def test_forcing_files_without_openoils_variables_or_too_short_are_refused(tmp_p
         src.check_duration(3600.0)
 
 
+@pytest.mark.integration  # it runs mission.sh
 def test_mission_sh_refuses_an_unknown_oil_type_with_exit_2(tmp_path):
     out = tmp_path / 'run'
     r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario',
@@ -246,17 +247,23 @@ def test_mission_sh_refuses_an_unknown_oil_type_with_exit_2(tmp_path):
 
 def test_openoil_huntington_over_dds_equals_the_reference_and_books_every_fate(procs,
                                                                               tmp_path):
-    """20 s of the real-place scenario: the nodes fly the reference's trajectories to the
-    bit over the same OpenOil run; the summary carries the budget by fate for the swarm and
-    for the aircraft under the same model and forcing, and the figure draws it."""
-    from missions import odom_trajectories, run_mission
+    """12 s of the real-place scenario, 7 of them spraying, with 4 UAVs: the nodes fly the reference's
+    trajectories to the bit over the same OpenOil run; the summary carries the budget by fate
+    for the swarm and for the aircraft under the same model and forcing, and the figure
+    draws it."""
+    from missions import finish_mission, odom_trajectories, spawn_mission
     from swarm_mission.reference import run_reference
     from swarm_mission.scenario import load_scenario
-    run_mission(procs, tmp_path / 'run', '--scenario', 'openoil_huntington', '--duration',
-                '20', '--figures', 'on', '--set', 'spray_deadline=5.0', timeout=900)
-    sc = load_scenario('openoil_huntington', {'sim_world': {'duration': 20.0},
+    # Four of the scenario's ten UAVs, in one container: the spill is the test's subject. The
+    # reference flies in this process while the nodes fly (OpenDrift's imports dominate both).
+    mission = spawn_mission(procs, tmp_path / 'run', '--scenario', 'openoil_huntington',
+                            '--duration', '12', '--agents', '4', '--agents-per-process', '4',
+                            '--figures', 'on', '--set', 'spray_deadline=5.0')
+    sc = load_scenario('openoil_huntington', {'/**': {'agents': 4},
+                                              'sim_world': {'duration': 12.0},
                                               '/**/uav_agent': {'spray_deadline': 5.0}})
     rec = run_reference(sc)
+    finish_mission(mission, 900.0)
     ref = np.array(rec.positions)
     got = odom_trajectories(tmp_path / 'run' / 'bag')
     for i in range(ref.shape[1]):

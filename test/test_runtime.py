@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from coverage_msgs.msg import AgentStatus
 
-from missions import odom_trajectories, run_mission
+from missions import finish_mission, odom_trajectories, run_mission, spawn_mission
 from swarm_tools.bag_reader import read_bag
 from swarm_tools.run_folder import read_metrics_csv
 from swarm_common.auth import run_auth_params
@@ -50,12 +50,14 @@ def paper_run(module_procs, tmp_path_factory) -> PaperRun:
     args = ('--agents', '4', '--duration', '4.0', '--seed', '7', '--set', 'spray_deadline=2.0',
             '--set', f'initial_box={ON_SLICK}')
     run_mission(module_procs, root / 'a', *args, '--rerun', 'save')
-    # Containers talk over DDS only, so they fly the same trajectories to the bit.
-    run_mission(module_procs, root / 'b', *args, '--agents-per-process', '2')
+    # Containers talk over DDS only, so they fly the same trajectories to the bit. The
+    # reference flies in this process meanwhile.
+    b = spawn_mission(module_procs, root / 'b', *args, '--agents-per-process', '2')
     sc = load_scenario('paper_table1', {'/**': {'agents': 4}, 'sim_world': {
         'duration': 4.0, 'seed': 7, 'initial_box': ON_SLICK},
         '/**/uav_agent': {'spray_deadline': 2.0}})
     ref, rec = reference_positions(sc)
+    finish_mission(b)
     return PaperRun(root / 'a', root / 'b', sc, ref, rec)
 
 

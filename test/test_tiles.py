@@ -229,19 +229,20 @@ def test_a_large_swarm_on_tiles_equals_the_reference(procs, tmp_path):
     recording draws the radio links."""
     import json
 
-    from missions import odom_trajectories, run_mission
+    from missions import finish_mission, odom_trajectories, spawn_mission
     from swarm_mission.reference import run_reference
     from swarm_mission.scenario import load_scenario
 
     n = 30
     out = tmp_path / 'large'
-    run_mission(procs, out, '--scenario', 'lehr1984_realistic', '--agents', str(n),
-                '--duration', '1.0', '--rerun', 'save', '--agents-per-process', '15',
-                '--set', 'radio_range=60', '--set', 'radio_tile=120', timeout=900.0)
+    mission = spawn_mission(procs, out, '--scenario', 'lehr1984_realistic', '--agents', str(n),
+                            '--duration', '1.0', '--rerun', 'save', '--agents-per-process',
+                            '15', '--set', 'radio_range=60', '--set', 'radio_tile=120')
     sc = load_scenario('lehr1984_realistic', {'/**': {'agents': n, 'radio_range': 60.0,
                                                       'radio_tile': 120.0},
                                               'sim_world': {'duration': 1.0}})
-    ref = np.array(run_reference(sc).positions)
+    ref = np.array(run_reference(sc).positions)  # while the nodes fly
+    finish_mission(mission, 900.0)
     world = (out / 'logs' / 'sim_world.log').read_text()
     assert 'LOST' not in world, world[-3000:]  # a stalled agent, named, before the arrays
     got = odom_trajectories(out / 'bag')
