@@ -146,6 +146,7 @@ def test_lockstep_with_a_lossy_radio_equals_the_reference_without_a_timeout(proc
         np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
 
 
+@pytest.mark.serial  # a kill mid-run
 @pytest.mark.parametrize('server', [False, True], ids=['multicast', 'discovery_server'])
 def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path, domain_id, server):
     """SIGKILL of mission.sh (no handler runs): every node it started gets SIGTERM from the
@@ -156,9 +157,9 @@ def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path, domain_id, s
     extra = ('--discovery-server', f'127.0.0.1:{21000 + domain_id}') if server else ()
     mission = start_mission(procs, out, '--agents', '2', '--duration', '120', *extra)
     pids = pids_of(out, mission)
-    world_log = out / 'logs' / 'sim_world.log'
-    wait_until(lambda: world_log.is_file() and 'starting lockstep run' in world_log.read_text(),
-               120.0, 'the world to start')
+    # Killed once the world has stepped (the launcher has shown its metrics), so that the bag
+    # has a /clock to hold; "starting lockstep run" alone left none on a loaded host.
+    wait_until(lambda: '[mission] sim ' in mission.output(), 120.0, 'the world to step')
     os.kill(mission.popen.pid, signal.SIGKILL)  # bash exec'd the launcher: the same pid
 
     def alive(pid: int) -> bool:

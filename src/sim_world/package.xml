@@ -14,7 +14,6 @@
   <exec_depend>coverage_msgs</exec_depend>
   <exec_depend>swarm_common</exec_depend>
   <exec_depend>coverage_core</exec_depend>
-  <exec_depend>uav_agent</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -82,6 +82,17 @@ def ccw_polygon(flat: list[float] | np.ndarray) -> np.ndarray:
     return pts
 
 
+def workspace_edges(workspace: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals m_k (K, 2) and offsets c_k (K,) of a convex workspace given by its
+    CCW vertices (K, 2) [m]: inside is m_k . x <= c_k for every edge."""
+    verts = np.asarray(workspace, float)
+    nxt = np.roll(verts, -1, axis=0)
+    edge = nxt - verts
+    normals = np.column_stack([edge[:, 1], -edge[:, 0]])  # right of a CCW edge = outward
+    normals /= np.hypot(normals[:, 0], normals[:, 1])[:, None]
+    return normals, np.einsum('ij,ij->i', normals, verts)
+
+
 def voronoi_cell(agent_id: int, position: np.ndarray, neighbours: Mapping[int, np.ndarray],
                  workspace: np.ndarray, radius: float = 0.0) -> Cell:
     """Cell V_i of agent_id at position among neighbours {id: position} in a convex CCW

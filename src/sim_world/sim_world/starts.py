@@ -12,8 +12,7 @@ import numpy as np
 from swarm_common.errors import ConfigError
 from swarm_common.mission import MissionConfig
 from sim_world.config import WorldConfig
-from uav_agent.safety_filter import workspace_edges
-from coverage_core.voronoi import ccw_polygon
+from coverage_core.voronoi import ccw_polygon, workspace_edges
 
 DRAWS_PER_AGENT = 1000  # redraws allowed per agent before a box counts as too small
 

@@ -48,6 +48,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from swarm_common.timebase import NS
+from coverage_core.voronoi import workspace_edges
 
 # Sides of the polygon inscribed in the acceleration disk: a command inside it is within the
 # bound, so the world never rescales it (a rescaled command could break a constraint).
@@ -107,17 +108,6 @@ class FilterResult:
     active: bool  # the nominal command was changed
     feasible: bool  # every constraint holds (else u violates them least)
     rows: int  # constraints that could bind this step
-
-
-def workspace_edges(workspace: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Outward unit normals m_k (K, 2) and offsets c_k (K,) of a convex workspace given by its
-    CCW vertices (K, 2) [m]: inside is m_k . x <= c_k for every edge."""
-    verts = np.asarray(workspace, float)
-    nxt = np.roll(verts, -1, axis=0)
-    edge = nxt - verts
-    normals = np.column_stack([edge[:, 1], -edge[:, 0]])  # right of a CCW edge = outward
-    normals /= np.hypot(normals[:, 0], normals[:, 1])[:, None]
-    return normals, np.einsum('ij,ij->i', normals, verts)
 
 
 def pair_distance(bounds: SafetyBounds) -> float:
