@@ -149,6 +149,32 @@ def test_own_beacon_loopback_is_mine_and_a_beacon_with_my_id_i_did_not_send_is_a
     assert got.problem is not None and pr.radio.impostors == 2
 
 
+def test_a_restarted_agent_takes_its_predecessors_replayed_beacon_for_a_replay_not_a_twin():
+    """Before it beacons, a beacon with my id counts as a twin only if it keeps pace with the
+    swarm (within a radio period of the peers' newest); my predecessor's last beacon, sent
+    again, is older and lets me fly. A flood of old replays is remembered only in part."""
+    radio_ns = 5 * DT
+    pr = protocol()
+    gate = JoinGate(0, 0.0, 30.0, 0.0, 5.0, 'cmd_accel')
+    for _ in range(3):  # the swarm has moved on to its 40th radio step
+        pr.beacon(beacon_fields(1, 40 * radio_ns))
+        pr.beacon(beacon_fields(2, 40 * radio_ns, x=3.0))
+    for _ in range(500):  # agent 0's predecessor, dead at radio step 30, replayed fast
+        got = pr.beacon(beacon_fields(0, 30 * radio_ns, x=7.0))
+        assert 'claiming my agent_id 0' in got.problem
+    assert pr.radio.impostors == 0 and len(pr.radio.own_id_stamps) <= 64
+    pr.field(0, oil())
+    assert gate.may_fly(1.0, heard_all=True, have_field=True, impostors=pr.radio.impostors,
+                        cmd_publishers=0)
+    # A live twin beacons at the swarm's pace: refused.
+    pr.beacon(beacon_fields(0, 40 * radio_ns, x=7.5))
+    assert pr.radio.impostors == 1
+    with pytest.raises(ConfigError, match='agent_id 0 is already in use'):
+        JoinGate(0, 0.0, 30.0, 0.0, 5.0, 'cmd_accel').may_fly(
+            1.0, heard_all=True, have_field=True, impostors=pr.radio.impostors,
+            cmd_publishers=0)
+
+
 def test_drop_injection_drops_that_share_of_peer_beacons_whatever_the_order_heard():
     def dropped(order) -> dict[int, bool]:
         pr = protocol(drop=0.3)

@@ -15,6 +15,7 @@ comes back as a sentence naming the topic and the field.
 """
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -28,6 +29,7 @@ from uav_agent.payload import PHASES
 
 TOPIC = '/swarm/states'
 OWN_MEMORY_NS = 10 * NS  # how long this agent remembers what it sent [ns]
+OWN_ID_KEPT = 64  # beacons with my id I did not send, the newest kept for the twin check
 
 
 class BeaconFields(NamedTuple):
@@ -118,9 +120,27 @@ class RadioIntake:
         self.now_ns: int | None = None  # this agent's newest odometry stamp [ns]
         self.last: dict[int, Beacon] = {}  # each sender's last accepted beacon
         self.own_sent: dict[int, tuple[float, float]] = {}  # stamp [ns] -> own beacon position
-        self.impostors = 0  # beacons heard with my id that I did not send
+        # Stamps [ns] of beacons heard with my id that I did not send (the newest few: a
+        # flood of replays cannot grow it); `impostors` judges them.
+        self.own_id_stamps: list[int] = []
         self.heard = 0  # beacons of others received
         self.dropped = 0  # of them, lost by the loss model
+
+    @property
+    def impostors(self) -> int:
+        """Beacons heard with my id that I did not send and that keep pace with the swarm: a
+        twin. Before I beacon, that is stamped no earlier than a radio period before the newest
+        beacon of a peer; once I beacon, no earlier than my own oldest remembered. An older one
+        is a replay, or my predecessor's last beacon: a restarted agent flies on (counted in the
+        log as a dropped beacon, never as a twin). With no peer heard yet, nothing is judged."""
+        if self.own_sent:
+            floor = min(self.own_sent)
+        else:
+            peers = [b.stamp_ns for i, b in self.last.items() if i != self.agent_id]
+            if not peers:
+                return 0
+            floor = max(peers) - (self.bounds.radio_period_ns if self.bounds is not None else 0)
+        return sum(1 for s in self.own_id_stamps if s >= floor)
 
     def sent(self, b: Beacon) -> None:
         """Remember an own beacon, so that its loopback copy is recognised as mine."""
@@ -155,10 +175,13 @@ class RadioIntake:
             if self.own_sent and stamp < min(self.own_sent):
                 return Intake()  # older than my memory (a tile's history on re-subscribing)
             if self.own_sent.get(stamp) != (f.px, f.py):
-                self.impostors += 1
+                heapq.heappush(self.own_id_stamps, stamp)
+                if len(self.own_id_stamps) > OWN_ID_KEPT:
+                    heapq.heappop(self.own_id_stamps)  # the oldest
                 return Intake(problem=f'{TOPIC}: dropped a beacon claiming my agent_id {aid} '
                                       f'at t = {stamp / NS:.3f} s with position ({f.px}, {f.py}) '
-                                      f'I did not send (another process with agent_id {aid}?)')
+                                      f'I did not send (another process with agent_id {aid}, '
+                                      f'or a replay?)')
             return Intake()  # my own beacon, in the book already
         b = Beacon(aid, stamp, np.array([f.px, f.py]), np.array([f.vx, f.vy]),
                    f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]),
