@@ -135,13 +135,18 @@ class RunAuth:
     def __init__(self, master: bytes | None, run_id: str = '') -> None:
         self.key = None if master is None else hashlib.blake2b(
             run_id.encode(), key=master, digest_size=32, person=b'spill-swarm run').digest()
+        self._seals: dict[str, TopicSeal] = {}  # a seal never changes: one per topic
 
     @property
     def on(self) -> bool:
         return self.key is not None
 
     def topic(self, name: str) -> TopicSeal:
-        return TopicSeal(self.key, name)
+        """The seal of topic name (made once: its key derivation is a hash per topic)."""
+        seal = self._seals.get(name)
+        if seal is None:
+            seal = self._seals[name] = TopicSeal(self.key, name)
+        return seal
 
     @classmethod
     def from_params(cls, p: dict) -> 'RunAuth':

@@ -6,7 +6,7 @@ declare, so a value a node would refuse is refused in-process too, with the same
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, make_dataclass
+from dataclasses import asdict, dataclass, make_dataclass
 from typing import Any, Iterable, Mapping, Sequence
 
 from swarm_common.errors import ConfigError
@@ -133,9 +133,6 @@ class ConfigBase:
     def as_dict(self) -> dict[str, Any]:
         """Plain values (tuples as lists), as a params file or JSON holds them."""
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-
-    def names(self) -> list[str]:
-        return [f.name for f in fields(self)]
 
 
 def config_type(name: str, specs: Sequence[Param], section: str, doc: str) -> type:

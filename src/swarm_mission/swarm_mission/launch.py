@@ -104,8 +104,8 @@ class Process:
                 try:
                     pid, status, ru = os.wait4(self.popen.pid, os.WNOHANG)
                 except ChildProcessError:  # reaped elsewhere: no account, the code unknown
-                    self.popen.returncode = self.popen.returncode or 0
-                    return self.popen.returncode
+                    self.popen.returncode = 0
+                    return 0
                 if pid:
                     self.usage = {'cpu_s': round(ru.ru_utime + ru.ru_stime, 2),
                                   'rss_mb': round(ru.ru_maxrss / 1e3, 1)}  # ru_maxrss [KiB]

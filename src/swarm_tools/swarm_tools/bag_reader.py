@@ -34,7 +34,6 @@ def iter_messages(bag: Path, topics: list[str] | None = None,
     the messages the run's nodes sealed; a message that is not sealed or does not decode is
     skipped, counted in skipped (topic -> messages) and said once per topic, never fatal."""
     auth = run_auth(bag)
-    seals: dict[str, Any] = {}
     count = skipped if skipped is not None else {}
 
     def note(topic: str, why: str) -> None:
@@ -48,8 +47,7 @@ def iter_messages(bag: Path, topics: list[str] | None = None,
         for conn, ts, raw in reader.messages(connections=conns):
             topic = conn.topic
             if auth is not None:
-                seal = seals.get(topic) or seals.setdefault(topic, auth.topic(topic))
-                if not seal.check(bytes(raw)):
+                if not auth.topic(topic).check(bytes(raw)):
                     note(topic, "it does not carry the run's code")
                     continue
             msg = _decode(reader, raw, conn.msgtype)
@@ -293,7 +291,6 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
     """
     out = BagContent()
     auth = run_auth(bag)
-    seals: dict[str, Any] = {}
     wanted = {'/world/metrics', '/spill/state'} | (
         {'/spill/density', '/world/dose'} if keep_fields else set())
     kinds = {'status', 'cmd_spray'} | ({'odom'} if odom else set()) | (
@@ -309,8 +306,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
         for conn, _, raw in reader.messages(connections=conns):
             topic = conn.topic
             if auth is not None:
-                seal = seals.get(topic) or seals.setdefault(topic, auth.topic(topic))
-                if not seal.check(bytes(raw)):
+                if not auth.topic(topic).check(bytes(raw)):
                     _skip(out, topic, "it does not carry the run's code")
                     continue
             m = AGENT_TOPIC_RE.match(topic)

@@ -131,7 +131,6 @@ class RecorderNode(Node):
         # process without it sends is counted and named, never written, and never counts
         # against max_bytes (an outsider could otherwise stop the recording).
         self.auth = RunAuth.from_params(p)
-        self.seals: dict[str, object] = {}
         self.refused: dict[str, int] = {}
         self.batch_period = p['batch_period']
         for topic, typ in self.wanted.items():
@@ -221,10 +220,7 @@ class RecorderNode(Node):
         unauthenticated."""
         if not self.auth.on or topic == '/clock' or not CONTRACT_TOPIC_RE.match(topic):
             return True
-        seal = self.seals.get(topic)
-        if seal is None:
-            seal = self.seals[topic] = self.auth.topic(topic)
-        if seal.check(data):
+        if self.auth.topic(topic).check(data):
             return True
         self.refused[topic] = self.refused.get(topic, 0) + 1
         if self.refused[topic] == 1:
