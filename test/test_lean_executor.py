@@ -49,7 +49,8 @@ def matched(lean: LeanExecutor, other: SingleThreadedExecutor, *pubs):
     return spin
 
 
-def test_lean_executor_delivers_in_order_fires_timers_and_serves_parameters(context):
+@pytest.mark.parametrize('wake', ['ready', 'waitset'])
+def test_lean_executor_delivers_in_order_fires_timers_and_serves_parameters(context, wake):
     node = rclpy.create_node('lean_probe', context=context)
     client_node = rclpy.create_node('lean_client', context=context)
     other = SingleThreadedExecutor(context=context)
@@ -63,7 +64,7 @@ def test_lean_executor_delivers_in_order_fires_timers_and_serves_parameters(cont
         node.create_subscription(Odometry, '/probe/odom', raw.append, STREAM, raw=True)
         node.create_subscription(AccelStamped, '/probe/cmd', typed.append, STREAM)
         node.create_timer(0.01, lambda: ticks.append(1))
-        lean = LeanExecutor(node)
+        lean = LeanExecutor(node, wake=wake)
         odom_pub = client_node.create_publisher(Odometry, '/probe/odom', STREAM)
         cmd_pub = client_node.create_publisher(AccelStamped, '/probe/cmd', STREAM)
 
@@ -205,8 +206,9 @@ def test_a_callback_that_raises_is_logged_and_the_node_lives_on(context):
 
 
 def test_spin_once_only_waits_on_those_subscriptions_and_still_serves_the_rest(context):
-    """spin_once(only=[a]) takes a's messages and leaves b's queued, until the full spin that
-    comes at least every SERVICE_PERIOD takes them (with the timers)."""
+    """With the wait set, spin_once(only=[a]) takes a's messages and leaves b's queued, until
+    the full spin that comes at least every SERVICE_PERIOD takes them (with the timers). The
+    ready queue needs no only: its wake-ups cost what is ready."""
     from swarm_common.lean_executor import SERVICE_PERIOD
     node = rclpy.create_node('lean_only', context=context)
     client_node = rclpy.create_node('lean_only_client', context=context)
@@ -219,7 +221,7 @@ def test_spin_once_only_waits_on_those_subscriptions_and_still_serves_the_rest(c
         a = node.create_subscription(Odometry, '/only/a', got_a.append, STREAM, raw=True)
         node.create_subscription(Odometry, '/only/b', got_b.append, STREAM, raw=True)
         node.create_timer(0.01, lambda: ticks.append(1))
-        lean = LeanExecutor(node)
+        lean = LeanExecutor(node, wake='waitset')
         pub_a = client_node.create_publisher(Odometry, '/only/a', STREAM)
         pub_b = client_node.create_publisher(Odometry, '/only/b', STREAM)
 

@@ -12,6 +12,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>coverage_msgs</exec_depend>
+  <exec_depend>swarm_wake</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 
+from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import OdometryWriter
 from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_msg, stamp_ns,
@@ -43,6 +44,9 @@ from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS, WorldConfig
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, WorldCore
 from sim_world.world_protocol import DROPPED, REJOINED, WorldProtocol
+
+# The floor table's 'compute' (cpu_ledger, bench.sh --floor-only): dynamics, metrics, deposition.
+cpu_ledger.charge_method(WorldCore, 'step', 'compute')
 
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
@@ -374,6 +378,7 @@ class WorldNode(Node):
                 self.exit_code = NO_AGENT_FLEW
             return
         self.wall_start = time.monotonic()
+        cpu_ledger.mark()
         ready_unix_s = time.time()  # epoch, as the launcher's clock
         if self.config.mode == 'lockstep':
             self.run_lockstep()

@@ -89,6 +89,8 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
     context down (the recorder: 4 when it could not write the bag).
     """
     die_with_launcher()
+    from swarm_common import cpu_ledger
+    cpu_ledger.install()
     rclpy.init(args=args)
     nodes: list[Node] = []
     profile_dir = os.environ.get('SPILL_PROFILE_DIR')
@@ -116,6 +118,7 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
         if profiler is not None:
             profiler.disable()
             profiler.dump_stats(os.path.join(profile_dir, f'{name}-{os.getpid()}.prof'))
+        cpu_ledger.dump(name)
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()

@@ -22,6 +22,8 @@ import numpy as np
 from swarm_common.auth import run_auth_params
 from swarm_common.tiles import TILE_PER_RANGE
 from swarm_common.timing import read_timing
+from swarm_mission.bench_floor import floor
+from swarm_mission.bench_wake import wakeup_lines
 from swarm_mission.launch import Process, cpu_report, exe, wait_for
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario, write_params
@@ -387,12 +389,25 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--realtime-only', action='store_true',
                     help='only the safety filter cost and the realtime quality runs '
                          '(N = 10 at 50 Hz, N = 50 at 10 Hz)')
+    ap.add_argument('--floor-only', action='store_true',
+                    help='only the floor table: where a step\'s CPU goes, by wake mode, against '
+                         'null agents and the reference (paper mission, 30 s, 5 runs)')
+    ap.add_argument('--wake-only', action='store_true',
+                    help='only the wake-up table: idle and busy wake-ups of K = 10, 50, 150 '
+                         'nodes, wait set against ready queue')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
     work.mkdir(parents=True)
     if args.core_only:
         core_line()
+        return
+    if args.wake_only:
+        wakeup_lines(args.domain)
+        return
+    if args.floor_only:
+        floor(work, args.domain)
+        print(f'\nlogs: {work}')
         return
     if args.scale_only:
         scale(work, args.domain)
@@ -417,6 +432,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f'executor, {burst:2d} message(s) per wake-up: {lean:.0f} us of CPU per delivered '
               f'Odometry (lean), {single:.0f} us (rclpy SingleThreadedExecutor): single / lean '
               f'{single / lean:.1f}x', flush=True)
+    wakeup_lines(args.domain)
     if args.executor_only:
         return
     auth_cost(args, work)
@@ -447,6 +463,7 @@ def main(argv: list[str] | None = None) -> None:
               f'{real["step_ms"] / null["step_ms"]:.2f} | {real["step_ms"] / ref:.2f} | '
               f'{real["agent_compute_ms"]:.3f} | {real["agent_rss_mb"]:.0f} |')
     print()
+    floor(work, args.domain)
     scale(work, args.domain)
     if not args.no_paper:
         p = paper_mission(work, args.domain)

@@ -16,6 +16,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
+from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import AgentStateWriter, StampedLinearWriter
 from swarm_common.convert import density_from_msg, stamp_ns, time_msg
@@ -38,6 +39,10 @@ from uav_agent.lockstep import Beacon
 from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, StepInputs
 from uav_agent.radio import BeaconBounds, BeaconFields
 from uav_agent.tile_radio import TileRadio
+
+# The floor table's 'control' (cpu_ledger, bench.sh --floor-only): the agent's own math.
+for _method in ('step', 'hear', 'rebuild_cell', 'nozzle', 'beacon', 'set_field'):
+    cpu_ledger.charge_method(AgentCore, _method, 'control')
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -306,6 +311,7 @@ class AgentNode(Node):
         self.run_step(inputs)
 
     def run_step(self, s: StepInputs) -> None:
+        cpu_ledger.mark()
         if s.radio:
             self.publish_spray(s.t_ns, self.core.nozzle(s.position, s.field))
         if self.config.null_agent:

@@ -1,0 +1,136 @@
+"""bench: the floor table, where a distributed step's CPU goes, against its compute alone.
+
+The paper mission as a user runs it (`mission.sh`: recorder on, authentication, default
+packing), for a few tens of seconds of sim time, several times in one invocation: with the
+ready queue (the default) and with the wait set (SPILL_WAKE=waitset), with null agents (the
+protocol alone: no cell, no law), each with cpu_ledger on; once more with the ledger off, for
+the wall-clock ratios; and the in-process reference simulator on the same scenario (the compute
+alone, one core). Each category is CPU per agent-step [us] (the agent processes' sum over N
+agents and the steps) and per world step [ms].
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+
+from swarm_common.timing import read_timing
+from swarm_mission.launch import exe
+from swarm_mission.reference import run_reference
+from swarm_mission.scenario import load_scenario
+
+CATEGORIES = ('control', 'take', 'send', 'auth', 'wake', 'other', 'dds_threads')
+LABELS = {'control': 'control / compute (the node\'s own math)',
+          'take': 'DDS receive (rcl take)', 'send': 'DDS send (publish)',
+          'auth': 'authentication (codes made and checked)',
+          'wake': 'executor wake-ups (wait set or ready queue)',
+          'other': 'Python glue (callbacks, protocol, conversions)',
+          'dds_threads': 'Fast DDS threads (outside the main thread)'}
+
+
+def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int,
+                env_extra: dict[str, str], sets: tuple[str, ...] = ()) -> dict:
+    """One mission.sh run of the paper scenario; its ledgers, timing and processes."""
+    out = work / tag
+    ledger = out / 'ledger'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), **env_extra)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if env_extra.get('SPILL_CPU_LEDGER') == '':
+        env.pop('SPILL_CPU_LEDGER', None)
+    elif 'SPILL_CPU_LEDGER' in env_extra:
+        env['SPILL_CPU_LEDGER'] = str(ledger)
+    argv = [exe('swarm_mission', 'mission'), '--agents', str(agents), '--duration', str(sim_s),
+            '--rerun', 'off', '--figures', 'off', '--out', str(out)]
+    for s in sets:
+        argv += ['--set', s]
+    t = time.monotonic()
+    subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+    total = time.monotonic() - t
+    summary = json.loads((out / 'summary.json').read_text())
+    procs = json.loads((out / 'processes.json').read_text())
+    world = read_timing(out / 'timing', 'sim_world') or {}
+    books = [json.loads(p.read_text()) for p in sorted(ledger.glob('*.json'))] \
+        if ledger.is_dir() else []
+    return {'tag': tag, 'total_s': total, 'steps': int(summary['steps']),
+            'stepping_s': float(world.get('stepping_wall_s', 0.0)),
+            'startup_s': float(summary['startup_wall_s']), 'procs': procs, 'books': books,
+            'agents': agents}
+
+
+def split(run: dict, kind: str) -> dict[str, float]:
+    """CPU [s] by category of the processes named kind (prefix), summed."""
+    out = dict.fromkeys(CATEGORIES, 0.0)
+    for b in run['books']:
+        if not b['name'].startswith(kind):
+            continue
+        for c, v in b['categories'].items():
+            key = 'control' if c == 'compute' else c
+            out[key] = out.get(key, 0.0) + v
+        out['other'] += b['other_s']
+        out['dds_threads'] += b['dds_threads_s']
+    return out
+
+
+def process_cpu(run: dict, name: str) -> float:
+    return sum(v['cpu_s'] for k, v in run['procs'].items() if k == name)
+
+
+def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dict:
+    """The floor table, printed; the figures as a dict."""
+    sc = load_scenario('paper_table1', {'/**': {'agents': agents},
+                                        'sim_world': {'duration': sim_s}})
+    t = time.process_time()
+    rec = run_reference(sc)
+    ref_cpu = time.process_time() - t
+    ref_wall = float(rec.wall_time)
+    ref_steps = len(rec.times)
+    runs = {
+        'ready': mission_run('floor-ready', work, domain, sim_s, agents,
+                             {'SPILL_CPU_LEDGER': 'on', 'SPILL_WAKE': 'ready'}),
+        'waitset': mission_run('floor-waitset', work, domain, sim_s, agents,
+                               {'SPILL_CPU_LEDGER': 'on', 'SPILL_WAKE': 'waitset'}),
+        'null': mission_run('floor-null', work, domain, sim_s, agents,
+                            {'SPILL_CPU_LEDGER': 'on', 'SPILL_WAKE': 'ready'},
+                            ('null_agent=true',)),
+        'plain': mission_run('floor-plain', work, domain, sim_s, agents,
+                             {'SPILL_CPU_LEDGER': ''}),
+    }
+    cols = ('ready', 'waitset', 'null')
+    head = {'ready': 'ready queue', 'waitset': 'wait set', 'null': 'null agents'}
+    print(f'\nfloor table: paper mission, {agents} agents, {sim_s:g} s of sim time, recorder on, '
+          f'authenticated, default packing; CPU per agent-step [us] | per world step [ms]')
+    print('| line | ' + ' | '.join(f'{head[c]}: agent [us] | {head[c]}: world [ms]'
+                                    for c in cols) + ' |')
+    print('|---|' + '---|---|' * len(cols))
+    for cat in CATEGORIES:
+        cells = []
+        for c in cols:
+            r = runs[c]
+            a = split(r, 'uav_agent')[cat] * 1e6 / (agents * r['steps'])
+            w = split(r, 'sim_world')[cat] * 1e3 / r['steps']
+            cells += [f'{a:.0f}', f'{w:.2f}']
+        print(f'| {LABELS[cat]} | ' + ' | '.join(cells) + ' |')
+    for name, label in (('recorder', 'recorder (its whole process)'),
+                        ('spill_model', 'spill model (its whole process)')):
+        cells = []
+        for c in cols:
+            r = runs[c]
+            cells += [f'{process_cpu(r, name) * 1e6 / (agents * r["steps"]):.0f}', '-']
+        print(f'| {label} | ' + ' | '.join(cells) + ' |')
+    print(f'| reference simulator, the compute alone (one process, one core) | '
+          f'{ref_cpu * 1e6 / (agents * ref_steps):.0f} | - | - | - | - | - |')
+    print('\n| run | stepping wall [s] | whole run wall [s] | stepping / reference | '
+          'whole run / reference |')
+    print('|---|---|---|---|---|')
+    print(f'| reference simulator | {ref_wall:.1f} | {ref_wall:.1f} | 1.00 | 1.00 |')
+    for c in ('plain', 'ready', 'waitset', 'null'):
+        r = runs[c]
+        label = {'plain': 'distributed, defaults (no ledger)', 'ready': 'ready queue, ledger',
+                 'waitset': 'wait set, ledger', 'null': 'null agents, ledger'}[c]
+        print(f'| {label} | {r["stepping_s"]:.1f} | {r["total_s"]:.1f} | '
+              f'{r["stepping_s"] / ref_wall:.2f} | {r["total_s"] / ref_wall:.2f} |', flush=True)
+    return {'reference_wall_s': ref_wall, 'reference_cpu_s': ref_cpu,
+            'runs': {k: {kk: vv for kk, vv in v.items() if kk != 'procs'}
+                     for k, v in runs.items()}}
