@@ -119,3 +119,66 @@ def test_command_and_beacon_writers_decode_to_the_messages_they_stand_for(frame)
     assert (m.tracking_error, m.converged, m.spraying, m.tvd_b.x, m.tvd_b.y, m.phase) == \
         (0.001, True, False, -4.0, 5.0, 2)
     assert (m.acceleration.x, m.acceleration.y, m.acceleration.z) == (-2.5, 3.25, 0.0)
+
+
+@pytest.mark.parametrize('frame', ['', 'm', 'map', 'abcdefg'])
+def test_the_spray_writer_decodes_to_the_message_it_stands_for_and_is_sealed(frame):
+    from coverage_msgs.msg import SprayCommand
+    from rclpy.serialization import deserialize_message
+
+    from swarm_common.auth import RunAuth
+    from swarm_common.cdr import SprayWriter
+    seal = RunAuth(bytes(32), 'r').topic('/uav_7/cmd_spray')
+    template = SprayCommand(agent_id=7)
+    template.header.frame_id = frame
+    w = SprayWriter(serialize_message(template))
+    for sec, nanosec, spraying in ((0, 0, True), (41, 980_000_000, False), (9, 5, True)):
+        want = SprayCommand(agent_id=7, spraying=spraying)
+        want.header.frame_id = frame
+        want.header.stamp.sec, want.header.stamp.nanosec = sec, nanosec
+        data = seal.seal_buffer(w.patch(sec, nanosec, spraying))
+        # The same length as the message (its padding bytes are the serialiser's, unset).
+        assert len(data) == len(serialize_message(want)) and seal.check(data)
+        got = deserialize_message(data, SprayCommand)
+        assert (got.header.stamp.sec, got.header.stamp.nanosec, got.agent_id, got.spraying) == \
+            (sec, nanosec, 7, spraying)
+
+
+@pytest.mark.parametrize('first_order', [False, True])
+@pytest.mark.parametrize('controller', ['', 'smc', 'super_twisting'])
+def test_the_status_bytes_decode_to_the_agent_status_built_field_by_field(first_order,
+                                                                         controller):
+    from types import SimpleNamespace
+
+    import numpy as np
+    from coverage_msgs.msg import AgentStatus
+    from geometry_msgs.msg import Point32
+    from rclpy.serialization import deserialize_message
+
+    from uav_agent.status_wire import status_cdr
+    v = lambda x, y: np.array([x, y])  # noqa: E731
+    step = SimpleNamespace(
+        position=v(1.5, -2.25), cell=SimpleNamespace(vertices=[(0, 0), (3.1, 0), (0.2, 4.7)],
+                                                      neighbours=[4, 0, 9]),
+        moments=SimpleNamespace(mass=0.125), centroid=v(1, 2), centroid_filtered=v(3, 4),
+        centroid_velocity=v(5, 6), centroid_acceleration=v(7, 8), error=v(9, 10),
+        sliding_surface=v(11, 12), u=v(-13.5, 14.25), goal=v(15, 16), cell_cost=17.5,
+        converged=True, spraying=False, phase=3, tank_level=0.75, refills=2)
+    want = AgentStatus(agent_id=6, controller=controller, cell_mass=0.125, cell_cost=17.5,
+                       converged=True, spraying=False, phase=3, tank_level=0.75, refills=2,
+                       neighbours=[4, 0, 9], beacons_delivered=100, beacons_dropped=1,
+                       beacons_used=3, safety_interventions=4, safety_infeasible=5)
+    want.header.stamp.sec, want.header.stamp.nanosec = 12, 340_000_000
+    want.header.frame_id = 'map'
+    want.position.x, want.position.y = 1.5, -2.25
+    want.cell.points = [Point32(x=float(x), y=float(y)) for x, y in step.cell.vertices]
+    for name, (x, y) in (('centroid', (1, 2)), ('centroid_filtered', (3, 4)),
+                         ('centroid_velocity', (5, 6)), ('centroid_acceleration', (7, 8)),
+                         ('error', (9, 10)), ('sliding_surface', (11, 12)), ('goal', (15, 16)),
+                         ('velocity_command' if first_order else 'control', (-13.5, 14.25))):
+        getattr(want, name).x, getattr(want, name).y = float(x), float(y)
+    data = bytes(status_cdr(step, 12_340_000_000, 6, controller, first_order, (100, 1, 3, 4, 5)))
+    # Through the serialiser once: Point32 holds float32 only on the wire.
+    assert deserialize_message(data, AgentStatus) == \
+        deserialize_message(serialize_message(want), AgentStatus)
+    assert len(data) == len(serialize_message(want))

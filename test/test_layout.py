@@ -11,14 +11,14 @@ import pytest
 from rosproc import ROOT
 
 # Lowest first: a package may import only packages before it in this list.
-ORDER = ['swarm_common', 'coverage_core', 'spill_model', 'uav_agent', 'sim_world', 'swarm_tools', 'swarm_mission']
+ORDER = ['swarm_wake', 'swarm_common', 'coverage_core', 'spill_model', 'uav_agent', 'sim_world', 'swarm_tools', 'swarm_mission']
 # What deploying the world node must not pull in.
 TOOL_LIBRARIES = {'rerun', 'matplotlib', 'rosbags', 'psutil'}
 # Modules that talk to rclpy: the nodes, the node plumbing, the mission's progress reader and
 # the bench (it measures the executors).
 RCLPY_MODULES = {'world_node', 'spill_model_node', 'agent_node', 'recorder', 'player',
                  'rerun_bridge', 'lean_executor', 'node_main', 'params', 'qos', 'wire',
-                 'mission_cli', 'bench', 'sealed', 'tile_radio'}
+                 'mission_cli', 'bench', 'bench_wake', 'sealed', 'tile_radio'}
 
 
 def modules(pkg: str) -> list[Path]:

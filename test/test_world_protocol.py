@@ -86,3 +86,28 @@ def test_realtime_silence_counts_from_the_last_command_or_the_start():
     assert w.silent(110.0, 99.0, 5.0) == {0, 2}
     w.lose({0, 2})
     assert w.silent(110.0, 99.0, 5.0) == set()  # the lost are not silent again
+
+
+def test_all_answered_kept_as_answers_come_agrees_with_counting_afresh():
+    """The O(1) answer the world asks at every wake-up equals recounting the live agents,
+    through random bookings, replays, losses and rejoins (a property over 2000 events)."""
+    rng = np.random.default_rng(3)
+    p = WorldProtocol(alive=set(range(6)), divider=5)
+    k = 0
+    for _ in range(2000):
+        t = k * 20_000_000
+        radio = p.is_radio(k)
+        e = rng.integers(0, 10)
+        i = int(rng.integers(0, 6))
+        stamp = t - 20_000_000 * int(rng.random() < 0.2)  # due, or the last step's again
+        if e < 4:
+            p.command(i, stamp, np.zeros(2), 0.0)
+        elif e < 7:
+            p.spray(i, stamp, bool(rng.integers(0, 2)))
+        elif e == 7 and len(p.alive) > 1:
+            p.lose({i})
+        assert p.all_answered(t, radio) == (not p.unanswered(t, radio))
+        if p.all_answered(t, radio):
+            p.step_inputs(t, radio)
+            k += 1
+    assert k > 20  # the walk moved on many steps

@@ -225,7 +225,9 @@ class WorldNode(Node):
         """Spin until cond() or timeout [s]; waiting_on() names the subscriptions cond waits
         for, which the lean executor then waits on alone between its full spins."""
         deadline = time.monotonic() + timeout
-        lean = waiting_on is not None and isinstance(self.executor_, LeanExecutor)
+        # The ready queue's wake-ups cost what arrived: only is for the wait set alone.
+        lean = waiting_on is not None and isinstance(self.executor_, LeanExecutor) and \
+            self.executor_.wake == 'waitset'
         while not cond():
             left = deadline - time.monotonic()
             if left <= 0 or not rclpy.ok():

@@ -36,6 +36,12 @@ class WorldProtocol:
     newest: dict[tuple[str, int], int] = field(default_factory=dict)  # (stream, id) -> t
     heard_wall: dict[int, float] = field(default_factory=dict)  # id -> wall time [s]
     dropped: dict[str, int] = field(default_factory=lambda: {'command': 0, 'spray': 0})
+    # The step being waited for: (t_ns, radio), the live set it was counted over, and who has
+    # not answered it. Kept as answers are booked, so that asking costs O(1), not O(N): the
+    # world asks at every wake-up, and a step of N agents has up to N of them.
+    _due: tuple[int, bool] | None = None
+    _due_alive: frozenset[int] = frozenset()
+    _pending: set[int] = field(default_factory=set)
 
     def _book(self, stream: str, books: dict, i: int, stamp_ns: int, value) -> bool:
         if stamp_ns <= self.newest.get((stream, i), NONE):
@@ -46,6 +52,10 @@ class WorldProtocol:
         book[stamp_ns] = value
         if len(book) > BOOK:
             del book[min(book)]
+        due = self._due
+        if due is not None and stamp_ns == due[0] and i in self._pending and \
+                self.answered(i, *due):
+            self._pending.discard(i)
         return True
 
     def command(self, i: int, stamp_ns: int, u: np.ndarray, wall_s: float) -> str:
@@ -77,7 +87,12 @@ class WorldProtocol:
         return [i for i in sorted(self.alive) if not self.answered(i, t_ns, radio)]
 
     def all_answered(self, t_ns: int, radio: bool) -> bool:
-        return not self.unanswered(t_ns, radio)
+        """Every live agent has answered step t_ns (what unanswered() would say, kept up to
+        date as answers are booked; recounted when the step or the live set changes)."""
+        if self._due != (t_ns, radio) or self._due_alive != self.alive:
+            self._due, self._due_alive = (t_ns, radio), frozenset(self.alive)
+            self._pending = set(self.unanswered(t_ns, radio))
+        return not self._pending
 
     def lose(self, ids: set[int]) -> list[int]:
         """Declare ids lost (held at zero input from now on); the ids, ascending."""

@@ -162,3 +162,74 @@ class AgentStateWriter:
                           converged, spraying, phase)
         struct.pack_into('<6d', self.buf, self.b_off, bx, by, 0.0, ax, ay, 0.0)
         return self.buf
+
+
+class SprayWriter:
+    """Serialised nozzle command for one agent: a coverage_msgs/SprayCommand template (its frame
+    id and agent id set), patched per radio step with the stamp and the nozzle flag. Building
+    and serialising it in Python cost more than the rest of the radio step's sends."""
+
+    def __init__(self, template: bytes) -> None:
+        self.buf, off = _template(template)
+        self.flag_off = 4 + _align(off - 4, 4) + 4  # the bool right after agent_id
+
+    def patch(self, sec: int, nanosec: int, spraying: bool) -> bytearray:
+        _STAMP.pack_into(self.buf, 4, sec, nanosec)
+        self.buf[self.flag_off] = 1 if spraying else 0
+        return self.buf
+
+
+class CdrOut:
+    """A little-endian CDR encoder for the few messages sent at a rate that matters, written
+    field by field into one bytearray (alignment counted from the body, after the 4-byte
+    encapsulation header, as rosidl's Fast CDR does)."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray(_CDR_LE + b'\x00\x00')
+
+    def _pad(self, n: int) -> None:
+        body = len(self.buf) - 4
+        self.buf += bytes(-body % n)
+
+    def u32(self, *values: int) -> 'CdrOut':
+        self._pad(4)
+        self.buf += struct.pack(f'<{len(values)}I', *values)
+        return self
+
+    def i32_u32(self, a: int, b: int) -> 'CdrOut':
+        self._pad(4)
+        self.buf += _STAMP.pack(a, b)
+        return self
+
+    def f64(self, *values: float) -> 'CdrOut':
+        self._pad(8)
+        self.buf += struct.pack(f'<{len(values)}d', *values)
+        return self
+
+    def string(self, text: str) -> 'CdrOut':
+        data = text.encode() + b'\x00'
+        self.u32(len(data))
+        self.buf += data
+        return self
+
+    def octets(self, *values: int) -> 'CdrOut':
+        """bool and uint8 fields, one byte each."""
+        self.buf += bytes(values)
+        return self
+
+    def points32(self, points) -> 'CdrOut':
+        """A sequence of geometry_msgs/Point32 from (x, y) pairs (z = 0)."""
+        self.u32(len(points))
+        self.buf += b''.join(struct.pack('<3f', x, y, 0.0) for x, y in points)
+        return self
+
+    def u32_sequence(self, values) -> 'CdrOut':
+        self.u32(len(values))
+        if values:
+            self.buf += struct.pack(f'<{len(values)}I', *values)
+        return self
+
+
+def xyz(v) -> tuple[float, float, float]:
+    """A 2-D vector as a Point / Vector3's (x, y, 0)."""
+    return float(v[0]), float(v[1]), 0.0

@@ -60,14 +60,14 @@ def charge_method(cls, name: str, category: str) -> None:
         setattr(cls, name, charged(category, fn))
 
 
-def install() -> None:
-    """Wrap the shared functions (when the ledger is on; once per process)."""
+def install(publisher_cls) -> None:
+    """Wrap the shared functions (when the ledger is on; once per process); publisher_cls is
+    rclpy's Publisher (given, so that this module stays free of rclpy)."""
     global _installed
     if not ENABLED or _installed:
         return
     _installed = True
-    from rclpy.publisher import Publisher
-
+    Publisher = publisher_cls  # noqa: N806 - a class
     from swarm_common import lean_executor
     from swarm_common.auth import TopicSeal
     charge_method(Publisher, 'publish', 'send')

@@ -89,8 +89,10 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
     context down (the recorder: 4 when it could not write the bag).
     """
     die_with_launcher()
+    from rclpy.publisher import Publisher
+
     from swarm_common import cpu_ledger
-    cpu_ledger.install()
+    cpu_ledger.install(Publisher)
     rclpy.init(args=args)
     nodes: list[Node] = []
     profile_dir = os.environ.get('SPILL_PROFILE_DIR')

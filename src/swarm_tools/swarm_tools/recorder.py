@@ -30,6 +30,7 @@ from std_msgs.msg import Empty
 
 from swarm_tools.bag_types import (AGENT_TOPIC_RE, COMMAND_TOPICS, CONTRACT_TOPIC_RE,
                                    contract_topics, expected_publishers, typestore)
+from swarm_tools.mcap_append import MessageAppender
 
 LIGHT_DROPS = ('odom', 'cmd_accel', 'cmd_vel')  # per-agent topics a light recording skips
 RECORDING_LOST = 4  # the recorder's exit code when it could not write the bag
@@ -108,6 +109,7 @@ class RecorderNode(Node):
             # rosbags, the mcap library and Foxglove read), not rosbag2's per-file mode.
             self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
+        self.append = MessageAppender(self.writer).write
         self.profile = p['profile']
         self.out = out
         self.max_bytes = p['max_bytes']
@@ -234,7 +236,7 @@ class RecorderNode(Node):
         try:
             if self.max_bytes and self.bytes + len(data) > self.max_bytes:
                 raise OSError(errno.ENOSPC, f'max_bytes = {self.max_bytes} reached')
-            self.writer.write(self.conns[topic], time.time_ns(), data)
+            self.append(self.conns[topic], time.time_ns(), data)
         except OSError as exc:
             self.fail(f'writing {topic} to {self.out}: {exc}')
             return

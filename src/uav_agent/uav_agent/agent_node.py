@@ -10,7 +10,6 @@ import time
 from coverage_msgs.msg import (AgentHello, AgentState, AgentStatus, AuthAccelStamped,
                                AuthOdometry, AuthTwistStamped, DensityField, RadioLinks,
                                SprayCommand)
-from geometry_msgs.msg import Point32
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -18,8 +17,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
-from swarm_common.cdr import AgentStateWriter, StampedLinearWriter
-from swarm_common.convert import density_from_msg, stamp_ns, time_msg
+from swarm_common.cdr import AgentStateWriter, SprayWriter, StampedLinearWriter
+from swarm_common.convert import density_from_msg, stamp_ns
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.mission import MISSION_SPECS, command_topic, mission_config, radio_divider
 from swarm_common.node_main import exit_with, run_node
@@ -38,6 +37,7 @@ from uav_agent.link_loss import radio_loss_of
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, StepInputs
 from uav_agent.radio import BeaconBounds, BeaconFields
+from uav_agent.status_wire import status_cdr
 from uav_agent.tile_radio import TileRadio
 
 # The floor table's 'control' (cpu_ledger, bench.sh --floor-only): the agent's own math.
@@ -84,6 +84,8 @@ class AgentNode(Node):
         # Commands and beacons go out as patched templates (cdr.py), sealed in place.
         self.cmd_writer = StampedLinearWriter(serialize_message(self.template(self.cmd_type())))
         self.beacon_writer = AgentStateWriter(serialize_message(self.template(AgentState())))
+        self.spray_writer = SprayWriter(serialize_message(self.template(
+            SprayCommand(agent_id=self.id))))
         self.divider = radio_divider(m.control_rate, m.radio_rate)
         dt_ns = int(round(NS / m.control_rate))
         self.radio_ns = self.divider * dt_ns  # the radio period [ns]
@@ -177,8 +179,10 @@ class AgentNode(Node):
         return msg
 
     def now_s(self) -> float:
-        """Wall (steady) time [s]: the protocol's timeouts are wall-clock waits."""
-        return self.wall.now().nanoseconds / NS
+        """Wall (steady) time [s]: the protocol's timeouts are wall-clock waits. The monotonic
+        clock is the one rcl's steady clock reads (CLOCK_MONOTONIC), without the two rclpy
+        objects per call that self.wall.now() builds (a tenth of an agent's Python per step)."""
+        return time.monotonic()
 
     def log_error(self, text: str) -> None:
         """A dropped message, throttled per kind (a flood must not drown the log)."""
@@ -328,7 +332,7 @@ class AgentNode(Node):
         self.steps += 1
         self.publish_cmd(s.t_ns, float(step.u[0]), float(step.u[1]))
         if s.k % self.status_every == 0:
-            self.status_pub.publish(self.status_msg(step, s.t_ns))
+            self.status_pub.publish_buffer(self.status_bytes(step, s.t_ns))
             self.sent['status'] += 1
         self.proto.done(s.k)
 
@@ -338,12 +342,8 @@ class AgentNode(Node):
         self.sent[self.cmd_name] += 1
 
     def publish_spray(self, t_ns: int, open_: bool) -> None:
-        cmd = SprayCommand()
-        cmd.header.stamp = time_msg(t_ns)
-        cmd.header.frame_id = 'map'
-        cmd.agent_id = self.id
-        cmd.spraying = bool(open_)
-        self.spray_pub.publish(cmd)
+        sec, nanosec = divmod(t_ns, NS)
+        self.spray_pub.publish_buffer(self.spray_writer.patch(sec, nanosec, bool(open_)))
         self.sent['cmd_spray'] += 1
 
     def broadcast(self, b: Beacon) -> None:
@@ -368,39 +368,13 @@ class AgentNode(Node):
         if retry:
             self.try_step()
 
-    def status_msg(self, s: AgentStep, t_ns: int) -> AgentStatus:
-        m = AgentStatus()
-        m.header.stamp = time_msg(t_ns)
-        m.header.frame_id = 'map'
-        m.agent_id = self.id
-        m.controller = self.config.controller
-        m.position.x, m.position.y = float(s.position[0]), float(s.position[1])
-        m.cell.points = [Point32(x=float(x), y=float(y)) for x, y in s.cell.vertices]
-        m.neighbours = [int(j) for j in s.cell.neighbours]
-        m.cell_mass = float(s.moments.mass)
-        m.centroid.x, m.centroid.y = float(s.centroid[0]), float(s.centroid[1])
-        m.centroid_filtered.x, m.centroid_filtered.y = map(float, s.centroid_filtered)
-        m.centroid_velocity.x, m.centroid_velocity.y = map(float, s.centroid_velocity)
-        m.centroid_acceleration.x, m.centroid_acceleration.y = map(float, s.centroid_acceleration)
-        m.error.x, m.error.y = map(float, s.error)
-        m.sliding_surface.x, m.sliding_surface.y = map(float, s.sliding_surface)
-        command = m.velocity_command if self.core.first_order else m.control
-        command.x, command.y = map(float, s.u)
-        m.goal.x, m.goal.y = map(float, s.goal)
-        m.cell_cost = float(s.cell_cost)
-        m.converged = bool(s.converged)
-        m.spraying = bool(s.spraying)
-        m.phase = int(s.phase)
-        m.tank_level = float(s.tank_level)
-        m.refills = int(s.refills)
+    def status_bytes(self, s: AgentStep, t_ns: int) -> bytearray:
+        safety = self.core.safety
         radio = self.proto.radio
-        m.beacons_delivered = radio.heard
-        m.beacons_dropped = radio.dropped
-        m.beacons_used = self.core.beacons_used
-        if self.core.safety is not None:
-            m.safety_interventions = self.core.safety.interventions
-            m.safety_infeasible = self.core.safety.infeasible
-        return m
+        return status_cdr(s, t_ns, self.id, self.config.controller, self.core.first_order,
+                          (radio.heard, radio.dropped, self.core.beacons_used,
+                           safety.interventions if safety is not None else 0,
+                           safety.infeasible if safety is not None else 0))
 
     def destroy_node(self) -> None:
         self.get_logger().info(f'agent {self.id}: published ' + ', '.join(

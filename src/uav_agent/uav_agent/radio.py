@@ -97,8 +97,12 @@ class BeaconBounds:
         if self.accel <= 0.0 or dt <= 0.0:
             return True
         a = self.motion_accel
-        dv = float(np.hypot(*(v - v0)))
-        dp = float(np.hypot(*(p - p0 - v0 * dt)))
+        # On floats, not 2-vectors: a few numpy temporaries per beacon heard were most of
+        # this check's cost (the bound has a 1e-6 margin; the last ulp of hypot is not it).
+        vx0, vy0 = float(v0[0]), float(v0[1])
+        dv = math.hypot(float(v[0]) - vx0, float(v[1]) - vy0)
+        dp = math.hypot(float(p[0]) - float(p0[0]) - vx0 * dt,
+                        float(p[1]) - float(p0[1]) - vy0 * dt)
         return dv <= a * dt + 1e-6 and dp <= 0.5 * a * dt * dt + 1e-6
 
 
@@ -156,8 +160,9 @@ class RadioIntake:
         if aid >= self.agents:
             return Intake(problem=f'{TOPIC}: dropped a beacon from agent_id {aid}, not in this '
                                   f'run (0..{self.agents - 1})')
-        if not all(math.isfinite(x) for x in (f.px, f.py, f.vx, f.vy, f.tracking_error,
-                                              f.bx, f.by)):
+        # x * 0 is 0 for a finite x and NaN for an infinite or NaN one: one test for seven.
+        if not math.isfinite(f.px * 0.0 + f.py * 0.0 + f.vx * 0.0 + f.vy * 0.0 +
+                             f.tracking_error * 0.0 + f.bx * 0.0 + f.by * 0.0):
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: '
                                   f'position/velocity/tracking_error/tvd_b not finite')
         if not (math.isfinite(f.ax) and math.isfinite(f.ay)):
