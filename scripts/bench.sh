@@ -6,8 +6,10 @@
 # --safety-only (the safety filter: us per call, agent-step with and without it)
 # --realtime-only (that, and realtime quality: stale commands and step lateness, N = 10 and 50)
 # --core-only (the coverage core: ours beside CoverageControl's C++ core on one field)
-# --floor-only (where a step's CPU goes: ready queue, wait set, null agents, reference; ~6 min)
-# --wake-only (one wake-up's CPU at K = 10, 50, 150 nodes: wait set against ready queue)
+# --floor-only (where a step's CPU goes: ready queue, wait set, null agents, reference; and the
+#   CPU per agent-step at N = 10 and 100 in lehr1984_realistic, radio 60 m; ~9 min)
+# --wake-only (one wake-up's CPU at K = 10, 50, 150 nodes, wait set against ready queue; and
+#   what a flood costs a sealed reader per message)
 set -euo pipefail
 # shellcheck source=scripts/_env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"

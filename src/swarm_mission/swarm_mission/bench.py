@@ -22,8 +22,8 @@ import numpy as np
 from swarm_common.auth import run_auth_params
 from swarm_common.tiles import TILE_PER_RANGE
 from swarm_common.timing import read_timing
-from swarm_mission.bench_floor import floor
-from swarm_mission.bench_wake import wakeup_lines
+from swarm_mission.bench_floor import floor, scaling
+from swarm_mission.bench_wake import flood_cost_us, wakeup_lines
 from swarm_mission.launch import Process, cpu_report, exe, wait_for
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario, write_params
@@ -360,6 +360,14 @@ def scale(work: Path, domain: int) -> None:
               f'{radio.get("used_per_agent_per_radio_step", 0):.1f} |', flush=True)
 
 
+def flood_line(domain: int) -> None:
+    """What a flood on a sealed step input costs its receiver, per message."""
+    forged, genuine = flood_cost_us(domain)
+    print(f'flood at a sealed AuthOdometry reader: {forged:.1f} us of CPU per forged message '
+          f'(taken, refused at its code, counted), {genuine:.1f} us per genuine one (taken, '
+          f'checked, to the callback)', flush=True)
+
+
 def core_line() -> None:
     """The coverage core's lines: the paper grid call, and ours beside CoverageControl's."""
     print(f'coverage core: {core_call_us():.0f} us per call on the paper grid (cell + mass + '
@@ -404,9 +412,11 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.wake_only:
         wakeup_lines(args.domain)
+        flood_line(args.domain)
         return
     if args.floor_only:
         floor(work, args.domain)
+        scaling(work, args.domain)
         print(f'\nlogs: {work}')
         return
     if args.scale_only:
@@ -433,6 +443,7 @@ def main(argv: list[str] | None = None) -> None:
               f'Odometry (lean), {single:.0f} us (rclpy SingleThreadedExecutor): single / lean '
               f'{single / lean:.1f}x', flush=True)
     wakeup_lines(args.domain)
+    flood_line(args.domain)
     if args.executor_only:
         return
     auth_cost(args, work)
@@ -464,6 +475,7 @@ def main(argv: list[str] | None = None) -> None:
               f'{real["agent_compute_ms"]:.3f} | {real["agent_rss_mb"]:.0f} |')
     print()
     floor(work, args.domain)
+    scaling(work, args.domain)
     scale(work, args.domain)
     if not args.no_paper:
         p = paper_mission(work, args.domain)

@@ -31,8 +31,9 @@ LABELS = {'control': 'control / compute (the node\'s own math)',
 
 
 def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int,
-                env_extra: dict[str, str], sets: tuple[str, ...] = ()) -> dict:
-    """One mission.sh run of the paper scenario; its ledgers, timing and processes."""
+                env_extra: dict[str, str], sets: tuple[str, ...] = (),
+                scenario: str = 'paper_table1') -> dict:
+    """One mission.sh run (the paper scenario unless named); its ledgers, timing, processes."""
     out = work / tag
     ledger = out / 'ledger'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), **env_extra)
@@ -41,7 +42,8 @@ def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int,
         env.pop('SPILL_CPU_LEDGER', None)
     elif 'SPILL_CPU_LEDGER' in env_extra:
         env['SPILL_CPU_LEDGER'] = str(ledger)
-    argv = [exe('swarm_mission', 'mission'), '--agents', str(agents), '--duration', str(sim_s),
+    argv = [exe('swarm_mission', 'mission'), '--scenario', scenario, '--agents', str(agents),
+            '--duration', str(sim_s),
             '--rerun', 'off', '--figures', 'off', '--out', str(out)]
     for s in sets:
         argv += ['--set', s]
@@ -54,6 +56,7 @@ def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int,
     books = [json.loads(p.read_text()) for p in sorted(ledger.glob('*.json'))] \
         if ledger.is_dir() else []
     return {'tag': tag, 'total_s': total, 'steps': int(summary['steps']),
+            'lost': list(summary.get('agents_lost') or []),
             'stepping_s': float(world.get('stepping_wall_s', 0.0)),
             'startup_s': float(summary['startup_wall_s']), 'procs': procs, 'books': books,
             'agents': agents}
@@ -134,3 +137,31 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
     return {'reference_wall_s': ref_wall, 'reference_cpu_s': ref_cpu,
             'runs': {k: {kk: vv for kk, vv in v.items() if kk != 'procs'}
                      for k, v in runs.items()}}
+
+
+def scaling(work: Path, domain: int, sizes: tuple[int, ...] = (10, 100), sim_s: float = 10.0,
+            radio_range: float = 60.0) -> list[dict]:
+    """CPU per agent-step at each N in lehr1984_realistic with a radio range (the defaults:
+    tiles, recorder, authentication, default packing), all processes and agents alone; the
+    ratio to the first N, printed."""
+    rows = []
+    for n in sizes:
+        r = mission_run(f'scaling-n{n}', work, domain, sim_s, n, {'SPILL_CPU_LEDGER': ''},
+                        (f'radio_range={radio_range:g}',), 'lehr1984_realistic')
+        per = 1e3 / (n * r['steps'])
+        all_cpu = sum(v['cpu_s'] for v in r['procs'].values()) * per
+        agents = sum(v['cpu_s'] for k, v in r['procs'].items() if k.startswith('uav_')) * per
+        rows.append({'agents': n, 'all_ms': all_cpu, 'agents_ms': agents,
+                     'stepping_s': r['stepping_s'], 'steps': r['steps'], 'lost': r['lost'],
+                     'startup_s': r['startup_s']})
+    base = rows[0]
+    print(f'\nlehr1984_realistic, radio {radio_range:g} m, {sim_s:g} s, defaults: CPU per '
+          f'agent-step against N = {base["agents"]}')
+    print('| N | all processes [ms] | agents [ms] | all / N = ' + str(base['agents']) +
+          ' | agents / N = ' + str(base['agents']) + ' | stepping [x real time] | lost |')
+    print('|---|---|---|---|---|---|---|')
+    for r in rows:
+        print(f'| {r["agents"]} | {r["all_ms"]:.2f} | {r["agents_ms"]:.2f} | '
+              f'{r["all_ms"] / base["all_ms"]:.2f} | {r["agents_ms"] / base["agents_ms"]:.2f} | '
+              f'{sim_s / r["stepping_s"]:.2f} | {len(r["lost"])} |', flush=True)
+    return rows

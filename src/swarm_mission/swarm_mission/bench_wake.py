@@ -75,3 +75,52 @@ def wakeup_lines(domain: int, sizes: tuple[int, ...] = (10, 50, 150)) -> list[di
         print(f'| {k} | {entities} | {ws_idle:.0f} | {rq_idle:.0f} | {ws_busy:.0f} | '
               f'{rq_busy:.0f} | {ws_busy / rq_busy:.1f} |', flush=True)
     return rows
+
+
+def flood_cost_us(domain: int, messages: int = 5000) -> tuple[float, float]:
+    """(forged, genuine): CPU [us] a sealed raw AuthOdometry subscription's spin spends per
+    message of a flood, refused for its code or passed to the callback; one process."""
+    import rclpy
+    from coverage_msgs.msg import AuthOdometry
+    from rclpy.context import Context
+    from rclpy.serialization import serialize_message
+
+    from swarm_common.auth import RunAuth
+    from swarm_common.lean_executor import LeanExecutor
+    from swarm_common.qos import step_inputs
+    from swarm_common.sealed import Forgeries, sealed_subscription
+    from swarm_mission.launch import wait_for
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        rx = rclpy.create_node('flood_rx', context=ctx)
+        tx = rclpy.create_node('flood_tx', context=ctx)
+        auth = RunAuth(bytes(range(32)), 'bench')
+        got = [0]
+
+        def on(_data) -> None:
+            got[0] += 1
+        forgeries = Forgeries(rx)
+        sealed_subscription(rx, AuthOdometry, '/flood/odom', on, step_inputs(True), auth,
+                            forgeries)
+        pub = tx.create_publisher(AuthOdometry, '/flood/odom', step_inputs(True))
+        ex = LeanExecutor(rx, tx)
+        wait_for(lambda: pub.get_subscription_count() > 0, 20.0)
+        raw = serialize_message(AuthOdometry())
+        out = []
+        for data, count in ((raw, lambda: forgeries.count.get('/flood/odom', 0)),
+                            (auth.topic('/flood/odom').seal(raw), lambda: got[0])):
+            cpu = 0.0
+            for _ in range(messages // 100):
+                want = count() + 100
+                for _ in range(100):
+                    pub.publish(data)
+                t0 = time.thread_time()
+                deadline = time.monotonic() + 10.0
+                while count() < want and time.monotonic() < deadline:
+                    ex.spin_once(timeout_sec=0.01)
+                cpu += time.thread_time() - t0
+            out.append(1e6 * cpu / messages)
+        return out[0], out[1]
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -302,7 +302,10 @@ class AgentNode(Node):
         due = self.proto.beacon_due()
         if due is not None:
             self.broadcast(self.core.beacon(*due))
-        inputs = self.proto.ready(self.now_s(), self.core.cell is not None)
+        # A null agent (the protocol alone) builds no cell and needs none: it is never at its
+        # "first step without a cell" (which logged a warning at every step, most of its CPU).
+        inputs = self.proto.ready(self.now_s(),
+                                  self.core.cell is not None or self.config.null_agent)
         self.log_notes(self.proto.notes)
         if inputs is None:
             return
