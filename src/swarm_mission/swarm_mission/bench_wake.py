@@ -108,10 +108,11 @@ def flood_cost_us(domain: int, messages: int = 5000) -> tuple[float, float]:
         wait_for(lambda: pub.get_subscription_count() > 0, 20.0)
         raw = serialize_message(AuthOdometry())
         out = []
-        for data, count in ((raw, lambda: forgeries.count.get('/flood/odom', 0)),
-                            (auth.topic('/flood/odom').seal(raw), lambda: got[0])):
+        cases = ((raw, lambda: forgeries.count.get('/flood/odom', 0)),
+                 (auth.topic('/flood/odom').seal(raw), lambda: got[0]))
+        for data, count in cases:
             cpu = 0.0
-            for _ in range(messages // 100):
+            for r in range(messages // 100 + 1):  # the first round warms up, untimed
                 want = count() + 100
                 for _ in range(100):
                     pub.publish(data)
@@ -119,8 +120,9 @@ def flood_cost_us(domain: int, messages: int = 5000) -> tuple[float, float]:
                 deadline = time.monotonic() + 10.0
                 while count() < want and time.monotonic() < deadline:
                     ex.spin_once(timeout_sec=0.01)
-                cpu += time.thread_time() - t0
-            out.append(1e6 * cpu / messages)
+                if r:
+                    cpu += time.thread_time() - t0
+            out.append(1e6 * cpu / (messages // 100 * 100))
         return out[0], out[1]
     finally:
         rclpy.try_shutdown(context=ctx)
