@@ -38,6 +38,17 @@ def domain_id():
     lock.close()
 
 
+@pytest.fixture
+def context(domain_id):
+    """A private rclpy Context on the test's own domain, shut down after it."""
+    import rclpy
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
 SHM = Path('/dev/shm')
 
 

@@ -31,14 +31,6 @@ def test_this_rclpy_is_the_supported_one_and_others_are_refused_naming_the_way_o
         assert other in str(e.value)
 
 
-@pytest.fixture
-def context(domain_id):
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def matched(lean: LeanExecutor, other: SingleThreadedExecutor, *pubs):
     """Spin both executors until every publisher has matched the lean node; the spin."""
     def spin(dt: float) -> None:

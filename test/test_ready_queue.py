@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import pytest
 import rclpy
-from rclpy.context import Context
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64
 
@@ -17,14 +16,6 @@ from swarm_wake import ReadyQueue
 
 DEEP = QoSProfile(depth=5000, history=HistoryPolicy.KEEP_LAST,
                   reliability=ReliabilityPolicy.RELIABLE)
-
-
-@pytest.fixture
-def context(domain_id):
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def value(k: int) -> UInt64:

@@ -78,46 +78,26 @@ class ReadyQueue {
 
   // Watch a subscription (its rcl_subscription_t *, rclpy's handle.pointer); its token.
   int64_t watch_subscription(uintptr_t pointer) {
-    Slot *slot = new_slot();
-    rcl_ret_t ret = rcl_subscription_set_on_new_message_callback(
-        reinterpret_cast<const rcl_subscription_t *>(pointer), on_event, slot);
-    if (ret != RCL_RET_OK) {
-      forget(slot->token);
-      throw std::runtime_error(rcl_failure("rcl_subscription_set_on_new_message_callback"));
-    }
-    return slot->token;
+    return watch(pointer, rcl_subscription_set_on_new_message_callback,
+                 "rcl_subscription_set_on_new_message_callback");
   }
 
   // Watch a service (its rcl_service_t *); its token.
   int64_t watch_service(uintptr_t pointer) {
-    Slot *slot = new_slot();
-    rcl_ret_t ret = rcl_service_set_on_new_request_callback(
-        reinterpret_cast<const rcl_service_t *>(pointer), on_event, slot);
-    if (ret != RCL_RET_OK) {
-      forget(slot->token);
-      throw std::runtime_error(rcl_failure("rcl_service_set_on_new_request_callback"));
-    }
-    return slot->token;
+    return watch(pointer, rcl_service_set_on_new_request_callback,
+                 "rcl_service_set_on_new_request_callback");
   }
 
   // Clear a live subscription's callback, then forget its token.
   void unwatch_subscription(uintptr_t pointer, int64_t token) {
-    rcl_ret_t ret = rcl_subscription_set_on_new_message_callback(
-        reinterpret_cast<const rcl_subscription_t *>(pointer), nullptr, nullptr);
-    forget(token);
-    if (ret != RCL_RET_OK) {
-      throw std::runtime_error(rcl_failure("rcl_subscription_set_on_new_message_callback"));
-    }
+    unwatch(pointer, token, rcl_subscription_set_on_new_message_callback,
+            "rcl_subscription_set_on_new_message_callback");
   }
 
   // Clear a live service's callback, then forget its token.
   void unwatch_service(uintptr_t pointer, int64_t token) {
-    rcl_ret_t ret = rcl_service_set_on_new_request_callback(
-        reinterpret_cast<const rcl_service_t *>(pointer), nullptr, nullptr);
-    forget(token);
-    if (ret != RCL_RET_OK) {
-      throw std::runtime_error(rcl_failure("rcl_service_set_on_new_request_callback"));
-    }
+    unwatch(pointer, token, rcl_service_set_on_new_request_callback,
+            "rcl_service_set_on_new_request_callback");
   }
 
   // Ignore a token's events from now on (its entity may already be destroyed: no rcl call).
@@ -173,6 +153,29 @@ class ReadyQueue {
   }
 
  private:
+  // rcl_subscription_set_on_new_message_callback or rcl_service_set_on_new_request_callback.
+  template <typename Entity>
+  using Setter = rcl_ret_t (*)(const Entity *, rcl_event_callback_t, const void *);
+
+  template <typename Entity>
+  int64_t watch(uintptr_t pointer, Setter<Entity> set, const char *what) {
+    Slot *slot = new_slot();
+    if (set(reinterpret_cast<const Entity *>(pointer), on_event, slot) != RCL_RET_OK) {
+      forget(slot->token);
+      throw std::runtime_error(rcl_failure(what));
+    }
+    return slot->token;
+  }
+
+  template <typename Entity>
+  void unwatch(uintptr_t pointer, int64_t token, Setter<Entity> set, const char *what) {
+    rcl_ret_t ret = set(reinterpret_cast<const Entity *>(pointer), nullptr, nullptr);
+    forget(token);
+    if (ret != RCL_RET_OK) {
+      throw std::runtime_error(rcl_failure(what));
+    }
+  }
+
   Slot *new_slot() {
     std::lock_guard<std::mutex> lock(s_->mutex);
     s_->slots.push_back(Slot{s_, static_cast<int64_t>(s_->slots.size())});
