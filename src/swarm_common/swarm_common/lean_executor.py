@@ -355,8 +355,16 @@ class LeanExecutor:
     def _drain(self, s, handle, node: Node) -> bool:
         """Take up to TAKE_BOUND messages of a ready subscription, each to its callback; True
         if more may wait."""
-        return take_all(s, handle, lambda m: self._guarded(s.callback, (m,), s.topic_name, node),
-                        TAKE_BOUND)
+        callback = s.callback
+
+        def deliver(m) -> None:
+            try:
+                callback(m)
+            except (KeyboardInterrupt, SystemExit, ConfigError):
+                raise
+            except Exception as exc:  # noqa: BLE001 - isolation is the point
+                self._failed(exc, s.topic_name, node)  # named only when needed: it is a C call
+        return take_all(s, handle, deliver, TAKE_BOUND)
 
     def _guarded(self, fn, args: tuple, where: str, node: Node | None = None):
         """Run one callback and return what it returns; an exception is logged naming where,
@@ -367,10 +375,13 @@ class LeanExecutor:
         except (KeyboardInterrupt, SystemExit, ConfigError):
             raise
         except Exception as exc:  # noqa: BLE001 - isolation is the point
-            self.errors += 1
-            (node or self.node).get_logger().error(f'{where}: callback raised {type(exc).__name__}: '
-                                         f'{exc}; the message is dropped, the node goes on')
+            self._failed(exc, where, node)
             return None
+
+    def _failed(self, exc: Exception, where: str, node: Node | None) -> None:
+        self.errors += 1
+        (node or self.node).get_logger().error(f'{where}: callback raised {type(exc).__name__}: '
+                                               f'{exc}; the message is dropped, the node goes on')
 
     @staticmethod
     def _serve(srv) -> bool:

@@ -212,31 +212,39 @@ class RecorderNode(Node):
             offered_qos_profiles=[_bag_qos(qos)])
         self.counts[topic] = 0
         sub = self.create_subscription(
-            cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+            cls, topic, self.handler(topic), qos, raw=True)
         self.subs.append(sub)
         self.by_topic[topic] = sub
 
-    def sealed(self, topic: str, data: bytes) -> bool:
-        """Whether data may be written: it carries the run's code, or the topic is not a sealed
-        project topic (/clock is a plain Clock, extra topics are the user's), or the run is
-        unauthenticated."""
-        if not self.auth.on or topic == '/clock' or not CONTRACT_TOPIC_RE.match(topic):
-            return True
-        if self.auth.topic(topic).check(data):
-            return True
+    def handler(self, topic: str):
+        """The callback of topic's raw subscription, with what it needs decided once: the
+        connection, and the seal to check (None where nothing is sealed)."""
+        sealed = self.auth.on and topic != '/clock' and CONTRACT_TOPIC_RE.match(topic)
+        check = self.auth.topic(topic).check if sealed else None
+        conn = self.conns[topic]
+
+        def on(data: bytes) -> None:
+            if check is not None and not check(data):
+                self.refuse(topic)
+                return
+            self.on_message(topic, data, conn)
+        return on
+
+    def refuse(self, topic: str) -> None:
+        """Count (and name once per topic) a message without the run's code."""
         self.refused[topic] = self.refused.get(topic, 0) + 1
         if self.refused[topic] == 1:
             self.get_logger().warning(f"{topic}: not recording a message that does not carry "
                                       f"the run's code (counted; named once per topic)")
-        return False
 
-    def on_message(self, topic: str, data: bytes) -> None:
-        if self.failed or not self.sealed(topic, data):
+    def on_message(self, topic: str, data: bytes, conn) -> None:
+        """Write one message that may be written (handler checked it) to its connection."""
+        if self.failed:
             return
         try:
             if self.max_bytes and self.bytes + len(data) > self.max_bytes:
                 raise OSError(errno.ENOSPC, f'max_bytes = {self.max_bytes} reached')
-            self.append(self.conns[topic], time.time_ns(), data)
+            self.append(conn, time.time_ns(), data)
         except OSError as exc:
             self.fail(f'writing {topic} to {self.out}: {exc}')
             return
