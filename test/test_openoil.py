@@ -235,6 +235,24 @@ def test_forcing_files_without_openoils_variables_or_too_short_are_refused(tmp_p
 
 
 @pytest.mark.integration  # it runs mission.sh
+def test_the_oil_list_read_from_the_archive_is_opendrifts_own():
+    """adios_oils reads OpenDrift's ADIOS archive without importing OpenDrift; the names and
+    ids must be the ones OpenDrift itself gives (its dirjs module is the oracle)."""
+    from opendrift.models.openoil.adios import dirjs
+
+    from spill_model.openoil import adios_oils, check_oil_type
+    ours = adios_oils()
+    assert [n for _, n in ours] == dirjs.get_oil_names()
+    norwegian = [(i, n) for i, n in ours if i.startswith('NO')]
+    assert norwegian and all(n[-4:].isdigit() for _, n in norwegian)  # the year rule applied
+    for oil_id, name in (norwegian[0], ours[0], ours[-1]):
+        assert dirjs.get_full_oil_from_id(oil_id).name == name
+        assert check_oil_type(oil_id) == name and check_oil_type(name) == name
+    with pytest.raises(ConfigError, match=r"'oil_type' = 'ABU SAF' is no ADIOS oil name or id; "
+                                          r"close: ABU SAFAH, ARAMCO"):
+        check_oil_type('ABU SAF')
+
+
 def test_mission_sh_refuses_an_unknown_oil_type_with_exit_2(tmp_path):
     out = tmp_path / 'run'
     r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario',

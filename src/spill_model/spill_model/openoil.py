@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass
+from functools import lru_cache
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 from typing import Any, Mapping
@@ -235,17 +236,49 @@ def openoil_config(p: Mapping[str, Any], geo: LocalFrame) -> OpenOilConfig:
         str(p['treatment']), float(p['ift_floor']), float(p['ift_dor_scale']))
 
 
+ADIOS_ARCHIVE = ('models', 'openoil', 'adios', 'oils.xz')  # in the opendrift package
+
+
+@lru_cache(maxsize=1)
+def adios_oils() -> tuple[tuple[str, str], ...]:
+    """(oil id, name) of every oil in OpenDrift's ADIOS archive, named as OpenDrift's
+    `adios.dirjs` names them (a Norwegian oil's name ends with its sample year). Read from the
+    archive itself, without importing OpenDrift: that import loads the GSHHG landmask (about
+    10 s here), and a typo in oil_type must be refused before anything starts."""
+    import importlib.util
+    import json
+    import lzma
+    spec = importlib.util.find_spec('opendrift')
+    if spec is None or not spec.submodule_search_locations:
+        raise ConfigError("parameter 'oil_type': OpenDrift is not installed (scripts/setup.sh "
+                          "installs it from requirements.txt)")
+    path = Path(spec.submodule_search_locations[0]).joinpath(*ADIOS_ARCHIVE)
+    with lzma.open(path, 'rt') as f:
+        archive = json.load(f)
+    out = []
+    for o in archive:
+        name = o['metadata']['name']
+        if o['oil_id'][0:2] == 'NO':  # dirjs.__get_archive__'s rule, for the same names
+            year = str(o['metadata']['reference']['year'])
+            sample = o['metadata'].get('sample_date', '')
+            if sample.isnumeric():
+                year = sample
+            elif sample[0:4].isnumeric():
+                year = sample[0:4]
+            name = f'{name} {year}'
+        out.append((o['oil_id'], name))
+    return tuple(out)
+
+
 def check_oil_type(name: str) -> str:
     """The ADIOS oil of name (a name or an id); ConfigError with close names otherwise."""
-    from opendrift.models.openoil.adios import dirjs
-    names = dirjs.get_oil_names()
+    oils = adios_oils()
+    names = [n for _, n in oils]
     if name in names:
         return name
-    try:
-        oil = dirjs.get_full_oil_from_id(name)
-        return oil.name
-    except Exception:  # noqa: BLE001 - ADIOS raises bare exceptions for an unknown id
-        pass
+    for oil_id, oil_name in oils:
+        if oil_id == name:
+            return oil_name
     close = [n for n in names if name.lower() in n.lower()][:5]
     raise ConfigError(f"parameter 'oil_type' = {name!r} is no ADIOS oil name or id"
                       + (f"; close: {', '.join(close)}" if close else '')
