@@ -309,6 +309,25 @@ def test_a_twin_check_waits_for_the_swarm_to_step_while_it_listens():
     assert g.may_fly(51.0, True, True, 0, 1, newest_ns=-1, radio_period_ns=r)  # 10 timeouts
 
 
+def test_joining_a_running_swarm_listens_until_it_has_stepped_two_radio_periods():
+    """With no rival commands, join_listen alone can pass while a loaded swarm has not stepped
+    a radio period: a running swarm (peers' beacons heard when listening began) must also move
+    on two radio periods (100 ms here) before the agent flies; a starting one (no beacons yet,
+    newest -1) waits join_listen alone, since it beacons only once everyone said hello."""
+    r = 100_000_000
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, newest_ns=40 * r, radio_period_ns=r)
+    assert not g.may_fly(1.5, True, True, 0, 0, newest_ns=41 * r, radio_period_ns=r)
+    assert g.may_fly(1.6, True, True, 0, 0, newest_ns=42 * r, radio_period_ns=r)
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, newest_ns=40 * r, radio_period_ns=r)
+    assert not g.may_fly(49.0, True, True, 0, 0, newest_ns=40 * r, radio_period_ns=r)
+    assert g.may_fly(50.0, True, True, 0, 0, newest_ns=40 * r, radio_period_ns=r)  # stalled
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, newest_ns=-1, radio_period_ns=r)
+    assert g.may_fly(1.0, True, True, 0, 0, newest_ns=-1, radio_period_ns=r)
+
+
 # --- what agents broadcast and what the world does with their commands ------------------------
 def test_beacon_carries_a_finite_error_before_the_first_step_and_the_last_error_after():
     core = AgentCore(1, AgentConfig.resolve({'agent_id': 1}), MissionConfig.resolve({}))

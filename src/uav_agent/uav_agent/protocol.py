@@ -301,6 +301,7 @@ class JoinGate:
         self.heard_all_since: float | None = None
         self.twin_since: float | None = None
         self.twin_stamp: int | None = None  # newest peer beacon stamp when listening began [ns]
+        self.listen_stamp: int | None = None  # the same when join_listen began [ns]
         self.notes: list[tuple[str, str]] = []
 
     def may_fly(self, now: float, heard_all: bool, have_field: bool, impostors: int,
@@ -315,6 +316,7 @@ class JoinGate:
             return False
         if self.heard_all_since is None:
             self.heard_all_since = now
+            self.listen_stamp = newest_ns
         if now - self.heard_all_since < self.join_listen:
             return False
         if cmd_publishers > 0:
@@ -330,11 +332,30 @@ class JoinGate:
             if now - self.twin_since < self.peer_timeout:
                 return False
             # A twin beacons only while the swarm steps: a run stalled while this agent
-            # listened (a CI run saw 5 s of it) proves nothing, so wait until the peers'
-            # beacons have moved on two radio periods (or 10 peer_timeouts, for a swarm that
-            # never steps again). newest_ns None: no beacons before flying (tiled radio).
-            if newest_ns is not None and self.twin_stamp is not None and radio_period_ns > 0:
-                if newest_ns - self.twin_stamp < 2 * radio_period_ns and \
-                        now - self.twin_since < 10 * self.peer_timeout:
-                    return False
+            # listened (a CI run saw 5 s of it) proves nothing.
+            if self.twin_stamp is not None and \
+                    not self._moved_on(now, newest_ns, self.twin_stamp, self.twin_since,
+                                       radio_period_ns):
+                return False
+        elif self.listen_stamp is not None and self.listen_stamp >= 0 and \
+                not self._moved_on(now, newest_ns, self.listen_stamp, self.heard_all_since,
+                                   radio_period_ns):
+            # Joining a running swarm (peers' beacons heard before listening began), a twin
+            # shows itself only while the swarm steps, and a loaded host can step less than a
+            # radio period in join_listen (a CI run saw a twin hear none of its rival's beacons
+            # or commands in it, and fly): listen until the peers have moved on two radio
+            # periods too. A starting swarm beacons only once everyone has said hello: nothing
+            # to wait for then.
+            return False
         return True
+
+    def _moved_on(self, now: float, newest_ns: int | None, since_ns: int, since: float,
+                  radio_period_ns: int) -> bool:
+        """The peers' newest beacon is two radio periods past since_ns [ns], or the swarm has
+        not stepped for 10 peer_timeouts since the wall time since [s] (it may never step
+        again); True when nothing can be judged (newest_ns None: no beacons before flying,
+        the tiled radio)."""
+        if newest_ns is None or radio_period_ns <= 0:
+            return True
+        return newest_ns - since_ns >= 2 * radio_period_ns or \
+            now - since >= 10 * self.peer_timeout
