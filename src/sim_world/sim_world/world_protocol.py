@@ -37,8 +37,9 @@ class WorldProtocol:
     heard_wall: dict[int, float] = field(default_factory=dict)  # id -> wall time [s]
     dropped: dict[str, int] = field(default_factory=lambda: {'command': 0, 'spray': 0})
     # The step being waited for: (t_ns, radio), the live set it was counted over, and who has
-    # not answered it. Kept as answers are booked, so that asking costs O(1), not O(N): the
-    # world asks at every wake-up, and a step of N agents has up to N of them.
+    # not answered it. Kept as answers are booked, so that asking costs one comparison of the
+    # live set (in C), not N answered() calls in Python: the world asks at every wake-up, and
+    # a step of N agents has up to N of them.
     _due: tuple[int, bool] | None = None
     _due_alive: frozenset[int] = frozenset()
     _pending: set[int] = field(default_factory=set)

@@ -172,7 +172,6 @@ class LeanExecutor:
         self._tokens: dict[int, tuple] = {}  # id(entity) -> (token, entity): watched now
         self._by_token: dict[int, tuple] = {}  # token -> (kind, entity, handle, node)
         self._carry: list[int] = []  # tokens left at TAKE_BOUND: taken first next time
-        self.wakeups = 0  # wake-ups (waits that returned) [1]
         self.node = node
         self.nodes = [node, *more]
         self.context = node.context
@@ -262,7 +261,6 @@ class LeanExecutor:
                         -1 if timeout_sec is None else int(timeout_sec * 1e9))
         if ws is None:
             return False
-        self.wakeups += 1
         ready_timers = set(ws.get_ready_entities('timer')) if timers else ()
         ready_subs = set(ws.get_ready_entities('subscription'))
         ready_services = set(ws.get_ready_entities('service')) if services else ()
@@ -293,7 +291,6 @@ class LeanExecutor:
         tokens = self._queue_wait(0 if carry else int(wait_s * 1e9))
         if not self.context.ok():
             return False
-        self.wakeups += 1
         for t, handle, ptr, n in timers:
             if handle.is_timer_ready():
                 handle.call_timer()
@@ -323,7 +320,6 @@ class LeanExecutor:
         ws = self._wait([s.handle for s in subs], [], [], int(max(0.0, timeout_sec) * 1e9))
         if ws is None:
             return False
-        self.wakeups += 1
         ready = set(ws.get_ready_entities('subscription'))
         for s in subs:
             if s.handle.pointer in ready:

@@ -30,17 +30,17 @@ LABELS = {'control': 'control / compute (the node\'s own math)',
           'dds_threads': 'Fast DDS threads (outside the main thread)'}
 
 
-def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int,
-                env_extra: dict[str, str], sets: tuple[str, ...] = (),
+def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, ledger_on: bool,
+                wake: str = 'ready', sets: tuple[str, ...] = (),
                 scenario: str = 'paper_table1') -> dict:
-    """One mission.sh run (the paper scenario unless named); its ledgers, timing, processes."""
+    """One mission.sh run (the paper scenario unless named), with cpu_ledger on or off and the
+    wake mode given; its ledgers, timing, processes."""
     out = work / tag
     ledger = out / 'ledger'
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), **env_extra)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), SPILL_WAKE=wake)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    if env_extra.get('SPILL_CPU_LEDGER') == '':
-        env.pop('SPILL_CPU_LEDGER', None)
-    elif 'SPILL_CPU_LEDGER' in env_extra:
+    env.pop('SPILL_CPU_LEDGER', None)
+    if ledger_on:
         env['SPILL_CPU_LEDGER'] = str(ledger)
     argv = [exe('swarm_mission', 'mission'), '--scenario', scenario, '--agents', str(agents),
             '--duration', str(sim_s),
@@ -90,15 +90,11 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
     ref_wall = float(rec.wall_time)
     ref_steps = len(rec.times)
     runs = {
-        'ready': mission_run('floor-ready', work, domain, sim_s, agents,
-                             {'SPILL_CPU_LEDGER': 'on', 'SPILL_WAKE': 'ready'}),
-        'waitset': mission_run('floor-waitset', work, domain, sim_s, agents,
-                               {'SPILL_CPU_LEDGER': 'on', 'SPILL_WAKE': 'waitset'}),
-        'null': mission_run('floor-null', work, domain, sim_s, agents,
-                            {'SPILL_CPU_LEDGER': 'on', 'SPILL_WAKE': 'ready'},
-                            ('null_agent=true',)),
-        'plain': mission_run('floor-plain', work, domain, sim_s, agents,
-                             {'SPILL_CPU_LEDGER': ''}),
+        'ready': mission_run('floor-ready', work, domain, sim_s, agents, True),
+        'waitset': mission_run('floor-waitset', work, domain, sim_s, agents, True, 'waitset'),
+        'null': mission_run('floor-null', work, domain, sim_s, agents, True,
+                            sets=('null_agent=true',)),
+        'plain': mission_run('floor-plain', work, domain, sim_s, agents, False),
     }
     cols = ('ready', 'waitset', 'null')
     head = {'ready': 'ready queue', 'waitset': 'wait set', 'null': 'null agents'}
@@ -146,8 +142,8 @@ def scaling(work: Path, domain: int, sizes: tuple[int, ...] = (10, 100), sim_s: 
     ratio to the first N, printed."""
     rows = []
     for n in sizes:
-        r = mission_run(f'scaling-n{n}', work, domain, sim_s, n, {'SPILL_CPU_LEDGER': ''},
-                        (f'radio_range={radio_range:g}',), 'lehr1984_realistic')
+        r = mission_run(f'scaling-n{n}', work, domain, sim_s, n, False,
+                        sets=(f'radio_range={radio_range:g}',), scenario='lehr1984_realistic')
         per = 1e3 / (n * r['steps'])
         all_cpu = sum(v['cpu_s'] for v in r['procs'].values()) * per
         agents = sum(v['cpu_s'] for k, v in r['procs'].items() if k.startswith('uav_')) * per
