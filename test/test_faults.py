@@ -15,6 +15,7 @@ from rosproc import wait_until
 from swarm_tools.bag_reader import read_bag
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
+from swarm_common.qos import STREAM_OUT
 
 
 @pytest.mark.serial  # it times real processes
@@ -60,19 +61,40 @@ def test_kill9_one_then_three_of_ten_agents_in_lockstep(procs, ros, tmp_path):
 
 @pytest.mark.serial  # it times real processes
 def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros, tmp_path):
+    """SIGKILL agent 1, restart it: the swarm drops it, then takes the successor back, while
+    a process without the key replays the predecessor's last genuine beacon fast from the
+    kill on (a restarted agent once took that for a twin and exited)."""
+    from coverage_msgs.msg import AgentState
+    from rclpy.serialization import deserialize_message
     out = tmp_path / 'rt'
     # Above 1 s: when a process is SIGKILLed, Fast DDS's shared-memory transport may hold a
     # writer up to its port health check (healthy_check_timeout_ms, 1000 ms) before it gives up
     # on the dead reader, and every live agent writes to it; a 1 s timeout then sees them silent.
     # The killed agent's last command is held until it is declared lost and its velocity stays
-    # (a double integrator): it drifts about 140 m away, so its successor gets time to return.
+    # (a double integrator). Killed at 5 s, still closing on its centroid, it once drifted
+    # 520 m away and its successor was 1.5 m short at the end; at 7 s the swarm has converged
+    # (errors about 0.06 m) and the drift is a few metres.
     step_timeout = 2.0
     mission = start_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration',
                             '45', '--set', f'step_timeout={step_timeout}')
     pids = pids_of(out, mission)
     sim = SimWatch(ros)
-    sim.wait_t(5.0)
+    beacon: list[bytes] = []  # agent 1's newest genuine beacon, sealed bytes as sent
+
+    def copy(data: bytes) -> None:
+        if not replayed[0] and deserialize_message(data, AgentState).agent_id == 1:
+            beacon[:] = [data]
+    replayed = [0]
+    ros.node.create_subscription(AgentState, '/swarm/states', copy, 100, raw=True)
+    sim.wait_t(7.0)
     killed_at = kill9(pids['uav_1'])
+    assert beacon, "no beacon of agent 1 heard"
+    replay_pub = ros.node.create_publisher(AgentState, '/swarm/states', STREAM_OUT)
+
+    def replay() -> None:
+        replay_pub.publish(beacon[0])
+        replayed[0] += 1
+    ros.node.create_timer(0.004, replay)
     noticed = sim.wait_alive(3)
     assert noticed - killed_at < step_timeout + 2.0
     for i in (0, 2, 3):  # peers stop hearing it after stale_timeout of sim time
@@ -100,7 +122,11 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
         1 in c.agents[j].neighbours[k[j]] for j in c.agents[1].neighbours[k[1]])
     again.signal_group(signal.SIGINT)
     assert again.wait_exit(30.0) == 0
-    print(f'rejoined {back - killed_at:.1f} s after the SIGKILL')
+    # It flew on through the replay and names what it dropped.
+    m = again.wait_for_line(r'agent 1: dropped (\d+) beacons with my agent_id', 10.0)
+    assert int(m.group(1)) > 0
+    assert replayed[0] > 200, replayed  # the replay ran through the rejoin
+    print(f'rejoined {back - killed_at:.1f} s after the SIGKILL; {replayed[0]} replays sent')
 
 
 @pytest.mark.serial  # it times real processes
@@ -110,7 +136,7 @@ def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_pa
                             '20', '--set', 'radio_drop_fraction=0.2', '--set',
                             'radio_reliability=best_effort')
     assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
-    assert 'recorder matched every contract publisher' in (out / 'logs' / 'recorder.log').read_text()
+    assert 'matched every contract publisher: run may start' in (out / 'logs' / 'recorder.log').read_text()
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['converged_at_s'] is not None
     assert summary['final_max_tracking_error_m'] < 0.1

@@ -409,10 +409,13 @@ def test_idle_endpoints_on_a_uavs_topics_before_take_off_change_nothing(procs, r
     /uav_3/cmd_spray, and never publishes. Before, agent 3 took the first for a twin and held
     back while the world, counting it as agent 3, started and lost it at t = 0. Now the world
     starts on sealed hellos and the agent on sealed commands: the run equals the reference."""
-    from std_msgs.msg import String
+    from std_msgs.msg import Empty, String
     node = ros.node
+    # A /recorder/ready writer too: the world once started on the graph's count of them,
+    # without the recorder.
     squat = [node.create_publisher(AuthAccelStamped, '/uav_3/cmd_accel', STREAM_OUT),
-             node.create_publisher(String, '/uav_3/cmd_spray', STREAM_OUT)]
+             node.create_publisher(String, '/uav_3/cmd_spray', STREAM_OUT),
+             node.create_publisher(Empty, '/recorder/ready', 1)]
     n, duration, seed = 4, 4.0, 5
     out = tmp_path / 'squat'
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
@@ -420,3 +423,8 @@ def test_idle_endpoints_on_a_uavs_topics_before_take_off_change_nothing(procs, r
     finish_like_the_reference(ros, mission, out, n, duration, seed, {})
     assert all(p.get_subscription_count() >= 0 for p in squat)  # they stayed, idle
     assert 'listening' not in (out / 'logs' / 'uav_3.log').read_text()  # no twin wait
+    # The recorder started on the agents' sealed hellos and names the writer none vouches for.
+    rec = (out / 'logs' / 'recorder.log').read_text()
+    assert "/uav_3/cmd_accel: 2 writers where the run has 1; the others are not the run's" \
+        in rec, rec[-2000:]
+    assert "heard every agent's hello" in rec

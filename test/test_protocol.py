@@ -17,7 +17,7 @@ from uav_agent.config import AgentConfig
 from uav_agent.core import UNKNOWN_ERROR, AgentCore
 from uav_agent.lockstep import Beacon
 from uav_agent.link_loss import RadioLoss
-from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields
+from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, twin_that_flew_first
 from uav_agent.radio import BeaconBounds, BeaconFields
 
 DT = 20_000_000  # 50 Hz [ns]
@@ -410,3 +410,17 @@ def test_with_a_latency_a_radio_step_hears_the_beacons_of_that_many_periods_befo
     assert s is not None and sorted(s.beacons) == [0, 1, 2]
     assert s.beacons[1].stamp_ns == 0 and list(s.beacons[0].position) == [5.0, 5.0]
     assert list(s.position) == [7.0, 5.0]
+
+
+def test_of_two_flying_twins_the_later_leaves_and_both_agree():
+    """Each twin judges from its own (start, nonce) and the other's: exactly one leaves, the
+    later by sim time, the larger nonce on a tie; a twin I know nothing of keeps me flying."""
+    a, b = (40 * DT, '9f00aa'), (45 * DT, '0000ff')
+    assert twin_that_flew_first(b, {a}) == a  # b flew later: b leaves
+    assert twin_that_flew_first(a, {b}) is None  # a stays
+    tie_x, tie_y = (0, '1a2b'), (0, '1a2c')  # both flew from t = 0
+    assert twin_that_flew_first(tie_y, {tie_x}) == tie_x
+    assert twin_that_flew_first(tie_x, {tie_y}) is None
+    assert twin_that_flew_first(a, set()) is None
+    # Several hellos (a predecessor's sent again among them): the first one decides.
+    assert twin_that_flew_first(b, {(60 * DT, 'aa'), a, (10 * DT, 'ff')}) == (10 * DT, 'ff')

@@ -74,6 +74,7 @@ class WorldNode(Node):
         self.fields: FieldBook[Field] = FieldBook(period_ns(m.density_period), keep=2)
         self.field_period_ns = period_ns(m.density_period)
         self.ticked = -1  # the field boundary of the last /world/clock [ns]
+        self.late_field = -1  # the last field boundary named as late [ns]
         self.proto = WorldProtocol(self.core.alive, self.divider)
         self.dose_stamp = -1
         # /clock is rclpy's time source and the tools'; the spill model acts on /world/clock,
@@ -120,6 +121,12 @@ class WorldNode(Node):
         self.hellos: set[int] = set()
         sealed_subscription(self, AgentHello, '/swarm/hello', self.on_hello, LATCHED_IN, auth,
                             self.forgeries)
+        # The recorder's sealed, latched announcement, not the graph's count of writers on
+        # /recorder/ready, which any process could make.
+        self.recorder_ready = False
+        if self.wait_for_recorder:
+            sealed_subscription(self, AuthClock, '/recorder/ready', self.on_recorder_ready,
+                                LATCHED_IN, auth, self.forgeries)
         self.executor_ = make_executor(self)
         self.wall_start = 0.0
         self.sent = {'clock': 0, 'odom': 0, 'world/metrics': 0, 'world/dose': 0,
@@ -183,6 +190,9 @@ class WorldNode(Node):
                                     f'this run of {self.n}')
             return
         self.hellos.add(aid)
+
+    def on_recorder_ready(self, data: bytes) -> None:
+        self.recorder_ready = True
 
     def on_density(self, data: bytes) -> None:
         msg = deserialize_message(data, DensityField)
@@ -280,9 +290,24 @@ class WorldNode(Node):
         self.sent['world/deposits'] += 1
 
     def field_now(self) -> Field:
-        """The field valid at t_k, waited for up to step_timeout; else the newest held."""
+        """The field valid at t_k, waited for up to step_timeout (lockstep) or, once per field
+        period, a quarter of it (realtime); else the newest held."""
         t_ns = self.core.t_ns
-        self.spin_until(lambda: self.fields.at(t_ns) is not None, self.config.step_timeout)
+        b = boundary_ns(t_ns, self.field_period_ns)
+        # Realtime holds the newest field as it holds the newest command: a field that never
+        # comes (a transport stalled by a SIGKILLed reader once held the spill model's for the
+        # rest of a CI run) must not stretch every step to step_timeout. The spill model
+        # computes a boundary's field when the world reaches it, so a short wait is normal.
+        if self.config.mode == 'lockstep':
+            wait = self.config.step_timeout
+        else:
+            wait = 0.0 if self.late_field == b else \
+                min(self.config.step_timeout, 0.25 * self.field_period_ns / NS)
+        if not self.spin_until(lambda: self.fields.at(t_ns) is not None, wait) and \
+                self.late_field != b:
+            self.late_field = b
+            self.get_logger().warning(f'no spill field of t = {b / NS:.3f} s within {wait} s: '
+                                      f'flying the newest held')
         f = self.fields.at_or_newest(t_ns)
         assert f is not None, 'the run starts only once a field is held, and none is forgotten'
         return f
@@ -347,8 +372,7 @@ class WorldNode(Node):
         next_note = time.monotonic() + 5.0
         while rclpy.ok():
             have = ready()
-            recorder_ok = (not self.wait_for_recorder or
-                           self.count_publishers('/recorder/ready') > 0)
+            recorder_ok = not self.wait_for_recorder or self.recorder_ready
             # The deposits are volatile: the spill model must hear the first one.
             spill_ok = self.deposits_pub is None or \
                 self.deposits_pub.get_subscription_count() > 0

@@ -14,7 +14,17 @@
      before that reader has matched it; the reader drops it, and gets it again only after the
      writer's next periodic heartbeat, 3 s by default (a tile writer's first beacon reached the
      recorder too late for a 2 s run, and a lockstep agent would wait for it as long). 100 ms
-     bounds that; a writer sends periodic heartbeats only while a sample is unacknowledged. -->
+     bounds that; a writer sends periodic heartbeats only while a sample is unacknowledged.
+
+     Reader resource limits: a reader that keeps all (the step inputs, the latched fields as
+     the nodes read them) holds whatever any writer on its topic sends until the node takes it,
+     and Fast DDS's default bound is 5000 samples (measured: 4940 held from a 6 s flood). Any
+     process on the domain can write, so the bound is the reader's memory: 1000 samples, above
+     every genuine burst (a world takes N commands per step, the recorder takes every 10 ms).
+     It caps a KEEP_LAST reader's depth too: the recorder's and the player's keep 1000, the
+     deepest in the project. Past it the reader refuses the sample unacknowledged and a
+     reliable writer sends it again. Memory per reader is then at most 1000 times the largest
+     sample sent to it (test/test_fastdds_profile.py). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <participant profile_name="spill_swarm_participant" is_default_profile="true">
@@ -29,6 +39,14 @@
         </builtin>
       </rtps>
     </participant>
+    <data_reader profile_name="spill_swarm_reader" is_default_profile="true">
+      <topic>
+        <resourceLimitsQos>
+          <max_samples>1000</max_samples>
+          <max_samples_per_instance>1000</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+    </data_reader>
     <data_writer profile_name="spill_swarm_writer" is_default_profile="true">
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>

@@ -20,13 +20,18 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                QosTime)
 
+from coverage_msgs.msg import AgentHello, AuthClock
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+
 from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.errors import ConfigError
 from swarm_common.lean_executor import LeanExecutor, take_all
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
-from std_msgs.msg import Empty
+from swarm_common.qos import LATCHED, LATCHED_IN
+from swarm_common.sealed import SealedPublisher
 
 from swarm_tools.bag_types import (AGENT_TOPIC_RE, COMMAND_TOPICS, CONTRACT_TOPIC_RE,
                                    contract_topics, expected_publishers, typestore)
@@ -137,7 +142,17 @@ class RecorderNode(Node):
         self.batch_period = p['batch_period']
         for topic, typ in self.wanted.items():
             self.subscribe(topic, typ)
+        # Ready is decided from sealed messages, not from graph counts alone: every agent's
+        # sealed hello of this run and the spill model's first sealed field. A writer on a
+        # UAV's topic that no hello vouches for (idle, foreign, an outsider's) could otherwise
+        # make the count and start the run before the agent's own writer is matched.
+        self.hellos: set[int] = set()
+        self.heard: set[str] = set()  # topics with a message written (sealed where sealed)
+        self.hello_sub = self.create_subscription(AgentHello, '/swarm/hello', self.on_hello,
+                                                  LATCHED_IN, raw=True)
+        self.hello_seal = self.auth.topic('/swarm/hello')
         self.ready_pub = None
+        self.crowded: set[str] = set()  # topics named for more writers than the run has
         self.create_timer(p['discover_period'], self.discover)
         self.get_logger().info(f'recorder ready: writing {out} ({len(self.subs)} topics so far)')
 
@@ -156,13 +171,41 @@ class RecorderNode(Node):
             if batch > 0.0:
                 time.sleep(batch)
 
+    def on_hello(self, data: bytes) -> None:
+        """Book a sealed hello of this run's agents; name the others."""
+        if self.auth.on and not self.hello_seal.check(data):
+            self.refuse('/swarm/hello')
+            return
+        aid = deserialize_message(data, AgentHello).agent_id
+        if aid >= self.agents:
+            self.get_logger().warning(f'/swarm/hello: a hello of agent_id {aid}, not in this '
+                                      f'run of {self.agents}: ignored')
+            return
+        self.hellos.add(aid)
+
     def check_matched(self) -> None:
-        """Announce /recorder/ready once every expected publisher is matched (the world waits)."""
+        """Announce /recorder/ready (sealed, latched; the world waits for it) once every agent
+        has sent its sealed hello, the spill model its first field, and every expected
+        publisher is matched."""
         if self.ready_pub is not None or not self.expected:
             return
-        if all(self.by_topic[t].get_publisher_count() >= n for t, n in self.expected.items()):
-            self.ready_pub = self.create_publisher(Empty, '/recorder/ready', 1)
-            self.get_logger().info('recorder matched every contract publisher: run may start')
+        if len(self.hellos) < self.agents or ('/spill/density' in self.expected and
+                                              '/spill/density' not in self.heard):
+            return
+        counts = {t: self.by_topic[t].get_publisher_count() for t in self.expected}
+        if any(counts[t] < n for t, n in self.expected.items()):
+            return
+        for t, n in sorted(self.expected.items()):
+            if counts[t] > n and t not in self.crowded:
+                self.crowded.add(t)
+                self.get_logger().warning(
+                    f'{t}: {counts[t]} writers where the run has {n}; the others are not the '
+                    f"run's (only messages with the run's code are recorded)"
+                    if self.auth.on else f'{t}: {counts[t]} writers where the run has {n}')
+        self.ready_pub = SealedPublisher(self, AuthClock, '/recorder/ready', LATCHED, self.auth)
+        self.ready_pub.publish(AuthClock(clock=Clock()))
+        self.get_logger().info('recorder heard every agent\'s hello and matched every contract '
+                               'publisher: run may start')
 
     def discover(self) -> None:
         self.check_matched()
@@ -249,6 +292,8 @@ class RecorderNode(Node):
             self.fail(f'writing {topic} to {self.out}: {exc}')
             return
         self.bytes += len(data)
+        if not self.counts[topic]:
+            self.heard.add(topic)
         self.counts[topic] += 1
 
     def fail(self, why: str) -> None:

@@ -5,6 +5,7 @@ it never reads another agent's odometry or the world's truth. The math is in Age
 """
 from __future__ import annotations
 
+import secrets
 import time
 
 from coverage_msgs.msg import (AgentHello, AgentState, AgentStatus, AuthAccelStamped,
@@ -35,7 +36,8 @@ from uav_agent.config import AGENT_SPECS, AgentConfig
 from uav_agent.core import AgentCore, AgentStep
 from uav_agent.link_loss import radio_loss_of
 from uav_agent.lockstep import Beacon
-from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, StepInputs
+from uav_agent.protocol import (AgentProtocol, JoinGate, OdometryFields, StepInputs,
+                                twin_that_flew_first)
 from uav_agent.radio import BeaconBounds, BeaconFields
 from uav_agent.status_wire import status_cdr
 from uav_agent.tile_radio import TileRadio
@@ -143,6 +145,13 @@ class AgentNode(Node):
                                                auth, self.forgeries)
         # The world starts on sealed hellos, not on graph counts (AgentHello.msg).
         self.hello_pub = SealedPublisher(self, AgentHello, '/swarm/hello', LATCHED, auth)
+        # Twins that both fly (each passed its gate unheard by the other): the one that flew
+        # later leaves, judged from the sealed hellos of my id (AgentHello.msg) once at-pace
+        # beacons with my id that I did not send tell that the other is alive.
+        self.flight: tuple[int, str] | None = None  # my (flight start [ns], nonce), once flying
+        self.twin_hellos: set[tuple[int, str]] = set()
+        sealed_subscription(self, AgentHello, '/swarm/hello', self.on_hello, LATCHED_IN, auth,
+                            self.forgeries)
         self.gate = JoinGate(self.id, self.now_s(), cfg.ready_timeout, cfg.join_listen,
                              cfg.peer_timeout, self.cmd_name)
         self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall) \
@@ -231,7 +240,12 @@ class AgentNode(Node):
             self.ready_timer.cancel()
         self.cmd_pub = SealedPublisher(self, self.cmd_type, self.cmd_name, STREAM_OUT, self.auth)
         self.destroy_subscription(self.own_cmd_sub)
-        self.hello_pub.publish(AgentHello(agent_id=self.id))
+        start_ns = self.proto.radio.now_ns or 0  # my newest odometry: my first step's t_k
+        self.flight = (start_ns, secrets.token_hex(8))
+        hello = AgentHello(agent_id=self.id)
+        hello.header.stamp.sec, hello.header.stamp.nanosec = divmod(start_ns, NS)
+        hello.header.frame_id = self.flight[1]
+        self.hello_pub.publish(hello)
         self.get_logger().info(
             f'agent {self.id} ready ({self.config.controller}, {"lockstep" if self.lockstep else "realtime"}); '
             + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
@@ -266,8 +280,37 @@ class AgentNode(Node):
         got = self.proto.beacon(fields)
         if got.problem is not None:
             self.log_error(got.problem)
+            self.check_twin()
         if got.beacon is not None:
             self.try_step()
+
+    def on_hello(self, data: bytes) -> None:
+        """Keep the sealed hellos of my id that are not mine: a twin's, or a predecessor's."""
+        try:
+            h = deserialize_message(data, AgentHello)
+        except Exception as exc:  # noqa: BLE001 - a corrupt hello must not stop the agent
+            self.get_logger().error(f'/swarm/hello: dropped an undecodable hello ({exc})')
+            return
+        start = (stamp_ns(h.header.stamp), h.header.frame_id)
+        if h.agent_id == self.id and start != self.flight and len(self.twin_hellos) < 64:
+            self.twin_hellos.add(start)
+            self.check_twin()
+
+    def check_twin(self) -> None:
+        """Once flying with a live twin (at-pace beacons with my id I did not send): leave if
+        it flew first (ConfigError, exit 2), else say that it should."""
+        if self.flight is None or not self.proto.radio.impostors:
+            return
+        first = twin_that_flew_first(self.flight, self.twin_hellos)
+        if first is not None:
+            raise ConfigError(
+                f'agent_id {self.id} is flown by another process too, which flew first (from '
+                f't = {first[0] / NS:.3f} s; I flew from t = {self.flight[0] / NS:.3f} s): '
+                f'leaving it the id')
+        if self.twin_hellos:
+            self.throttle.log(self.get_logger().error,
+                              f'agent_id {self.id} is flown by another process too, which flew '
+                              f'after me: it leaves', self.now_s())
 
     def on_links(self, data: bytes) -> None:
         try:
@@ -278,6 +321,7 @@ class AgentNode(Node):
             problem = f'radio_links: dropped an undecodable message ({exc})'
         if problem is not None:
             self.log_error(problem)
+            self.check_twin()
             return
         self.try_step()
 
@@ -386,6 +430,11 @@ class AgentNode(Node):
         if radio.dropped:
             self.get_logger().info(f'agent {self.id}: radio fault injection dropped '
                                    f'{radio.dropped} of {radio.heard} beacons heard')
+        if radio.own_id_claims or radio.own_id_old:
+            self.get_logger().info(
+                f'agent {self.id}: dropped {radio.own_id_claims + radio.own_id_old} beacons '
+                f'with my agent_id that I did not send or no longer remember ({radio.own_id_old} '
+                f'older than my own: a predecessor\'s sent again, or my own tile history)')
         self.get_logger().info(f'agent {self.id}: radio delivered {radio.heard} beacons of '
                                f'others, {self.core.beacons_used} used for cells' +
                                (f'; tiles: {self.tiles.subscribed} readers created'

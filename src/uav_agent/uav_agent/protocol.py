@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Iterable, NamedTuple
 
 import numpy as np
 
@@ -359,3 +359,15 @@ class JoinGate:
             return True
         return newest_ns - since_ns >= 2 * radio_period_ns or \
             now - since >= 10 * self.peer_timeout
+
+
+def twin_that_flew_first(mine: tuple[int, str], others: Iterable[tuple[int, str]]
+                         ) -> tuple[int, str] | None:
+    """Of the other sealed hellos of my id, (flight start [ns], nonce), the first if it flew
+    before me: then I am the later twin and leave. None: I flew first, or I know of no twin.
+
+    Judged only once at-pace beacons with my id that I did not send are heard (a live twin):
+    a hello alone may be a predecessor's, sent again by anyone. The start is the sim time of
+    each one's first step, and the nonce breaks a tie, so both twins reach the same verdict."""
+    first = min(others, default=None)
+    return first if first is not None and first < mine else None

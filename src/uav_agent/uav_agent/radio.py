@@ -128,6 +128,8 @@ class RadioIntake:
         # flood of replays cannot grow it); `impostors` judges them.
         self.own_id_stamps: list[int] = []
         self.heard = 0  # beacons of others received
+        self.own_id_claims = 0  # beacons with my id I did not send, within my memory
+        self.own_id_old = 0  # beacons with my id older than my memory
         self.dropped = 0  # of them, lost by the loss model
 
     @property
@@ -178,8 +180,12 @@ class RadioIntake:
                                   f'{stamp / NS:.3f} s: {problem}')
         if aid == self.agent_id:
             if self.own_sent and stamp < min(self.own_sent):
-                return Intake()  # older than my memory (a tile's history on re-subscribing)
+                # Older than my memory: a predecessor's, sent again, or my own tile history
+                # on re-subscribing. Counted for the closing line, not logged one by one.
+                self.own_id_old += 1
+                return Intake()
             if self.own_sent.get(stamp) != (f.px, f.py):
+                self.own_id_claims += 1
                 heapq.heappush(self.own_id_stamps, stamp)
                 if len(self.own_id_stamps) > OWN_ID_KEPT:
                     heapq.heappop(self.own_id_stamps)  # the oldest
