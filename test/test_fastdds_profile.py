@@ -20,8 +20,10 @@ from rclpy.qos import QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPo
 from std_msgs.msg import String
 rclpy.init()
 node = rclpy.create_node("flooder")
+# Keep all: a writer that keeps the last few drops what a loaded reader has not yet
+# acknowledged, and the test would count the host's speed, not the reader's bound.
 pub = node.create_publisher(String, "/flood", QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE))
 deadline = time.monotonic() + 30.0
 while pub.get_subscription_count() == 0 and time.monotonic() < deadline:

@@ -94,8 +94,10 @@ def test_two_hosts_fly_as_one_then_split_and_re_merge(procs, hosts, tmp_path):
     probe = procs.spawn(in_ns(a, sys.executable, str(ROOT / 'test' / 'metrics_probe.py')),
                         name='probe', env=SUBNET)
     probe.wait_for_line('probe ready', 60.0)
-    rec = node_in(procs, a, 'swarm_tools', 'recorder', '-p', f'out:={tmp_path / "bag"}', '-p',
-                  f'agents:={n}', name='recorder')
+    # The run's key, from the params file as every node: the world waits for a sealed
+    # /recorder/ready, which a recorder without it cannot send.
+    rec = node_in(procs, a, 'swarm_tools', 'recorder', *pf, '-p', f'out:={tmp_path / "bag"}',
+                  '-p', f'agents:={n}', name='recorder')
     rec.wait_for_line('recorder ready', 60.0)
     node_in(procs, a, 'spill_model', 'spill_model', *pf, name='spill_model')
     agents = {}
@@ -168,8 +170,8 @@ def test_a_discovery_server_joins_two_hosts_that_have_no_multicast(procs, hosts,
     params = tmp_path / 'params.yaml'
     write_params(sc, params, run_auth_params(tmp_path))
     pf = ('--params-file', str(params))
-    rec = node_in(procs, a, 'swarm_tools', 'recorder', '-p', f'out:={tmp_path / "bag"}', '-p',
-                  f'agents:={n}', name='recorder', env=ds)
+    rec = node_in(procs, a, 'swarm_tools', 'recorder', *pf, '-p', f'out:={tmp_path / "bag"}',
+                  '-p', f'agents:={n}', name='recorder', env=ds)
     rec.wait_for_line('recorder ready', 60.0)
     node_in(procs, a, 'spill_model', 'spill_model', *pf, name='spill_model', env=ds)
     agents = [node_in(procs, a if i < 2 else b, 'uav_agent', 'uav_agent', *pf, '-r',

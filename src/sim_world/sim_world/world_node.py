@@ -28,6 +28,7 @@ from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_ms
                                    time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
+from swarm_common.hello import hello_agent
 from swarm_common.lean_executor import LeanExecutor
 from swarm_common.mission import MISSION_SPECS, command_topic, mission_config, radio_divider
 from swarm_common.node_main import exit_with, make_executor, run_node
@@ -184,12 +185,9 @@ class WorldNode(Node):
                           f'so far', time.monotonic())
 
     def on_hello(self, data: bytes) -> None:
-        aid = deserialize_message(data, AgentHello).agent_id
-        if aid >= self.n:
-            self.get_logger().error(f'/swarm/hello: dropped a hello of agent_id {aid}, not in '
-                                    f'this run of {self.n}')
-            return
-        self.hellos.add(aid)
+        aid = hello_agent(data, self.n, self.get_logger().error)
+        if aid is not None:
+            self.hellos.add(aid)
 
     def on_recorder_ready(self, data: bytes) -> None:
         self.recorder_ready = True

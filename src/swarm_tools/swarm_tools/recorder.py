@@ -21,11 +21,11 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                QosTime)
 
 from coverage_msgs.msg import AgentHello, AuthClock
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from swarm_common.auth import AUTH_SPECS, RunAuth
 from swarm_common.errors import ConfigError
+from swarm_common.hello import hello_agent
 from swarm_common.lean_executor import LeanExecutor, take_all
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
@@ -176,12 +176,9 @@ class RecorderNode(Node):
         if self.auth.on and not self.hello_seal.check(data):
             self.refuse('/swarm/hello')
             return
-        aid = deserialize_message(data, AgentHello).agent_id
-        if aid >= self.agents:
-            self.get_logger().warning(f'/swarm/hello: a hello of agent_id {aid}, not in this '
-                                      f'run of {self.agents}: ignored')
-            return
-        self.hellos.add(aid)
+        aid = hello_agent(data, self.agents, self.get_logger().warning)
+        if aid is not None:
+            self.hellos.add(aid)
 
     def check_matched(self) -> None:
         """Announce /recorder/ready (sealed, latched; the world waits for it) once every agent
