@@ -47,6 +47,14 @@ WORLD_SPECS = [
           1e-3, 1e7),
     Param('step_timeout', 10.0, 'wall time to wait for an agent command before declaring it '
           'lost [s]', 0.01, 1e5),
+    # A simulator that falls behind the wall clock slows down rather than bursting, as
+    # Gazebo's real-time factor does under load: steps integrated back to back to catch up
+    # after a stall of the world's own gave the agents no time to answer the odometry between
+    # them (2.5 to 3.9 % of steps on a stale command at N = 10, 50 Hz, measured; 0 % so).
+    Param('realtime_reaction', 0.25, 'realtime: the least wall time between sending the '
+          'odometry of a step and integrating the next, as a share of the control period; '
+          'the world slows (real-time factor below 1) rather than catch up by bursting. '
+          '0 = keep to the wall clock and burst [1]', 0.0, 1.0),
 ]
 
 WorldConfig = config_type('WorldConfig', WORLD_SPECS, 'sim_world', 'The world\'s parameters (the '

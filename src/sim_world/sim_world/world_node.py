@@ -457,6 +457,7 @@ class WorldNode(Node):
         while not core.done and rclpy.ok():
             self.check_rivals()
             self.publish_state()
+            sent = time.monotonic()
             # Take what arrived first: a stall of the world itself (a publish blocked by a dead
             # reader's transport) must not make every agent look silent.
             self.executor_.spin_once(timeout_sec=0.0)
@@ -465,7 +466,10 @@ class WorldNode(Node):
             stale = self.proto.silent(now, self.wall_start, timeout)
             if stale:
                 self.declare_lost(stale, f'no {self.cmd_name} within {timeout} s')
-            next_tick += period
+            # Due a period after the last, but never sooner than realtime_reaction after the
+            # odometry it answers; lateness is counted from that due time, and the drift it
+            # costs shows in the real-time factor.
+            next_tick = max(next_tick + period, sent + self.config.realtime_reaction * period)
             self.spin_until(lambda: time.monotonic() >= next_tick,
                             max(0.0, next_tick - time.monotonic()))
             self.quality.step(core.t_ns, time.monotonic() - next_tick,

@@ -209,12 +209,14 @@ def realtime_quality(work: Path, domain: int, sim_s: float = 20.0) -> list[dict]
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
-        rt = json.loads((out / 'summary.json').read_text())['realtime']
-        rows.append({'agents': n, 'rate': rate, **rt})
+        summary = json.loads((out / 'summary.json').read_text())
+        rt, rtf = summary['realtime'], summary['stepping_real_time_factor']
+        rows.append({'agents': n, 'rate': rate, 'stepping_real_time_factor': rtf, **rt})
         print(f"realtime N={n} at {rate:g} Hz: {rt['stale_command_steps']} agent-steps on a "
               f"stale command ({100 * rt['stale_command_share']:.2f} %, target <= 1 % at "
               f"N = 10, 50 Hz); step lateness p50 {rt['lateness_p50_ms']:.2f} ms, p99 "
-              f"{rt['lateness_p99_ms']:.2f} ms, max {rt['lateness_max_ms']:.2f} ms", flush=True)
+              f"{rt['lateness_p99_ms']:.2f} ms, max {rt['lateness_max_ms']:.2f} ms; stepping "
+              f"real-time factor {rtf:.3f}", flush=True)
     return rows
 
 
