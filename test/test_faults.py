@@ -106,7 +106,9 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
                        env=FAULT_ENV)
     back = sim.wait_alive(4, timeout=90.0)
     assert sim.t() < 28.0, 'rejoined too late to check the re-merge'
-    assert mission.wait_exit(120.0) == 0, mission.output()[-4000:]
+    # Spinning, so the replay goes on to the end: the successor flies through it.
+    ros.wait(lambda: not mission.running, 120.0, 'the mission to end')
+    assert mission.wait_exit(10.0) == 0, mission.output()[-4000:]
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['agents_lost'] == []  # lost, then back
     log_line(out / 'logs' / 'sim_world.log', r'agent 1 is back')
