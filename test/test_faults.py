@@ -148,6 +148,37 @@ def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_pa
         assert dropped / heard == pytest.approx(0.2, abs=0.05), (i, dropped, heard)
 
 
+@pytest.mark.serial  # it times real processes
+def test_a_stalled_agent_gets_its_odometry_again_and_the_run_equals_the_reference(procs, ros,
+                                                                                    tmp_path):
+    """SIGSTOP agent 2 for a moment mid-run: the world, hearing nothing from it for a second,
+    sends it that step's odometry again (what a reader matched after the first sample would
+    otherwise never get); the copies change nothing, and the run flies the reference to the
+    bit."""
+    n, duration, seed = 4, 4.0, 3
+    out = tmp_path / 'stall'
+    mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
+                            '--seed', str(seed), '--figures', 'off')
+    pids = pids_of(out, mission)
+    sim = SimWatch(ros)
+    sim.wait_t(1.0)
+    os.kill(pids['uav_2'], signal.SIGSTOP)
+    try:
+        log_line(out / 'logs' / 'sim_world.log',
+                 r'sent the odometry of t = [\d.]+ s again to agent\(s\) \[2\]', 30.0)
+    finally:
+        os.kill(pids['uav_2'], signal.SIGCONT)
+    ros.wait(lambda: not mission.running, 300.0, 'the mission to end')
+    assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
+    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
+        'duration': duration, 'seed': seed}})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
+    assert json.loads((out / 'summary.json').read_text())['agents_lost'] == []
+
+
 def test_lockstep_with_a_lossy_radio_equals_the_reference_without_a_timeout(procs, tmp_path):
     """Bernoulli and burst loss, a latency of two radio periods: a lost beacon is booked as
     heard-and-lost, so no agent waits for it; the run equals the reference, which draws the

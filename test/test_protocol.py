@@ -424,3 +424,15 @@ def test_of_two_flying_twins_the_later_leaves_and_both_agree():
     assert twin_that_flew_first(a, set()) is None
     # Several hellos (a predecessor's sent again among them): the first one decides.
     assert twin_that_flew_first(b, {(60 * DT, 'aa'), a, (10 * DT, 'ff')}) == (10 * DT, 'ff')
+
+
+def test_the_odometry_of_the_pending_step_once_more_changes_nothing():
+    """The world sends a silent agent's odometry again; the copy of the step the agent is in
+    keeps the first and the start of its wait for peers (a reset would stretch the wait past
+    peer_timeout at every copy)."""
+    pr = protocol()
+    assert pr.odometry(OdometryFields(0, 5 * DT, 1.0, 2.0, 0.0, 0.0)) is None
+    pr.waiting_since = 3.0  # the agent began waiting for its peers at 3 s
+    assert pr.odometry(OdometryFields(0, 5 * DT, 9.0, 9.0, 0.0, 0.0)) is None
+    assert pr.waiting_since == 3.0 and pr.pending_k == 5
+    assert list(pr.pending[0]) == [1.0, 2.0]

@@ -49,6 +49,11 @@ from sim_world.world_protocol import DROPPED, REJOINED, WorldProtocol
 # The floor table's 'compute' (cpu_ledger, bench.sh --floor-only): dynamics, metrics, deposition.
 cpu_ledger.charge_method(WorldCore, 'step', 'compute')
 
+# How long a lockstep step waits before it sends its odometry again to the agents that have
+# not answered [s, wall]: far above a step's normal latency (milliseconds), far below
+# step_timeout and peer_timeout.
+SEND_AGAIN_S = 1.0
+
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
     Param('wait_for_recorder', False, 'start only once /recorder/ready exists, so the bag holds '
@@ -229,17 +234,22 @@ class WorldNode(Node):
                 self.get_logger().error(f'{t} has {len(who)} publishers ({", ".join(who)}): '
                                         f'another process publishes what only this world should')
 
-    def spin_until(self, cond, timeout: float, waiting_on=None) -> bool:
+    def spin_until(self, cond, timeout: float, waiting_on=None, every=None) -> bool:
         """Spin until cond() or timeout [s]; waiting_on() names the subscriptions cond waits
-        for, which the lean executor then waits on alone between its full spins."""
+        for, which the lean executor then waits on alone between its full spins; every =
+        (period [s], fn) calls fn each period of the wait."""
         deadline = time.monotonic() + timeout
         # The ready queue's wake-ups cost what arrived: only is for the wait set alone.
         lean = waiting_on is not None and isinstance(self.executor_, LeanExecutor) and \
             self.executor_.wake == 'waitset'
+        again = time.monotonic() + every[0] if every is not None else math.inf
         while not cond():
             left = deadline - time.monotonic()
             if left <= 0 or not rclpy.ok():
                 return cond()
+            if time.monotonic() >= again:
+                every[1]()
+                again = time.monotonic() + every[0]
             if lean:
                 self.executor_.spin_once(timeout_sec=min(left, 0.05), only=waiting_on())
             else:
@@ -259,18 +269,41 @@ class WorldNode(Node):
         self.sent['clock'] += 1
         self.sent['odom'] += self.n
         sec, nanosec = stamp.sec, stamp.nanosec
-        p, v = self.core.p, self.core.v
         if self.links_pubs and self.core.k % self.divider == 0:
             self.publish_links(stamp)
         for i in range(self.n):
-            self.odom_pubs[i].publish_buffer(self.odom_writers[i].patch(
-                sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
+            self.publish_odom(i, sec, nanosec)
 
-    def publish_links(self, stamp) -> None:
+    def publish_odom(self, i: int, sec: int, nanosec: int) -> None:
+        p, v = self.core.p, self.core.v
+        self.odom_pubs[i].publish_buffer(self.odom_writers[i].patch(
+            sec, nanosec, float(p[i, 0]), float(p[i, 1]), float(v[i, 0]), float(v[i, 1])))
+
+    def send_again(self, radio: bool) -> None:
+        """The step's odometry (and radio_links) once more to the agents that have not
+        answered it: the same bytes, which an agent that has them takes for a repeat. Why:
+        the world sees its writer matched by any reader of the topic (the recorder's too), so
+        it may start before an agent's own reader is matched, and a volatile reader matched
+        after the first sample never gets it: at N = 300 every agent missed its odometry of
+        t = 0 and the world lost them all."""
+        stamp = time_msg(self.core.t_ns)
+        late = set(self.proto.unanswered(self.core.t_ns, radio))
+        if self.links_pubs and radio:
+            self.publish_links(stamp, late)
+        for i in sorted(late):
+            self.publish_odom(i, stamp.sec, stamp.nanosec)
+        self.sent['odom sent again'] = self.sent.get('odom sent again', 0) + len(late)
+        self.get_logger().info(f'sent the odometry of t = {self.core.t_ns / NS:.3f} s again to '
+                               f'agent(s) {sorted(late)[:20]}{" ..." if len(late) > 20 else ""}: '
+                               f'silent {SEND_AGAIN_S} s')
+
+    def publish_links(self, stamp, only: set[int] | None = None) -> None:
         """Each live agent's audible peers at this radio step (tiles.radio_links), before its
-        odometry."""
+        odometry; to the agents in only, if given."""
         for i, peers in radio_links(self.core.p, self.core.alive,
                                     self.mission.radio_range).items():
+            if only is not None and i not in only:
+                continue
             m = RadioLinks(agent_id=i, peers=peers)
             m.header.stamp = stamp
             m.header.frame_id = 'map'
@@ -443,7 +476,8 @@ class WorldNode(Node):
                         for sub in ((self.cmd_subs[i], self.spray_subs[i]) if radio
                                     else (self.cmd_subs[i],))]
             if not self.spin_until(lambda: self.proto.all_answered(t_ns, radio),
-                                   self.config.step_timeout, due) and rclpy.ok():
+                                   self.config.step_timeout, due,
+                                   (SEND_AGAIN_S, lambda: self.send_again(radio))) and rclpy.ok():
                 self.declare_lost(set(self.proto.unanswered(t_ns, radio)),
                                   f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
                                   f'{self.config.step_timeout} s')

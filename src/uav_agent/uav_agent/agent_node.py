@@ -333,7 +333,9 @@ class AgentNode(Node):
             return
         problem = self.proto.odometry(fields)
         if problem is not None:
-            self.get_logger().error(problem)
+            # Throttled: the world sends a silent agent's odometry again, so a slow agent may
+            # get copies of a step it has just computed.
+            self.log_error(problem)
             return
         if self.tiles is not None:
             self.tiles.listen_near(fields.px, fields.py)

@@ -93,6 +93,10 @@ class AgentProtocol:
             # centroid filter twice and send a second command for a stamp the world holds.
             return (f'odom: dropped a message stamped {t / NS:.3f} s, a step already computed '
                     f'(the last was {self.done_k * self.dt_ns / NS:.3f} s)')
+        if self.pending is not None and t // self.dt_ns == self.pending_k:
+            # The step I am in, once more (the world sends a silent agent's inputs again):
+            # the first is kept, and my wait for peers goes on from when it began.
+            return None
         self.pending = (np.array([f.px, f.py]), np.array([f.vx, f.vy]))
         self.pending_k = t // self.dt_ns
         self.waiting_since = None
