@@ -247,7 +247,7 @@ class WorldNode(Node):
             left = deadline - time.monotonic()
             if left <= 0 or not rclpy.ok():
                 return cond()
-            if time.monotonic() >= again:
+            if every is not None and time.monotonic() >= again:
                 every[1]()
                 again = time.monotonic() + every[0]
             if lean:

@@ -147,12 +147,10 @@ class RecorderNode(Node):
         # UAV's topic that no hello vouches for (idle, foreign, an outsider's) could otherwise
         # make the count and start the run before the agent's own writer is matched.
         self.hellos: set[int] = set()
-        self.heard: set[str] = set()  # topics with a message written (sealed where sealed)
         self.hello_sub = self.create_subscription(AgentHello, '/swarm/hello', self.on_hello,
                                                   LATCHED_IN, raw=True)
         self.hello_seal = self.auth.topic('/swarm/hello')
         self.ready_pub = None
-        self.crowded: set[str] = set()  # topics named for more writers than the run has
         self.create_timer(p['discover_period'], self.discover)
         self.get_logger().info(f'recorder ready: writing {out} ({len(self.subs)} topics so far)')
 
@@ -187,14 +185,13 @@ class RecorderNode(Node):
         if self.ready_pub is not None or not self.expected:
             return
         if len(self.hellos) < self.agents or ('/spill/density' in self.expected and
-                                              '/spill/density' not in self.heard):
+                                              not self.counts.get('/spill/density')):
             return
         counts = {t: self.by_topic[t].get_publisher_count() for t in self.expected}
         if any(counts[t] < n for t, n in self.expected.items()):
             return
-        for t, n in sorted(self.expected.items()):
-            if counts[t] > n and t not in self.crowded:
-                self.crowded.add(t)
+        for t, n in sorted(self.expected.items()):  # once: ready is announced once
+            if counts[t] > n:
                 self.get_logger().warning(
                     f'{t}: {counts[t]} writers where the run has {n}; the others are not the '
                     f"run's (only messages with the run's code are recorded)"
@@ -289,8 +286,6 @@ class RecorderNode(Node):
             self.fail(f'writing {topic} to {self.out}: {exc}')
             return
         self.bytes += len(data)
-        if not self.counts[topic]:
-            self.heard.add(topic)
         self.counts[topic] += 1
 
     def fail(self, why: str) -> None:

@@ -321,7 +321,6 @@ class AgentNode(Node):
             problem = f'radio_links: dropped an undecodable message ({exc})'
         if problem is not None:
             self.log_error(problem)
-            self.check_twin()
             return
         self.try_step()
 
