@@ -1,6 +1,7 @@
 """The agents' statuses gathered by stamp, for the viewers that draw the swarm at once. Pure."""
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from swarm_tools.bag_reader import stamp_s
@@ -18,9 +19,17 @@ class StatusBatcher:
     def __init__(self, expected: int = 0) -> None:
         self.expected = expected  # agents of the run, if known (0: by the window alone)
         self.pending: dict[float, dict[int, Any]] = {}  # stamp [s] -> agent id -> status
+        self.drawn_upto = -math.inf  # the newest stamp drawn [s]
+        self.late = 0  # statuses of a stamp already drawn, left out
 
     def on_status(self, msg: Any) -> None:
-        self.pending.setdefault(stamp_s(msg.header), {})[int(msg.agent_id)] = msg
+        t = stamp_s(msg.header)
+        if t <= self.drawn_upto:
+            # Its stamp was drawn without it (a status the transport sent again WINDOW stamps
+            # late, once): a second batch of that stamp would draw a second, partial swarm.
+            self.late += 1
+            return
+        self.pending.setdefault(t, {})[int(msg.agent_id)] = msg
         while self.pending:
             oldest = self.pending[min(self.pending)]
             if len(self.pending) <= WINDOW and not (self.expected and
@@ -35,6 +44,7 @@ class StatusBatcher:
             return None
         t = min(self.pending)
         group = self.pending.pop(t)
+        self.drawn_upto = max(self.drawn_upto, t)
         ids = sorted(group)
         return t, ids, [group[i] for i in ids]
 
