@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 import os
 import signal
 
@@ -170,6 +171,36 @@ def test_a_stalled_agent_gets_its_odometry_again_and_the_run_equals_the_referenc
         os.kill(pids['uav_2'], signal.SIGCONT)
     ros.wait(lambda: not mission.running, 300.0, 'the mission to end')
     assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
+    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
+        'duration': duration, 'seed': seed}})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
+    assert json.loads((out / 'summary.json').read_text())['agents_lost'] == []
+
+
+def test_lost_commands_are_sent_again_when_the_world_asks_and_the_run_equals_the_reference(
+        procs, tmp_path):
+    """Each agent withholds about 2 % of its commands (command_drop_fraction, as a command lost
+    to a reader not yet matched): the world, silent a second, sends that step's odometry again;
+    the agent, which computed the step, sends the same sealed command again instead of
+    refusing the copy; nobody is lost and the run flies the reference to the bit."""
+    n, duration, seed = 3, 2.0, 5
+    out = tmp_path / 'lost_commands'
+    mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
+                            '--seed', str(seed), '--figures', 'off', '--agents-per-process', '1',
+                            '--set', 'command_drop_fraction=0.02')
+    assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
+    world = (out / 'logs' / 'sim_world.log').read_text()
+    assert 'again to agent(s)' in world and 'LOST' not in world, world[-3000:]
+    again = 0
+    for i in range(n):
+        log = (out / 'logs' / f'uav_{i}.log').read_text()
+        assert 'a step already computed' not in log, log[-2000:]
+        m = re.search(r'sent (\d+) commands again', log)
+        again += int(m.group(1)) if m else 0
+    assert again >= 1
     sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
         'duration': duration, 'seed': seed}})
     ref = np.array(run_reference(sc).positions)

@@ -17,7 +17,8 @@ from uav_agent.config import AgentConfig
 from uav_agent.core import UNKNOWN_ERROR, AgentCore
 from uav_agent.lockstep import Beacon
 from uav_agent.link_loss import RadioLoss
-from uav_agent.protocol import AgentProtocol, JoinGate, OdometryFields, twin_that_flew_first
+from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryFields,
+                                twin_that_flew_first)
 from uav_agent.radio import BeaconBounds, BeaconFields
 
 DT = 20_000_000  # 50 Hz [ns]
@@ -375,16 +376,19 @@ def test_log_throttle_lets_one_line_of_each_kind_through_per_period():
     assert line.endswith('(1 more like it held back)')
 
 
-def test_an_odometry_of_a_step_already_computed_is_refused():
+def test_an_odometry_of_a_step_already_computed_is_answered_again_or_refused():
     """A repeated or stale odometry must not run a done step again (the filter would advance
-    twice and the world would get a second command of a stamp)."""
+    twice). A copy of the step last computed is the world asking for its command again (it
+    sends a silent agent's odometry again); one of an older step is a replay, refused."""
     pr = protocol()
     assert pr.odometry(odom(5 * DT)) is None
     pr.done(5)
-    got = pr.odometry(odom(5 * DT))
-    assert got is not None and 'a step already computed' in got and pr.pending is None
+    assert pr.odometry(odom(5 * DT)) is ANSWER_AGAIN and pr.pending is None
+    assert pr.odometry(odom(5 * DT)) is ANSWER_AGAIN  # as often as the world asks
     assert 'a step already computed' in pr.odometry(odom(2 * DT))
+    assert pr.done_k == 5 and pr.pending is None
     assert pr.odometry(odom(6 * DT)) is None and pr.pending_k == 6
+    assert "a step already computed" in pr.odometry(odom(5 * DT))  # a newer step is on
 
 
 def test_with_a_latency_a_radio_step_hears_the_beacons_of_that_many_periods_before():

@@ -30,6 +30,10 @@ class SealedPublisher:
         """Publish a patched template (cdr.py writers), sealed in place."""
         self.pub.publish(self.seal.seal_buffer(buf))
 
+    def publish_again(self, buf: bytearray) -> None:
+        """Publish bytes publish_buffer sealed before, as they are (a genuine copy)."""
+        self.pub.publish(bytes(buf))
+
     def get_subscription_count(self) -> int:
         return self.pub.get_subscription_count()
 

@@ -34,10 +34,10 @@ from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_agent_state, read_odometry
 from uav_agent.config import AGENT_SPECS, AgentConfig
 from uav_agent.core import AgentCore, AgentStep
-from uav_agent.link_loss import radio_loss_of
+from uav_agent.link_loss import radio_loss_of, unit_hash
 from uav_agent.lockstep import Beacon
-from uav_agent.protocol import (AgentProtocol, JoinGate, OdometryFields, StepInputs,
-                                twin_that_flew_first)
+from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryFields,
+                                StepInputs, twin_that_flew_first)
 from uav_agent.radio import BeaconBounds, BeaconFields
 from uav_agent.status_wire import status_cdr
 from uav_agent.tile_radio import TileRadio
@@ -103,6 +103,7 @@ class AgentNode(Node):
         self.compute_started = 0.0
         self.steps = 0
         self.sent = {self.cmd_name: 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
+        self.answered_again = 0  # commands sent again on the world's request (answer_again)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.throttle = LogThrottle(1.0)
 
@@ -331,10 +332,11 @@ class AgentNode(Node):
             self.get_logger().error(f'odom: dropped an undecodable message ({exc})')
             return
         problem = self.proto.odometry(fields)
+        if problem is ANSWER_AGAIN:
+            self.answer_again()
+            return
         if problem is not None:
-            # Throttled: the world sends a silent agent's odometry again, so a slow agent may
-            # get copies of a step it has just computed.
-            self.log_error(problem)
+            self.log_error(problem)  # throttled: a replay may come at any rate
             return
         if self.tiles is not None:
             self.tiles.listen_near(fields.px, fields.py)
@@ -367,7 +369,7 @@ class AgentNode(Node):
         if s.radio:
             self.publish_spray(s.t_ns, self.core.nozzle(s.position, s.field))
         if self.config.null_agent:
-            self.publish_cmd(s.t_ns, 0.0, 0.0)
+            self.publish_cmd(s.t_ns, 0.0, 0.0, s.k)
             self.proto.done(s.k)
             return
         self.core.set_field(s.field)
@@ -378,15 +380,30 @@ class AgentNode(Node):
                 self.get_logger().warning(f'agent {self.id}: {note}')
             self.core.safety_notes.clear()
         self.steps += 1
-        self.publish_cmd(s.t_ns, float(step.u[0]), float(step.u[1]))
+        self.publish_cmd(s.t_ns, float(step.u[0]), float(step.u[1]), s.k)
         if s.k % self.status_every == 0:
             self.status_pub.publish_buffer(self.status_bytes(step, s.t_ns))
             self.sent['status'] += 1
         self.proto.done(s.k)
 
-    def publish_cmd(self, t_ns: int, ux: float, uy: float) -> None:
+    def answer_again(self) -> None:
+        """Send the command (and at a radio step the nozzle state) of the step last computed
+        again, the very sealed bytes: the world asked for it by sending its odometry again."""
+        if self.cmd_pub is None or self.proto.done_k < 0:
+            return
+        self.cmd_pub.publish_again(self.cmd_writer.buf)
+        if self.proto.done_k % self.proto.divider == 0:
+            self.spray_pub.publish_again(self.spray_writer.buf)
+        self.answered_again += 1
+
+    def publish_cmd(self, t_ns: int, ux: float, uy: float, k: int) -> None:
         sec, nanosec = divmod(t_ns, NS)
-        self.cmd_pub.publish_buffer(self.cmd_writer.patch(sec, nanosec, ux, uy))
+        buf = self.cmd_writer.patch(sec, nanosec, ux, uy)
+        drop = self.config.command_drop_fraction
+        if drop > 0.0 and self.lockstep and unit_hash(3000, self.id, k) < drop:
+            self.cmd_pub.seal.seal_buffer(buf)  # withheld: answer_again sends it as it is
+            return
+        self.cmd_pub.publish_buffer(buf)
         self.sent[self.cmd_name] += 1
 
     def publish_spray(self, t_ns: int, open_: bool) -> None:
@@ -427,6 +444,9 @@ class AgentNode(Node):
     def destroy_node(self) -> None:
         self.get_logger().info(f'agent {self.id}: published ' + ', '.join(
             f'{t} {n}' for t, n in self.sent.items()))
+        if self.answered_again:
+            self.get_logger().info(f'agent {self.id}: sent {self.answered_again} commands '
+                                   f'again, the world asking by sending their odometry again')
         radio = self.proto.radio
         if radio.dropped:
             self.get_logger().info(f'agent {self.id}: radio fault injection dropped '

@@ -56,6 +56,10 @@ AGENT_SPECS = [
     Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
     Param('null_agent', False, 'benchmark: follow the protocol but compute nothing (u = 0)'),
     Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
+    Param('command_drop_fraction', 0.0, 'fault injection, lockstep: withhold this fraction of '
+          'the commands at their step (drawn per agent and step), each sent only when the '
+          'world asks for it again, as a command lost to a reader not yet matched would be',
+          0.0, 1.0),
     Param('radio_drop_fraction', 0.0, 'fault injection: drop this fraction of received beacons '
           '(Bernoulli, drawn per receiver, sender and radio period: lockstep stays '
           'reproducible)', 0.0, 1.0),

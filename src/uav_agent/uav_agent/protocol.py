@@ -20,6 +20,9 @@ from uav_agent.link_loss import RadioLoss
 from uav_agent.lockstep import Beacon, LockstepBook
 from uav_agent.radio import BeaconBounds, BeaconFields, Intake, RadioIntake
 
+# What odometry() returns for a copy of the step last computed: not a refusal, a request to
+# send that step's command again.
+ANSWER_AGAIN = 'answer again'
 
 class OdometryFields(NamedTuple):
     """The Odometry fields an agent reads: stamp, position [m], velocity [m/s] (map frame)."""
@@ -80,7 +83,8 @@ class AgentProtocol:
 
     # --- inputs ----------------------------------------------------------------------------
     def odometry(self, f: OdometryFields) -> str | None:
-        """File the odometry of a step; the reason it was refused, or None."""
+        """File the odometry of a step; the reason it was refused, ANSWER_AGAIN for a copy of
+        the step last computed (send its command again), or None."""
         if not all(math.isfinite(x) for x in (f.px, f.py, f.vx, f.vy)):
             return (f'odom: dropped a message with a non-finite pose.pose.position or '
                     f'twist.twist.linear ({f.px}, {f.py}, {f.vx}, {f.vy})')
@@ -88,9 +92,15 @@ class AgentProtocol:
         if t % self.dt_ns != 0:
             return (f'odom: dropped a message stamped {t} ns, not a multiple of the control '
                     f'period {self.dt_ns} ns')
+        if t // self.dt_ns == self.done_k and self.pending is None:
+            # The step I last computed, once more, and none newer yet: the world sends a
+            # step's odometry again to an agent whose command it has not got (lost to a reader
+            # not yet matched, or late). Computing it again would advance the centroid filter
+            # twice; the same sealed command again costs the world nothing (it drops a stamp
+            # it holds).
+            return ANSWER_AGAIN
         if t // self.dt_ns <= self.done_k:
-            # A repeated or stale odometry: computing a done step again would advance the
-            # centroid filter twice and send a second command for a stamp the world holds.
+            # A stale odometry (a replay): the world asks only for the step it waits on.
             return (f'odom: dropped a message stamped {t / NS:.3f} s, a step already computed '
                     f'(the last was {self.done_k * self.dt_ns / NS:.3f} s)')
         if self.pending is not None and t // self.dt_ns == self.pending_k:
