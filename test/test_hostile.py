@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -365,7 +366,10 @@ def test_a_genuine_command_and_spray_sent_again_fast_change_nothing(procs, ros, 
     spray command and acceleration command off the wire and sends them again, hundreds a
     second, for the whole run. Before the world booked by stamp, the replay landing between
     the agent's spray and its command hid the one that was due and the world lost agent 3.
-    Now the run flies the reference's trajectories to the bit and the world names the drops."""
+    Now the run flies the reference's trajectories to the bit and the world names the drops.
+    It sends agent 3's newest genuine odometry again as fast: a copy of the step it computed
+    last asks it for that command again (as the world does when it misses one), which it sends
+    at most twice a second of wall time, whatever the replay's rate."""
     from coverage_msgs.msg import SprayCommand as Spray
     from rclpy.qos import QoSProfile
     n, duration, seed = 4, 6.0, 2
@@ -377,25 +381,31 @@ def test_a_genuine_command_and_spray_sent_again_fast_change_nothing(procs, ros, 
     pubs = {}
     inbound = QoSProfile(depth=100, reliability=STREAM_OUT.reliability,
                          durability=STREAM_OUT.durability)
-    kinds = {'/uav_3/cmd_spray': Spray, '/uav_3/cmd_accel': AuthAccelStamped}
+    kinds = {'/uav_3/cmd_spray': Spray, '/uav_3/cmd_accel': AuthAccelStamped,
+             '/uav_3/odom': AuthOdometry}
     for topic, kind in kinds.items():
-        node.create_subscription(kind, topic, lambda data, topic=topic: copies.setdefault(
+        keep = copies.__setitem__ if topic.endswith('odom') else copies.setdefault
+        node.create_subscription(kind, topic, lambda data, topic=topic, keep=keep: keep(
             topic, data), inbound, raw=True)
     sent = [0]
 
     def replay() -> None:
-        for topic, data in copies.items() if len(pubs) == 2 else ():
+        for topic, data in list(copies.items()) if len(pubs) == 3 else ():
             pubs[topic].publish(data)  # the genuine bytes, code and all
             sent[0] += 1
     node.create_timer(0.002, replay)
-    ros.wait(lambda: len(copies) == 2, 120.0, "agent 3's first spray and command")
+    started = time.monotonic()
+    ros.wait(lambda: len(copies) == 3, 120.0, "agent 3's first spray, command and odometry")
     # The replaying writers appear once agent 3 flies (an idle writer before take-off is
     # the squatting case, another attack).
     for topic, kind in kinds.items():
         pubs[topic] = node.create_publisher(kind, topic, STREAM_OUT)
     finish_like_the_reference(ros, mission, out, n, duration, seed,
                               {'/**/uav_agent': {'spray_deadline': 1.0}})
+    wall = time.monotonic() - started
     assert sent[0] > 500, sent  # fast: hundreds a second through the run
+    _, again = log_line(out / 'logs' / 'uav_3.log', r'agent 3: sent (\d+) commands again')
+    assert 1 <= int(again.group(1)) <= 2 * wall + 2, (again.group(0), wall)
     log = out / 'logs' / 'sim_world.log'
     log_line(log, r'/uav_3/cmd_spray: dropped a message stamped [\d.]+ s, not newer than the '
                   r'one booked \(sent again\)')

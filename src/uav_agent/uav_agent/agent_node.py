@@ -5,6 +5,7 @@ it never reads another agent's odometry or the world's truth. The math is in Age
 """
 from __future__ import annotations
 
+import math
 import secrets
 import time
 
@@ -41,6 +42,11 @@ from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryF
 from uav_agent.radio import BeaconBounds, BeaconFields
 from uav_agent.status_wire import status_cdr
 from uav_agent.tile_radio import TileRadio
+
+# A step's command is sent again at most this often [s, wall]: twice as often as the world
+# asks (SEND_AGAIN_S), so each request is answered, while a replay of the odometry at any rate
+# draws two copies a second.
+ANSWER_AGAIN_S = 0.5
 
 # The floor table's 'control' (cpu_ledger, bench.sh --floor-only): the agent's own math.
 for _method in ('step', 'hear', 'rebuild_cell', 'nozzle', 'beacon', 'set_field'):
@@ -104,6 +110,7 @@ class AgentNode(Node):
         self.steps = 0
         self.sent = {self.cmd_name: 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
         self.answered_again = 0  # commands sent again on the world's request (answer_again)
+        self.answered_at = -math.inf  # wall time of the last [s, monotonic]
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.throttle = LogThrottle(1.0)
 
@@ -389,8 +396,11 @@ class AgentNode(Node):
     def answer_again(self) -> None:
         """Send the command (and at a radio step the nozzle state) of the step last computed
         again, the very sealed bytes: the world asked for it by sending its odometry again."""
-        if self.cmd_pub is None or self.proto.done_k < 0:
+        now = time.monotonic()
+        if self.cmd_pub is None or self.proto.done_k < 0 or \
+                now - self.answered_at < ANSWER_AGAIN_S:
             return
+        self.answered_at = now
         self.cmd_pub.publish_again(self.cmd_writer.buf)
         if self.proto.done_k % self.proto.divider == 0:
             self.spray_pub.publish_again(self.spray_writer.buf)
