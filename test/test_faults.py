@@ -186,7 +186,7 @@ def test_lost_commands_are_sent_again_when_the_world_asks_and_the_run_equals_the
     to a reader not yet matched): the world, silent a second, sends that step's odometry again;
     the agent, which computed the step, sends the same sealed command again instead of
     refusing the copy; nobody is lost and the run flies the reference to the bit."""
-    n, duration, seed = 3, 2.0, 5
+    n, duration, seed = 3, 1.0, 5  # agent 1 withholds the commands of steps 26 and 32
     out = tmp_path / 'lost_commands'
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
                             '--seed', str(seed), '--figures', 'off', '--agents-per-process', '1',
