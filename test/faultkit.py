@@ -1,5 +1,6 @@
 """Helpers for tests that disturb a running mission: start it, find its pids, watch its sim
-time, kill a node, wait for a log line, and check the swarm's cells at the end."""
+time, kill a node, wait for a log line, and check the swarm's cells and trajectories at the
+end."""
 from __future__ import annotations
 
 import json
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 from coverage_msgs.msg import CoverageMetrics
 
-from missions import one_agent_per_process
+from missions import odom_trajectories, one_agent_per_process
 from rosproc import ROOT, wait_until
 from swarm_common.qos import STREAM
 from swarm_tools.bag_reader import read_bag
@@ -101,3 +102,18 @@ def assert_tiles_and_converged(bag: Path, ids: list[int], tol: float = 0.1,
     assert total == pytest.approx(400.0, rel=area_rel), (t, total)
     errs = {i: c.agents[i].errors[k[i]] for i in ids}
     assert all(e < tol for e in errs.values()), errs
+
+
+def assert_flew_the_reference(out: Path, n: int, duration: float, seed: int,
+                              more: dict | None = None) -> None:
+    """The run folder out holds paper_table1's reference trajectories of (n, duration, seed,
+    more) to the bit, and no agent was lost."""
+    from swarm_mission.reference import run_reference
+    from swarm_mission.scenario import load_scenario
+    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
+        'duration': duration, 'seed': seed}, **(more or {})})
+    ref = np.array(run_reference(sc).positions)
+    got = odom_trajectories(out / 'bag')
+    for i in range(n):
+        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
+    assert json.loads((out / 'summary.json').read_text())['agents_lost'] == []

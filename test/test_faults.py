@@ -9,8 +9,9 @@ import signal
 import numpy as np
 import pytest
 
-from faultkit import (FAULT_ENV, SimWatch, assert_tiles_and_converged, final_statuses, kill9,
-                      log_line, pids_of, start_mission)
+from faultkit import (FAULT_ENV, SimWatch, assert_flew_the_reference,
+                      assert_tiles_and_converged, final_statuses, kill9, log_line, pids_of,
+                      start_mission)
 from missions import odom_trajectories
 from rosproc import wait_until
 from swarm_tools.bag_reader import read_bag
@@ -171,13 +172,7 @@ def test_a_stalled_agent_gets_its_odometry_again_and_the_run_equals_the_referenc
         os.kill(pids['uav_2'], signal.SIGCONT)
     ros.wait(lambda: not mission.running, 300.0, 'the mission to end')
     assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
-    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
-        'duration': duration, 'seed': seed}})
-    ref = np.array(run_reference(sc).positions)
-    got = odom_trajectories(out / 'bag')
-    for i in range(n):
-        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
-    assert json.loads((out / 'summary.json').read_text())['agents_lost'] == []
+    assert_flew_the_reference(out, n, duration, seed)
 
 
 def test_lost_commands_are_sent_again_when_the_world_asks_and_the_run_equals_the_reference(
@@ -201,13 +196,7 @@ def test_lost_commands_are_sent_again_when_the_world_asks_and_the_run_equals_the
         m = re.search(r'sent (\d+) commands again', log)
         again += int(m.group(1)) if m else 0
     assert again >= 1
-    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
-        'duration': duration, 'seed': seed}})
-    ref = np.array(run_reference(sc).positions)
-    got = odom_trajectories(out / 'bag')
-    for i in range(n):
-        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
-    assert json.loads((out / 'summary.json').read_text())['agents_lost'] == []
+    assert_flew_the_reference(out, n, duration, seed)
 
 
 def test_lockstep_with_a_lossy_radio_equals_the_reference_without_a_timeout(procs, tmp_path):

@@ -29,7 +29,7 @@ from swarm_common.convert import density_from_msg, deposits_to_msg, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
 from swarm_common.qos import LATCHED, RADIO_OUT, STREAM, STREAM_OUT
-from faultkit import SimWatch, log_line, start_mission
+from faultkit import SimWatch, assert_flew_the_reference, log_line, start_mission
 from uav_agent.core import AgentCore
 from uav_agent.lockstep import Beacon, LockstepBook
 
@@ -352,13 +352,7 @@ def finish_like_the_reference(ros, mission, out, n: int, duration: float, seed: 
     lost."""
     ros.wait(lambda: mission.popen.poll() is not None, 300.0, 'the mission to end')
     assert mission.wait_exit(1.0) == 0, mission.output()[-3000:]
-    sc = load_scenario('paper_table1', {'/**': {'agents': n}, 'sim_world': {
-        'duration': duration, 'seed': seed}, **more})
-    ref = np.array(run_reference(sc).positions)
-    got = odom_trajectories(out / 'bag')
-    for i in range(n):
-        np.testing.assert_array_equal(got[i][:len(ref), 1:], ref[:, i, :])
-    assert json.loads((out / 'summary.json').read_text())['agents_lost'] == []
+    assert_flew_the_reference(out, n, duration, seed, more)
 
 
 def test_a_genuine_command_and_spray_sent_again_fast_change_nothing(procs, ros, tmp_path):
