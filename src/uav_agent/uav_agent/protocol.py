@@ -24,6 +24,7 @@ from uav_agent.radio import BeaconBounds, BeaconFields, Intake, RadioIntake
 # send that step's command again.
 ANSWER_AGAIN = 'answer again'
 
+
 class OdometryFields(NamedTuple):
     """The Odometry fields an agent reads: stamp, position [m], velocity [m/s] (map frame)."""
 
