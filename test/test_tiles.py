@@ -167,6 +167,27 @@ def test_a_scenario_refuses_tiles_narrower_than_the_range_or_without_one():
     assert load_scenario('paper_table1', {'/**': {'radio_tile': 6.0, 'radio_range': 6.0}})
 
 
+def test_a_tiled_run_tells_each_agent_where_it_starts_and_an_untiled_one_does_not(tmp_path):
+    """mission.sh's params file gives the agents every start (start_hints, the world's own
+    start_positions), so each makes its start tile's endpoints before t = 0; without tiles
+    there is nothing to make, and the hint stays 'not known'."""
+    import yaml
+
+    from sim_world.starts import start_positions
+    from swarm_mission.scenario import load_scenario, write_params
+
+    sc = load_scenario('lehr1984_realistic', {'/**': {'agents': 5, 'radio_range': 60.0},
+                                              'sim_world': {'seed': 9}})
+    write_params(sc, tmp_path / 'tiled.yaml')
+    hints = yaml.safe_load((tmp_path / 'tiled.yaml').read_text())['/**/uav_agent'][
+        'ros__parameters']['start_hints']
+    assert len(hints) == 10
+    assert hints == start_positions(5, sc.world, sc.mission).ravel().tolist()
+    write_params(load_scenario('paper_table1', {}), tmp_path / 'flat.yaml')
+    assert yaml.safe_load((tmp_path / 'flat.yaml').read_text())['/**/uav_agent'][
+        'ros__parameters']['start_hints'] == [0.0]
+
+
 def test_tiled_lockstep_nodes_equal_the_reference_and_hear_fewer_beacons(procs, tmp_path):
     """Eight agents in containers on 4 m tiles, 4 m radio range, a latency of one radio period,
     10 % loss, spraying from the deadline at 0.5 s, for 2 s: every odom position equals the reference's bit for bit

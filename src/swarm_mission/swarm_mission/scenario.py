@@ -149,6 +149,9 @@ def write_params(sc: Scenario, path: Path, auth: Mapping[str, str] | None = None
         AGENT_KEY: {'ros__parameters': {**sc.agent.as_dict(), 'mode': sc.world.mode}},
     }
     doc[AGENT_KEY]['ros__parameters'].pop('agent_id', None)
+    if sc.mission.radio_tile > 0.0:  # the start tiles' endpoints at construction (tile_radio)
+        doc[AGENT_KEY]['ros__parameters']['start_hints'] = [
+            float(v) for v in start_positions(sc.mission.agents, sc.world, sc.mission).ravel()]
     path.write_text(yaml.dump(_quote_strings(doc), Dumper=_ParamsDumper, sort_keys=False))
 
 

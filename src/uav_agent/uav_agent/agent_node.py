@@ -123,6 +123,9 @@ class AgentNode(Node):
         self.tiles = TileRadio(self, m.radio_tile, m.radio_range, auth, self.forgeries,
                                self.on_beacon) \
             if m.radio_tile > 0.0 else None
+        hints = cfg.start_hints
+        if self.tiles is not None and len(hints) == 2 * self.n:
+            self.tiles.prepare(float(hints[2 * self.id]), float(hints[2 * self.id + 1]))
         self.beacon_pub = SealedPublisher(self, AgentState, '/swarm/states', radio_out, auth) \
             if self.tiles is None else None
         self.status_pub = SealedPublisher(self, AgentStatus, 'status', STREAM_OUT, auth)

@@ -56,6 +56,10 @@ AGENT_SPECS = [
     Param('status_rate', 10.0, 'AgentStatus messages per second of sim time [Hz]', 0.01, 1e4),
     Param('null_agent', False, 'benchmark: follow the protocol but compute nothing (u = 0)'),
     Param('radio_mute', False, 'fault injection: never broadcast a beacon'),
+    Param('start_hints', [0.0], 'where the agents start, [x0, y0, x1, y1, ...] one pair per '
+          'agent [m, map] (mission.sh writes them from the world\'s layout): with tiles an '
+          'agent makes the readers and the writer of its start at construction, not at its '
+          'first odometry; any other length (the default [0.0]) = not known', -1e7, 1e7),
     Param('command_drop_fraction', 0.0, 'fault injection, lockstep: withhold this fraction of '
           'the commands at their step (drawn per agent and step), each sent only when the '
           'world asks for it again, as a command lost to a reader not yet matched would be',

@@ -53,6 +53,17 @@ class TileRadio:
         for tile in [t for t in self.readers if t not in keep]:
             self.node.destroy_subscription(self.readers.pop(tile))
 
+    def prepare(self, x: float, y: float) -> None:
+        """Make the readers near (x, y) [m] and the writer of its tile now: where the agent
+        will be at its first odometry, so that no endpoint is made at t = 0 (each one made
+        then costs every process of the run a discovery and a graph update, in proportion to
+        the endpoints a process holds: at N = 300 the t = 0 endpoints held the first step)."""
+        self.listen_near(x, y)
+        tile = tile_of(x, y, self.side)
+        if tile not in self.writers:
+            self.writers[tile] = (SealedPublisher(self.node, AgentState, tile_topic(tile),
+                                                  TILE_OUT, self.auth), self.beacons)
+
     def publish(self, x: float, y: float, buf: bytearray) -> str:
         """Publish a beacon (patched template) on the tile of (x, y) [m]; its topic name."""
         self.beacons += 1
