@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from typing import Callable
 
@@ -41,7 +42,6 @@ def sigterm_on_parent_death() -> Callable[[], None]:
     (prctl PR_SET_PDEATHSIG, kept across exec). libc's prctl is looked up now, so a forked
     child (a launcher's preexec_fn) only calls it."""
     import ctypes
-    import signal
     prctl = ctypes.CDLL(None, use_errno=True).prctl
     pr_set_pdeathsig = 1  # <linux/prctl.h>
     return lambda: prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
@@ -56,7 +56,6 @@ def die_with_launcher() -> None:
     want = os.environ.get(LAUNCHER_ENV)
     if not want or not sys.platform.startswith('linux'):
         return
-    import signal
     import threading
     sigterm_on_parent_death()()
     if str(os.getppid()) != want:  # the launcher died before the prctl: nobody would signal
@@ -117,6 +116,12 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # A second SIGINT (mission.sh sends two: one to every node at once, one to each as it
+        # waits for it; a user presses Ctrl-C twice) must not cut the closing lines short: a
+        # container of 150 agents takes seconds to destroy its nodes, and one raised inside
+        # destroy_node left the others undestroyed and unreported. A hung shutdown still
+        # ends by SIGTERM, SIGKILL or the launcher-death alarm.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if profiler is not None:
             profiler.disable()
             profiler.dump_stats(os.path.join(profile_dir, f'{name}-{os.getpid()}.prof'))
