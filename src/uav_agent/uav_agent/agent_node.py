@@ -405,7 +405,7 @@ class AgentNode(Node):
             return
         self.answered_at = now
         self.cmd_pub.publish_again(self.cmd_writer.buf)
-        if self.proto.done_k % self.proto.divider == 0:
+        if self.proto.is_radio(self.proto.done_k):
             self.spray_pub.publish_again(self.spray_writer.buf)
         self.answered_again += 1
 

@@ -93,23 +93,24 @@ class AgentProtocol:
         if t % self.dt_ns != 0:
             return (f'odom: dropped a message stamped {t} ns, not a multiple of the control '
                     f'period {self.dt_ns} ns')
-        if t // self.dt_ns == self.done_k and self.pending is None:
+        k = t // self.dt_ns
+        if k == self.done_k and self.pending is None:
             # The step I last computed, once more, and none newer yet: the world sends a
             # step's odometry again to an agent whose command it has not got (lost to a reader
             # not yet matched, or late). Computing it again would advance the centroid filter
             # twice; the same sealed command again costs the world nothing (it drops a stamp
             # it holds).
             return ANSWER_AGAIN
-        if t // self.dt_ns <= self.done_k:
+        if k <= self.done_k:
             # A stale odometry (a replay): the world asks only for the step it waits on.
             return (f'odom: dropped a message stamped {t / NS:.3f} s, a step already computed '
                     f'(the last was {self.done_k * self.dt_ns / NS:.3f} s)')
-        if self.pending is not None and t // self.dt_ns == self.pending_k:
+        if self.pending is not None and k == self.pending_k:
             # The step I am in, once more (the world sends a silent agent's inputs again):
             # the first is kept, and my wait for peers goes on from when it began.
             return None
         self.pending = (np.array([f.px, f.py]), np.array([f.vx, f.vy]))
-        self.pending_k = t // self.dt_ns
+        self.pending_k = k
         self.waiting_since = None
         if self.radio.now_ns is None or t > self.radio.now_ns:
             first = self.radio.now_ns is None

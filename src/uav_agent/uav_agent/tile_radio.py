@@ -60,17 +60,19 @@ class TileRadio:
         the endpoints a process holds: at N = 300 the t = 0 endpoints held the first step)."""
         self.listen_near(x, y)
         tile = tile_of(x, y, self.side)
-        if tile not in self.writers:
-            self.writers[tile] = (SealedPublisher(self.node, AgentState, tile_topic(tile),
-                                                  TILE_OUT, self.auth), self.beacons)
+        self.writers[tile] = (self._writer(tile), self.beacons)
+
+    def _writer(self, tile: Tile) -> SealedPublisher:
+        """The writer of tile: the one this agent has, or a new one."""
+        got = self.writers.get(tile)
+        return got[0] if got is not None else SealedPublisher(
+            self.node, AgentState, tile_topic(tile), TILE_OUT, self.auth)
 
     def publish(self, x: float, y: float, buf: bytearray) -> str:
         """Publish a beacon (patched template) on the tile of (x, y) [m]; its topic name."""
         self.beacons += 1
         tile = tile_of(x, y, self.side)
-        got = self.writers.get(tile)
-        pub = got[0] if got is not None else SealedPublisher(
-            self.node, AgentState, tile_topic(tile), TILE_OUT, self.auth)
+        pub = self._writer(tile)
         self.writers[tile] = (pub, self.beacons)
         for old in [t for t, (_, k) in self.writers.items()
                     if self.beacons - k > KEEP_WRITER_STEPS]:
