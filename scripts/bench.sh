@@ -2,7 +2,8 @@
 # Benchmarks (not tests): step time of the distributed runtime vs null agents and the
 # in-process reference, paper-mission real-time factor, agent compute and RSS, core call time.
 # Options: --sim S (sim seconds per step-time run, default 6) --no-paper --work DIR
-# --scale-only (issue 14: N = 10, 30, 100 with one beacon topic and with tiles, ~15 min)
+# --scale-only (N = 10, 30, 100 with one beacon topic and with tiles, and N = 300 with tiles
+#   for 60 s; ~35 min)
 # --safety-only (the safety filter: us per call, agent-step with and without it)
 # --realtime-only (that, and realtime quality: stale commands and step lateness, N = 10 and 50)
 # --core-only (the coverage core: ours beside CoverageControl's C++ core on one field)

@@ -4,6 +4,8 @@ import json
 import os
 import subprocess
 
+import time
+
 import pytest
 
 from rosproc import ROOT
@@ -98,6 +100,48 @@ def test_container_agent_ids_are_checked_before_anything_starts():
                 ['--agent-ids', '-1'], ['--agent-ids', '']):
         with pytest.raises(ConfigError, match='--agent-ids'):
             agent_ids(bad)
+
+
+def test_agent_parameter_services_are_on_up_to_a_hundred_agents_unless_asked_otherwise():
+    from swarm_common.errors import ConfigError
+    from swarm_mission.mission_cli import agent_services
+    from uav_agent.container import parameter_services
+    assert [agent_services('auto', n) for n in (1, 100, 101, 300)] == [True, True, False, False]
+    assert agent_services('on', 300) and not agent_services('off', 2)
+    assert parameter_services(['--parameter-services', 'off', '--ros-args']) == (
+        False, ['--ros-args'])
+    assert parameter_services(['--parameter-services=on']) == (True, [])
+    assert parameter_services(['--ros-args']) == (True, ['--ros-args'])
+    with pytest.raises(ConfigError, match='--parameter-services'):
+        parameter_services(['--parameter-services', 'maybe'])
+
+
+def test_a_container_without_parameter_services_has_none_of_them_and_one_with_has_them():
+    """Real rclpy nodes of the container's own factory: without services an agent holds none
+    of rclpy's seven (six parameter services and the type description one)."""
+    import rclpy
+    from uav_agent.container import make_nodes
+    rclpy.init(args=['spill', '--ros-args', '-p', 'agents:=2'])
+    try:
+        lean, full = make_nodes([0], services=False)[0], make_nodes([1], services=True)[0]
+        try:
+            def services(ns: str) -> set[str]:  # from the graph, as `ros2 service list` sees it
+                return {name for name, _ in full.get_service_names_and_types_by_node(
+                    'uav_agent', ns)}
+            want = {'/uav_1/uav_agent/get_parameters', '/uav_1/uav_agent/describe_parameters',
+                    '/uav_1/uav_agent/get_type_description'}
+            deadline = time.monotonic() + 20.0
+            while not want <= services('/uav_1') and time.monotonic() < deadline:
+                rclpy.spin_once(full, timeout_sec=0.05)
+            assert want <= services('/uav_1')
+            assert services('/uav_0') == set()
+            # Its parameters are still declared and read as before.
+            assert lean.get_parameter('peer_timeout').value == 5.0
+        finally:
+            lean.destroy_node()
+            full.destroy_node()
+    finally:
+        rclpy.try_shutdown()
 
 
 def test_removal_with_a_source_it_cannot_follow_is_refused_before_anything_starts(tmp_path):

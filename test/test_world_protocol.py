@@ -111,3 +111,16 @@ def test_all_answered_kept_as_answers_come_agrees_with_counting_afresh():
             p.step_inputs(t, radio)
             k += 1
     assert k > 20  # the walk moved on many steps
+
+
+def test_the_world_waits_longer_before_sending_again_when_every_step_is_slow():
+    from sim_world.world_protocol import SendAgainDelay
+    d = SendAgainDelay(1.0, window=3, factor=2.0)
+    assert d.delay() == 1.0  # the first step: nothing measured yet
+    d.step_took(0.01)
+    assert d.delay() == 1.0  # fast steps keep the base
+    d.step_took(1.3)
+    assert d.delay() == 2.6  # a slow step: twice the slowest recent one
+    for _ in range(3):
+        d.step_took(0.2)
+    assert d.delay() == 1.0  # the slow step has left the window

@@ -44,14 +44,14 @@ from swarm_common.wire import read_accel_stamped, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS, WorldConfig
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, WorldCore
-from sim_world.world_protocol import DROPPED, REJOINED, WorldProtocol
+from sim_world.world_protocol import DROPPED, REJOINED, SendAgainDelay, WorldProtocol
 
 # The floor table's 'compute' (cpu_ledger, bench.sh --floor-only): dynamics, metrics, deposition.
 cpu_ledger.charge_method(WorldCore, 'step', 'compute')
 
-# How long a lockstep step waits before it sends its odometry again to the agents that have
-# not answered [s, wall]: far above a step's normal latency (milliseconds), far below
-# step_timeout and peer_timeout.
+# How long a lockstep step waits at least before it sends its odometry again to the agents
+# that have not answered [s, wall]: far above a step's normal latency (milliseconds), far below
+# step_timeout and peer_timeout. Longer when the steps themselves are slow (SendAgainDelay).
 SEND_AGAIN_S = 1.0
 
 RUNTIME_SPECS = [
@@ -82,6 +82,7 @@ class WorldNode(Node):
         self.ticked = -1  # the field boundary of the last /world/clock [ns]
         self.late_field = -1  # the last field boundary named as late [ns]
         self.proto = WorldProtocol(self.core.alive, self.divider)
+        self.again = SendAgainDelay(SEND_AGAIN_S)  # the wait before sending odometry again
         self.dose_stamp = -1
         # /clock is rclpy's time source and the tools'; the spill model acts on /world/clock,
         # the same time with the run's code, sent only when the spill model has work:
@@ -295,7 +296,7 @@ class WorldNode(Node):
         self.sent['odom sent again'] = self.sent.get('odom sent again', 0) + len(late)
         self.get_logger().info(f'sent the odometry of t = {self.core.t_ns / NS:.3f} s again to '
                                f'agent(s) {sorted(late)[:20]}{" ..." if len(late) > 20 else ""}: '
-                               f'silent {SEND_AGAIN_S} s')
+                               f'silent {self.again.delay():.1f} s')
 
     def publish_links(self, stamp, only: set[int] | None = None) -> None:
         """Each live agent's audible peers at this radio step (tiles.radio_links), before its
@@ -475,9 +476,12 @@ class WorldNode(Node):
                 return [sub for i in self.proto.unanswered(t_ns, radio)
                         for sub in ((self.cmd_subs[i], self.spray_subs[i]) if radio
                                     else (self.cmd_subs[i],))]
-            if not self.spin_until(lambda: self.proto.all_answered(t_ns, radio),
-                                   self.config.step_timeout, due,
-                                   (SEND_AGAIN_S, lambda: self.send_again(radio))) and rclpy.ok():
+            began = time.monotonic()
+            if self.spin_until(lambda: self.proto.all_answered(t_ns, radio),
+                               self.config.step_timeout, due,
+                               (self.again.delay(), lambda: self.send_again(radio))):
+                self.again.step_took(time.monotonic() - began)
+            elif rclpy.ok():
                 self.declare_lost(set(self.proto.unanswered(t_ns, radio)),
                                   f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
                                   f'{self.config.step_timeout} s')

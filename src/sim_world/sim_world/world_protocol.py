@@ -129,3 +129,26 @@ class WorldProtocol:
         """Realtime: live agents whose last command is older than timeout_s [s] of wall time
         (since since_s, the start, for one never heard)."""
         return {i for i in self.alive if now_s - self.heard_wall.get(i, since_s) > timeout_s}
+
+
+class SendAgainDelay:
+    """How long a lockstep step waits for its answers before it sends the odometry again to the
+    agents that have not answered [s, wall]: base, or factor x the slowest of the last window
+    answered steps once steps take longer than that. A step slow for everyone is load, not a lost
+    message: at N = 300 steps took over a second, and sending again after a fixed second made
+    every agent answer every step twice, which slowed the steps more (0.006x real time)."""
+
+    def __init__(self, base: float, window: int = 8, factor: float = 2.0) -> None:
+        self.base = base  # [s]
+        self.window = window
+        self.factor = factor
+        self.recent: list[float] = []  # wall time of the last answered steps [s]
+
+    def step_took(self, wall_s: float) -> None:
+        """An answered step's wall time, from its odometry out to its last answer in [s]."""
+        self.recent.append(wall_s)
+        del self.recent[:-self.window]
+
+    def delay(self) -> float:
+        """The wait before sending again [s]."""
+        return max(self.base, self.factor * max(self.recent, default=0.0))

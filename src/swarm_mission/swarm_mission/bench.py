@@ -298,8 +298,12 @@ def paper_mission(work: Path, domain: int) -> dict:
 # process). The ranges give about 6-10 neighbours at steady state, where the paper swarm
 # gathers over a slick a few metres across (docs/radio.md: 30 UAVs hear 7 peers at 1 m);
 # lehr1984_realistic with 100 UAVs, 10 per process and 60 m, as the issue prescribes.
+# N = 300 (issue 26): a 60 s mission with the default packing, tiles only (one topic would be
+# 90,000 deliveries per radio step).
 SCALE_CASES = [(10, 'paper_table1', 2.0, 20.0, 0), (30, 'paper_table1', 1.0, 20.0, 0),
-               (100, 'lehr1984_realistic', 60.0, 30.0, 10)]
+               (100, 'lehr1984_realistic', 60.0, 30.0, 10),
+               (300, 'lehr1984_realistic', 60.0, 60.0, 0)]
+FLAT_UP_TO = 100  # the largest case also run with one beacon topic
 
 
 def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bool,
@@ -330,28 +334,31 @@ def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bo
             'recorder_ms': cpu_ms(lambda k: k == 'recorder'),
             'spill_ms': cpu_ms(lambda k: k == 'spill_model'),
             'rss_mb': sum(v['rss_mb'] for v in procs.values()),
-            'processes': len(procs), 'radio': s.get('radio') or {}}
+            'processes': len(procs), 'radio': s.get('radio') or {},
+            'lost': len(s.get('agents_lost') or [])}
 
 
 def scale(work: Path, domain: int) -> None:
     """Issue 14's table: each scale case with one shared beacon topic and with tiles."""
     rows = []
     for n, scenario, rng, sim_s, k in SCALE_CASES:
-        for tiled in (False, True):
+        for tiled in (False, True) if n <= FLAT_UP_TO else (True,):
             r = scale_run(n, scenario, rng, sim_s, tiled, work, domain, k)
             rows.append((scenario, rng, r))
             print(f'N={n} {scenario} range {rng:g} m {"tiled" if tiled else "flat "}: start-up '
                   f'{r["startup_s"]:.1f} s, stepping {r["stepping_rtf"]:.2f}x real time, '
                   f'{r["radio"].get("delivered_per_agent_per_radio_step", 0):.1f} beacons '
-                  f'delivered per agent per radio step', flush=True)
+                  f'delivered per agent per radio step, {r["lost"]} agent(s) lost', flush=True)
+        if n > FLAT_UP_TO:
+            continue
         flat, tile = rows[-2][2], rows[-1][2]
         print(f'N={n}: tiled / flat stepping speed {tile["stepping_rtf"] / flat["stepping_rtf"]:.2f}x, '
               f'deliveries {tile["radio"].get("delivered_per_agent_per_radio_step", 0) / max(1e-9, flat["radio"].get("delivered_per_agent_per_radio_step", 0)):.2f}x',
               flush=True)
     print('\n| N | scenario | range [m] | beacons | start-up [s] | stepping [x real time] | '
           'whole run [x] | CPU per step [ms]: world / agents / recorder / spill | total peak '
-          'RSS [MB] (processes) | delivered / used per agent per radio step |')
-    print('|---|---|---|---|---|---|---|---|---|---|')
+          'RSS [MB] (processes) | delivered / used per agent per radio step | agents lost |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
     for scenario, rng, r in rows:
         radio = r['radio']
         print(f'| {r["agents"]} | {scenario} | {rng:g} | {"tiles" if r["tiled"] else "one topic"} '
@@ -359,7 +366,8 @@ def scale(work: Path, domain: int) -> None:
               f'{r["world_ms"]:.1f} / {r["agents_ms"]:.1f} / {r["recorder_ms"]:.1f} / '
               f'{r["spill_ms"]:.1f} | {r["rss_mb"]:.0f} ({r["processes"]}) | '
               f'{radio.get("delivered_per_agent_per_radio_step", 0):.1f} / '
-              f'{radio.get("used_per_agent_per_radio_step", 0):.1f} |', flush=True)
+              f'{radio.get("used_per_agent_per_radio_step", 0):.1f} | {r["lost"]} |',
+              flush=True)
 
 
 def flood_line(domain: int) -> None:
@@ -391,7 +399,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--auth-only', action='store_true',
                     help='only the core, executor and authentication-cost measurements')
     ap.add_argument('--scale-only', action='store_true',
-                    help="only the scale table (N = 10, 30, 100; one topic and tiles)")
+                    help="only the scale table (N = 10, 30, 100 with one topic and with tiles; "
+                    "N = 300 with tiles)")
     ap.add_argument('--core-only', action='store_true',
                     help='only the coverage core: ours beside CoverageControl on one field')
     ap.add_argument('--safety-only', action='store_true',

@@ -181,7 +181,8 @@ class Run:
             else:  # a container: its name says which agents it hosts
                 self.procs.append(self._spawn(f'uav_{ids[0]}-{ids[-1]}', [
                     exe('uav_agent', 'uav_agent_container'), '--agent-ids',
-                    ','.join(map(str, ids)), '--ros-args', *pf]))
+                    ','.join(map(str, ids)), '--parameter-services',
+                    'on' if self.opts.agent_services else 'off', '--ros-args', *pf]))
         self.world = self._spawn('sim_world', [exe('sim_world', 'sim_world'), '--ros-args',
                                                *pf, '-p', 'wait_for_recorder:=true'])
         self.procs.append(self.world)
@@ -335,6 +336,18 @@ def print_summary(out: Path, data: dict) -> None:
                   f"{100 * d['wasted_fraction']:.1f} %")
 
 
+# Agent parameter services by default up to this many agents. Each agent's are 14 of its
+# about 27 endpoints, and every endpoint costs every process a discovery and a graph update: at
+# N = 300 they held the start (docs/performance.md, "Bigger swarms").
+AGENT_SERVICES_UP_TO = 100
+
+
+def agent_services(choice: str, agents: int) -> bool:
+    """Whether agent containers serve their nodes' parameters: on, off, or auto (on up to
+    AGENT_SERVICES_UP_TO agents)."""
+    return choice == 'on' or (choice == 'auto' and agents <= AGENT_SERVICES_UP_TO)
+
+
 def default_packing(agents: int, cores: int) -> int:
     """Agent nodes per process by default: one agent process per core. Measured on the 2-core
     machine (paper mission, 10 UAVs, 30 s, recorder on; docs/performance.md): K = 5 stepped
@@ -356,6 +369,7 @@ class MissionOptions:
     max_bag_bytes: int = 0  # the recorder's max_bytes (0 = no limit)
     key_file: str | None = None  # the user's master key (None: a new one per run)
     agents_per_process: int = 1  # K agent nodes per process
+    agent_services: bool = True  # agent containers serve their nodes' parameters
     discovery: tuple[str, int] | None = None  # a Fast DDS Discovery Server this run starts
 
 
@@ -378,6 +392,12 @@ def add_run_options(ap) -> None:
                     'own namespace, parameters and state, talking over DDS only); 1: one '
                     'process per UAV; default 0: one agent process per CPU core, '
                     'ceil(agents / cores)')
+    ap.add_argument('--agent-services', default='auto', choices=('auto', 'on', 'off'),
+                    help='rclpy\'s parameter services (ros2 param get/list/describe) on the '
+                    'agent nodes of containers: default auto = on up to '
+                    f'{AGENT_SERVICES_UP_TO} agents, off above (they are half of an agent\'s DDS '
+                    'endpoints, and endpoints are what a large swarm\'s start-up pays for); '
+                    'a one-agent process always has them; params.yaml holds every value')
     ap.add_argument('--discovery-server', metavar='ADDR[:PORT]',
                     help='start a Fast DDS Discovery Server on ADDR:PORT (port 11811 if not '
                     'given) and make every node its super client, for runs whose nodes span '
@@ -424,7 +444,8 @@ def mission_options(args, sc: Scenario, root: Path) -> MissionOptions:
         figures=args.figures == 'on', record=args.record, bag_compression=args.bag_compression,
         max_bag_bytes=args.max_bag_bytes, key_file=args.key_file,
         agents_per_process=args.agents_per_process or default_packing(
-            sc.mission.agents, os.cpu_count() or 1), discovery=discovery)
+            sc.mission.agents, os.cpu_count() or 1), discovery=discovery,
+        agent_services=agent_services(args.agent_services, sc.mission.agents))
 
 
 def claim_domain() -> Any:

@@ -145,13 +145,24 @@ def implausible(topic: str, msg: Any, agent_topic: Any, last_clock_s: float) -> 
     return None
 
 
+# Topics whose skipped messages are named one by one; the rest in one line. A 300-agent run
+# whose agents answered the world's requests again printed a line per topic, 600 of them.
+NAMED_SKIPS = 5
+
+
 def _skip(out: BagContent, topic: str, why: str | None = None) -> None:
     """Count a message the report does not believe (undecodable, unsealed, implausible or a
-    duplicate of a stamp already booked); say why the first time per topic."""
+    duplicate of a stamp already booked); say why the first time per topic, for the first
+    NAMED_SKIPS topics."""
     out.skipped[topic] = out.skipped.get(topic, 0) + 1
-    if why is not None and out.skipped[topic] == 1:
+    if why is None or out.skipped[topic] != 1:
+        return
+    if len(out.skipped) <= NAMED_SKIPS:
         print(f'[bag] skipped a message on {topic}: {why} (counted in summary.json\'s '
               f'bag_skipped)', file=sys.stderr)
+    elif len(out.skipped) == NAMED_SKIPS + 1:
+        print(f'[bag] skipped messages on more topics, from {topic} on: summary.json\'s '
+              f'bag_skipped counts them all, per topic', file=sys.stderr)
 
 
 def _decode(reader: AnyReader, raw: Any, msgtype: str) -> Any | None:

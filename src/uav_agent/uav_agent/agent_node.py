@@ -16,6 +16,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.type_description_service import START_TYPE_DESCRIPTION_SERVICE_PARAM
 
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
@@ -60,11 +61,13 @@ RUNTIME_SPECS = [
 
 
 class AgentNode(Node):
-    def __init__(self, agent_id: int | None = None, timers: bool = True) -> None:
+    def __init__(self, agent_id: int | None = None, timers: bool = True,
+                 services: bool = True) -> None:
         """One agent; agent_id given: in namespace /uav_<agent_id> with that agent_id (a
         container's node), else both from the command line. timers False: the
         start-up and timeout checks are left to the caller (a container calls poll() of all
-        its nodes from one timer)."""
+        its nodes from one timer). services False: no parameter or type description services
+        (container.py says why)."""
         # Time is the odometry's stamp: an agent no longer hears /clock, one
         # delivery per agent per step fewer, and its timers are wall-clock waits anyway.
         over = [Parameter('use_sim_time', value=False)]
@@ -72,7 +75,10 @@ class AgentNode(Node):
         if agent_id is not None:
             over.append(Parameter('agent_id', value=agent_id))
             extra['namespace'] = f'/uav_{agent_id}'
-        super().__init__('uav_agent', parameter_overrides=over, **extra)
+        if not services:
+            over.append(Parameter(START_TYPE_DESCRIPTION_SERVICE_PARAM, value=False))
+        super().__init__('uav_agent', parameter_overrides=over, start_parameter_services=services,
+                         **extra)
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + MISSION_SPECS)
         self.config = cfg = AgentConfig.of(p)
         self.mission = m = mission_config(p)
@@ -158,11 +164,13 @@ class AgentNode(Node):
         self.hello_pub = SealedPublisher(self, AgentHello, '/swarm/hello', LATCHED, auth)
         # Twins that both fly (each passed its gate unheard by the other): the one that flew
         # later leaves, judged from the sealed hellos of my id (AgentHello.msg) once at-pace
-        # beacons with my id that I did not send tell that the other is alive.
+        # beacons with my id that I did not send tell that the other is alive. The reader of
+        # /swarm/hello is made only then (hello_reader): latched, it still gets the twin's
+        # hello, and every agent reading every agent's hello from the start was N^2 matched
+        # pairs, each with its own acknowledgements (at N = 300 the first step never came).
         self.flight: tuple[int, str] | None = None  # my (flight start [ns], nonce), once flying
         self.twin_hellos: set[tuple[int, str]] = set()
-        sealed_subscription(self, AgentHello, '/swarm/hello', self.on_hello, LATCHED_IN, auth,
-                            self.forgeries)
+        self.hello_sub = None
         self.gate = JoinGate(self.id, self.now_s(), cfg.ready_timeout, cfg.join_listen,
                              cfg.peer_timeout, self.cmd_name)
         self.ready_timer = self.create_timer(0.05, self.check_ready, clock=self.wall) \
@@ -312,6 +320,9 @@ class AgentNode(Node):
         it flew first (ConfigError, exit 2), else say that it should."""
         if self.flight is None or not self.proto.radio.impostors:
             return
+        if self.hello_sub is None:
+            self.hello_sub = sealed_subscription(self, AgentHello, '/swarm/hello', self.on_hello,
+                                                 LATCHED_IN, self.auth, self.forgeries)
         first = twin_that_flew_first(self.flight, self.twin_hellos)
         if first is not None:
             raise ConfigError(

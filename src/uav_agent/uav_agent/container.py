@@ -7,7 +7,13 @@ start-up and timeout checks: every beacon, field and command still crosses DDS (
 participant, Fast DDS delivers between them in-process). One executor spins them all, so they
 run one callback at a time, as K processes on one core would.
 
-    uav_agent_container --agent-ids 0,1,2 --ros-args --params-file params.yaml
+    uav_agent_container --agent-ids 0,1,2 [--parameter-services off] --ros-args --params-file p.yaml
+
+--parameter-services off leaves out each node's parameter services (six services, twelve
+endpoints, and the type description service's two: more than half of an agent's endpoints).
+Every endpoint made costs every process of the run a discovery and a graph update; at N = 300
+they held the run's start-up (docs/performance.md). The parameters are still declared, read-only,
+and written in the run folder's params.yaml.
 """
 from __future__ import annotations
 
@@ -21,15 +27,7 @@ MAX_AGENTS_PER_PROCESS = 1000
 
 def agent_ids(argv: list[str]) -> tuple[list[int], list[str]]:
     """(the ids of --agent-ids, the remaining arguments); ConfigError names a bad value."""
-    rest, ids = [], None
-    it = iter(argv)
-    for a in it:
-        if a == '--agent-ids':
-            ids = next(it, '')
-        elif a.startswith('--agent-ids='):
-            ids = a.split('=', 1)[1]
-        else:
-            rest.append(a)
+    ids, rest = _option(argv, '--agent-ids')
     if ids is None:
         raise ConfigError('--agent-ids is required, e.g. --agent-ids 0,1,2')
     try:
@@ -43,22 +41,46 @@ def agent_ids(argv: list[str]) -> tuple[list[int], list[str]]:
     return out, rest
 
 
+def parameter_services(argv: list[str]) -> tuple[bool, list[str]]:
+    """(--parameter-services on or off, default on; the remaining arguments)."""
+    got, rest = _option(argv, '--parameter-services')
+    if got not in (None, 'on', 'off'):
+        raise ConfigError(f'--parameter-services {got!r}: expected on or off')
+    return got != 'off', rest
+
+
+def _option(argv: list[str], name: str) -> tuple[str | None, list[str]]:
+    """(the value of option name, given as 'name V' or 'name=V', or None; the other args)."""
+    rest, value = [], None
+    it = iter(argv)
+    for a in it:
+        if a == name:
+            value = next(it, '')
+        elif a.startswith(name + '='):
+            value = a.split('=', 1)[1]
+        else:
+            rest.append(a)
+    return value, rest
+
+
 def main(args: list[str] | None = None) -> None:
     argv = list(sys.argv if args is None else args)
     try:
         ids, rest = agent_ids(argv[1:])
+        services, rest = parameter_services(rest)
     except ConfigError as exc:
         print(f'[uav_agent_container] configuration error: {exc}', file=sys.stderr, flush=True)
         exit_with(2)
         return
-    exit_with(run_nodes('uav_agent_container', lambda: make_nodes(ids), [argv[0], *rest]))
+    exit_with(run_nodes('uav_agent_container', lambda: make_nodes(ids, services),
+                        [argv[0], *rest]))
 
 
-def make_nodes(ids: list[int]) -> list:
+def make_nodes(ids: list[int], services: bool = True) -> list:
     """The container's agent nodes and the one timer that polls them all (start-up and
     timeout checks), so that the process wakes 20 times a second for them, not 20 K."""
     from uav_agent.agent_node import AgentNode
-    nodes = [AgentNode(i, timers=False) for i in ids]
+    nodes = [AgentNode(i, timers=False, services=services) for i in ids]
 
     def poll() -> None:
         for n in nodes:
