@@ -238,3 +238,38 @@ def test_the_domain_lock_directory_and_files_are_never_followed_through_links(tm
     os.chmod(elsewhere / 'spill-swarm', 0o777)
     with pytest.raises(ConfigError, match=r'writable by group or others'):
         claim_free_domain(spare)
+
+
+def test_a_large_swarm_runs_on_the_projects_profile_with_a_one_second_heartbeat(tmp_path):
+    import xml.dom.minidom
+    from swarm_mission.mission_cli import large_swarm_profile
+    ours = ROOT / 'src' / 'swarm_common' / 'config' / 'fastdds_profiles.xml'
+    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(ours), 'SPILL_ROOT': str(ROOT)}
+    assert large_swarm_profile(dict(env), 100, tmp_path) is None  # a small swarm: as it is
+    got = large_swarm_profile(env, 101, tmp_path)
+    assert got == env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(tmp_path / 'fastdds_profiles.xml')
+    doc = xml.dom.minidom.parse(got)  # still a profile Fast DDS can read
+    (period,) = doc.getElementsByTagName('heartbeatPeriod')
+    assert [period.getElementsByTagName(t)[0].firstChild.data for t in ('sec', 'nanosec')] == [
+        '1', '0']
+    # The rest is the project's profile, unchanged.
+    (ours_period,) = xml.dom.minidom.parse(str(ours)).getElementsByTagName('heartbeatPeriod')
+    assert ours_period.getElementsByTagName('nanosec')[0].firstChild.data == '100000000'
+    assert len(doc.getElementsByTagName('max_samples')) == 1
+    # A profile of the user's own is theirs to tune.
+    mine = tmp_path / 'mine.xml'
+    mine.write_text(ours.read_text())
+    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(mine), 'SPILL_ROOT': str(ROOT)}
+    assert large_swarm_profile(env, 300, tmp_path / 'x') is None
+    assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(mine)
+
+
+def test_a_heartbeat_is_set_in_a_profile_that_has_exactly_one():
+    from swarm_common.errors import ConfigError
+    from swarm_mission.swarm_profile import with_heartbeat
+    one = '<a><heartbeatPeriod><sec>0</sec><nanosec>5</nanosec></heartbeatPeriod></a>'
+    assert with_heartbeat(one, 2.5) == ('<a><heartbeatPeriod><sec>2</sec><nanosec>500000000'
+                                        '</nanosec></heartbeatPeriod></a>')
+    for bad in ('<a/>', one + one):
+        with pytest.raises(ConfigError, match='heartbeatPeriod'):
+            with_heartbeat(bad, 1.0)

@@ -13,15 +13,10 @@
      Writer heartbeat period: a new writer pushes its first sample to a reader it has matched
      before that reader has matched it; the reader drops it, and gets it again only after the
      writer's next periodic heartbeat, 3 s by default (a tile writer's first beacon reached the
-     recorder too late for a 2 s run, and a lockstep agent would wait for it as long). 1 s
-     bounds that well inside peer_timeout (5 s). A writer sends periodic heartbeats only while
-     a sample is unacknowledged, but every heartbeat a participant receives is checked against
-     each of its readers and their matched writers (perf at N = 300: Fast DDS's
-     proc_Submsg_Heartbeat and StatefulReader::acceptMsgFrom took 57 % of the recorder's CPU
-     and 35 % of a 150-agent container's), and under load few samples are acknowledged at
-     once. 100 ms made the heartbeats of 300 agents take most of both cores: N = 300 stepped at
-     0.057x real time with 73 beacons waited out past peer_timeout in the first 10 s; 1 s,
-     0.091x and none (docs/performance.md, "Bigger swarms").
+     recorder too late for a 2 s run, and a lockstep agent would wait for it as long). 100 ms
+     bounds that; a writer sends periodic heartbeats only while a sample is unacknowledged.
+     Above 100 agents mission.sh runs the nodes on a copy of this file with 1 s instead
+     (swarm_mission/swarm_profile.py says why), in the run folder as fastdds_profiles.xml.
 
      Reader resource limits: a reader that keeps all (the step inputs, the latched fields as
      the nodes read them) holds whatever any writer on its topic sends until the node takes it,
@@ -56,7 +51,7 @@
     </data_reader>
     <data_writer profile_name="spill_swarm_writer" is_default_profile="true">
       <times>
-        <heartbeatPeriod><sec>1</sec><nanosec>0</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
       </times>
     </data_writer>
   </profiles>

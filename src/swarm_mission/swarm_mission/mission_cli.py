@@ -27,6 +27,8 @@ from swarm_mission.launch import Process, claim_free_domain, cpu_report, exe, ro
 from swarm_tools.recorder import RECORDING_LOST
 from swarm_mission.rerun_serve import READY_LINE, WebViewer
 from swarm_mission.scenario import Scenario, write_params
+from swarm_mission.swarm_profile import (LARGE_SWARM_HEARTBEAT_S, SMALL_SWARM_UP_TO,
+                                         with_heartbeat)
 from swarm_tools.report import build_report
 from swarm_tools.run_folder import write_summary
 
@@ -136,6 +138,10 @@ class Run:
         self.auth = RunAuth.from_params(auth)
         self.auth_params = auth or {}
         (self.out / 'run_info.json').write_text(json.dumps(self.info, indent=2) + '\n')
+        if large_swarm_profile(self.env, self.sc.mission.agents, self.out) is not None:
+            print(f'[mission] {self.sc.mission.agents} agents: writer heartbeat '
+                  f'{LARGE_SWARM_HEARTBEAT_S:g} s (the run folder\'s fastdds_profiles.xml)',
+                  flush=True)
 
     def _spawn(self, name: str, argv: list[str], env: dict[str, str] | None = None,
                die_with_parent: bool = False) -> Process:
@@ -336,16 +342,28 @@ def print_summary(out: Path, data: dict) -> None:
                   f"{100 * d['wasted_fraction']:.1f} %")
 
 
-# Agent parameter services by default up to this many agents. Each agent's are 14 of its
-# about 27 endpoints, and every endpoint costs every process a discovery and a graph update: at
-# N = 300 they held the start (docs/performance.md, "Bigger swarms").
-AGENT_SERVICES_UP_TO = 100
-
-
 def agent_services(choice: str, agents: int) -> bool:
     """Whether agent containers serve their nodes' parameters: on, off, or auto (on up to
-    AGENT_SERVICES_UP_TO agents)."""
-    return choice == 'on' or (choice == 'auto' and agents <= AGENT_SERVICES_UP_TO)
+    SMALL_SWARM_UP_TO agents). Each agent's are 14 of its about 27 endpoints, and every
+    endpoint costs every process a discovery and a graph update: at N = 300 they held the
+    start (docs/performance.md, "Bigger swarms")."""
+    return choice == 'on' or (choice == 'auto' and agents <= SMALL_SWARM_UP_TO)
+
+
+def large_swarm_profile(env: dict[str, str], agents: int, out: Path) -> str | None:
+    """Above SMALL_SWARM_UP_TO agents, the project's Fast DDS profile with the large swarm's
+    writer heartbeat (swarm_profile.py), written to out/fastdds_profiles.xml and set in env;
+    its path, or None (a small swarm, or a profile of the user's own, left as it is)."""
+    given = env.get('FASTRTPS_DEFAULT_PROFILES_FILE')
+    ours = Path(env.get('SPILL_ROOT', Path(__file__).resolve().parents[3])) / \
+        'src' / 'swarm_common' / 'config' / 'fastdds_profiles.xml'
+    if agents <= SMALL_SWARM_UP_TO or given is None or \
+            Path(given).resolve() != ours.resolve():
+        return None
+    path = out / 'fastdds_profiles.xml'
+    path.write_text(with_heartbeat(ours.read_text(), LARGE_SWARM_HEARTBEAT_S))
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
+    return str(path)
 
 
 def default_packing(agents: int, cores: int) -> int:
@@ -395,7 +413,7 @@ def add_run_options(ap) -> None:
     ap.add_argument('--agent-services', default='auto', choices=('auto', 'on', 'off'),
                     help='rclpy\'s parameter services (ros2 param get/list/describe) on the '
                     'agent nodes of containers: default auto = on up to '
-                    f'{AGENT_SERVICES_UP_TO} agents, off above (they are half of an agent\'s DDS '
+                    f'{SMALL_SWARM_UP_TO} agents, off above (they are half of an agent\'s DDS '
                     'endpoints, and endpoints are what a large swarm\'s start-up pays for); '
                     'a one-agent process always has them; params.yaml holds every value')
     ap.add_argument('--discovery-server', metavar='ADDR[:PORT]',
