@@ -165,7 +165,7 @@ class AgentNode(Node):
         # Twins that both fly (each passed its gate unheard by the other): the one that flew
         # later leaves, judged from the sealed hellos of my id (AgentHello.msg) once at-pace
         # beacons with my id that I did not send tell that the other is alive. The reader of
-        # /swarm/hello is made only then (hello_reader): latched, it still gets the twin's
+        # /swarm/hello is made only then (check_twin): latched, it still gets the twin's
         # hello, and every agent reading every agent's hello from the start was N^2 matched
         # pairs, each with its own acknowledgements (at N = 300 the first step never came).
         self.flight: tuple[int, str] | None = None  # my (flight start [ns], nonce), once flying
@@ -316,8 +316,9 @@ class AgentNode(Node):
             self.check_twin()
 
     def check_twin(self) -> None:
-        """Once flying with a live twin (at-pace beacons with my id I did not send): leave if
-        it flew first (ConfigError, exit 2), else say that it should."""
+        """Once flying with a live twin (at-pace beacons with my id I did not send): read the
+        hellos (the reader is made at the first such beacon), and leave if it flew first
+        (ConfigError, exit 2), else say that it should."""
         if self.flight is None or not self.proto.radio.impostors:
             return
         if self.hello_sub is None:
