@@ -10,9 +10,14 @@ from pathlib import Path
 from typing import Sequence
 
 
+def checkout_root() -> Path:
+    """This checkout (SPILL_ROOT, else found from this file)."""
+    return Path(os.environ.get('SPILL_ROOT', Path(__file__).resolve().parents[3]))
+
+
 def install_dir() -> Path:
-    """The colcon install/ of this checkout (SPILL_ROOT, else found from this file)."""
-    return Path(os.environ.get('SPILL_ROOT', Path(__file__).resolve().parents[3])) / 'install'
+    """The colcon install/ of this checkout."""
+    return checkout_root() / 'install'
 
 
 def exe(pkg: str, name: str) -> str:

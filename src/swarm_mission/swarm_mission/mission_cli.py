@@ -23,12 +23,13 @@ from swarm_common.errors import ConfigError
 from swarm_common.node_main import LAUNCHER_ENV
 from swarm_common.timing import read_timing
 from swarm_mission.discovery import client_env, parse_server, server_argv, server_env
-from swarm_mission.launch import Process, claim_free_domain, cpu_report, exe, ros_param, wait_for
+from swarm_mission.launch import (Process, checkout_root, claim_free_domain, cpu_report, exe,
+                                  ros_param, wait_for)
 from swarm_tools.recorder import RECORDING_LOST
 from swarm_mission.rerun_serve import READY_LINE, WebViewer
 from swarm_mission.scenario import Scenario, write_params
 from swarm_mission.swarm_profile import (LARGE_SWARM_HEARTBEAT_S, SMALL_SWARM_UP_TO,
-                                         with_heartbeat)
+                                         large_swarm, with_heartbeat)
 from swarm_tools.report import build_report
 from swarm_tools.run_folder import write_summary
 
@@ -347,7 +348,7 @@ def agent_services(choice: str, agents: int) -> bool:
     SMALL_SWARM_UP_TO agents). Each agent's are 14 of its about 27 endpoints, and every
     endpoint costs every process a discovery and a graph update: at N = 300 they held the
     start (docs/performance.md, "Bigger swarms")."""
-    return choice == 'on' or (choice == 'auto' and agents <= SMALL_SWARM_UP_TO)
+    return choice == 'on' or (choice == 'auto' and not large_swarm(agents))
 
 
 def large_swarm_profile(env: dict[str, str], agents: int, out: Path) -> str | None:
@@ -355,10 +356,8 @@ def large_swarm_profile(env: dict[str, str], agents: int, out: Path) -> str | No
     writer heartbeat (swarm_profile.py), written to out/fastdds_profiles.xml and set in env;
     its path, or None (a small swarm, or a profile of the user's own, left as it is)."""
     given = env.get('FASTRTPS_DEFAULT_PROFILES_FILE')
-    ours = Path(env.get('SPILL_ROOT', Path(__file__).resolve().parents[3])) / \
-        'src' / 'swarm_common' / 'config' / 'fastdds_profiles.xml'
-    if agents <= SMALL_SWARM_UP_TO or given is None or \
-            Path(given).resolve() != ours.resolve():
+    ours = checkout_root() / 'src' / 'swarm_common' / 'config' / 'fastdds_profiles.xml'
+    if not large_swarm(agents) or given is None or Path(given).resolve() != ours.resolve():
         return None
     path = out / 'fastdds_profiles.xml'
     path.write_text(with_heartbeat(ours.read_text(), LARGE_SWARM_HEARTBEAT_S))

@@ -20,6 +20,12 @@ from swarm_common.errors import ConfigError
 SMALL_SWARM_UP_TO = 100  # agents: above this a run is a large swarm [1]
 LARGE_SWARM_HEARTBEAT_S = 1.0  # the writer heartbeat period of a large swarm [s]
 
+
+def large_swarm(agents: int) -> bool:
+    """A run of more than SMALL_SWARM_UP_TO agents: what mission.sh tunes for size."""
+    return agents > SMALL_SWARM_UP_TO
+
+
 _HEARTBEAT = re.compile(r'<heartbeatPeriod>.*?</heartbeatPeriod>', re.S)
 
 
