@@ -24,6 +24,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SprayDeposits.msg"
   "msg/RadioLinks.msg"
   "msg/AgentHello.msg"
+  "msg/OilObservation.msg"
+  "msg/OilForecast.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs rosgraph_msgs
 )
 

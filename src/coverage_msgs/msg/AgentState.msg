@@ -23,6 +23,14 @@ geometry_msgs/Vector3 tvd_b
 # the applied acceleration the agent models for its vehicle (its actuator lag run on its own
 # commands; the command itself without a lag) [m/s^2, map]: peers' safety filters plan with it
 geometry_msgs/Vector3 acceleration
+# Sensing runs (knowledge forecast or none): the sender's own oil observation of its previous
+# sample, shared with whoever hears this beacon (range-limited and lossy like the beacon);
+# obs_stamp = its sample time [s] (zero and empty arrays: nothing shared)
+builtin_interfaces/Time obs_stamp
+# row-major cells of the density grid it saw (OilObservation.cells), at most 256
+uint32[] obs_cells
+# measured thickness of each [m]
+float64[] obs_thickness
 # message authentication code (extension; swarm_common/auth.py): keyed BLAKE2b-128 under
 # the run key over the topic name and this message's CDR bytes before this field, as 16 raw
 # bytes; zeros in an unauthenticated run. Four uint32 so that the message ends 4-byte aligned:

@@ -13,13 +13,15 @@ from typing import Mapping
 import numpy as np
 
 from swarm_common.grid import Field
-from swarm_common.mission import MissionConfig, spray_radius
+from swarm_common.mission import MissionConfig, sensing, spray_radius
+from swarm_common.observation import Observation
 from sim_world.config import WorldConfig
 from swarm_common.timebase import NS
 from sim_world.dispersant import Deposits, DoseLedger, DoseTotals
 from sim_world.dynamics import (Disturbance, applied_command, disturbance_phases, integrate,
                                 integrate_first_order, vehicle_of)
 from sim_world.starts import start_positions
+from sim_world.sensor import SensorModel, observe, true_detection
 from sim_world.metrics import SeparationLog, error_stats, radio_components, swarm_coverage
 from coverage_core.voronoi import ccw_polygon
 
@@ -79,6 +81,9 @@ class WorldCore:
         self.oil_per_dispersant = float(world.dispersant_effectiveness) * self.dor
         self.spraying: set[int] = set()  # agents whose nozzle is open from t_k on (held)
         self.ledger: DoseLedger | None = None  # created on the first field (its grid)
+        # Sensing runs: every UAV's sensor, sampled at each radio step (sensor.py).
+        self.sensor = SensorModel.of(mission, world.seed) if sensing(mission) else None
+        self.first_detection_s: float | None = None  # first true detection by any UAV [s]
 
     @property
     def t_ns(self) -> int:
@@ -90,6 +95,18 @@ class WorldCore:
 
     def is_metrics_step(self) -> bool:
         return self.k % self.metrics_every == 0 or self.k == self.steps_total
+
+    def observations(self, truth: Field) -> dict[int, Observation]:
+        """Every live UAV's sensor sample at t_k over the truth, in id order (a sensing run's
+        radio step); the first true detection is booked."""
+        out = {}
+        for i in sorted(self.alive):
+            out[i] = observe(self.sensor, truth, i, self.k, self.t_ns, float(self.p[i, 0]),
+                             float(self.p[i, 1]))
+            if self.first_detection_s is None and true_detection(out[i], truth,
+                                                                 self.oil_threshold):
+                self.first_detection_s = self.t_ns / NS
+        return out
 
     def set_spraying(self, ids: set[int]) -> None:
         """Nozzle states from the agents' cmd_spray, held until the next change."""

@@ -14,8 +14,8 @@ from functools import partial
 import numpy as np
 import rclpy
 from coverage_msgs.msg import (AgentHello, AuthAccelStamped, AuthClock, AuthOdometry,
-                               AuthTwistStamped, CoverageMetrics, DensityField, RadioLinks,
-                               SprayCommand, SprayDeposits)
+                               AuthTwistStamped, CoverageMetrics, DensityField,
+                               OilObservation, RadioLinks, SprayCommand, SprayDeposits)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -24,13 +24,15 @@ from rosgraph_msgs.msg import Clock
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import OdometryWriter
-from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_msg, stamp_ns,
-                                   time_msg)
+from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_msg,
+                                   observation_to_msg, stamp_ns, time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
 from swarm_common.hello import hello_agent
 from swarm_common.lean_executor import LeanExecutor
-from swarm_common.mission import MISSION_SPECS, command_topic, mission_config, radio_divider
+from swarm_common.mission import (MISSION_SPECS, command_topic, mission_config, radio_divider,
+                                  sensing)
+from swarm_common.observation import check_sensing
 from swarm_common.node_main import exit_with, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -76,6 +78,7 @@ class WorldNode(Node):
         self.dose_every = max(1, int(round(cfg.dose_period * m.control_rate)))
         self.n = m.agents
         self.quality: RealtimeQuality | None = None  # realtime runs only
+        check_sensing(m)
         self.core = WorldCore(self.n, cfg, m)
         self.fields: FieldBook[Field] = FieldBook(period_ns(m.density_period), keep=2)
         self.field_period_ns = period_ns(m.density_period)
@@ -104,6 +107,10 @@ class WorldNode(Node):
         self.links_pubs = [SealedPublisher(self, RadioLinks, f'/uav_{i}/radio_links', STREAM_OUT,
                                            auth) for i in range(self.n)] \
             if m.radio_tile > 0.0 else []
+        # Sensing runs: each UAV's sensor sample at every radio step, before its odometry.
+        self.obs_pubs = [SealedPublisher(self, OilObservation, f'/uav_{i}/oil_obs', STREAM_OUT,
+                                         auth) for i in range(self.n)] if sensing(m) else []
+        self.obs_sent: dict[int, OilObservation] = {}  # this step's samples (sent again)
         # Raw both ways: odom bytes are patched templates, commands are read in place.
         self.odom_writers = [OdometryWriter(serialize_message(
             AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
@@ -272,6 +279,8 @@ class WorldNode(Node):
         sec, nanosec = stamp.sec, stamp.nanosec
         if self.links_pubs and self.core.k % self.divider == 0:
             self.publish_links(stamp)
+        if self.obs_pubs and self.core.k % self.divider == 0 and not last:
+            self.publish_observations()
         for i in range(self.n):
             self.publish_odom(i, sec, nanosec)
 
@@ -291,12 +300,23 @@ class WorldNode(Node):
         late = set(self.proto.unanswered(self.core.t_ns, radio))
         if self.links_pubs and radio:
             self.publish_links(stamp, late)
+        if self.obs_pubs and radio:
+            for i in sorted(late & set(self.obs_sent)):
+                self.obs_pubs[i].publish(self.obs_sent[i])
         for i in sorted(late):
             self.publish_odom(i, stamp.sec, stamp.nanosec)
         self.sent['odom sent again'] = self.sent.get('odom sent again', 0) + len(late)
         self.get_logger().info(f'sent the odometry of t = {self.core.t_ns / NS:.3f} s again to '
                                f'agent(s) {sorted(late)[:20]}{" ..." if len(late) > 20 else ""}: '
                                f'silent {self.again.delay():.1f} s')
+
+    def publish_observations(self) -> None:
+        """Every live UAV's sensor sample of this radio step, over the truth valid at t_k."""
+        self.obs_sent = {i: observation_to_msg(o)
+                         for i, o in self.core.observations(self.field_now()).items()}
+        for i, msg in self.obs_sent.items():
+            self.obs_pubs[i].publish(msg)
+        self.sent['oil_obs'] = self.sent.get('oil_obs', 0) + len(self.obs_sent)
 
     def publish_links(self, stamp, only: set[int] | None = None) -> None:
         """Each live agent's audible peers at this radio step (tiles.radio_links), before its
@@ -399,7 +419,8 @@ class WorldNode(Node):
             return {i for i in self.hellos if self.cmd_subs[i].get_publisher_count() > 0 and
                     self.spray_subs[i].get_publisher_count() > 0 and
                     self.odom_pubs[i].get_subscription_count() > 0 and
-                    (not self.links_pubs or self.links_pubs[i].get_subscription_count() > 0)}
+                    (not self.links_pubs or self.links_pubs[i].get_subscription_count() > 0) and
+                    (not self.obs_pubs or self.obs_pubs[i].get_subscription_count() > 0)}
         deadline = time.monotonic() + self.config.start_timeout
         next_note = time.monotonic() + 5.0
         while rclpy.ok():

@@ -66,6 +66,15 @@ SPECS = [
           'finer than the density grid in both scenarios [cells]', 16, 4096),
     Param('bandwidth', 0.0, 'opendrift: Gaussian smoothing of the binned particles, sigma '
           '[m]; 0 = none', 0.0, 1e5),
+    # Issue 40: the drift forecast a responder gets (drift_forecast.py), a second run of the
+    # analytic source with its forcing perturbed. The wind drift factor alone is uncertain by
+    # about 30 % (1-6 %, 3 % most used: ASCE Task Committee, J. Hydraul. Eng. 122, 1996).
+    Param('forecast_drift_error', 0.3, "knowledge forecast: the forecast's drift speed is "
+          'off by this share of the true one (0.3 = 30 % faster) [1]', -0.99, 10.0),
+    Param('forecast_drift_angle', 0.0, "knowledge forecast: the forecast's drift direction "
+          'is turned by this angle, counter-clockwise [deg]', -180.0, 180.0),
+    Param('forecast_spread_error', 0.0, "knowledge forecast: the forecast's slick axes (eq. "
+          '2) are off by this share [1]', -0.99, 10.0),
 ] + OPENOIL_SPECS
 
 
@@ -98,6 +107,11 @@ class SpillModel:
     # Where the map frame is on the earth (spill_model.geo.LocalFrame), or None: the model is
     # given in the map frame; only the tools (GIS files, the map view) use it.
     geo: Any = None
+    # A forecast run (drift_forecast.py): its drift turned by drift_turn [rad] and scaled by
+    # drift_scale, its axes scaled by spread_scale; the truth keeps 0, 1, 1.
+    drift_turn: float = 0.0
+    drift_scale: float = 1.0
+    spread_scale: float = 1.0
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> 'SpillModel':
@@ -138,18 +152,29 @@ class SpillModel:
 
     def slicks_at(self, t: float) -> list[Slick]:
         """Every source's slick at sim time t [s]: axes eq. 2, area eq. 1, drift eq. 3."""
-        drift = drift_velocity(self.current, self.wind)
+        drift = self.drift()
         heading = drift_heading(drift, self.wind)
         wind_speed = float(np.hypot(*self.wind))
         out = []
         for (x0, y0), vol in zip(self.sources, self.volumes):
             q, r = lehr_axes(self.preset, float(vol), self.rho_water, self.rho_oil, wind_speed,
                              self.age(t))
+            if self.spread_scale != 1.0:
+                q, r = q * self.spread_scale, r * self.spread_scale
             s_major, s_minor = gaussian_sigmas(q, r, self.sigma_floor)
             out.append(Slick(float(x0 + drift[0] * t), float(y0 + drift[1] * t), heading, r, q,
                              s_major, s_minor, float(vol), slick_area(q, r),
                              float(drift[0]), float(drift[1])))
         return out
+
+    def drift(self) -> np.ndarray:
+        """The slicks' drift U_a, eq. 3, as this run sees it (a forecast's turned and scaled)
+        [m/s, map]."""
+        d = drift_velocity(self.current, self.wind)
+        if self.drift_turn == 0.0 and self.drift_scale == 1.0:
+            return d
+        c, s = math.cos(self.drift_turn), math.sin(self.drift_turn)
+        return self.drift_scale * np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
 
     def field_at(self, t: float) -> Field:
         """Thickness field on the grid at sim time t [s], cell averages [m]."""

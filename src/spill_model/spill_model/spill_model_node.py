@@ -12,17 +12,20 @@ from __future__ import annotations
 import math
 import time
 
-from coverage_msgs.msg import AuthClock, DensityField, SpillSlick, SpillState, SprayDeposits
+from coverage_msgs.msg import (AuthClock, DensityField, OilForecast, SpillSlick, SpillState,
+                               SprayDeposits)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
+from spill_model.drift_forecast import forecast_model, issued_forecast
 from spill_model.model import SPECS
 from spill_model.source import spill_source, surface_oil_of
 from spill_model.surface_oil import CleaningTotals, cleaning_totals
 from spill_model.thickness import Slick
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
-from swarm_common.mission import MISSION_SPECS, mission_config
+from swarm_common.mission import MISSION_SPECS, mission_config, sensing
+from swarm_common.observation import check_sensing
 from swarm_common.convert import deposits_from_msg, field_to_msg, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.throttle import LogThrottle
@@ -63,6 +66,12 @@ class SpillModelNode(Node):
         self.model = spill_source(params)
         self.model.check_covers(mission.workspace)
         self.surface = surface_oil_of(self.model, params) if mission.removal else None
+        # Sensing runs: the agents get a forecast, never this truth (docs/sensing.md).
+        check_sensing(mission, self.model.grid)
+        self.sensing = sensing(mission)
+        self.forecast = forecast_model(self.model, params) \
+            if mission.knowledge == 'forecast' else None
+        self.forecast_ns = period_ns(mission.forecast_period)
         self.period_s = mission.density_period
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
@@ -74,6 +83,10 @@ class SpillModelNode(Node):
         self.sent = {'spill/density': 0, 'spill/state': 0}  # published, by topic
         self.density_pub = SealedPublisher(self, DensityField, 'spill/density', LATCHED, auth)
         self.state_pub = SealedPublisher(self, SpillState, 'spill/state', LATCHED, auth)
+        self.forecast_pub = SealedPublisher(self, OilForecast, 'spill/forecast', LATCHED, auth) \
+            if self.sensing else None
+        if self.sensing:
+            self.sent['spill/forecast'] = 0
         # Not /clock: any process can publish a plain Clock.
         self.forgeries = Forgeries(self)
         if self.surface is None:
@@ -173,6 +186,10 @@ class SpillModelNode(Node):
         state.slicks = [slick_to_msg(s) for s in self.model.slicks_at(t)]
         cleaning_to_msg(state, cleaning_totals(self.model, self.surface, field),
                         self.surface is not None)
+        if self.forecast_pub is not None and b_ns % self.forecast_ns == 0:
+            # Before the field: a lockstep agent waits for the forecast of its step only.
+            self.forecast_pub.publish(issued_forecast(self.forecast, self.model.grid, b_ns))
+            self.sent['spill/forecast'] += 1
         self.density_pub.publish(field_to_msg(field, b_ns))
         self.state_pub.publish(state)
         self.sent['spill/density'] += 1

@@ -102,7 +102,9 @@ _BEACON_A = struct.Struct('<3d')  # acceleration xyz, right after tvd_b
 
 def agent_state_fields(data: bytes) -> tuple | None:
     """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by,
-    phase, ax, ay) of a CDR little-endian coverage_msgs/AgentState; None if not that encoding.
+    phase, ax, ay, obs_sec, obs_nanosec, obs_cells, obs_thickness) of a CDR little-endian
+    coverage_msgs/AgentState (the shared observation's cells and thicknesses as tuples); None
+    if not that encoding. ValueError for a shared observation that runs past the message.
 
     A lockstep agent hears N beacons per radio step; building each as a Python message (nested
     Header, Point, Vector3) cost more than the rest of its step.
@@ -116,8 +118,35 @@ def agent_state_fields(data: bytes) -> tuple | None:
     off = _align(off + 4, 8)
     px, py, _, vx, vy, _, err, conv, spray, phase = _BEACON.unpack_from(body, off)
     bx, by, _ = _BEACON_B.unpack_from(body, off + _BEACON.size)
-    ax, ay, _ = _BEACON_A.unpack_from(body, off + _BEACON.size + _BEACON_B.size)
-    return sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by, phase, ax, ay
+    off += _BEACON.size + _BEACON_B.size
+    ax, ay, _ = _BEACON_A.unpack_from(body, off)
+    obs = shared_observation_fields(body, off + _BEACON_A.size)
+    return (sec, nanosec, agent_id, px, py, vx, vy, err, conv, spray, bx, by, phase, ax, ay,
+            *obs)
+
+
+MAX_SHARED_CELLS = 256  # cells one beacon's shared observation may carry [1]
+
+
+def shared_observation_fields(body: memoryview, off: int) -> tuple[int, int, tuple, tuple]:
+    """(obs_sec, obs_nanosec, cells, thickness) of AgentState's tail from body offset off (just
+    past acceleration); ValueError naming what runs past the message or exceeds the bound."""
+    if off + 12 > len(body):
+        raise ValueError('AgentState ends before obs_stamp')
+    osec, onsec = _STAMP.unpack_from(body, off)
+    (n,) = _U32.unpack_from(body, off + 8)
+    off += 12
+    if n > MAX_SHARED_CELLS or off + 4 * n + 4 > len(body):
+        raise ValueError(f'AgentState.obs_cells holds {n} entries: more than '
+                         f'{MAX_SHARED_CELLS} or past the message')
+    cells = struct.unpack_from(f'<{n}I', body, off)
+    off += 4 * n
+    (m,) = _U32.unpack_from(body, off)
+    off = _align(off + 4, 8)
+    if m > MAX_SHARED_CELLS or off + 8 * m > len(body):
+        raise ValueError(f'AgentState.obs_thickness holds {m} entries: more than '
+                         f'{MAX_SHARED_CELLS} or past the message')
+    return osec, onsec, cells, struct.unpack_from(f'<{m}d', body, off)
 
 
 def _template(template: bytes) -> tuple[bytearray, int]:
@@ -145,13 +174,35 @@ class StampedLinearWriter:
 
 class AgentStateWriter:
     """Serialised beacon (coverage_msgs/AgentState template with its frame id), patched per
-    radio step; the layout agent_state_fields reads."""
+    radio step; the layout agent_state_fields reads. The fixed part is patched in place; the
+    shared observation after it is written anew when it changes, the code's 16 bytes last."""
 
     def __init__(self, template: bytes) -> None:
         self.buf, off = _template(template)
         self.id_off = 4 + _align(off - 4, 4)
         self.vec_off = 4 + _align(self.id_off, 8)
         self.b_off = self.vec_off + _BEACON.size + 5  # '<5x3d': tvd_b after the padding
+        self.tail_off = self.b_off + 48  # just past acceleration, where obs_stamp starts
+        self.shared: tuple | None = None  # the tail written last (its content)
+        self.set_shared(0, 0, (), ())
+
+    def set_shared(self, sec: int, nanosec: int, cells, thickness) -> None:
+        """Write the shared observation (obs_stamp, obs_cells, obs_thickness) and room for the
+        code after the fixed part; nothing when it is the one written last."""
+        key = (sec, nanosec, tuple(cells), tuple(thickness))
+        if key == self.shared:
+            return
+        if len(key[2]) > MAX_SHARED_CELLS or len(key[3]) > MAX_SHARED_CELLS:
+            raise ValueError(f'a shared observation holds at most {MAX_SHARED_CELLS} cells')
+        out = CdrOut()
+        out.buf = self.buf[:self.tail_off]
+        out.i32_u32(sec, nanosec).u32_sequence(key[2])
+        out.u32(len(key[3]))
+        if key[3]:
+            out.f64(*key[3])
+        out.u32(0, 0, 0, 0)  # mac
+        self.buf = out.buf
+        self.shared = key
 
     def patch(self, sec: int, nanosec: int, agent_id: int, px: float, py: float, vx: float,
               vy: float, tracking_error: float, converged: bool, spraying: bool, bx: float,

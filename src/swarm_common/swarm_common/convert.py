@@ -5,11 +5,12 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from coverage_msgs.msg import DensityField, SprayDeposits
+from coverage_msgs.msg import DensityField, OilForecast, OilObservation, SprayDeposits
 from nav_msgs.msg import MapMetaData
 
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
+from swarm_common.observation import MAX_FOOTPRINT_CELLS, Observation, bonn_code
 from swarm_common.timebase import NS
 
 
@@ -135,3 +136,68 @@ def deposits_from_msg(msg: SprayDeposits, grid: Grid, source: str = '/world/depo
         raise BadMessage(f'{source}: volumes[{bad}] = {float(volumes[bad])!r} must be finite '
                          f'and >= 0')
     return cells, volumes, ratio
+
+
+def observation_to_msg(obs: Observation) -> OilObservation:
+    """OilObservation of one sensor sample (Bonn codes from the measured thicknesses)."""
+    msg = OilObservation()
+    msg.header.stamp = time_msg(obs.stamp_ns)
+    msg.header.frame_id = 'map'
+    msg.agent_id = int(obs.agent_id)
+    msg.footprint_half_width = float(obs.half_width)
+    msg.cells = np.ascontiguousarray(obs.cells, dtype=np.uint32)
+    msg.thickness = np.ascontiguousarray(obs.thickness, dtype=np.float64)
+    msg.bonn_code = bonn_code(obs.thickness).tolist()
+    return msg
+
+
+def observation_from_msg(msg: OilObservation, grid: Grid, source: str = 'oil_obs'
+                         ) -> Observation:
+    """Observation of an OilObservation on the run's grid; BadMessage naming the field that is
+    wrong (cells off the grid or not ascending, lengths that differ, a thickness that is not
+    finite or negative, more cells than a footprint holds)."""
+    cells = np.asarray(msg.cells, dtype=np.uint32)
+    thick = np.asarray(msg.thickness, dtype=np.float64)
+    if cells.size != thick.size:
+        raise BadMessage(f'{source}: {cells.size} cells but {thick.size} thickness values')
+    if cells.size > MAX_FOOTPRINT_CELLS:
+        raise BadMessage(f'{source}: {cells.size} cells, more than a footprint holds '
+                         f'({MAX_FOOTPRINT_CELLS})')
+    if cells.size and (int(cells.max()) >= grid.size or
+                       np.any(np.diff(cells.astype(np.int64)) <= 0)):
+        raise BadMessage(f'{source}: cells must ascend within the grid of {grid.size} cells')
+    if not np.all(np.isfinite(thick)) or np.any(thick < 0.0):
+        raise BadMessage(f'{source}: a thickness is not finite or is negative')
+    half = float(msg.footprint_half_width)
+    if not (math.isfinite(half) and half >= 0.0):
+        raise BadMessage(f'{source}: footprint_half_width = {half!r} must be finite and >= 0')
+    return Observation(int(msg.agent_id), stamp_ns(msg.header.stamp), cells, thick, half)
+
+
+def forecast_to_msg(field: Field, drift: tuple[float, float], stamp_nanos: int) -> OilForecast:
+    """OilForecast of a forecast issued at stamp_nanos: its field then and its drift."""
+    msg = OilForecast()
+    msg.header.stamp = time_msg(stamp_nanos)
+    msg.header.frame_id = 'map'
+    set_grid_info(msg.info, field.grid, msg.header.stamp)
+    msg.data = np.ascontiguousarray(field.data, dtype=np.float64).ravel()
+    msg.drift.x, msg.drift.y = float(drift[0]), float(drift[1])
+    return msg
+
+
+def forecast_from_msg(msg: OilForecast, source: str = '/spill/forecast'
+                      ) -> tuple[Field, tuple[float, float]]:
+    """(field at the issue time, drift [m/s]) of an OilForecast; BadMessage naming what is
+    unusable."""
+    g = grid_of(msg.info, source)
+    data = np.asarray(msg.data, dtype=np.float64)
+    if data.size != g.size:
+        raise BadMessage(f'{source}: data has {data.size} values but info.width x info.height '
+                         f'= {g.width}x{g.height} = {g.size}')
+    if not np.all(np.isfinite(data)) or np.any(data < 0.0):
+        raise BadMessage(f'{source}: data holds a value that is not finite or is negative')
+    drift = (float(msg.drift.x), float(msg.drift.y))
+    if not all(math.isfinite(d) for d in drift):
+        raise BadMessage(f'{source}: drift = {drift!r} is not finite')
+    return Field(g, data.reshape(g.height, g.width), stamp_ns(msg.header.stamp) / NS,
+                 'oil_thickness_forecast', 'm'), drift

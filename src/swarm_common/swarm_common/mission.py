@@ -9,6 +9,7 @@ from swarm_common.paramspec import Param, config_type
 from swarm_common.tiles import effective_tile
 
 DYNAMICS = ('double_integrator', 'single_integrator')
+KNOWLEDGE = ('oracle', 'forecast', 'none')
 
 MISSION_SPECS = [
     Param('agents', 10, 'number of agents in the run; ids 0..agents-1', 1, 1000),
@@ -52,6 +53,38 @@ MISSION_SPECS = [
     Param('safety_margin', 0.1, 'clearance kept between two bodies on top of 2 body_radius '
           '(random starts and the safety filter), and half of it from a body to the workspace '
           'edge [m]', 0.0, 1e4),
+    # Issue 40: what the agents know of the oil (docs/sensing.md). The world and the tools
+    # always read the truth; agents read it only as the oracle.
+    Param('knowledge', 'oracle', "what the agents know of the oil: oracle (the true field, the "
+          "paper's case), forecast (a drift forecast on /spill/forecast and their own "
+          'sensors) or none (a flat prior over search_box and their own sensors)',
+          choices=KNOWLEDGE),
+    # NOAA OR&R issued the Deepwater Horizon surface-oil trajectory forecasts once a day
+    # (NOAA Office of Response and Restoration, "Deepwater Horizon trajectory maps", 2010):
+    # a mission of minutes to hours flies on one forecast.
+    Param('forecast_period', 86400.0, 'knowledge forecast: a forecast is issued at every '
+          'multiple of this period; a multiple of density_period [s]', 1e-3, 1e8),
+    Param('search_box', [0.0, 0.0, 0.0, 0.0], "knowledge none: [x0, y0, x1, y1] the agents' "
+          'flat prior covers; all zeros = the bounding box of the workspace [m, map]',
+          -1e7, 1e7),
+    # FLIR Vue Pro 640 with its 13 mm lens (FLIR, Vue Pro datasheet): 45 x 37 deg; the
+    # footprint is taken square on the wider angle.
+    Param('sensor_fov', 45.0, "full field of view of each UAV's downward oil camera; the "
+          'footprint is a square of side 2 spray_height tan(fov / 2) [deg]', 0.1, 179.0),
+    # Bonn Agreement Oil Appearance Code (Bonn Agreement Counter Pollution Manual, ch. 4):
+    # rainbow from 0.3 um; sheen below it is barely seen and cannot be given a thickness.
+    Param('sensor_detection_limit', 3e-7, 'the camera reports oil thinner than this as none '
+          '[m]', 0.0, 1.0),
+    # A code's thickness band spans a factor of 10 (metallic 5-50 um): an observer's
+    # thickness within it is uncertain by a factor of about 1.35 (an assumption).
+    Param('sensor_noise', 0.3, 'log-normal multiplicative noise of a measured thickness, '
+          'sigma of its logarithm; 0 = exact [1]', 0.0, 5.0),
+    # Look-alikes (wind slicks, biogenic films, weed) are the common false alarms of oil
+    # remote sensing (Fingas and Brown, Mar. Pollut. Bull. 83, 2014); the rates are assumed.
+    Param('sensor_false_positive', 0.01, 'probability that a clean cell seen is reported as '
+          'oil at the detection limit [1]', 0.0, 1.0),
+    Param('sensor_false_negative', 0.05, 'probability that an oiled cell seen is reported as '
+          'none [1]', 0.0, 1.0),
 ]
 
 MissionConfig = config_type('MissionConfig', MISSION_SPECS, '/**', 'The mission-wide parameters '
@@ -82,3 +115,8 @@ def radio_divider(control_rate: float, radio_rate: float) -> int:
     return max(1, int(round(control_rate / radio_rate)))
 
 
+
+
+def sensing(mission: Any) -> bool:
+    """The agents find the oil with their sensors (knowledge forecast or none), not the truth."""
+    return mission.knowledge != 'oracle'

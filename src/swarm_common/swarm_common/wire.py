@@ -47,7 +47,8 @@ def read_twist_stamped(data: bytes) -> tuple[int, int, float, float]:
 
 def read_agent_state(data: bytes) -> tuple:
     """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by,
-    phase, ax, ay) of a coverage_msgs/AgentState."""
+    phase, ax, ay, obs_sec, obs_nanosec, obs_cells, obs_thickness) of a
+    coverage_msgs/AgentState."""
     f = cdr.agent_state_fields(data)
     if f is not None:
         return f
@@ -55,4 +56,6 @@ def read_agent_state(data: bytes) -> tuple:
     m = _deserialize(data, AgentState)
     return (m.header.stamp.sec, m.header.stamp.nanosec, m.agent_id, m.position.x, m.position.y,
             m.velocity.x, m.velocity.y, m.tracking_error, m.converged, m.spraying, m.tvd_b.x,
-            m.tvd_b.y, m.phase, m.acceleration.x, m.acceleration.y)
+            m.tvd_b.y, m.phase, m.acceleration.x, m.acceleration.y, m.obs_stamp.sec,
+            m.obs_stamp.nanosec, tuple(int(c) for c in m.obs_cells),
+            tuple(float(x) for x in m.obs_thickness))

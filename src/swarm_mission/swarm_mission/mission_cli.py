@@ -171,6 +171,7 @@ class Run:
             ros_param('out', str(self.out / 'bag')), '-p', f'agents:={n}',
             '-p', f'dynamics:={sc.mission.dynamics}', '-p', f'max_bytes:={self.opts.max_bag_bytes}',
             '-p', f'tiled:={str(sc.mission.radio_tile > 0.0).lower()}',
+            '-p', f'sensing:={str(sc.mission.knowledge != "oracle").lower()}',
             '-p', f'profile:={self.opts.record}',
             '-p', f'compression:={self.opts.bag_compression}'] +
             [a for k, v in self.auth_params.items() for a in ('-p', ros_param(k, v))] +

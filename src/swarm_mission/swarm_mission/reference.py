@@ -17,13 +17,18 @@ import numpy as np
 from sim_world.world_core import MetricsRow, WorldCore
 from spill_model.source import SpillSource, spill_source, surface_oil_of
 from spill_model.surface_oil import CleaningTotals, SurfaceOil, cleaning_totals
-from swarm_common.convert import deposits_from_msg, deposits_to_msg, field_from_msg, field_to_msg
+from swarm_common.convert import (deposits_from_msg, deposits_to_msg, field_from_msg, field_to_msg,
+                                  forecast_from_msg, observation_from_msg,
+                                  observation_to_msg)
+from swarm_common.mission import sensing
 from swarm_common.grid import Field
 from swarm_common.mission import radio_divider
 from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_mission.scenario import Scenario
 from swarm_tools.run_folder import RunData, Snapshot, first_all_converged, snapshot_times
-from uav_agent.core import AgentCore, AgentStep
+from spill_model.drift_forecast import forecast_model, issued_forecast
+from uav_agent.belief import belief_scores
+from uav_agent.core import AgentCore, AgentStep, prior_of
 from uav_agent.link_loss import radio_loss_of
 from uav_agent.lockstep import Beacon
 
@@ -57,6 +62,8 @@ class RunRecord:
     tank_levels: list[np.ndarray] = field(default_factory=list)  # (N,) [m^3] per step
     refills: list[int] = field(default_factory=list)  # per agent at the end
     safety: tuple[int, int] | None = None  # filter interventions, infeasible steps (all)
+    beliefs: list = field(default_factory=list)  # sensing: belief_row per belief_period
+    sensing: dict | None = None  # sensing: summary.json's sensing
 
     def run_data(self, duration: float) -> RunData:
         """The run folder's content (the same writer as a bag's report)."""
@@ -69,7 +76,8 @@ class RunRecord:
             spray_start_field=self.spray_start_field, dose=self.dose,
             final_field=self.snapshots[-1].field if self.snapshots else None, agents_lost=[],
             extra={'final_agent_errors_m': [float(e) for e in self.errors[-1]]
-                   if self.errors else []},
+                   if self.errors else [], **({'sensing': self.sensing} if self.sensing
+                                              else {})},
             command_times=np.array(self.times), commands=np.array(self.controls).reshape(
                 len(self.times), self.agents, 2), command_unit=self.command_unit,
             cleaning=self.cleaning, removal=self.removal, refills=sum(self.refills),
@@ -116,6 +124,35 @@ class FieldSource:
         return self.field
 
 
+class ForecastSource:
+    """What a sensing run's agents get instead of the truth: the forecast issued at each
+    forecast_period boundary (knowledge forecast), or a forecast with no oil that gives the
+    grid (knowledge none), through the OilForecast message as in the nodes; each agent makes
+    its prior of it (core.prior_of), one object per issue as a node's message."""
+
+    def __init__(self, sc: Scenario, truth: SpillSource) -> None:
+        self.knowledge = sc.mission.knowledge
+        self.model = forecast_model(truth, sc.spill) if self.knowledge == 'forecast' else None
+        self.grid = truth.grid
+        self.period_ns = period_ns(sc.mission.forecast_period)
+        self.sc = sc
+        self.boundary: int | None = None
+        self.priors: dict[int, object] = {}
+
+    def at(self, t_ns: int, agent_id: int):
+        """Agent agent_id's prior valid at t_ns [ns]."""
+        b = boundary_ns(t_ns, self.period_ns)
+        if b != self.boundary:
+            self.boundary = b
+            self.message = issued_forecast(self.model, self.grid, b)
+            self.priors = {}
+        p = self.priors.get(agent_id)
+        if p is None:
+            f, drift = forecast_from_msg(self.message)
+            p = self.priors[agent_id] = prior_of(f, drift, self.sc.agent, self.sc.mission)
+        return p
+
+
 class StaticField:
     """One field for the whole run (a static density: the baselines' textbook case)."""
 
@@ -134,10 +171,14 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     observe, if given, sees the world and every agent after each step's controls."""
     n = sc.mission.agents
     world = WorldCore(n, sc.world, sc.mission)
+    src = None
     if fields is None:
         src = spill_source(sc.spill)
         fields = FieldSource(src, sc.mission.density_period,
                              surface_oil_of(src, sc.spill) if sc.mission.removal else None)
+    sensed = sensing(sc.mission)
+    forecasts = ForecastSource(sc, src if src is not None else fields.model) if sensed else None
+    belief_every = max(1, int(round(sc.agent.belief_period * sc.mission.control_rate)))
     cores = [AgentCore(i, replace(sc.agent, agent_id=i), sc.mission) for i in range(n)]
     divider = radio_divider(sc.mission.control_rate, sc.mission.radio_rate)
     # The radio as the agents model it: loss per (receiver, sender, radio period) and a
@@ -165,10 +206,17 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                          if j == i or not losses[i].lost(j, m - latency)}
                 cores[i].hear(t, world.p[i].copy(), heard)
             sent.pop(m - latency - 1, None)
+        obs = {}
+        if sensed and radio:  # every sample through its message, as an agent gets it
+            obs = {i: observation_from_msg(observation_to_msg(o), f.grid)
+                   for i, o in world.observations(f).items()}
         steps: dict[int, AgentStep] = {}
         for i in sorted(world.alive):
-            cores[i].set_field(f)
+            cores[i].take(world.t_ns, forecasts.at(world.t_ns, i) if sensed else f, radio,
+                          obs.get(i))
             steps[i] = cores[i].step(t, world.p[i].copy(), world.v[i].copy())
+        if sensed and world.k % belief_every == 0:
+            rec.beliefs.append(belief_row(t, f, cores, world.alive, world.oil_threshold))
         _record(rec, world, steps, t)
         if observe is not None:
             observe(world, cores)
@@ -177,7 +225,9 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                                           np.array([steps[i].centroid for i in range(n)]),
                                           [steps[i].cell.vertices.copy() for i in range(n)], f))
         row = world.step(f, {i: s.u for i, s in steps.items()},
-                         {i for i in world.alive if cores[i].nozzle(world.p[i], f)}
+                         {i for i in world.alive if cores[i].nozzle(
+                             world.p[i], forecasts.at(world.t_ns, i) if sensed else f,
+                             obs.get(i))}
                          if radio else None)
         if row is not None:
             rec.metrics.append(row)
@@ -195,7 +245,33 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
     rec.wall_time = time.perf_counter() - start
     rec.final_positions = world.p.copy()
     rec.dose = world.ledger.field(world.t_ns / NS) if world.ledger is not None else None
+    if sensed:
+        rec.sensing = sensing_summary(sc.mission.knowledge, rec.beliefs,
+                                      world.first_detection_s)
     return rec
+
+
+def belief_row(t: float, truth: Field, cores: list[AgentCore], alive, threshold: float
+               ) -> tuple[float, list[float], list[float]]:
+    """(t, each live agent's slick IoU, its thickness RMSE [m]) of the beliefs against the
+    truth at t (belief.belief_scores), as the tools score the /uav_<i>/belief messages."""
+    scores = [belief_scores(truth, cores[i].belief.mean, threshold) for i in sorted(alive)
+              if cores[i].belief is not None]
+    return t, [s[0] for s in scores], [s[1] for s in scores]
+
+
+def sensing_summary(knowledge: str, rows, first_detection_s: float | None) -> dict:
+    """summary.json's sensing: the agents' mean IoU and RMSE at the last scored time, the
+    series, and the first true detection [s]."""
+    last = rows[-1] if rows else (None, [], [])
+    return {'knowledge': knowledge,
+            'belief_iou': float(np.mean(last[1])) if last[1] else None,
+            'belief_rmse_m': float(np.nanmean(last[2])) if last[2] and
+            not np.all(np.isnan(last[2])) else None,
+            'first_detection_s': first_detection_s,
+            'belief_series': [[t, float(np.mean(i)) if i else None,
+                               float(np.nanmean(r)) if r and not np.all(np.isnan(r)) else None]
+                              for t, i, r in rows]}
 
 
 def _record(rec: RunRecord, world: WorldCore, steps: dict[int, AgentStep], t: float) -> None:

@@ -18,6 +18,9 @@ import yaml
 from spill_model.model import SPECS as SPILL_SPECS
 from spill_model.source import spill_source, surface_oil_of
 from swarm_common.errors import ConfigError
+from swarm_common.observation import check_sensing
+from spill_model.drift_forecast import forecast_model
+from spill_model.model import scenario_grid
 from swarm_common.mission import MissionConfig, mission_config, spray_radius
 from swarm_common.paramspec import resolve
 from sim_world.config import WorldConfig
@@ -224,6 +227,9 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
         src.check_duration(sc.world.duration)
         if sc.mission.removal:
             surface_oil_of(src, sc.spill)  # refuses a source removal cannot follow
+        check_sensing(sc.mission, scenario_grid(sc.spill))
+        if sc.mission.knowledge == 'forecast':
+            forecast_model(src, sc.spill)  # refuses a source that cannot be run perturbed
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     sc.geo_reference = src.geo.as_dict() if src.geo is not None else None

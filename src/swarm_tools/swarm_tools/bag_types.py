@@ -14,7 +14,7 @@ from rosbags.typesys.store import Typestore
 
 from swarm_common.mission import command_topic
 
-CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose')
+CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose', '/spill/forecast')
 AGENT_TOPICS = {'odom': 'coverage_msgs/msg/AuthOdometry',
                 'cmd_accel': 'coverage_msgs/msg/AuthAccelStamped',
                 'status': 'coverage_msgs/msg/AgentStatus',
@@ -35,11 +35,18 @@ GLOBAL_TOPICS = {
     # Removal on only: subscribed from the start, not awaited (expected_publishers).
     '/world/deposits': 'coverage_msgs/msg/SprayDeposits',
 }
-AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_vel|cmd_spray|status)$')
+# Sensing runs (knowledge forecast or none): each UAV's sensor samples and its belief, and
+# the forecast the agents fly on.
+SENSING_AGENT_TOPICS = {'oil_obs': 'coverage_msgs/msg/OilObservation',
+                        'belief': 'coverage_msgs/msg/DensityField'}
+SENSING_TOPICS = {'/spill/forecast': 'coverage_msgs/msg/OilForecast'}
+AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_vel|cmd_spray|status|oil_obs|'
+                            r'belief)$')
 # Every topic the recorder keeps without being told (the tiles' beacons included). Each of
 # their writers offers transient local (the lossy radio's best effort ones excepted).
 CONTRACT_TOPIC_RE = re.compile(r'^/(clock|spill/\w+|swarm/states|swarm/tile/x\w+|world/\w+|'
-                               r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status))$')
+                               r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status|oil_obs|'
+                               r'belief))$')
 
 
 def is_contract_stream(topic: str) -> bool:
@@ -47,33 +54,42 @@ def is_contract_stream(topic: str) -> bool:
     return bool(CONTRACT_TOPIC_RE.match(topic)) and topic not in CONTRACT_LATCHED
 
 
-def agent_topics(dynamics: str = 'double_integrator') -> dict[str, str]:
-    """The per-agent contract topics (name -> type) of a run with this vehicle model."""
+def agent_topics(dynamics: str = 'double_integrator', sensing: bool = False
+                 ) -> dict[str, str]:
+    """The per-agent contract topics (name -> type) of a run with this vehicle model (and
+    the sensing topics in a sensing run)."""
     name, typ = COMMAND_TOPICS[dynamics]
     out = {k: v for k, v in AGENT_TOPICS.items() if k != 'cmd_accel'}
     out[name] = typ
+    if sensing:
+        out.update(SENSING_AGENT_TOPICS)
     return out
 
 
-def contract_topics(agents: int, dynamics: str = 'double_integrator') -> dict[str, str]:
+def contract_topics(agents: int, dynamics: str = 'double_integrator', sensing: bool = False
+                    ) -> dict[str, str]:
     """Every contract topic of a run with agents UAVs -> its type name."""
     out = dict(GLOBAL_TOPICS)
+    if sensing:
+        out.update(SENSING_TOPICS)
     for i in range(agents):
-        for name, typ in agent_topics(dynamics).items():
+        for name, typ in agent_topics(dynamics, sensing).items():
             out[f'/uav_{i}/{name}'] = typ
     return out
 
 
-def expected_publishers(agents: int, dynamics: str = 'double_integrator', tiled: bool = False
-                        ) -> dict[str, int]:
+def expected_publishers(agents: int, dynamics: str = 'double_integrator', tiled: bool = False,
+                        sensing: bool = False) -> dict[str, int]:
     """Publishers each contract topic has once a run of agents UAVs is ready to start (tiled:
     the beacons are on tile topics, created as the agents fly)."""
     out = {'/clock': 1, '/world/clock': 1, '/spill/density': 1, '/spill/state': 1,
            '/world/metrics': 1, '/world/dose': 1}
+    if sensing:
+        out['/spill/forecast'] = 1
     if not tiled:
         out['/swarm/states'] = agents
     for i in range(agents):
-        for name in agent_topics(dynamics):
+        for name in agent_topics(dynamics, sensing):
             out[f'/uav_{i}/{name}'] = 1
     return out
 

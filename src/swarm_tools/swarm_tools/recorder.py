@@ -50,6 +50,8 @@ SPECS = [
           '(cmd_accel or cmd_vel) each agent has', choices=tuple(COMMAND_TOPICS)),
     Param('tiled', False, 'the beacons are on tile topics (radio_tile > 0): '
           '/swarm/states is not awaited, and each /swarm/tile/... is recorded once it appears'),
+    Param('sensing', False, 'a sensing run (knowledge forecast or none): /spill/forecast and '
+          "each agent's oil_obs and belief are contract topics too"),
     Param('profile', 'full', "what to record: full (every contract topic) or light (all but "
           "the per-step odom and commands and the beacons: the report, figures and Rerun still "
           "work, the chattering figures and odom replays do not)", choices=('full', 'light')),
@@ -126,12 +128,13 @@ class RecorderNode(Node):
         self.conns: dict[str, object] = {}
         self.subs = []
         self.counts: dict[str, int] = {}
-        self.wanted = {t: v for t, v in (contract_topics(p['agents'], p['dynamics'])
+        self.wanted = {t: v for t, v in (contract_topics(p['agents'], p['dynamics'],
+                                                         p['sensing'])
                                          if p['agents'] else {}).items() if self.kept(t)}
         self.patterns = [re.compile(t) for t in p['topics'] if t]
         self.best_effort = {t for t in p['best_effort'] if t}
         self.expected = {t: v for t, v in (expected_publishers(
-            p['agents'], p['dynamics'], p['tiled']) if p['agents'] else {}).items()
+            p['agents'], p['dynamics'], p['tiled'], p['sensing']) if p['agents'] else {}).items()
             if self.kept(t)}
         self.by_topic = {}
         # With the run's key, a project topic keeps only what carries the run's code: what a

@@ -10,8 +10,8 @@ import secrets
 import time
 
 from coverage_msgs.msg import (AgentHello, AgentState, AgentStatus, AuthAccelStamped,
-                               AuthOdometry, AuthTwistStamped, DensityField, RadioLinks,
-                               SprayCommand)
+                               AuthOdometry, AuthTwistStamped, DensityField, OilForecast,
+                               OilObservation, RadioLinks, SprayCommand)
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -21,9 +21,13 @@ from rclpy.type_description_service import START_TYPE_DESCRIPTION_SERVICE_PARAM
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import AgentStateWriter, SprayWriter, StampedLinearWriter
-from swarm_common.convert import density_from_msg, stamp_ns
+from swarm_common.convert import (density_from_msg, field_to_msg, forecast_from_msg,
+                                   observation_from_msg, stamp_ns)
 from swarm_common.errors import BadMessage, ConfigError
-from swarm_common.mission import MISSION_SPECS, command_topic, mission_config, radio_divider
+from swarm_common.grid import Field
+from swarm_common.mission import (MISSION_SPECS, command_topic, mission_config, radio_divider,
+                                  sensing)
+from swarm_common.observation import check_sensing
 from swarm_common.node_main import exit_with, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
@@ -35,7 +39,7 @@ from swarm_common.timebase import NS, period_ns
 from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_agent_state, read_odometry
 from uav_agent.config import AGENT_SPECS, AgentConfig
-from uav_agent.core import AgentCore, AgentStep
+from uav_agent.core import AgentCore, AgentStep, prior_of
 from uav_agent.link_loss import radio_loss_of, unit_hash
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryFields,
@@ -91,7 +95,12 @@ class AgentNode(Node):
                               f"for 'agents' = {self.n}")
         self.auth = RunAuth.from_params(p)
         warn_if_unauthenticated(self, self.auth, 'steer this agent')
+        check_sensing(m)
         self.core = AgentCore(self.id, cfg, m)
+        self.sensing = sensing(m)
+        # Sensing runs publish the belief's mean every belief_period (the tools score it).
+        self.belief_every = max(1, int(round(cfg.belief_period * m.control_rate)))
+        self.bad_obs = 0  # own sensor samples dropped as malformed [1]
         # The command's type says what it means: a velocity or an acceleration.
         self.cmd_type = AuthTwistStamped if self.core.first_order else AuthAccelStamped
         self.cmd_name = command_topic(m.dynamics)
@@ -104,17 +113,21 @@ class AgentNode(Node):
         dt_ns = int(round(NS / m.control_rate))
         self.radio_ns = self.divider * dt_ns  # the radio period [ns]
         self.status_every = max(1, int(round(m.control_rate / cfg.status_rate)))
+        # A sensing run's agent waits for the forecast (its prior) instead of the truth.
         self.proto = AgentProtocol(self.id, self.n, dt_ns,
-                                   self.divider, period_ns(m.density_period),
+                                   self.divider, period_ns(m.forecast_period if self.sensing
+                                                           else m.density_period),
                                    self.lockstep, cfg.peer_timeout,
                                    cfg.stale_timeout,
                                    radio_loss_of(cfg, self.id, m.radio_rate),
                                    self.beacon_bounds(), m.radio_range,
-                                   m.radio_tile > 0.0, cfg.radio_latency)
+                                   m.radio_tile > 0.0, cfg.radio_latency, self.sensing)
         self.compute_s = 0.0
         self.compute_started = 0.0
         self.steps = 0
         self.sent = {self.cmd_name: 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
+        if self.sensing:
+            self.sent['belief'] = 0
         self.answered_again = 0  # commands sent again on the world's request (answer_again)
         self.answered_at = -math.inf  # wall time of the last [s, monotonic]
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -145,9 +158,18 @@ class AgentNode(Node):
             self.links_sub = sealed_subscription(self, RadioLinks, 'radio_links', self.on_links,
                                                  step_inputs(self.proto.lockstep), auth,
                                                  self.forgeries)
-        sealed_subscription(self, DensityField, '/spill/density', self.on_density, LATCHED_IN,
-                            auth,
-                            self.forgeries)
+        self.obs_sub = None
+        self.belief_pub = None
+        if self.sensing:  # never the truth: the forecast and this UAV's own sensor
+            sealed_subscription(self, OilForecast, '/spill/forecast', self.on_forecast,
+                                LATCHED_IN, auth, self.forgeries)
+            self.obs_sub = sealed_subscription(self, OilObservation, 'oil_obs', self.on_obs,
+                                               step_inputs(self.proto.lockstep), auth,
+                                               self.forgeries)
+            self.belief_pub = SealedPublisher(self, DensityField, 'belief', STREAM_OUT, auth)
+        else:
+            sealed_subscription(self, DensityField, '/spill/density', self.on_density,
+                                LATCHED_IN, auth, self.forgeries)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
         self.odom_sub = sealed_subscription(self, AuthOdometry, 'odom', self.on_odom,
                                             step_inputs(self.proto.lockstep), auth,
@@ -235,7 +257,8 @@ class AgentNode(Node):
         lockstep agent would wait a step_timeout for an odometry or a radio_links that never
         comes (a CI run lost three isolated agents' first radio_links so)."""
         return self.odom_sub.get_publisher_count() > 0 and (
-            self.links_sub is None or self.links_sub.get_publisher_count() > 0)
+            self.links_sub is None or self.links_sub.get_publisher_count() > 0) and (
+            self.obs_sub is None or self.obs_sub.get_publisher_count() > 0)
 
     def check_ready(self) -> None:
         # Tiled, the first beacons wait in their writers' history for a late reader, and no
@@ -285,6 +308,41 @@ class AgentNode(Node):
             self.get_logger().error(f'dropped a density field: {exc}')
             return
         problem = self.proto.field(stamp_ns(msg.header.stamp), f)
+        if problem is not None:
+            self.log_error(problem)
+            return
+        self.try_step()
+
+    def on_forecast(self, data: bytes) -> None:
+        """A sensing run's forecast: the prior of its issue time on (core.prior_of)."""
+        try:
+            f, drift = forecast_from_msg(deserialize_message(data, OilForecast))
+        except Exception as exc:  # noqa: BLE001 - a corrupt forecast must not stop the agent
+            self.get_logger().error(f'/spill/forecast: dropped a forecast ({exc})')
+            return
+        stamp = int(round(f.stamp * NS))
+        if stamp % self.proto.book.fields.period != 0:
+            self.log_error(f'/spill/forecast: dropped a forecast stamped {f.stamp:.3f} s, not '
+                           f'a multiple of forecast_period')
+            return
+        problem = self.proto.field(stamp, prior_of(f, drift, self.config, self.mission))
+        if problem is not None:
+            self.log_error(problem.replace('/spill/density', '/spill/forecast'))
+            return
+        self.try_step()
+
+    def on_obs(self, data: bytes) -> None:
+        """This UAV's own sensor sample (dropped and counted if malformed, never fused)."""
+        held = self.proto.book.fields.newest()
+        try:
+            if held is None:
+                raise BadMessage('no forecast yet, so no grid to read the cells on')
+            obs = observation_from_msg(deserialize_message(data, OilObservation), held.grid)
+        except Exception as exc:  # noqa: BLE001 - a corrupt sample must not stop the agent
+            self.bad_obs += 1
+            self.log_error(f'oil_obs: dropped a sample ({exc})')
+            return
+        problem = self.proto.observation(obs)
         if problem is not None:
             self.log_error(problem)
             return
@@ -389,12 +447,12 @@ class AgentNode(Node):
     def run_step(self, s: StepInputs) -> None:
         cpu_ledger.mark()
         if s.radio:
-            self.publish_spray(s.t_ns, self.core.nozzle(s.position, s.field))
+            self.publish_spray(s.t_ns, self.core.nozzle(s.position, s.field, s.observation))
         if self.config.null_agent:
             self.publish_cmd(s.t_ns, 0.0, 0.0, s.k)
             self.proto.done(s.k)
             return
-        self.core.set_field(s.field)
+        self.core.take(s.t_ns, s.field, s.radio, s.observation)
         step = self.core.step(s.t_ns / NS, s.position, s.velocity)
         self.compute_s += time.thread_time() - self.compute_started  # CPU time, not wall
         if self.core.safety_notes:
@@ -406,6 +464,12 @@ class AgentNode(Node):
         if s.k % self.status_every == 0:
             self.status_pub.publish_buffer(self.status_bytes(step, s.t_ns))
             self.sent['status'] += 1
+        if self.belief_pub is not None and s.k % self.belief_every == 0 and \
+                self.core.belief is not None:
+            b = self.core.belief
+            self.belief_pub.publish(field_to_msg(
+                Field(b.grid, b.mean, s.t_ns / NS, 'oil_thickness_belief', 'm'), s.t_ns))
+            self.sent['belief'] += 1
         self.proto.done(s.k)
 
     def answer_again(self) -> None:
@@ -441,6 +505,13 @@ class AgentNode(Node):
         if self.config.radio_mute:
             return
         sec, nanosec = divmod(b.stamp_ns, NS)
+        if self.sensing:
+            o = b.shared
+            if o is None:
+                self.beacon_writer.set_shared(0, 0, (), ())
+            else:
+                self.beacon_writer.set_shared(*divmod(o.stamp_ns, NS), o.cells.tolist(),
+                                              o.thickness.tolist())
         buf = self.beacon_writer.patch(
             sec, nanosec, self.id, float(b.position[0]), float(b.position[1]),
             float(b.velocity[0]), float(b.velocity[1]), float(b.tracking_error),
@@ -491,6 +562,11 @@ class AgentNode(Node):
         if self.steps:
             self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
                                    f'{1e3 * self.compute_s / self.steps:.3f} ms/step')
+        if self.sensing:
+            c = self.core
+            self.get_logger().info(f'agent {self.id}: fused {c.samples} own sensor samples and '
+                                   f'{c.shared_fused} shared by peers; dropped {self.bad_obs} '
+                                   f'malformed samples and {c.shared_dropped} malformed shared')
         self.forgeries.log_summary()
         super().destroy_node()
 

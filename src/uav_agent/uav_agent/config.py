@@ -105,6 +105,22 @@ AGENT_SPECS = [
           '[1/s]', 1e-3, 1e3),
     Param('spray_deadline', 120.0, 'sim time at which the swarm sprays even if some live agent '
           'has not converged [s]', 0.0, 1e7),
+    # Issue 40: the belief of a sensing run (knowledge forecast or none; belief.py).
+    Param('belief_memory', 300.0, 'time constant with which a cell not seen again relaxes to '
+          'the prior (the forecast, or the flat prior) [s]', 1e-3, 1e9),
+    # ASCE Task Committee (J. Hydraul. Eng. 122, 1996): wind drift factors of 1-6 % are used,
+    # 3 % most: a forecast's slick is where the truth's is only to within its own size.
+    Param('forecast_sigma', 1.0, "the forecast's uncertainty, a share of its own thickness [1]",
+          0.0, 100.0),
+    Param('belief_sigma_floor', 1e-6, 'uncertainty of a cell where the prior has no oil; the '
+          "1 um of oil_threshold by default [m]", 0.0, 1.0),
+    Param('prior_thickness', 1e-5, 'knowledge none: the flat prior over search_box, and its '
+          'uncertainty [m]', 1e-12, 1.0),
+    Param('explore_weight', 1.0, 'weight of the uncertainty sqrt(P) in the density the '
+          'controller covers (0 = the belief alone) [1]', 0.0, 1e6),
+    Param('belief_period', 10.0, "sensing runs: each agent publishes its belief's mean on "
+          '/uav_<i>/belief at every multiple of this period (the tools score it against the '
+          'truth) [s]', 1e-3, 1e7),
 ]
 
 AgentConfig = config_type('AgentConfig', AGENT_SPECS, '/**/uav_agent', 'One agent\'s parameters '

@@ -14,10 +14,13 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarm_common.grid import Field
-from swarm_common.mission import MissionConfig, radio_divider
+from swarm_common.mission import MissionConfig, radio_divider, sensing
+from swarm_common.observation import Observation, search_box
 from uav_agent.config import AgentConfig
 from swarm_common.tiles import within_range
 from swarm_common.timebase import NS
+from uav_agent.belief import (Belief, BeliefParams, Prior, flat_prior, forecast_prior,
+                              shared_problem)
 from uav_agent.centroid_filter import CentroidFilter
 from uav_agent.controllers import (Controller, LloydController, NeighbourTerms, Observation,
                                    SlidingModeController, SmoothSlidingModeController,
@@ -123,6 +126,23 @@ class AgentStep:
     safety_active: bool = False  # the safety filter changed the nominal command this step
 
 
+def prior_of(field: Field, drift: tuple[float, float], p: AgentConfig,
+             mission: MissionConfig) -> Prior:
+    """What an agent's belief relaxes to, from the /spill/forecast it got (its field at the
+    issue time and drift): the forecast itself (knowledge forecast) or, on its grid, the flat
+    prior over search_box (knowledge none: that forecast carries only the grid)."""
+    if mission.knowledge == 'none':
+        return flat_prior(field.grid, search_box(mission), float(p.prior_thickness),
+                          float(p.belief_sigma_floor))
+    return forecast_prior(field.grid, field.data, field.stamp, drift, float(p.forecast_sigma),
+                          float(p.belief_sigma_floor))
+
+
+def belief_params(p: AgentConfig, mission: MissionConfig) -> BeliefParams:
+    return BeliefParams(float(p.belief_memory), float(p.explore_weight),
+                        float(mission.sensor_noise), float(mission.sensor_detection_limit))
+
+
 class AgentCore:
     def __init__(self, agent_id: int, params: AgentConfig, mission: MissionConfig) -> None:
         self.agent_id = agent_id
@@ -176,6 +196,14 @@ class AgentCore:
         # The agent's model of its applied acceleration (the world's actuator lag, run on its
         # own commands): what a lagging double integrator's filter starts from [m/s^2].
         self.applied = np.zeros(2)
+        # Sensing runs (knowledge forecast or none): the field covered is this agent's belief.
+        self.sensing = sensing(mission)
+        self.belief: Belief | None = None
+        self.last_obs: Observation | None = None  # own sample fused last: the next beacon's
+        self.shared: list[tuple[int, Observation]] = []  # (beacon stamp, sample) heard
+        self.shared_fused = 0  # peers' samples fused [1]
+        self.shared_dropped = 0  # peers' samples refused as malformed [1]
+        self.samples = 0  # own samples fused [1]
         tau = float(mission.actuator_tau)
         self._lag_keep = math.exp(-self.period / tau) if tau > 0.0 else 0.0
 
@@ -212,6 +240,9 @@ class AgentCore:
         heard_at = own.position if own is not None else position
         self.bodies = {i: b for i, b in self.in_range(heard_at, beacons).items()
                        if i != self.agent_id}
+        if self.sensing:  # every body heard senses, in transit too
+            self.shared = [(b.stamp_ns, b.shared) for i, b in sorted(self.bodies.items())
+                           if b.shared is not None]
         # Peers away for a refill are out of the partition: the covering ones re-tile.
         beacons = {i: b for i, b in self.in_range(heard_at, beacons).items()
                    if b.phase == COVERING or i == self.agent_id}
@@ -259,20 +290,58 @@ class AgentCore:
         return Beacon(self.agent_id, t_ns, np.array(position, float), np.array(velocity, float),
                       err if math.isfinite(err) else UNKNOWN_ERROR, self.converged,
                       self.spraying, self.last_tvd_b.copy(), self.payload.phase,
-                      self.applied.copy())
+                      self.applied.copy(), self.last_obs)
 
-    def nozzle(self, position: np.ndarray, field: Field | None) -> bool:
+    def nozzle(self, position: np.ndarray, field: Field | None,
+               observation: Observation | None = None) -> bool:
         """The nozzle state for the radio period starting now, booked against the tank: open
         in the dispersant phase, while covering with a radio period's spray in the tank, and over
-        oil thicker than nozzle_threshold (the field's cell under position) when it is set.
-        Called once per radio step."""
+        oil thicker than nozzle_threshold when it is set: the field's cell under position, or
+        in a sensing run what the sensor sees there now (never the belief). Called once per
+        radio step."""
         if not self.spraying or self.payload.phase != COVERING or not self.payload.can_spray():
             return False
-        if self.nozzle_threshold > 0.0 and (field is None or field.value_at(
-                float(position[0]), float(position[1])) <= self.nozzle_threshold):
-            return False
+        if self.nozzle_threshold > 0.0:
+            x, y = float(position[0]), float(position[1])
+            if self.sensing:
+                seen = None if observation is None or field is None else \
+                    observation.at(field.grid, x, y)
+                if seen is None or seen <= self.nozzle_threshold:
+                    return False
+            elif field is None or field.value_at(x, y) <= self.nozzle_threshold:
+                return False
         self.payload.use()
         return True
+
+    def take(self, t_ns: int, source, radio: bool, observation: Observation | None) -> None:
+        """This step's oil input: the truth (oracle) becomes the field covered; in a sensing
+        run, at a radio step (or the first step), the belief is brought to t_ns [ns] and fused
+        with the peers' shared samples and then this agent's own, and its density is covered.
+        source: the field, or the prior (belief.Prior) valid at t_k."""
+        if not self.sensing:
+            self.set_field(source)
+            return
+        if not radio and self.belief is not None:
+            return
+        if self.belief is None:
+            self.belief = Belief(source, belief_params(self.params, self.mission))
+        elif source is not self.belief.prior:
+            self.belief.set_prior(source)
+        b = self.belief
+        b.predict(t_ns / NS)
+        for beacon_ns, obs in self.shared:
+            problem = shared_problem(obs, b.grid, beacon_ns)
+            if problem is None:
+                b.correct(obs)
+                self.shared_fused += 1
+            else:
+                self.shared_dropped += 1
+        self.shared = []
+        if observation is not None:
+            b.correct(observation)
+            self.samples += 1
+        self.last_obs = observation  # shared once, in the next beacon
+        self.set_field(b.density())
 
     def set_field(self, field: Field) -> None:
         if self.field is not field:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm_common.grid import Field
+from swarm_common.observation import Observation
 from swarm_common.timebase import FieldBook
 
 
@@ -28,6 +29,7 @@ class Beacon:
     tvd_b: np.ndarray = field(default_factory=lambda: np.zeros(2))  # TVD-D1 b_i [m/s]
     phase: int = 0  # payload.COVERING, TRANSIT, REFILLING, RETURNING
     acceleration: np.ndarray = field(default_factory=lambda: np.zeros(2))  # modelled [m/s^2]
+    shared: Observation | None = None  # sensing: the sender's previous sensor sample
 
 
 class LockstepBook:

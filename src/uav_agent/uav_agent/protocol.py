@@ -15,6 +15,7 @@ import numpy as np
 
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, other_grid
+from swarm_common.observation import Observation
 from swarm_common.timebase import NS
 from uav_agent.link_loss import RadioLoss
 from uav_agent.lockstep import Beacon, LockstepBook
@@ -46,9 +47,10 @@ class StepInputs:
     position: np.ndarray  # [m]
     velocity: np.ndarray  # [m/s]
     radio: bool  # a radio step: beacon sent, cell and spray agreement from this stamp's beacons
-    field: Field
+    field: Field  # the truth (knowledge oracle) or the prior valid at t_k (belief.Prior)
     beacons: dict[int, Beacon] | None
     cell_only: bool = False  # beacons rebuild the cell but do not vote (a first non-radio step)
+    observation: Observation | None = None  # sensing: own sensor's sample of t_k (radio steps)
 
 
 class AgentProtocol:
@@ -56,8 +58,11 @@ class AgentProtocol:
                  field_period_ns: int, lockstep: bool, peer_timeout: float,
                  stale_timeout: float, loss: RadioLoss | None = None,
                  bounds: BeaconBounds | None = None, radio_range: float = 0.0,
-                 tiled: bool = False, latency: int = 0) -> None:
+                 tiled: bool = False, latency: int = 0, sensing: bool = False) -> None:
         self.agent_id = agent_id
+        # Sensing runs: a radio step also waits for this agent's own sensor sample of t_k.
+        self.sensing = sensing
+        self.observations: dict[int, Observation] = {}  # stamp [ns] -> own sample
         self.dt_ns = dt_ns
         self.divider = divider
         self.lockstep = lockstep
@@ -146,6 +151,23 @@ class AgentProtocol:
         self.links[t] = ids
         return None
 
+    def observation(self, obs: Observation) -> str | None:
+        """File this agent's sensor sample; the reason it was refused, or None."""
+        t = obs.stamp_ns
+        if obs.agent_id != self.agent_id:
+            return f'oil_obs: dropped a sample for agent_id {obs.agent_id}, not me ({self.agent_id})'
+        if t % (self.dt_ns * self.divider) != 0:
+            return f'oil_obs: dropped a sample stamped {t} ns, not a radio step'
+        if self.radio.now_ns is not None and t > self.radio.now_ns + self.dt_ns * self.divider:
+            return (f'oil_obs: dropped a sample stamped {t / NS:.3f} s, more than a radio '
+                    f'period after my newest odometry ({self.radio.now_ns / NS:.3f} s)')
+        if t // self.dt_ns <= self.done_k:
+            return None  # a step already computed (a copy sent again): nothing to wait for
+        if t in self.observations:
+            return None  # the first is kept
+        self.observations[t] = obs
+        return None
+
     def beacon(self, f: BeaconFields) -> Intake:
         return self.radio.receive(f, self.book)
 
@@ -193,11 +215,14 @@ class AgentProtocol:
             f = self.book.fields.at(t_ns)
             if f is None:
                 return None
+            if radio and self.sensing and t_ns not in self.observations:
+                return None
             if radio:
                 # Peers (and this agent's own beacon: where it heard them from) as they were
                 # at s; this agent counts where it is now.
                 return StepInputs(k, t_ns, p, v, True, f,
-                                  self.book.heard(s_ns) if s_ns >= 0 else {})
+                                  self.book.heard(s_ns) if s_ns >= 0 else {},
+                                  observation=self.observations.get(t_ns))
             if not have_cell:
                 self.notes.append(('warning', f'agent {self.agent_id}: first step k = {k} is '
                                               f'not a radio step; building the cell from the '
@@ -208,7 +233,12 @@ class AgentProtocol:
         if f is None:
             return None
         beacons = self.fresh_beacons(t_ns) if radio or not have_cell else None
-        return StepInputs(k, t_ns, p, v, radio, f, beacons)
+        obs = None
+        if radio and self.observations:  # realtime: the newest sample not fused yet
+            newest = max(self.observations)
+            obs = self.observations.pop(newest)
+            self.observations.clear()
+        return StepInputs(k, t_ns, p, v, radio, f, beacons, observation=obs)
 
     def own_position(self, s_ns: int, now: np.ndarray) -> np.ndarray:
         """Where this agent was at stamp s_ns (its own beacon), or now."""
@@ -248,6 +278,8 @@ class AgentProtocol:
         self.book.prune(keep)
         for s in [s for s in self.links if s <= keep]:
             del self.links[s]
+        for s in [s for s in self.observations if s <= k * self.dt_ns]:
+            del self.observations[s]
 
     def fresh_beacons(self, t_ns: int) -> dict[int, Beacon]:
         """Each peer's newest beacon unless older than stale_timeout of sim time."""
@@ -288,6 +320,11 @@ class AgentProtocol:
                                           f'{s_ns / NS:.3f} s within {waited:.1f} s: using the '
                                           f'beacons heard'))
             self.links[s_ns] = set()
+        if self.sensing and self.is_radio(self.pending_k) and t_ns not in self.observations:
+            self.notes.append(('warning', f'agent {self.agent_id}: no oil_obs of t = '
+                                          f'{t_ns / NS:.3f} s within {waited:.1f} s: stepping '
+                                          f'without a sample'))
+            self.observations[t_ns] = None
         if self.book.fields.at(t_ns) is None:
             newest = self.book.fields.newest()
             if newest is not None:

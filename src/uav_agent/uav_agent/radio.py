@@ -23,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from swarm_common.timebase import NS
+from swarm_common.observation import Observation
 from uav_agent.link_loss import RadioLoss
 from uav_agent.lockstep import Beacon, LockstepBook
 from uav_agent.payload import PHASES
@@ -50,7 +51,20 @@ class BeaconFields(NamedTuple):
     phase: int = 0
     ax: float = 0.0  # the sender's modelled applied acceleration [m/s^2]
     ay: float = 0.0
+    obs_sec: int = 0  # the shared sensor sample's stamp (0 and no cells: none shared)
+    obs_nanosec: int = 0
+    obs_cells: tuple = ()  # row-major cells of the density grid
+    obs_thickness: tuple = ()  # measured thickness of each [m]
 
+
+
+def shared_of(f: BeaconFields) -> Observation | None:
+    """The sensor sample a beacon shares, None when it shares none (checked where it is fused,
+    against the run's grid: belief.shared_problem)."""
+    if not f.obs_cells and not f.obs_thickness:
+        return None
+    return Observation(f.agent_id, f.obs_sec * NS + f.obs_nanosec,
+                       np.asarray(f.obs_cells, np.uint32), np.asarray(f.obs_thickness, float))
 
 
 @dataclass(frozen=True)
@@ -196,7 +210,7 @@ class RadioIntake:
             return Intake()  # my own beacon, in the book already
         b = Beacon(aid, stamp, np.array([f.px, f.py]), np.array([f.vx, f.vy]),
                    f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]),
-                   int(f.phase), np.array([f.ax, f.ay]))
+                   int(f.phase), np.array([f.ax, f.ay]), shared_of(f))
         if self.loss is not None and self.bounds is not None and self.loss.lost(
                 aid, stamp // self.bounds.radio_period_ns):
             self.dropped += 1

@@ -1,0 +1,192 @@
+"""One agent's belief of the oil: a grid Kalman filter around a prior that drifts. Pure.
+
+Each cell holds a mean thickness m and its variance P (docs/sensing.md). Between samples the
+truth is modelled as an Ornstein-Uhlenbeck process about the prior (the forecast, or a flat
+prior over the search box) with time constant `belief_memory`: the prediction to t moves the
+whole state with the prior's drift by whole cells (exact, no numerical diffusion), then relaxes
+it, m <- f + (m - f) a and P <- P_f + (P - P_f) a^2 with a = exp(-dt / memory), so that where
+nothing was seen for long the belief is the prior again. A measurement z of a cell with
+variance R corrects it, K = P / (P + R), m <- m + K (z - m), P <- (1 - K) P. The controller
+covers max(m, 0) + explore_weight sqrt(P): the belief plus an exploration term where it is
+uncertain.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_common.grid import Field, Grid
+from swarm_common.observation import Observation
+
+
+@dataclass(frozen=True)
+class BeliefParams:
+    memory: float  # time constant of the relaxation toward the prior [s]
+    explore_weight: float  # weight of sqrt(P) in the covered density [1]
+    noise: float  # the sensor's log-normal sigma [1]
+    detection_limit: float  # the sensor's detection limit [m]
+
+
+@dataclass(frozen=True)
+class Prior:
+    """What the belief relaxes to: a mean and variance valid at stamp, moving with drift."""
+
+    grid: Grid
+    mean: np.ndarray  # (height, width) at stamp [m]
+    variance: np.ndarray  # (height, width) at stamp [m^2]
+    stamp: float  # [s]
+    drift: tuple[float, float] = (0.0, 0.0)  # [m/s, map]
+    floor_variance: float = 0.0  # the variance of a cell the prior moves in from outside [m^2]
+
+    def cells_moved(self, t: float) -> tuple[int, int]:
+        """How many whole cells (columns, rows) the prior has moved from stamp to t."""
+        dt = t - self.stamp
+        res = self.grid.resolution
+        return (int(round(self.drift[0] * dt / res)), int(round(self.drift[1] * dt / res)))
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, variance) of the prior at t: moved by whole cells, nothing moved in."""
+        dx, dy = self.cells_moved(t)
+        return shifted(self.mean, dx, dy, 0.0), shifted(self.variance, dx, dy,
+                                                         self.floor_variance)
+
+
+def forecast_prior(grid: Grid, thickness: np.ndarray, stamp: float, drift: tuple[float, float],
+                   sigma_rel: float, sigma_floor: float) -> Prior:
+    """The prior of a forecast: its thickness, uncertain by sigma_rel of itself plus
+    sigma_floor [m]."""
+    m = np.asarray(thickness, float).reshape(grid.height, grid.width)
+    return Prior(grid, m, (sigma_rel * m + sigma_floor) ** 2, stamp,
+                 (float(drift[0]), float(drift[1])), sigma_floor ** 2)
+
+
+def flat_prior(grid: Grid, box: tuple[float, float, float, float], thickness: float,
+               sigma_floor: float) -> Prior:
+    """Knowledge none: thickness with as much uncertainty over the cells whose centres lie in
+    box [m, map], nothing known to be elsewhere (sigma_floor)."""
+    xs, ys = grid.x_centres(), grid.y_centres()
+    inside = ((ys[:, None] >= box[1]) & (ys[:, None] <= box[3]) &
+              (xs[None, :] >= box[0]) & (xs[None, :] <= box[2]))
+    m = np.where(inside, thickness, 0.0)
+    v = np.where(inside, thickness * thickness, sigma_floor * sigma_floor)
+    return Prior(grid, m, v, 0.0, (0.0, 0.0), sigma_floor * sigma_floor)
+
+
+def shifted(a: np.ndarray, dx: int, dy: int, fill: float) -> np.ndarray:
+    """a moved dx columns toward +x and dy rows toward +y; fill where nothing moved in."""
+    if dx == 0 and dy == 0:
+        return a
+    h, w = a.shape
+    out = np.full_like(a, fill)
+    if abs(dx) >= w or abs(dy) >= h:
+        return out
+    src_r = slice(max(-dy, 0), h - max(dy, 0))
+    dst_r = slice(max(dy, 0), h - max(-dy, 0))
+    src_c = slice(max(-dx, 0), w - max(dx, 0))
+    dst_c = slice(max(dx, 0), w - max(-dx, 0))
+    out[dst_r, dst_c] = a[src_r, src_c]
+    return out
+
+
+def observation_variance(z: np.ndarray, noise: float, detection_limit: float) -> np.ndarray:
+    """R of measurements z [m^2]: the log-normal noise as a relative error, and the detection
+    limit for a misread (a look-alike or a miss is at most that far off, by the sensor's
+    model)."""
+    return (noise * z) ** 2 + detection_limit ** 2
+
+
+class Belief:
+    """Mean and variance of every cell of the run's grid, as of self.t."""
+
+    def __init__(self, prior: Prior, params: BeliefParams) -> None:
+        self.prior = prior
+        self.params = params
+        self.grid = prior.grid
+        self.t = prior.stamp
+        self.mean, self.variance = (a.copy() for a in prior.at(self.t))
+        self.moved = prior.cells_moved(self.t)  # cells the state has moved with the prior
+
+    def set_prior(self, prior: Prior) -> None:
+        """A new forecast: the state keeps what it saw and moves with the new drift from now."""
+        self.prior = prior
+        self.moved = prior.cells_moved(self.t)
+
+    def predict(self, t: float) -> None:
+        """Move the state with the prior's drift to t and relax it toward the prior there."""
+        dt = t - self.t
+        if dt <= 0.0:
+            return
+        f, v = self.prior.at(t)
+        dx, dy = self.prior.cells_moved(t)
+        mx, my = dx - self.moved[0], dy - self.moved[1]
+        if mx or my:
+            # What moves in from outside the grid is the prior there.
+            inside = shifted(np.ones(self.mean.shape, bool), mx, my, False)
+            self.mean = np.where(inside, shifted(self.mean, mx, my, 0.0), f)
+            self.variance = np.where(inside, shifted(self.variance, mx, my, 0.0), v)
+        self.moved = (dx, dy)
+        memory = self.params.memory
+        a = math.exp(-dt / memory) if memory > 0.0 else 0.0
+        self.mean = f + (self.mean - f) * a
+        self.variance = v + (self.variance - v) * (a * a)
+        self.t = t
+
+    def correct(self, obs: Observation) -> int:
+        """Fuse one sample taken at obs.stamp_ns (its cells moved on with the prior since);
+        the number of cells fused."""
+        g = self.grid
+        cells = np.asarray(obs.cells, np.int64)
+        rows, cols = cells // g.width, cells % g.width
+        dx, dy = self.prior.cells_moved(self.t)
+        ox, oy = self.prior.cells_moved(obs.stamp_ns / 1e9)
+        rows, cols = rows + (dy - oy), cols + (dx - ox)
+        keep = (rows >= 0) & (rows < g.height) & (cols >= 0) & (cols < g.width)
+        rows, cols = rows[keep], cols[keep]
+        z = np.asarray(obs.thickness, float)[keep]
+        p = self.variance[rows, cols]
+        r = observation_variance(z, self.params.noise, self.params.detection_limit)
+        total = p + r
+        gain = np.divide(p, total, out=np.ones_like(p), where=total > 0.0)
+        m = self.mean[rows, cols]
+        self.mean[rows, cols] = m + gain * (z - m)
+        self.variance[rows, cols] = (1.0 - gain) * p
+        return int(rows.size)
+
+    def density(self) -> Field:
+        """What the controller covers: max(m, 0) + explore_weight sqrt(P) [m], at self.t."""
+        w = self.params.explore_weight
+        phi = np.maximum(self.mean, 0.0)
+        if w > 0.0:
+            phi = phi + w * np.sqrt(np.maximum(self.variance, 0.0))
+        return Field(self.grid, phi, self.t, 'oil_thickness_belief', 'm')
+
+
+def shared_problem(obs: Observation, grid: Grid, beacon_ns: int) -> str | None:
+    """Why a shared observation cannot be fused (cells off the grid or unsorted, lengths that
+    differ, a thickness not finite or negative, a sample not older than its beacon), or None."""
+    n = grid.width * grid.height
+    if len(obs.cells) != len(obs.thickness):
+        return f'{len(obs.cells)} cells but {len(obs.thickness)} thicknesses'
+    if len(obs.cells) and (int(np.max(obs.cells)) >= n or np.any(np.diff(
+            np.asarray(obs.cells, np.int64)) <= 0)):
+        return f'cells not ascending within the grid of {n} cells'
+    t = np.asarray(obs.thickness, float)
+    if not np.all(np.isfinite(t)) or np.any(t < 0.0):
+        return 'a thickness that is not finite or negative'
+    if not 0 <= obs.stamp_ns < beacon_ns:
+        return f'sample time {obs.stamp_ns} ns not before its beacon ({beacon_ns} ns)'
+    return None
+
+
+def belief_scores(truth: Field, mean: np.ndarray, threshold: float) -> tuple[float, float]:
+    """(IoU of the slick outlines, thickness RMSE over the true slick [m]): the cells thicker
+    than threshold [m] in the belief's mean against the truth's; (1, 0) with no slick in
+    either, RMSE NaN when the truth has none."""
+    t = truth.data
+    a, b = mean > threshold, t > threshold
+    union = int(np.count_nonzero(a | b))
+    iou = 1.0 if union == 0 else int(np.count_nonzero(a & b)) / union
+    rmse = float(np.sqrt(np.mean((mean[b] - t[b]) ** 2))) if np.any(b) else float('nan')
+    return iou, rmse
