@@ -47,7 +47,7 @@ def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
     import coverage_msgs.msg as cm
     sealed = [getattr(cm, n) for n in dir(cm) if hasattr(getattr(cm, n), 'get_fields_and_field_types')
               and 'mac' in getattr(cm, n).get_fields_and_field_types()]
-    assert len(sealed) == 13  # AgentHello the newest
+    assert len(sealed) == 15  # OilObservation and OilForecast the newest
     for typ in sealed:
         for frame in ('', 'm', 'ma', 'map'):
             m = typ()
@@ -62,9 +62,16 @@ def test_every_message_ends_4_byte_aligned_so_dds_adds_no_padding():
                 m.neighbours = list(range(len(frame)))
             if hasattr(m, 'peers'):  # RadioLinks: uint32[]
                 m.peers = list(range(len(frame)))
-            if hasattr(m, 'cells'):  # SprayDeposits: uint32[] then float64[]
+            if hasattr(m, 'volumes'):  # SprayDeposits: uint32[] then float64[]
                 m.cells = list(range(len(frame)))
                 m.volumes = [1.0] * len(frame)
+            if hasattr(m, 'bonn_code'):  # OilObservation: uint32[], float64[], then uint8[]
+                m.cells = list(range(len(frame)))
+                m.thickness = [1e-6] * len(frame)
+                m.bonn_code = [2] * len(frame)
+            if hasattr(m, 'obs_cells'):  # AgentState's shared sample: uint32[] then float64[]
+                m.obs_cells = list(range(len(frame)))
+                m.obs_thickness = [1e-6] * len(frame)
             assert len(serialize_message(m)) % 4 == 0, (typ.__name__, frame)
 
 

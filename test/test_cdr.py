@@ -84,7 +84,14 @@ def test_agent_state_fields_match_rclpy(frame, aid):
     m.acceleration.x, m.acceleration.y, m.acceleration.z = 4.5, -1e-3, 7.0
     assert agent_state_fields(serialize_message(m)) == (12, 340_000_000, aid, 1.25, -3.5, 0.5,
                                                         -0.25, 0.0625, True, False, -0.75, 2.5,
-                                                        3, 4.5, -1e-3)
+                                                        3, 4.5, -1e-3, 0, 0, (), ())
+    # A shared sensor sample of every length mod 2 (the float64s' padding differs).
+    for n in (1, 2, 5):
+        m.obs_stamp.sec, m.obs_stamp.nanosec = 11, 840_000_000
+        m.obs_cells = [3 * j + aid % 7 for j in range(n)]
+        m.obs_thickness = [1e-6 * (j + 1) for j in range(n)]
+        assert agent_state_fields(serialize_message(m))[15:] == (
+            11, 840_000_000, tuple(m.obs_cells), tuple(m.obs_thickness))
 
 
 @pytest.mark.parametrize('frame', ['', 'm', 'map', 'abcdefg'])
@@ -119,6 +126,18 @@ def test_command_and_beacon_writers_decode_to_the_messages_they_stand_for(frame)
     assert (m.tracking_error, m.converged, m.spraying, m.tvd_b.x, m.tvd_b.y, m.phase) == \
         (0.001, True, False, -4.0, 5.0, 2)
     assert (m.acceleration.x, m.acceleration.y, m.acceleration.z) == (-2.5, 3.25, 0.0)
+    # The shared sensor sample after the fixed part: rclpy reads what the writer wrote, and
+    # an empty one again after a full one; the code lands in the last 16 bytes either way.
+    for cells, values in (([7, 9, 4_000_000_000], [0.0, 2.5e-5, 1e-300]), ([5], [3e-6]),
+                          ([], [])):
+        w.set_shared(2, 500_000_000, cells, values)
+        data = seal.seal_buffer(w.patch(3, 100_000_000, 4_000_000_000, 1.5, -2.5, 0.25, 3e8,
+                                        0.001, True, False, -4.0, 5.0, 2, -2.5, 3.25))
+        m = deserialize_message(data, AgentState)
+        assert (m.obs_stamp.sec, m.obs_stamp.nanosec) == (2, 500_000_000)
+        assert list(m.obs_cells) == cells and list(m.obs_thickness) == values
+        assert (m.position.x, m.tvd_b.y, m.acceleration.y) == (1.5, 5.0, 3.25)
+        assert seal.check(data)
 
 
 @pytest.mark.parametrize('frame', ['', 'm', 'map', 'abcdefg'])

@@ -55,4 +55,4 @@ def issued_forecast(model: SpillModel | None, grid: Grid, b_ns: int):
 def drift_gap(truth: SpillModel, forecast: SpillModel, t: float) -> float:
     """How far the forecast's first slick is from the truth's at sim time t [m]."""
     a, b = truth.slicks_at(t)[0], forecast.slicks_at(t)[0]
-    return float(np.hypot(a.x - b.x, a.y - b.y))
+    return float(np.hypot(a.center_x - b.center_x, a.center_y - b.center_y))

@@ -316,8 +316,11 @@ class AgentCore:
     def take(self, t_ns: int, source, radio: bool, observation: Observation | None) -> None:
         """This step's oil input: the truth (oracle) becomes the field covered; in a sensing
         run, at a radio step (or the first step), the belief is brought to t_ns [ns] and fused
-        with the peers' shared samples and then this agent's own, and its density is covered.
-        source: the field, or the prior (belief.Prior) valid at t_k."""
+        with the samples of the previous radio step, this agent's own and those its peers
+        shared in the beacons heard, in agent id order (so two agents that heard the same
+        samples hold the same belief of the cells they saw), and its density is covered. This
+        step's own sample is kept for the next beacon and the next fusion. source: the field,
+        or the prior (belief.Prior) valid at t_k."""
         if not self.sensing:
             self.set_field(source)
             return
@@ -329,18 +332,21 @@ class AgentCore:
             self.belief.set_prior(source)
         b = self.belief
         b.predict(t_ns / NS)
-        for beacon_ns, obs in self.shared:
+        samples = [(obs.agent_id, beacon_ns, obs) for beacon_ns, obs in self.shared]
+        if self.last_obs is not None:
+            samples.append((self.agent_id, t_ns, self.last_obs))
+        for _, beacon_ns, obs in sorted(samples, key=lambda s: s[0]):
             problem = shared_problem(obs, b.grid, beacon_ns)
-            if problem is None:
-                b.correct(obs)
-                self.shared_fused += 1
-            else:
+            if problem is not None:
                 self.shared_dropped += 1
+                continue
+            b.correct(obs)
+            if obs is self.last_obs:
+                self.samples += 1
+            else:
+                self.shared_fused += 1
         self.shared = []
-        if observation is not None:
-            b.correct(observation)
-            self.samples += 1
-        self.last_obs = observation  # shared once, in the next beacon
+        self.last_obs = observation  # shared in the next beacon, fused at the next radio step
         self.set_field(b.density())
 
     def set_field(self, field: Field) -> None:
