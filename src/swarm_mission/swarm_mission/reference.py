@@ -27,7 +27,7 @@ from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_mission.scenario import Scenario
 from swarm_tools.run_folder import RunData, Snapshot, first_all_converged, snapshot_times
 from spill_model.drift_forecast import forecast_model, issued_forecast
-from uav_agent.belief import belief_scores
+from swarm_tools.sensing import score_row, sensing_summary
 from uav_agent.core import AgentCore, AgentStep, prior_of
 from uav_agent.link_loss import radio_loss_of
 from uav_agent.lockstep import Beacon
@@ -216,7 +216,9 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                           obs.get(i))
             steps[i] = cores[i].step(t, world.p[i].copy(), world.v[i].copy())
         if sensed and world.k % belief_every == 0:
-            rec.beliefs.append(belief_row(t, f, cores, world.alive, world.oil_threshold))
+            rec.beliefs.append(score_row(t, f, [cores[i].belief.mean for i in sorted(world.alive)
+                                                if cores[i].belief is not None],
+                                         world.oil_threshold))
         _record(rec, world, steps, t)
         if observe is not None:
             observe(world, cores)
@@ -249,29 +251,6 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
         rec.sensing = sensing_summary(sc.mission.knowledge, rec.beliefs,
                                       world.first_detection_s)
     return rec
-
-
-def belief_row(t: float, truth: Field, cores: list[AgentCore], alive, threshold: float
-               ) -> tuple[float, list[float], list[float]]:
-    """(t, each live agent's slick IoU, its thickness RMSE [m]) of the beliefs against the
-    truth at t (belief.belief_scores), as the tools score the /uav_<i>/belief messages."""
-    scores = [belief_scores(truth, cores[i].belief.mean, threshold) for i in sorted(alive)
-              if cores[i].belief is not None]
-    return t, [s[0] for s in scores], [s[1] for s in scores]
-
-
-def sensing_summary(knowledge: str, rows, first_detection_s: float | None) -> dict:
-    """summary.json's sensing: the agents' mean IoU and RMSE at the last scored time, the
-    series, and the first true detection [s]."""
-    last = rows[-1] if rows else (None, [], [])
-    return {'knowledge': knowledge,
-            'belief_iou': float(np.mean(last[1])) if last[1] else None,
-            'belief_rmse_m': float(np.nanmean(last[2])) if last[2] and
-            not np.all(np.isnan(last[2])) else None,
-            'first_detection_s': first_detection_s,
-            'belief_series': [[t, float(np.mean(i)) if i else None,
-                               float(np.nanmean(r)) if r and not np.all(np.isnan(r)) else None]
-                              for t, i, r in rows]}
 
 
 def _record(rec: RunRecord, world: WorldCore, steps: dict[int, AgentStep], t: float) -> None:

@@ -121,7 +121,7 @@ class Scenario:
                                               'aircraft_application_rate',
                                               'aircraft_turnaround',
                                               'dispersant_effectiveness')},
-                'removal': self.mission.removal,
+                'removal': self.mission.removal, 'knowledge': self.mission.knowledge,
                 'density_period': self.mission.density_period,
                 **{k: getattr(self.mission, k) for k in ('radio_rate', 'radio_range',
                                                          'radio_tile')},

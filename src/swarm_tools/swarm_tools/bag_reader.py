@@ -124,6 +124,10 @@ class BagContent:
     commands: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
     skipped: dict[str, int] = field(default_factory=dict)  # topic -> undecodable messages
     spray_starts: dict[int, float | None] = field(default_factory=dict)  # id -> first open [s]
+    # Sensing runs: id -> stamp [s] -> the belief's mean; every sensor sample (t [s], id,
+    # cells, measured thickness [m]).
+    beliefs: dict[int, dict[float, np.ndarray]] = field(default_factory=dict)
+    samples: list[tuple[float, int, np.ndarray, np.ndarray]] = field(default_factory=list)
     first_clock_ns: int | None = None
     last_clock_ns: int | None = None
     last_clock_s: float = 0.0
@@ -264,10 +268,24 @@ def _on_odom(out: BagContent, msg: Any, m: Any) -> None:
     out.odom.setdefault(int(m.group(1)), []).append((stamp_s(msg.header), p.x, p.y))
 
 
+def _on_belief(out: BagContent, msg: Any, m: Any) -> None:
+    f = field_of(msg, m.group(0))
+    if f is not None:
+        out.beliefs.setdefault(int(m.group(1)), {})[stamp_s(msg.header)] = f.data
+
+
+def _on_sample(out: BagContent, msg: Any, m: Any) -> None:
+    cells = np.asarray(msg.cells, np.int64)
+    thick = np.asarray(msg.thickness, float)
+    if cells.size == thick.size:
+        out.samples.append((stamp_s(msg.header), int(m.group(1)), cells, thick))
+
+
 # One handler per topic (or per agent topic's kind).
 HANDLERS = {'/world/metrics': _on_metrics, '/spill/state': _on_spill_state,
             '/spill/density': _on_density, '/world/dose': _on_dose}
-AGENT_HANDLERS = {'cmd_spray': _on_spray, 'status': _on_status, 'odom': _on_odom}
+AGENT_HANDLERS = {'cmd_spray': _on_spray, 'status': _on_status, 'odom': _on_odom,
+                  'belief': _on_belief, 'oil_obs': _on_sample}
 
 
 def _command(out: BagContent, topic: str, raw: Any, m: Any) -> None:
@@ -305,6 +323,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
     wanted = {'/world/metrics', '/spill/state'} | (
         {'/spill/density', '/world/dose'} if keep_fields else set())
     kinds = {'status', 'cmd_spray'} | ({'odom'} if odom else set()) | (
+        {'belief', 'oil_obs'} if keep_fields else set()) | (
         {'cmd_accel', 'cmd_vel'} if commands else set())
     booked: set[tuple[str, float]] = set()
     with open_bag(bag) as reader:

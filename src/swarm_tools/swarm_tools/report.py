@@ -7,10 +7,13 @@ from typing import Any
 
 import numpy as np
 
+from sim_world.sensor import true_detection
 from sim_world.world_core import MetricsRow
+from swarm_common.observation import Observation
 from swarm_common.grid import Field
 from swarm_common.timebase import NS, FieldBook
 from swarm_tools.bag_reader import BagContent, read_bag, stamp_s
+from swarm_tools.sensing import score_row, sensing_summary
 from swarm_tools.run_folder import (RunData, Snapshot, first_all_converged, snapshot_times,
                                     write_run_folder)
 
@@ -110,7 +113,8 @@ def run_data(content: BagContent, info: dict[str, Any],
         agents_lost=list(final.lost_agents) if final else [],
         extra={'spray_started_by_agent_s': {str(i): content.spray_starts[i]
                                             for i in sorted(content.spray_starts)},
-               'messages': content.counts, 'bag_skipped': content.skipped},
+               'messages': content.counts, 'bag_skipped': content.skipped,
+               **sensing_of(content, fields, info)},
         command_times=cmd_t if content.commands else None,
         commands=cmds if content.commands else None,
         command_unit='m/s' if info.get('dynamics') == 'single_integrator' else 'm/s^2',
@@ -118,6 +122,29 @@ def run_data(content: BagContent, info: dict[str, Any],
         refills=sum(s.refills[-1] for s in content.agents.values() if s.refills),
         safety=safety_totals(content, info),
         radio=radio_series(content, ids))
+
+
+def sensing_of(content: BagContent, fields: FieldBook[Field], info: dict[str, Any]
+               ) -> dict[str, Any]:
+    """{'sensing': ...} of a sensing run's bag (its beliefs scored on the truth held at each
+    stamp, its first true detection), else {}."""
+    knowledge = info.get('knowledge', 'oracle')
+    if knowledge == 'oracle' or not fields:
+        return {}
+    threshold = float(info.get('oil_threshold', 1e-6))
+    stamps = sorted({t for b in content.beliefs.values() for t in b})
+    rows = [score_row(t, fields.held_at(int(round(t * NS))),
+                      [content.beliefs[i][t] for i in sorted(content.beliefs)
+                       if t in content.beliefs[i]], threshold) for t in stamps]
+    first = None
+    for t, i, cells, thick in sorted(content.samples, key=lambda s: (s[0], s[1])):
+        truth = fields.held_at(int(round(t * NS)))
+        ok = (cells >= 0) & (cells < truth.grid.size)  # a bag is input: nothing trusted
+        if true_detection(Observation(i, int(round(t * NS)), cells[ok], thick[ok]), truth,
+                          threshold):
+            first = t
+            break
+    return {'sensing': sensing_summary(knowledge, rows, first)}
 
 
 def safety_totals(content: BagContent, info: dict[str, Any]) -> tuple[int, int] | None:
