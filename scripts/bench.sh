@@ -11,6 +11,8 @@
 #   CPU per agent-step at N = 10 and 100 in lehr1984_realistic, radio 60 m; ~9 min)
 # --wake-only (one wake-up's CPU at K = 10, 50, 150 nodes, wait set against ready queue; and
 #   what a flood costs a sealed reader per message)
+# --sensing-only (lehr1984_realistic N = 10 for 60 s on the truth and on a forecast with every
+#   UAV's sensor and belief: CPU per agent-step of each, their ratio; ~4 min)
 set -euo pipefail
 # shellcheck source=scripts/_env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"

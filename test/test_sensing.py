@@ -228,6 +228,11 @@ def test_the_forecast_drifts_off_by_its_error_from_the_release():
     speed = float(np.hypot(*truth.drift()))
     for t in (0.0, 300.0, 900.0):  # 30 % of the distance drifted since the release
         assert drift_gap(truth, f, t) == pytest.approx(0.3 * speed * (600.0 + t), rel=1e-9)
+    # Issued later, from where the truth's slick is then (an observation flight).
+    later = forecast_model(truth, {**sc.spill, 'forecast_drift_error': 0.3,
+                                   'forecast_drift_angle': 0.0}, issued=300.0)
+    assert drift_gap(truth, later, 300.0) == pytest.approx(0.0, abs=1e-9)
+    assert drift_gap(truth, later, 900.0) == pytest.approx(0.3 * speed * 600.0, rel=1e-9)
     turned = forecast_model(truth, {**sc.spill, 'forecast_drift_error': 0.0,
                                     'forecast_drift_angle': 90.0})
     d0, d1 = truth.drift(), turned.drift()

@@ -1,6 +1,9 @@
 """Sensing runs over DDS: the agents fly on a forecast and their own sensors, never the truth,
 and lockstep equals the in-process reference to the bit, the beliefs' scores included."""
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,7 +34,9 @@ def test_a_sensing_mission_over_dds_equals_the_reference_to_the_bit(procs, tmp_p
     out = tmp_path / knowledge
     sets = {'knowledge': knowledge, 'spray_deadline': 1.0, 'initial_box': ON_SLICK,
             'belief_period': 1.0, **extra}
-    run_mission(procs, out, '--agents', '4', '--duration', '3.0', '--seed', '7', *_sets(sets))
+    rerun = ('--rerun', 'save') if knowledge == 'forecast' else ()
+    run_mission(procs, out, '--agents', '4', '--duration', '3.0', '--seed', '7', *rerun,
+                *_sets(sets))
     mission = {k: v for k, v in extra.items() if k == 'radio_range'}
     agent = {k: v for k, v in extra.items() if k != 'radio_range'}
     sc = load_scenario('paper_table1', {
@@ -59,9 +64,17 @@ def test_a_sensing_mission_over_dds_equals_the_reference_to_the_bit(procs, tmp_p
         assert sorted(t for t, j, _, _ in c.samples if j == i) == \
             pytest.approx([k / 10 for k in range(30)], abs=1e-12)
         assert sorted(c.beliefs[i]) == [0.0, 1.0, 2.0]
-    assert c.counts.get('/spill/forecast') == 1
+    assert c.counts.get('/spill/forecast') == 4  # a frame per density period, 0 to 3 s
     dose = summary['dispersant']
     assert dose['sprayed_m3'] > 0.0
     if 'nozzle_threshold' in extra:
         # Sprayed only where the sensor saw oil thicker than the threshold: all on oil.
         assert dose['on_oil_m3'] == pytest.approx(dose['sprayed_m3'], rel=1e-12)
+    if rerun:  # the belief beside the truth, the forecast's outline, each UAV's footprint
+        exe = str(Path(sys.executable).parent / 'rerun')
+        r = subprocess.run([exe, 'rrd', 'print', str(out / 'mission.rrd')], capture_output=True,
+                           text=True, timeout=120)
+        for entity in ('/map/density', '/map/belief', '/map/forecast_outline',
+                       '/map/belief/uav_0', '/map/belief/uav_3', '/map/footprints/uav_0',
+                       '/map/footprints/uav_3'):
+            assert entity in r.stdout, entity

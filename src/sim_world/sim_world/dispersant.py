@@ -156,15 +156,16 @@ def _overlap(edges: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 
 def aircraft_pass(oil: Field, volume: float, threshold: float, dor: float,
-                  swath_width: float) -> tuple[DoseTotals, Field]:
+                  swath_width: float, aim: Field | None = None) -> tuple[DoseTotals, Field]:
     """Baseline: one aircraft sprays volume [m^3] uniformly in straight east-west swaths.
 
     The swaths (width swath_width [m], as many as cover the box) span the slick's bounding box
-    (cells thicker than threshold), centred on it; the dose is uniform over the swaths. On-oil
-    and useful are booked as in DoseLedger with one deposit onto a clean sea.
+    (cells thicker than threshold) of aim (the slick the crew was told of: a forecast's), or of
+    oil itself, centred on it; the dose is uniform over the swaths. On-oil and useful are booked
+    on oil (the truth) as in DoseLedger with one deposit onto a clean sea.
     """
     g = oil.grid
-    box = oil_bounding_box(oil, threshold)
+    box = oil_bounding_box(aim if aim is not None else oil, threshold)
     empty = Field(g, np.zeros_like(oil.data), oil.stamp, 'dispersant_dose', 'm')
     if box is None or volume <= 0.0:
         return DoseTotals(volume, 0.0, 0.0), empty

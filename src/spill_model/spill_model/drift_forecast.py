@@ -1,9 +1,11 @@
 """The drift forecast of a sensing run: the spill's own source run again with its forcing
 perturbed (docs/sensing.md). Pure.
 
-A forecast starts from the release: its slicks drift from the same release points at the
-perturbed velocity over the spill's whole age, so by mission start a forecast 30 % off in
-drift has its slick 30 % of the distance drifted away from the truth's, and the gap grows.
+The first forecast starts from the release: its slicks drift from the same release points at
+the perturbed velocity over the spill's whole age, so by mission start a forecast 30 % off in
+drift has its slick 30 % of the distance drifted away from the truth's, and the gap grows. A
+forecast issued later (every forecast_period) starts from where the truth's slicks are at its
+issue time, as one made after an observation flight does, and drifts off from there.
 """
 from __future__ import annotations
 
@@ -20,9 +22,10 @@ from swarm_common.timebase import NS
 from swarm_common.grid import Field, Grid
 
 
-def forecast_model(truth: Any, p: Mapping[str, Any]) -> SpillModel:
-    """The forecast run of the analytic source truth under p's forecast errors; ConfigError
-    for a source that cannot be run again perturbed (only the analytic point sources can)."""
+def forecast_model(truth: Any, p: Mapping[str, Any], issued: float = 0.0) -> SpillModel:
+    """The forecast run issued at sim time issued [s] of the analytic source truth under p's
+    forecast errors; ConfigError for a source that cannot be run again perturbed (only the
+    analytic point sources can)."""
     if not isinstance(truth, SpillModel):
         raise ConfigError(f"parameter 'knowledge' = 'forecast' needs the analytic point "
                           f"sources (source: analytic, no initial_slick); source "
@@ -31,8 +34,10 @@ def forecast_model(truth: Any, p: Mapping[str, Any]) -> SpillModel:
     f = replace(truth, drift_turn=math.radians(float(p['forecast_drift_angle'])),
                 drift_scale=1.0 + float(p['forecast_drift_error']),
                 spread_scale=1.0 + float(p['forecast_spread_error']))
-    # Both drifted from the release, spill_age_at_start before sim time 0.
-    gap = (f.drift() - truth.drift()) * truth.age_at_start
+    # Both drifted from the release (spill_age_at_start before sim time 0), or from where the
+    # truth was at a later issue time.
+    since = truth.age_at_start if issued <= 0.0 else -issued
+    gap = (f.drift() - truth.drift()) * since
     return replace(f, sources=truth.sources + gap[None, :])
 
 
@@ -42,14 +47,31 @@ def forecast_at(model: SpillModel, t: float) -> tuple[Field, tuple[float, float]
     return model.field_at(t), (float(d[0]), float(d[1]))
 
 
-def issued_forecast(model: SpillModel | None, grid: Grid, b_ns: int):
-    """The OilForecast issued at b_ns [ns]: the forecast run's field then and its drift, or
-    with no forecast run (knowledge none) zeros that give the agents the run's grid."""
-    if model is None:
-        return forecast_to_msg(Field(grid, np.zeros((grid.height, grid.width))), (0.0, 0.0),
-                               b_ns)
-    f, drift = forecast_at(model, b_ns / NS)
-    return forecast_to_msg(f, drift, b_ns)
+class ForecastFrames:
+    """The OilForecast frame of each density boundary: of the forecast issued at the last
+    forecast_period boundary, or (knowledge none) zeros that give the agents the run's grid.
+    One object for the spill node and the reference simulator."""
+
+    def __init__(self, truth: Any, p: Mapping[str, Any], knowledge: str, issue_ns: int) -> None:
+        self.truth, self.p, self.issue_ns = truth, p, issue_ns
+        self.knowledge = knowledge
+        self.grid: Grid = truth.grid
+        self.model: SpillModel | None = None
+        self.issued: int | None = None
+        if knowledge == 'forecast':
+            forecast_model(truth, p)  # refuses a source that cannot be run again, at once
+
+    def frame(self, b_ns: int):
+        """The OilForecast valid from boundary b_ns [ns]."""
+        issued = b_ns // self.issue_ns * self.issue_ns
+        if self.knowledge != 'forecast':
+            g = self.grid
+            return forecast_to_msg(Field(g, np.zeros((g.height, g.width))), (0.0, 0.0), b_ns,
+                                   issued)
+        if issued != self.issued:
+            self.model, self.issued = forecast_model(self.truth, self.p, issued / NS), issued
+        f, drift = forecast_at(self.model, b_ns / NS)
+        return forecast_to_msg(f, drift, b_ns, issued)
 
 
 def drift_gap(truth: SpillModel, forecast: SpillModel, t: float) -> float:

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from spill_model.drift_forecast import forecast_model, issued_forecast
+from spill_model.drift_forecast import ForecastFrames
 from spill_model.model import SPECS
 from spill_model.source import spill_source, surface_oil_of
 from spill_model.surface_oil import CleaningTotals, cleaning_totals
@@ -69,9 +69,8 @@ class SpillModelNode(Node):
         # Sensing runs: the agents get a forecast, never this truth (docs/sensing.md).
         check_sensing(mission, self.model.grid)
         self.sensing = sensing(mission)
-        self.forecast = forecast_model(self.model, params) \
-            if mission.knowledge == 'forecast' else None
-        self.forecast_ns = period_ns(mission.forecast_period)
+        self.frames = ForecastFrames(self.model, params, mission.knowledge,
+                                     period_ns(mission.forecast_period)) if self.sensing else None
         self.period_s = mission.density_period
         self.period_ns = period_ns(self.period_s)
         self.last_boundary: int | None = None
@@ -186,9 +185,9 @@ class SpillModelNode(Node):
         state.slicks = [slick_to_msg(s) for s in self.model.slicks_at(t)]
         cleaning_to_msg(state, cleaning_totals(self.model, self.surface, field),
                         self.surface is not None)
-        if self.forecast_pub is not None and b_ns % self.forecast_ns == 0:
+        if self.forecast_pub is not None:
             # Before the field: a lockstep agent waits for the forecast of its step only.
-            self.forecast_pub.publish(issued_forecast(self.forecast, self.model.grid, b_ns))
+            self.forecast_pub.publish(self.frames.frame(b_ns))
             self.sent['spill/forecast'] += 1
         self.density_pub.publish(field_to_msg(field, b_ns))
         self.state_pub.publish(state)

@@ -174,10 +174,13 @@ def observation_from_msg(msg: OilObservation, grid: Grid, source: str = 'oil_obs
     return Observation(int(msg.agent_id), stamp_ns(msg.header.stamp), cells, thick, half)
 
 
-def forecast_to_msg(field: Field, drift: tuple[float, float], stamp_nanos: int) -> OilForecast:
-    """OilForecast of a forecast issued at stamp_nanos: its field then and its drift."""
+def forecast_to_msg(field: Field, drift: tuple[float, float], stamp_nanos: int,
+                    issued_nanos: int = 0) -> OilForecast:
+    """OilForecast frame valid from stamp_nanos of a forecast issued at issued_nanos: its
+    field and its drift."""
     msg = OilForecast()
     msg.header.stamp = time_msg(stamp_nanos)
+    msg.issued = time_msg(issued_nanos)
     msg.header.frame_id = 'map'
     set_grid_info(msg.info, field.grid, msg.header.stamp)
     msg.data = np.ascontiguousarray(field.data, dtype=np.float64).ravel()
@@ -187,8 +190,8 @@ def forecast_to_msg(field: Field, drift: tuple[float, float], stamp_nanos: int) 
 
 def forecast_from_msg(msg: OilForecast, source: str = '/spill/forecast'
                       ) -> tuple[Field, tuple[float, float]]:
-    """(field at the issue time, drift [m/s]) of an OilForecast; BadMessage naming what is
-    unusable."""
+    """(field valid from the frame's stamp, drift [m/s]) of an OilForecast; BadMessage naming
+    what is unusable."""
     g = grid_of(msg.info, source)
     data = np.asarray(msg.data, dtype=np.float64)
     if data.size != g.size:

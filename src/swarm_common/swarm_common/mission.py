@@ -63,7 +63,9 @@ MISSION_SPECS = [
     # (NOAA Office of Response and Restoration, "Deepwater Horizon trajectory maps", 2010):
     # a mission of minutes to hours flies on one forecast.
     Param('forecast_period', 86400.0, 'knowledge forecast: a forecast is issued at every '
-          'multiple of this period; a multiple of density_period [s]', 1e-3, 1e8),
+          'multiple of this period, from where the true slick is then (an observation '
+          'flight; the first from the release), and sent frame by frame at the density '
+          'period; a multiple of density_period [s]', 1e-3, 1e8),
     Param('search_box', [0.0, 0.0, 0.0, 0.0], "knowledge none: [x0, y0, x1, y1] the agents' "
           'flat prior covers; all zeros = the bounding box of the workspace [m, map]',
           -1e7, 1e7),

@@ -26,6 +26,9 @@
     # Issue 15: dispersant removes the oil it lands on (false: the paper's own figures, where
     # the oil stays and the dispersant is only booked).
     removal: true
+    # Issue 40: responders fly on a drift forecast and their own sensors, never the truth
+    # (docs/sensing.md); --set knowledge=oracle flies the omniscient baseline.
+    knowledge: forecast
 
 spill_model:
   ros__parameters:
@@ -43,6 +46,10 @@ spill_model:
     grid_height: 200
     grid_resolution: 10.0             # [m/cell]
     sigma_floor: 1.0
+    # The forecast's drift 30 % fast: the wind drift factor's own uncertainty (1-6 %, 3 % most
+    # used: ASCE Task Committee, J. Hydraul. Eng. 122, 1996).
+    forecast_drift_error: 0.3
+    forecast_drift_angle: 0.0
 
 sim_world:
   ros__parameters:

@@ -307,14 +307,17 @@ FLAT_UP_TO = 100  # the largest case also run with one beacon topic
 
 
 def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bool,
-              work: Path, domain: int, per_process: int = 0) -> dict:
+              work: Path, domain: int, per_process: int = 0, sets: tuple[str, ...] = (),
+              tag: str = '') -> dict:
     """One whole mission as a user runs it (recorder on, Rerun off): start-up, stepping
     real-time factor, CPU per step of each kind of process, total peak RSS, radio deliveries."""
-    tag = f'scale-n{n}-{"tiled" if tiled else "flat"}'
+    tag = tag or f'scale-n{n}-{"tiled" if tiled else "flat"}'
     out = work / tag
     argv = [exe('swarm_mission', 'mission'), '--scenario', scenario, '--agents', str(n),
             '--duration', str(sim_s), '--rerun', 'off', '--out', str(out),
             '--agents-per-process', str(per_process), '--set', f'radio_range={radio_range}']
+    for a in sets:
+        argv += ['--set', a]
     argv += ['--set', f'radio_tile={TILE_PER_RANGE * radio_range if tiled else 0.0}']
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -370,6 +373,24 @@ def scale(work: Path, domain: int) -> None:
               flush=True)
 
 
+def sensing_line(work: Path, domain: int, sim_s: float = 60.0) -> None:
+    """Issue 40's cost line: the same lehr1984_realistic mission (N = 10, radio 60 m, tiles,
+    full recording) flown on the truth and on a forecast with every UAV's sensor and belief;
+    CPU per agent-step of the agents, the world and everything, in one run of this script."""
+    runs = {k: scale_run(10, 'lehr1984_realistic', 60.0, sim_s, True, work, domain, 0,
+                         (f'knowledge={k}',), f'sensing-{k}') for k in ('oracle', 'forecast')}
+    o, f = runs['oracle'], runs['forecast']
+
+    def total(r: dict) -> float:
+        return r['world_ms'] + r['agents_ms'] + r['recorder_ms'] + r['spill_ms']
+    print(f'sensing (lehr1984_realistic, N = 10, {sim_s:g} s): CPU per agent-step: agents '
+          f'{f["agents_ms"] / 10:.3f} ms with sensing, {o["agents_ms"] / 10:.3f} without '
+          f'({f["agents_ms"] / o["agents_ms"]:.2f}x); all processes {total(f) / 10:.3f} against '
+          f'{total(o) / 10:.3f} ({total(f) / total(o):.2f}x; target 1.3x); world '
+          f'{f["world_ms"]:.3f} against {o["world_ms"]:.3f} ms/step; stepping '
+          f'{f["stepping_rtf"]:.2f}x against {o["stepping_rtf"]:.2f}x real time', flush=True)
+
+
 def flood_line(domain: int) -> None:
     """What a flood on a sealed step input costs its receiver, per message."""
     forged, genuine = flood_cost_us(domain)
@@ -414,6 +435,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--wake-only', action='store_true',
                     help='only the wake-up table: idle and busy wake-ups of K = 10, 50, 150 '
                          'nodes, wait set against ready queue')
+    ap.add_argument('--sensing-only', action='store_true',
+                    help='only the cost of sensing: lehr1984_realistic N = 10 on the truth '
+                         'and on a forecast with sensors and beliefs, CPU per agent-step')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
@@ -428,6 +452,10 @@ def main(argv: list[str] | None = None) -> None:
     if args.floor_only:
         floor(work, args.domain)
         scaling(work, args.domain)
+        print(f'\nlogs: {work}')
+        return
+    if args.sensing_only:
+        sensing_line(work, args.domain)
         print(f'\nlogs: {work}')
         return
     if args.scale_only:
@@ -488,6 +516,7 @@ def main(argv: list[str] | None = None) -> None:
     floor(work, args.domain)
     scaling(work, args.domain)
     scale(work, args.domain)
+    sensing_line(work, args.domain)
     if not args.no_paper:
         p = paper_mission(work, args.domain)
         print(f'\npaper mission (10 agents, 312 s at 50 Hz, radio 10 Hz, recorder on): real-time '

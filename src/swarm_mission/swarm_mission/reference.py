@@ -26,7 +26,7 @@ from swarm_common.mission import radio_divider
 from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_mission.scenario import Scenario
 from swarm_tools.run_folder import RunData, Snapshot, first_all_converged, snapshot_times
-from spill_model.drift_forecast import forecast_model, issued_forecast
+from spill_model.drift_forecast import ForecastFrames
 from swarm_tools.sensing import score_row, sensing_summary
 from uav_agent.core import AgentCore, AgentStep, prior_of
 from uav_agent.link_loss import radio_loss_of
@@ -54,6 +54,7 @@ class RunRecord:
     final_positions: np.ndarray | None = None
     spray_started_at: float | None = None  # first sim time any agent sprayed [s]
     spray_start_field: Field | None = None  # the field then (the aircraft baseline's slick)
+    spray_start_forecast: Field | None = None  # knowledge forecast: the forecast's then
     dose: Field | None = None  # the accumulated dose map at the end
     command_unit: str = 'm/s^2'  # of controls: m/s^2, or m/s for a single integrator
     cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)  # per boundary
@@ -74,6 +75,7 @@ class RunRecord:
             snapshots=self.snapshots, sim_time_s=duration, wall_time_s=self.wall_time,
             steps=len(self.times), spray_started_at_s=self.spray_started_at,
             spray_start_field=self.spray_start_field, dose=self.dose,
+            spray_start_forecast=self.spray_start_forecast,
             final_field=self.snapshots[-1].field if self.snapshots else None, agents_lost=[],
             extra={'final_agent_errors_m': [float(e) for e in self.errors[-1]]
                    if self.errors else [], **({'sensing': self.sensing} if self.sensing
@@ -125,16 +127,15 @@ class FieldSource:
 
 
 class ForecastSource:
-    """What a sensing run's agents get instead of the truth: the forecast issued at each
-    forecast_period boundary (knowledge forecast), or a forecast with no oil that gives the
-    grid (knowledge none), through the OilForecast message as in the nodes; each agent makes
-    its prior of it (core.prior_of), one object per issue as a node's message."""
+    """What a sensing run's agents get instead of the truth: the forecast's frame of each
+    density boundary (drift_forecast.ForecastFrames), through the OilForecast message as in
+    the nodes; each agent makes its prior of it (core.prior_of), one object per frame as a
+    node does per message."""
 
     def __init__(self, sc: Scenario, truth: SpillSource) -> None:
-        self.knowledge = sc.mission.knowledge
-        self.model = forecast_model(truth, sc.spill) if self.knowledge == 'forecast' else None
-        self.grid = truth.grid
-        self.period_ns = period_ns(sc.mission.forecast_period)
+        self.frames = ForecastFrames(truth, sc.spill, sc.mission.knowledge,
+                                     period_ns(sc.mission.forecast_period))
+        self.period_ns = period_ns(sc.mission.density_period)
         self.sc = sc
         self.boundary: int | None = None
         self.priors: dict[int, object] = {}
@@ -144,7 +145,7 @@ class ForecastSource:
         b = boundary_ns(t_ns, self.period_ns)
         if b != self.boundary:
             self.boundary = b
-            self.message = issued_forecast(self.model, self.grid, b)
+            self.message = self.frames.frame(b)
             self.priors = {}
         p = self.priors.get(agent_id)
         if p is None:
@@ -235,6 +236,8 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
             rec.metrics.append(row)
         if radio and world.spraying and rec.spray_started_at is None:
             rec.spray_started_at, rec.spray_start_field = t, f
+            if sensed and sc.mission.knowledge == 'forecast':
+                rec.spray_start_forecast = forecast_from_msg(forecasts.message)[0]
         if progress is not None and world.k % 250 == 0:
             progress(world.k, world.steps_total, time.perf_counter() - start)
     rec.metrics.append(world.metrics(fields.at(world.t_ns, world)))  # the state at the end

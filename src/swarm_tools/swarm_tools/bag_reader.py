@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 from spill_model.surface_oil import BUDGET_KEYS, CleaningTotals
 from swarm_common import cdr
 from swarm_common.auth import RunAuth
-from swarm_common.convert import field_from_msg
+from swarm_common.convert import field_from_msg, forecast_from_msg
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.grid import Field
 from swarm_common.timebase import NS
@@ -127,6 +127,7 @@ class BagContent:
     # Sensing runs: id -> stamp [s] -> the belief's mean; every sensor sample (t [s], id,
     # cells, measured thickness [m]).
     beliefs: dict[int, dict[float, np.ndarray]] = field(default_factory=dict)
+    forecasts: dict[float, Field] = field(default_factory=dict)  # stamp [s] -> frame
     samples: list[tuple[float, int, np.ndarray, np.ndarray]] = field(default_factory=list)
     first_clock_ns: int | None = None
     last_clock_ns: int | None = None
@@ -268,6 +269,15 @@ def _on_odom(out: BagContent, msg: Any, m: Any) -> None:
     out.odom.setdefault(int(m.group(1)), []).append((stamp_s(msg.header), p.x, p.y))
 
 
+def _on_forecast(out: BagContent, msg: Any, _m: Any) -> None:
+    try:
+        f, _ = forecast_from_msg(msg, 'bag /spill/forecast')
+    except BadMessage as exc:
+        print(f'[bag] skipped an OilForecast: {exc}', file=sys.stderr)
+        return
+    out.forecasts.setdefault(stamp_s(msg.header), f)
+
+
 def _on_belief(out: BagContent, msg: Any, m: Any) -> None:
     f = field_of(msg, m.group(0))
     if f is not None:
@@ -283,7 +293,8 @@ def _on_sample(out: BagContent, msg: Any, m: Any) -> None:
 
 # One handler per topic (or per agent topic's kind).
 HANDLERS = {'/world/metrics': _on_metrics, '/spill/state': _on_spill_state,
-            '/spill/density': _on_density, '/world/dose': _on_dose}
+            '/spill/density': _on_density, '/world/dose': _on_dose,
+            '/spill/forecast': _on_forecast}
 AGENT_HANDLERS = {'cmd_spray': _on_spray, 'status': _on_status, 'odom': _on_odom,
                   'belief': _on_belief, 'oil_obs': _on_sample}
 
@@ -321,7 +332,7 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
     out = BagContent()
     auth = run_auth(bag)
     wanted = {'/world/metrics', '/spill/state'} | (
-        {'/spill/density', '/world/dose'} if keep_fields else set())
+        {'/spill/density', '/world/dose', '/spill/forecast'} if keep_fields else set())
     kinds = {'status', 'cmd_spray'} | ({'odom'} if odom else set()) | (
         {'belief', 'oil_obs'} if keep_fields else set()) | (
         {'cmd_accel', 'cmd_vel'} if commands else set())

@@ -121,7 +121,19 @@ def run_data(content: BagContent, info: dict[str, Any],
         cleaning=sorted(content.cleaning, key=lambda tc: tc[0]), removal=content.removal,
         refills=sum(s.refills[-1] for s in content.agents.values() if s.refills),
         safety=safety_totals(content, info),
-        radio=radio_series(content, ids))
+        radio=radio_series(content, ids),
+        spray_start_forecast=forecast_held_at(content, spray_t, info))
+
+
+def forecast_held_at(content: BagContent, t: float | None, info: dict[str, Any]
+                     ) -> Field | None:
+    """knowledge forecast: the forecast frame the agents held at t [s] (None otherwise)."""
+    if t is None or info.get('knowledge') != 'forecast' or not content.forecasts:
+        return None
+    book: FieldBook[Field] = FieldBook(keep=0)
+    for s, f in content.forecasts.items():
+        book.add(int(round(s * NS)), f)
+    return book.held_at(int(round(t * NS)))
 
 
 def sensing_of(content: BagContent, fields: FieldBook[Field], info: dict[str, Any]

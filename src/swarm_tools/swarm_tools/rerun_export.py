@@ -27,6 +27,8 @@ from swarm_tools.bag_reader import AGENT_TOPIC_RE, field_of, iter_messages, open
 from swarm_tools.gis import Coordinates, circle, outline_rings, treat_dose
 from swarm_tools.rerun_blueprint import mission_blueprint
 from swarm_tools.status_batch import StatusBatcher
+from swarm_common.convert import forecast_from_msg
+from swarm_common.errors import BadMessage
 from swarm_common.tiles import radio_links
 from uav_agent.payload import PHASES
 
@@ -59,6 +61,8 @@ class RerunLogger(StatusBatcher):
         self.radius = spray_radius
         self.body_radius = body_radius  # [m]; > 0 draws each UAV's disk
         self.cmap = matplotlib.colormaps['inferno']
+        self.belief_image: int | None = None  # the agent whose belief map/belief shows
+        self.grid = None  # a sensing run's grid (of the first belief), for the footprints
         self.trails: dict[int, deque] = {}
         self.series: dict[str, tuple[list[float], list[Any]]] = {}
         self.dose_cmap = matplotlib.colormaps['viridis']
@@ -113,10 +117,13 @@ class RerunLogger(StatusBatcher):
                  colour: tuple[int, int, int]) -> None:
         """The regions of a field above level as closed lines on map/ and geo/."""
         f = field_of(msg, topic)
-        if f is None:
-            return
+        if f is not None:
+            self._outline_field(name, f, stamp_s(msg.header), level, colour)
+
+    def _outline_field(self, name: str, f: Any, t: float, level: float,
+                       colour: tuple[int, int, int]) -> None:
         rings = outline_rings(f, level)
-        self.rec.set_time('sim_time', duration=stamp_s(msg.header))
+        self.rec.set_time('sim_time', duration=t)
         self.rec.log(f'map/{name}', rr.LineStrips2D(rings, colors=[colour], radii=0.02,
                                                    draw_order=5.0))
         if self.coords is not None:
@@ -128,6 +135,43 @@ class RerunLogger(StatusBatcher):
         self._image('map/density', msg, self.cmap, -10.0, clear_zero=False)
         self._outline('slick_outline', msg, '/spill/density', self.oil_threshold,
                       (255, 140, 0))
+
+    def on_forecast(self, msg: Any) -> None:
+        """A sensing run's forecast frame: its slick outline (what the agents were told)."""
+        try:
+            f, _ = forecast_from_msg(msg, 'bag /spill/forecast')
+        except BadMessage:
+            return
+        self._outline_field('forecast_outline', f, stamp_s(msg.header), self.oil_threshold,
+                            (120, 120, 255))
+
+    def on_belief(self, i: int, msg: Any) -> None:
+        """A sensing run: agent i's belief as an outline beside the truth's; the lowest id's
+        also as an image (map/belief)."""
+        topic = f'/uav_{i}/belief'
+        if self.grid is None:
+            f = field_of(msg, topic)
+            self.grid = f.grid if f is not None else None
+        if self.belief_image is None or i <= self.belief_image:
+            self.belief_image = i
+            self._image('map/belief', msg, self.cmap, -9.0, clear_zero=True)
+        self._outline(f'belief/uav_{i}', msg, topic, self.oil_threshold, _colour(i))
+
+    def on_sample(self, i: int, msg: Any) -> None:
+        """A sensing run: UAV i's sensor footprint at its sample (the square about the cells
+        it saw: the UAV is at its centre), red where it saw oil."""
+        g, h = self.grid, float(msg.footprint_half_width)
+        cells = np.asarray(msg.cells, np.int64)
+        if g is None or not h > 0.0 or cells.size == 0 or int(cells.max()) >= g.size:
+            return
+        xs = g.origin_x + g.resolution * (cells % g.width + 0.5)
+        ys = g.origin_y + g.resolution * (cells // g.width + 0.5)
+        x, y = 0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max())
+        saw = any(v > 0.0 for v in msg.thickness)
+        self.rec.set_time('sim_time', duration=stamp_s(msg.header))
+        self.rec.log(f'map/footprints/uav_{i}', rr.LineStrips2D(
+            [[(x - h, y - h), (x + h, y - h), (x + h, y + h), (x - h, y + h), (x - h, y - h)]],
+            colors=[(230, 40, 40) if saw else (200, 200, 200)], radii=0.02, draw_order=6.0))
 
     def on_dose(self, msg: Any) -> None:
         self._image('map/dose', msg, self.dose_cmap, -5.0, clear_zero=True)
@@ -285,8 +329,9 @@ def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
     agents = int(info.get('agents') or 1000)
     with open_bag(bag) as reader:  # the bag's own topic list: tiles are named by it
         beacons = [c.topic for c in reader.connections if BEACON_TOPIC_RE.match(c.topic)]
-    topics = ['/spill/density', '/spill/state', '/world/dose', '/world/metrics'] + [
-        f'/uav_{i}/status' for i in range(agents)] + sorted(set(beacons))
+    topics = ['/spill/density', '/spill/state', '/world/dose', '/world/metrics',
+              '/spill/forecast'] + [f'/uav_{i}/{k}' for i in range(agents)
+                                    for k in ('status', 'belief', 'oil_obs')] + sorted(set(beacons))
     for topic, _, msg in iter_messages(bag, topics):
         if topic == '/spill/density':
             log.on_density(msg)
@@ -296,6 +341,12 @@ def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
             log.on_spill_state(msg)
         elif topic == '/world/metrics':
             log.on_metrics(msg)
+        elif topic == '/spill/forecast':
+            log.on_forecast(msg)
+        elif (m := AGENT_TOPIC_RE.match(topic)) and m.group(2) == 'belief':
+            log.on_belief(int(m.group(1)), msg)
+        elif m and m.group(2) == 'oil_obs':
+            log.on_sample(int(m.group(1)), msg)
         elif AGENT_TOPIC_RE.match(topic):
             log.on_status(msg)
         elif BEACON_TOPIC_RE.match(topic):

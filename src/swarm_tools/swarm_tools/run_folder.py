@@ -68,6 +68,8 @@ class RunData:
     cleaning: list[tuple[float, CleaningTotals]] = field(default_factory=list)
     removal: bool = False
     refills: int = 0  # completed by every agent together
+    # knowledge forecast: the forecast's slick at the spray start (an aircraft aimed at it)
+    spray_start_forecast: Field | None = None
     # The swarm's radio counters (t [s], delivered, dropped, used), AgentStatus.
     radio: list[tuple[float, int, int, int]] = field(default_factory=list)
     # The safety filter's counters summed over the agents at the end (interventions,
@@ -190,8 +192,10 @@ def summary(*, scenario: str, agents: int, controller: str, mode: str, seed: int
 
 
 def aircraft_baseline(spray_start_field: Field | None, sprayed: float,
-                      params: dict[str, Any], at_s: float | None) -> dict[str, Any] | None:
-    """The aircraft pass of the swarm's total volume over the slick at the swarm's spray start.
+                      params: dict[str, Any], at_s: float | None,
+                      aim: Field | None = None) -> dict[str, Any] | None:
+    """The aircraft pass of the swarm's total volume over the slick at the swarm's spray start
+    (aimed at aim, a forecast's slick then, when given; booked on the truth).
 
     params may hold oil_threshold, dor and aircraft_swath_width (else the world defaults).
     """
@@ -200,7 +204,7 @@ def aircraft_baseline(spray_start_field: Field | None, sprayed: float,
     p = {k: params.get(k, WORLD_DEFAULTS[k]) for k in ('oil_threshold', 'dor',
                                                         'aircraft_swath_width')}
     totals, _ = aircraft_pass(spray_start_field, sprayed, p['oil_threshold'], p['dor'],
-                              p['aircraft_swath_width'])
+                              p['aircraft_swath_width'], aim)
     return {**totals.as_dict(), 'at_s': at_s,
             'swath_width_m': p['aircraft_swath_width']}
 
@@ -287,6 +291,11 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
                    converged_at_s=run.converged_at_s,
                    spray_started_at_s=run.spray_started_at_s, final=final,
                    agents_lost=run.agents_lost, aircraft=aircraft, **run.extra)
+    if final is not None and run.spray_start_forecast is not None:
+        # Beside the aircraft aimed at the truth: one aimed where the forecast put the slick.
+        data['aircraft_on_forecast'] = aircraft_baseline(
+            run.spray_start_field, final.dispersant_sprayed, info, run.spray_started_at_s,
+            run.spray_start_forecast)
     data.update(vehicle_summary(run, info))
     data['cleaning'] = cleaning_summary(run.cleaning, final.dispersant_sprayed if final else 0.0,
                                         run.removal, run.refills)

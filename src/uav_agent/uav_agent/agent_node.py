@@ -113,10 +113,10 @@ class AgentNode(Node):
         dt_ns = int(round(NS / m.control_rate))
         self.radio_ns = self.divider * dt_ns  # the radio period [ns]
         self.status_every = max(1, int(round(m.control_rate / cfg.status_rate)))
-        # A sensing run's agent waits for the forecast (its prior) instead of the truth.
+        # A sensing run's agent waits for the forecast's frame (its prior) instead of the
+        # truth, at the same period.
         self.proto = AgentProtocol(self.id, self.n, dt_ns,
-                                   self.divider, period_ns(m.forecast_period if self.sensing
-                                                           else m.density_period),
+                                   self.divider, period_ns(m.density_period),
                                    self.lockstep, cfg.peer_timeout,
                                    cfg.stale_timeout,
                                    radio_loss_of(cfg, self.id, m.radio_rate),
@@ -323,7 +323,7 @@ class AgentNode(Node):
         stamp = int(round(f.stamp * NS))
         if stamp % self.proto.book.fields.period != 0:
             self.log_error(f'/spill/forecast: dropped a forecast stamped {f.stamp:.3f} s, not '
-                           f'a multiple of forecast_period')
+                           f'a multiple of density_period')
             return
         problem = self.proto.field(stamp, prior_of(f, drift, self.config, self.mission))
         if problem is not None:

@@ -7,8 +7,8 @@ whole state with the prior's drift by whole cells (exact, no numerical diffusion
 it, m <- f + (m - f) a and P <- P_f + (P - P_f) a^2 with a = exp(-dt / memory), so that where
 nothing was seen for long the belief is the prior again. A measurement z of a cell with
 variance R corrects it, K = P / (P + R), m <- m + K (z - m), P <- (1 - K) P. The controller
-covers max(m, 0) + explore_weight sqrt(P): the belief plus an exploration term where it is
-uncertain.
+covers max(m, 0) + explore_weight (sqrt(P) - sigma_floor)+: the belief plus an exploration
+term where it is more uncertain than the floor every cell has.
 """
 from __future__ import annotations
 
@@ -155,11 +155,15 @@ class Belief:
         return int(rows.size)
 
     def density(self) -> Field:
-        """What the controller covers: max(m, 0) + explore_weight sqrt(P) [m], at self.t."""
+        """What the controller covers: max(m, 0) + explore_weight (sqrt(P) - sigma_floor)+ [m],
+        at self.t: the floor keeps a sample anywhere able to move the belief, but draws no one
+        to where the prior knows nothing (a floor over the whole sea pulled the swarm off the
+        oil it had found)."""
         w = self.params.explore_weight
         phi = np.maximum(self.mean, 0.0)
         if w > 0.0:
-            phi = phi + w * np.sqrt(np.maximum(self.variance, 0.0))
+            floor = math.sqrt(self.prior.floor_variance)
+            phi = phi + w * np.maximum(np.sqrt(np.maximum(self.variance, 0.0)) - floor, 0.0)
         return Field(self.grid, phi, self.t, 'oil_thickness_belief', 'm')
 
 
