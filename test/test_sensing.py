@@ -264,3 +264,24 @@ def test_a_footprint_wider_than_the_workspace_is_refused():
 def test_a_forecast_needs_a_source_that_can_be_run_again():
     with pytest.raises(ConfigError, match="knowledge"):
         load_scenario('openoil_huntington', {'/**': {'knowledge': 'forecast'}})
+
+
+def test_samples_move_the_forecast_to_where_the_oil_is():
+    """The forecast's blob 4 cells west of the truth's: samples over the truth pull the
+    offset to +4 cells in x (and nothing in y), by Gauss-Newton steps on the residuals."""
+    truth = slick(cx=16.0, cy=15.0, r=8.0)
+    forecast = slick(cx=12.0, cy=15.0, r=8.0)
+    prior = forecast_prior(GRID, forecast.data, 0.0, (0.0, 0.0), 1.0, 1e-6)
+    b = Belief(prior, replace(params(), align_gain=0.5))
+    for k in range(40):  # a sweep to and fro over the truth's slick
+        x = 8.0 + (k % 10) * 2.0
+        for y in (12.0, 18.0):
+            b.correct(observe(EXACT, truth, 0, k, 0, x, y))
+    assert b.offset[0] == pytest.approx(4.0, abs=0.5)
+    assert abs(b.offset[1]) < 0.5
+    assert b.offset_cells() == (4, 0)
+    f, _ = b.prior_at(0.0)  # the prior now is the forecast moved onto the truth
+    np.testing.assert_array_equal(f, shifted(forecast.data, 4, 0, 0.0))
+    off = Belief(prior, params())  # align_gain 0: the forecast stays where it was
+    off.correct(observe(EXACT, truth, 0, 0, 0, 20.0, 15.0))
+    assert off.offset.tolist() == [0.0, 0.0]

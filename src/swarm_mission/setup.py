@@ -27,6 +27,7 @@ setup(
             'study = swarm_mission.study:main',
             'radio_study = swarm_mission.radio_study:main',
             'safety_study = swarm_mission.safety_study:main',
+            'sensing_study = swarm_mission.sensing_study:main',
             'discovery_server = swarm_mission.discovery:main',
             'example_forecast = swarm_mission.forecast_files:main',
         ],

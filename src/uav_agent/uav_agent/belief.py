@@ -27,6 +27,7 @@ class BeliefParams:
     explore_weight: float  # weight of sqrt(P) in the covered density [1]
     noise: float  # the sensor's log-normal sigma [1]
     detection_limit: float  # the sensor's detection limit [m]
+    align_gain: float = 0.0  # share of each sample's displacement estimate taken [1]; 0 = off
 
 
 @dataclass(frozen=True)
@@ -105,8 +106,14 @@ class Belief:
         self.params = params
         self.grid = prior.grid
         self.t = prior.stamp
-        self.mean, self.variance = (a.copy() for a in prior.at(self.t))
+        # Where the truth's slick is from the forecast's, estimated from the samples [m]: the
+        # prior is the forecast moved by it (whole cells), so where nothing was seen lately
+        # the belief relaxes toward where the oil is, not where the forecast put it.
+        self.offset = np.zeros(2)
+        self._prior_now: tuple | None = None  # (t, cells, mean, variance, gradient) cached
+        self.mean, self.variance = (a.copy() for a in self.prior_at(self.t))
         self.moved = prior.cells_moved(self.t)  # cells the state has moved with the prior
+        self.aligned = 0  # samples that moved the offset [1]
 
     def set_prior(self, prior: Prior) -> None:
         """A new forecast: the state keeps what it saw and moves with the new drift from now."""
@@ -118,7 +125,7 @@ class Belief:
         dt = t - self.t
         if dt <= 0.0:
             return
-        f, v = self.prior.at(t)
+        f, v = self.prior_at(t)
         dx, dy = self.prior.cells_moved(t)
         mx, my = dx - self.moved[0], dy - self.moved[1]
         if mx or my:
@@ -133,6 +140,56 @@ class Belief:
         self.variance = v + (self.variance - v) * (a * a)
         self.t = t
 
+    def offset_cells(self) -> tuple[int, int]:
+        """The estimated offset in whole cells (columns, rows)."""
+        res = self.grid.resolution
+        return int(round(self.offset[0] / res)), int(round(self.offset[1] / res))
+
+    def prior_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The prior at t moved by the estimated offset: (mean, variance), remade only when
+        the whole-cell shift or the prior changes."""
+        dx, dy = self.prior.cells_moved(t)
+        ox, oy = self.offset_cells()
+        key = (dx + ox, dy + oy, id(self.prior))
+        if self._prior_now is None or self._prior_now[0] != key:
+            m = shifted(self.prior.mean, key[0], key[1], 0.0)
+            v = shifted(self.prior.variance, key[0], key[1], self.prior.floor_variance)
+            self._prior_now = (key, m, v)
+        return self._prior_now[1], self._prior_now[2]
+
+    def align(self, rows: np.ndarray, cols: np.ndarray, z: np.ndarray) -> None:
+        """One Gauss-Newton step of the offset toward these measurements [m] of these cells:
+        f_d(x) = f(x - d), so Delta = -sum(r grad f) / sum(|grad f|^2) with r = z - f_d over
+        the cells where either shows oil (a sample of clean sea far from the forecast's slick
+        tells nothing of where it is), clipped to a cell and taken by align_gain (a noisy
+        sample moves it a little)."""
+        gain = self.params.align_gain
+        if gain <= 0.0 or rows.size == 0:
+            return
+        f, _ = self.prior_at(self.t)
+        fz = f[rows, cols]
+        use = (z > 0.0) | (fz > self.params.detection_limit)
+        if not np.any(use):
+            return
+        rows, cols, z, fz = rows[use], cols[use], z[use], fz[use]
+        g = self.grid
+        res = g.resolution
+        # Central differences at the cells themselves (one-sided at the grid's edge).
+        c0, c1 = np.maximum(cols - 1, 0), np.minimum(cols + 1, g.width - 1)
+        r0, r1 = np.maximum(rows - 1, 0), np.minimum(rows + 1, g.height - 1)
+        gx = (f[rows, c1] - f[rows, c0]) / ((c1 - c0) * res)
+        gy = (f[r1, cols] - f[r0, cols]) / ((r1 - r0) * res)
+        norm = float(np.sum(gx * gx + gy * gy))
+        if not norm > 0.0:
+            return
+        r = z - fz
+        step = -np.array([float(np.sum(r * gx)), float(np.sum(r * gy))]) / norm
+        size = float(np.hypot(step[0], step[1]))
+        if size > res:
+            step *= res / size
+        self.offset = self.offset + gain * step
+        self.aligned += 1
+
     def correct(self, obs: Observation) -> int:
         """Fuse one sample taken at obs.stamp_ns (its cells moved on with the prior since);
         the number of cells fused."""
@@ -145,6 +202,7 @@ class Belief:
         keep = (rows >= 0) & (rows < g.height) & (cols >= 0) & (cols < g.width)
         rows, cols = rows[keep], cols[keep]
         z = np.asarray(obs.thickness, float)[keep]
+        self.align(rows, cols, z)
         p = self.variance[rows, cols]
         r = observation_variance(z, self.params.noise, self.params.detection_limit)
         total = p + r

@@ -118,6 +118,9 @@ AGENT_SPECS = [
           'uncertainty [m]', 1e-12, 1.0),
     Param('explore_weight', 1.0, 'weight of the uncertainty sqrt(P) in the density the '
           'controller covers (0 = the belief alone) [1]', 0.0, 1e6),
+    Param('align_gain', 0.2, "knowledge forecast: share of each sample's Gauss-Newton estimate "
+          "of where the true slick is from the forecast's that moves the belief's prior (0 = "
+          'never move the forecast) [1]', 0.0, 1.0),
     Param('belief_period', 10.0, "sensing runs: each agent publishes its belief's mean on "
           '/uav_<i>/belief at every multiple of this period (the tools score it against the '
           'truth) [s]', 1e-3, 1e7),

@@ -140,7 +140,8 @@ def prior_of(field: Field, drift: tuple[float, float], p: AgentConfig,
 
 def belief_params(p: AgentConfig, mission: MissionConfig) -> BeliefParams:
     return BeliefParams(float(p.belief_memory), float(p.explore_weight),
-                        float(mission.sensor_noise), float(mission.sensor_detection_limit))
+                        float(mission.sensor_noise), float(mission.sensor_detection_limit),
+                        float(p.align_gain) if mission.knowledge == 'forecast' else 0.0)
 
 
 class AgentCore:
