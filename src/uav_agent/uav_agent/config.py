@@ -116,8 +116,11 @@ AGENT_SPECS = [
           "1 um of oil_threshold by default [m]", 0.0, 1.0),
     Param('prior_thickness', 1e-5, 'knowledge none: the flat prior over search_box, and its '
           'uncertainty [m]', 1e-12, 1.0),
-    Param('explore_weight', 1.0, 'weight of the uncertainty sqrt(P) in the density the '
-          'controller covers (0 = the belief alone) [1]', 0.0, 1e6),
+    # Measured (docs/sensing.md): 1.0 drew the swarm off the oil it had found; 0.1 keeps it on
+    # the oil and still visits the forecast's slick where it has not looked.
+    Param('explore_weight', 0.1, 'weight of the uncertainty above the floor, (sqrt(P) - '
+          'belief_sigma_floor)+, in the density the controller covers (0 = the belief alone) '
+          '[1]', 0.0, 1e6),
     Param('align_gain', 0.2, "knowledge forecast: share of each sample's Gauss-Newton estimate "
           "of where the true slick is from the forecast's that moves the belief's prior (0 = "
           'never move the forecast) [1]', 0.0, 1.0),
