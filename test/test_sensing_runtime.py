@@ -75,6 +75,5 @@ def test_a_sensing_mission_over_dds_equals_the_reference_to_the_bit(procs, tmp_p
         r = subprocess.run([exe, 'rrd', 'print', str(out / 'mission.rrd')], capture_output=True,
                            text=True, timeout=120)
         for entity in ('/map/density', '/map/belief', '/map/forecast_outline',
-                       '/map/belief/uav_0', '/map/belief/uav_3', '/map/footprints/uav_0',
-                       '/map/footprints/uav_3'):
+                       '/map/belief_outlines', '/map/footprints'):
             assert entity in r.stdout, entity

@@ -5,7 +5,8 @@ dose map over it (transparent where none landed); map/slick_outline and map/trea
 polygons of gis.py); map/agents, map/cells, map/centroids, map/centroids_filtered, map/spray
 (actuation circles S_i), map/trails; plots/ of the coverage cost, the dispersant totals, the oil
 budget, and the tracking error, phase, tank and control of every agent (one entity each, a
-series per UAV); fleet/table, a per-agent table. For a
+series per UAV); fleet/table, a per-agent table; in a sensing run map/forecast_outline,
+map/belief (the lowest id's belief), map/belief_outlines and map/footprints. For a
 geo-referenced run, geo/uavs, geo/slick and geo/treated repeat the UAVs and the outlines in
 latitude/longitude for the world map. Every entity holds the whole swarm (one batched log per
 stamp), so the viewer's cost does not grow with entities per UAV. The layout is
@@ -62,7 +63,8 @@ class RerunLogger(StatusBatcher):
         self.body_radius = body_radius  # [m]; > 0 draws each UAV's disk
         self.cmap = matplotlib.colormaps['inferno']
         self.belief_image: int | None = None  # the agent whose belief map/belief shows
-        self.grid = None  # a sensing run's grid (of the first belief), for the footprints
+        self.grid = None  # a sensing run's grid (of its forecast), for the footprints
+        self.batches: dict[str, dict[float, list]] = {}  # entity -> stamp -> line strips
         self.trails: dict[int, deque] = {}
         self.series: dict[str, tuple[list[float], list[Any]]] = {}
         self.dose_cmap = matplotlib.colormaps['viridis']
@@ -142,24 +144,29 @@ class RerunLogger(StatusBatcher):
             f, _ = forecast_from_msg(msg, 'bag /spill/forecast')
         except BadMessage:
             return
+        self.grid = self.grid or f.grid
         self._outline_field('forecast_outline', f, stamp_s(msg.header), self.oil_threshold,
                             (120, 120, 255))
 
     def on_belief(self, i: int, msg: Any) -> None:
-        """A sensing run: agent i's belief as an outline beside the truth's; the lowest id's
-        also as an image (map/belief)."""
+        """A sensing run: agent i's belief outline, batched with the others' of its stamp on
+        map/belief_outlines (one entity for the swarm); the lowest id's also as an image
+        (map/belief)."""
         topic = f'/uav_{i}/belief'
-        if self.grid is None:
-            f = field_of(msg, topic)
-            self.grid = f.grid if f is not None else None
+        f = field_of(msg, topic)
+        if f is None:
+            return
+        self.grid = self.grid or f.grid
         if self.belief_image is None or i <= self.belief_image:
             self.belief_image = i
             self._image('map/belief', msg, self.cmap, -9.0, clear_zero=True)
-        self._outline(f'belief/uav_{i}', msg, topic, self.oil_threshold, _colour(i))
+        self._batch('map/belief_outlines', stamp_s(msg.header),
+                    [(ring, _colour(i)) for ring in outline_rings(f, self.oil_threshold)])
 
     def on_sample(self, i: int, msg: Any) -> None:
         """A sensing run: UAV i's sensor footprint at its sample (the square about the cells
-        it saw: the UAV is at its centre), red where it saw oil."""
+        it saw: the UAV is at its centre), red where it saw oil; the swarm's footprints of a
+        stamp are one log of map/footprints."""
         g, h = self.grid, float(msg.footprint_half_width)
         cells = np.asarray(msg.cells, np.int64)
         if g is None or not h > 0.0 or cells.size == 0 or int(cells.max()) >= g.size:
@@ -168,10 +175,21 @@ class RerunLogger(StatusBatcher):
         ys = g.origin_y + g.resolution * (cells // g.width + 0.5)
         x, y = 0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max())
         saw = any(v > 0.0 for v in msg.thickness)
-        self.rec.set_time('sim_time', duration=stamp_s(msg.header))
-        self.rec.log(f'map/footprints/uav_{i}', rr.LineStrips2D(
-            [[(x - h, y - h), (x + h, y - h), (x + h, y + h), (x - h, y + h), (x - h, y - h)]],
-            colors=[(230, 40, 40) if saw else (200, 200, 200)], radii=0.02, draw_order=6.0))
+        square = [(x - h, y - h), (x + h, y - h), (x + h, y + h), (x - h, y + h), (x - h, y - h)]
+        self._batch('map/footprints', stamp_s(msg.header),
+                    [(square, (230, 40, 40) if saw else (200, 200, 200))])
+
+    def _batch(self, entity: str, t: float, strips: list) -> None:
+        """Collect an entity's line strips of stamp t; a newer stamp logs the older ones."""
+        pending = self.batches.setdefault(entity, {})
+        for old in [s for s in pending if s < t]:
+            self._log_batch(entity, old, pending.pop(old))
+        pending.setdefault(t, []).extend(strips)
+
+    def _log_batch(self, entity: str, t: float, strips: list) -> None:
+        self.rec.set_time('sim_time', duration=t)
+        self.rec.log(entity, rr.LineStrips2D([s for s, _ in strips], colors=[c for _, c in strips],
+                                             radii=0.02, draw_order=6.0))
 
     def on_dose(self, msg: Any) -> None:
         self._image('map/dose', msg, self.dose_cmap, -5.0, clear_zero=True)
@@ -287,6 +305,10 @@ class RerunLogger(StatusBatcher):
 
     def finish(self) -> None:
         self.flush_all()
+        for entity, pending in self.batches.items():
+            for t in sorted(pending):
+                self._log_batch(entity, t, pending[t])
+        self.batches.clear()
         for path, (ts, vs) in self.series.items():
             if vs and isinstance(vs[0], list):  # a fleet plot: rows padded to one width
                 w = max(len(v) for v in vs)
