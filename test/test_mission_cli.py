@@ -36,6 +36,18 @@ pytestmark = pytest.mark.integration  # every test here runs mission.sh
      'agents 0 and 1 are 0.4 m apart, their bodies overlap'),
     (['--set', 'initial_box=[18,18,28,28]'], "'initial_box' = [18.0, 18.0, 28.0, 28.0] is not "
                                              'inside the workspace'),
+    # Sensing runs (issue 40): the sensor, the forecast and the prior.
+    (['--set', 'knowledge=none', '--set', 'sensor_fov=180'], "'sensor_fov' = 180.0 is outside"),
+    (['--set', 'knowledge=none', '--set', 'spray_height=30', '--set', 'sensor_fov=120'],
+     "'sensor_fov' = 120.0 deg: at spray_height 30.0 m the footprint is 103.9 m wide, wider "
+     'than the workspace'),
+    (['--set', 'knowledge=forecast', '--set', 'forecast_period=0'], "'forecast_period' = 0.0 is "
+                                                                    'outside'),
+    (['--set', 'knowledge=none', '--set', 'sensor_false_positive=1.5'],
+     "'sensor_false_positive' = 1.5 is outside"),
+    (['--scenario', 'openoil_huntington', '--set', 'knowledge=forecast'],
+     "'knowledge' = 'forecast' needs the analytic point sources"),
+    (['--set', 'knowledge=psychic'], "'knowledge' = 'psychic'"),
 ])
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle):
     out = tmp_path / 'run'

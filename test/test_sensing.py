@@ -285,3 +285,24 @@ def test_samples_move_the_forecast_to_where_the_oil_is():
     off = Belief(prior, params())  # align_gain 0: the forecast stays where it was
     off.correct(observe(EXACT, truth, 0, 0, 0, 20.0, 15.0))
     assert off.offset.tolist() == [0.0, 0.0]
+
+
+@pytest.mark.parametrize('change,needle', [
+    (dict(cells=[5, 3]), 'ascend'), (dict(cells=[3, GRID.size]), 'ascend'),
+    (dict(thickness=[1e-6]), '2 cells but 1 thickness'),
+    (dict(thickness=[float('nan'), 1e-6]), 'not finite'),
+    (dict(thickness=[-1e-6, 1e-6]), 'negative'),
+    (dict(footprint_half_width=float('inf')), 'footprint_half_width'),
+    (dict(cells=list(range(257)), thickness=[0.0] * 257), 'more than a footprint holds')])
+def test_a_malformed_sample_is_refused_naming_the_field(change, needle):
+    from swarm_common.convert import observation_from_msg, observation_to_msg
+    from swarm_common.errors import BadMessage
+    good = Observation(1, 500_000_000, np.array([3, 4], np.uint32), np.array([1e-6, 6e-6]), 1.5)
+    msg = observation_to_msg(good)
+    back = observation_from_msg(msg, GRID)
+    assert back.cells.tolist() == [3, 4] and back.thickness.tolist() == [1e-6, 6e-6]
+    assert list(msg.bonn_code) == [2, 3]  # rainbow, metallic
+    for k, v in change.items():
+        setattr(msg, k, v)
+    with pytest.raises(BadMessage, match=needle):
+        observation_from_msg(msg, GRID)
