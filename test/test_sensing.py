@@ -306,3 +306,17 @@ def test_a_malformed_sample_is_refused_naming_the_field(change, needle):
         setattr(msg, k, v)
     with pytest.raises(BadMessage, match=needle):
         observation_from_msg(msg, GRID)
+
+
+def test_the_sensing_figure_draws_the_summarys_series():
+    from swarm_tools.figures import sensing_figure
+    series = [[0.0, 0.5, 2e-5], [10.0, 0.7, 1e-5], [20.0, None, None], [30.0, 0.9, 5e-6]]
+    fig = sensing_figure(series, 12.5, 'forecast')
+    iou_ax, rmse_ax = fig.axes
+    iou, det = iou_ax.get_lines()[0], iou_ax.get_lines()[1]
+    np.testing.assert_array_equal(iou.get_xdata(), [0.0, 10.0, 20.0, 30.0])
+    np.testing.assert_array_equal(iou.get_ydata(), [0.5, 0.7, np.nan, 0.9])
+    np.testing.assert_allclose(rmse_ax.get_lines()[0].get_ydata(), [20.0, 10.0, np.nan, 5.0])
+    assert list(det.get_xdata()) == [12.5, 12.5]  # the first detection's vertical line
+    import matplotlib.pyplot as plt
+    plt.close(fig)

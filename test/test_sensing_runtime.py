@@ -12,6 +12,7 @@ from missions import odom_trajectories, run_mission
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 from swarm_tools.bag_reader import read_bag
+from swarm_tools.run_folder import read_metrics_csv
 
 pytestmark = pytest.mark.integration
 
@@ -58,6 +59,12 @@ def test_a_sensing_mission_over_dds_equals_the_reference_to_the_bit(procs, tmp_p
     assert summary['sensing'] == rec.sensing  # scored from the bag = scored in process
     assert [row[0] for row in summary['sensing']['belief_series']] == [0.0, 1.0, 2.0]
     assert 0.0 < summary['sensing']['belief_iou'] <= 1.0
+    rows = read_metrics_csv(out / 'metrics.csv')  # the newest belief scores at each row
+    series = {t: (iou, rmse) for t, iou, rmse in summary['sensing']['belief_series']}
+    for row in rows:
+        held = max(t for t in series if t <= row['t'] + 1e-9)
+        assert (row['belief_iou'], row['belief_rmse_m']) == pytest.approx(series[held],
+                                                                          rel=1e-12)
     c = read_bag(out / 'bag')
     for i in range(4):  # a sample per radio step (10 Hz for 3 s; a copy sent again is booked
         # once), a belief per second

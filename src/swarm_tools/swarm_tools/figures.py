@@ -188,3 +188,32 @@ def fig_cleaning(swarm: Sequence, aircraft: Sequence | None, final: Field | None
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def sensing_figure(series: Sequence, first_detection_s: float | None, knowledge: str):
+    """The beliefs' slick IoU and thickness RMSE [um] over time, the agents' mean (summary.json's
+    sensing.belief_series), with the first true detection; the Figure (tests read its lines)."""
+    t = np.array([r[0] for r in series], float)
+    iou = np.array([np.nan if r[1] is None else r[1] for r in series], float)
+    rmse = np.array([np.nan if r[2] is None else 1e6 * r[2] for r in series], float)
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    a.plot(t, iou, label='belief IoU (mean over agents)')
+    a.set_ylim(0.0, 1.05)
+    a.set_ylabel('slick IoU [1]')
+    b.plot(t, rmse, color='tab:red', label='belief RMSE over the true slick')
+    b.set_ylabel('RMSE [um]')
+    b.set_xlabel('t [s]')
+    for ax in (a, b):
+        if first_detection_s is not None:
+            ax.axvline(first_detection_s, color='k', ls=':', lw=0.8, label='first detection')
+        ax.legend(fontsize=7)
+    a.set_title(f'What the swarm knew of the oil (knowledge: {knowledge})')
+    fig.tight_layout()
+    return fig
+
+
+def fig_sensing(series: Sequence, first_detection_s: float | None, knowledge: str,
+                path: Path) -> None:
+    fig = sensing_figure(series, first_detection_s, knowledge)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -81,8 +81,9 @@ class RunData:
     agent_ids: list[int] | None = None
 
 RADIO_COLUMNS = ('beacons_delivered', 'beacons_dropped', 'beacons_used')
+SENSING_COLUMNS = ('belief_iou', 'belief_rmse_m')  # sensing runs: the newest belief scores
 METRICS_COLUMNS = [f.name for f in fields(MetricsRow)] + list(CLEANING_COLUMNS) + \
-    list(RADIO_COLUMNS)
+    list(RADIO_COLUMNS) + list(SENSING_COLUMNS)
 
 
 def radio_at(series: list[tuple[float, int, int, int]], t: float) -> tuple[int, int, int] | None:
@@ -129,10 +130,13 @@ def realtime_summary(final: MetricsRow, steps: int) -> dict[str, Any]:
 
 def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
                       cleaning: list[tuple[float, CleaningTotals]] | None = None,
-                      radio: list[tuple[float, int, int, int]] | None = None) -> None:
+                      radio: list[tuple[float, int, int, int]] | None = None,
+                      beliefs: list | None = None) -> None:
     """One row per metrics message, columns = CoverageMetrics fields plus t [s], then the oil
     budget valid at t [m^3] (empty without the spill model's state), then the swarm's beacon
-    counters since the start (empty without agent statuses) [1]."""
+    counters since the start (empty without agent statuses) [1], then in a sensing run the
+    beliefs' mean IoU [1] and RMSE [m] of the newest belief stamp at or before t (beliefs:
+    summary.json's sensing.belief_series)."""
     with open(path, 'w', newline='') as fh:
         w = csv.DictWriter(fh, fieldnames=METRICS_COLUMNS)
         w.writeheader()
@@ -146,6 +150,9 @@ def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
             b = radio_at(radio or [], r.t)
             if b is not None:
                 row.update(zip(RADIO_COLUMNS, b))
+            held = [x for x in beliefs or [] if x[0] <= r.t + 1e-9]
+            if held:
+                row.update(zip(SENSING_COLUMNS, held[-1][1:]))
             w.writerow(row)
 
 
@@ -280,7 +287,8 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
     workspace, tolerance, spray_radius and the dispersant parameters).
     """
     out.mkdir(parents=True, exist_ok=True)
-    write_metrics_csv(run.metrics, out / 'metrics.csv', run.cleaning, run.radio)
+    write_metrics_csv(run.metrics, out / 'metrics.csv', run.cleaning, run.radio,
+                      (run.extra.get('sensing') or {}).get('belief_series'))
     final = run.metrics[-1] if run.metrics else None
     aircraft = aircraft_baseline(run.spray_start_field, final.dispersant_sprayed, info,
                                  run.spray_started_at_s) if final else None
@@ -338,6 +346,10 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
             info.get('spill', {}).get('source') == 'openoil':
         figures.fig_budget(run.cleaning, sorties[1] if sorties is not None else None,
                            fig / 'oil_budget.png')
+    sensed = run.extra.get('sensing')
+    if sensed and sensed.get('belief_series'):
+        figures.fig_sensing(sensed['belief_series'], sensed.get('first_detection_s'),
+                            sensed.get('knowledge', ''), fig / 'sensing.png')
     if run.metrics:
         figures.fig6_cost(np.array([r.t for r in run.metrics]),
                           np.array([r.coverage_cost for r in run.metrics]),
