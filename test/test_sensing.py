@@ -320,3 +320,29 @@ def test_the_sensing_figure_draws_the_summarys_series():
     assert list(det.get_xdata()) == [12.5, 12.5]  # the first detection's vertical line
     import matplotlib.pyplot as plt
     plt.close(fig)
+
+
+def test_a_flat_prior_collapses_about_the_oil_found():
+    """Knowledge none: a sample that confirms oil turns the flat prior into itself times
+    exp(-d^2 / (2 L^2)) about the found cells; a look-alike at the detection limit does not."""
+    flat = flat_prior(GRID, (0.0, 0.0, 40.0, 30.0), 1e-5, 1e-6)
+    b = Belief(flat, replace(params(limit=3e-7), search_radius=4.0))
+    c = 10 * 40 + 20  # row 10, column 20
+    b.correct(Observation(0, 0, np.array([c], np.uint32), np.array([3e-7])))  # a look-alike
+    b.settle()
+    assert not b.found.any() and b.prior is flat
+    b.correct(Observation(0, 0, np.array([c], np.uint32), np.array([5e-5])))
+    b.settle()
+    assert b.found.sum() == 1
+    m, _ = b.prior_at(0.0)
+    ys, xs = np.mgrid[0:30, 0:40]
+    d2 = ((ys - 10.0) ** 2 + (xs - 20.0) ** 2) * 1.0  # cells of 1 m
+    np.testing.assert_allclose(m, 1e-5 * np.exp(-d2 / (2 * 16.0)), rtol=1e-12)
+    # Unseen cells took the new prior whole; the seen cell kept its measurement.
+    far = 0 * 40 + 0
+    assert b.mean.ravel()[far] == pytest.approx(m.ravel()[far], rel=1e-12)
+    r = (3e-7) ** 2  # the Kalman updates by hand: the look-alike, then the oil
+    k1 = 1e-10 / (1e-10 + r)
+    m1, p1 = 1e-5 + k1 * (3e-7 - 1e-5), (1 - k1) * 1e-10
+    k2 = p1 / (p1 + r)
+    assert b.mean.ravel()[c] == pytest.approx(m1 + k2 * (5e-5 - m1), rel=1e-9)

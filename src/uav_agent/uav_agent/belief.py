@@ -28,6 +28,7 @@ class BeliefParams:
     noise: float  # the sensor's log-normal sigma [1]
     detection_limit: float  # the sensor's detection limit [m]
     align_gain: float = 0.0  # share of each sample's displacement estimate taken [1]; 0 = off
+    search_radius: float = 0.0  # flat prior: length scale it collapses to about found oil [m]
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,7 @@ class Prior:
     stamp: float  # [s]
     drift: tuple[float, float] = (0.0, 0.0)  # [m/s, map]
     floor_variance: float = 0.0  # the variance of a cell the prior moves in from outside [m^2]
+    search: bool = False  # a flat prior of knowledge none (it collapses about found oil)
 
     def cells_moved(self, t: float) -> tuple[int, int]:
         """How many whole cells (columns, rows) the prior has moved from stamp to t."""
@@ -72,7 +74,21 @@ def flat_prior(grid: Grid, box: tuple[float, float, float, float], thickness: fl
               (xs[None, :] >= box[0]) & (xs[None, :] <= box[2]))
     m = np.where(inside, thickness, 0.0)
     v = np.where(inside, thickness * thickness, sigma_floor * sigma_floor)
-    return Prior(grid, m, v, 0.0, (0.0, 0.0), sigma_floor * sigma_floor)
+    return Prior(grid, m, v, 0.0, (0.0, 0.0), sigma_floor * sigma_floor, search=True)
+
+
+def collapsed_prior(flat: Prior, found: np.ndarray, length: float) -> Prior:
+    """Knowledge none, once oil is found: the flat prior times exp(-d^2 / (2 length^2)), d the
+    distance to the nearest cell where oil was found [m] (its variance likewise, sigma = mean):
+    a slick is one patch, so the search closes in on what was found, and the tail still pulls
+    the agents far from it."""
+    from scipy.ndimage import distance_transform_edt
+    d = distance_transform_edt(~found, sampling=flat.grid.resolution)
+    k = np.exp(-0.5 * (d / length) ** 2)
+    m = flat.mean * k
+    floor = flat.floor_variance
+    v = np.where(flat.mean > 0.0, np.maximum(m * m, floor), flat.variance)
+    return Prior(flat.grid, m, v, flat.stamp, flat.drift, floor, search=True)
 
 
 def shifted(a: np.ndarray, dx: int, dy: int, fill: float) -> np.ndarray:
@@ -114,11 +130,37 @@ class Belief:
         self.mean, self.variance = (a.copy() for a in self.prior_at(self.t))
         self.moved = prior.cells_moved(self.t)  # cells the state has moved with the prior
         self.aligned = 0  # samples that moved the offset [1]
+        # Knowledge none: the cells where a sample confirmed oil (thicker than twice the
+        # detection limit: a look-alike reads at the limit), and the flat prior they collapse.
+        self.found = np.zeros(self.mean.shape, bool)
+        self.flat = prior if prior.search else None
+        self._found_new = False
 
     def set_prior(self, prior: Prior) -> None:
         """A new forecast: the state keeps what it saw and moves with the new drift from now."""
+        if prior.search:
+            self.flat = prior
+            if self.found.any():
+                prior = collapsed_prior(prior, self.found, self.params.search_radius)
         self.prior = prior
+        self._prior_now = None  # made of the prior before (an id may be reused)
         self.moved = prior.cells_moved(self.t)
+
+    def settle(self) -> None:
+        """After a radio step's samples: a flat prior collapses about newly found oil, and the
+        state takes the change where it still rests on the prior (in the share P / P_f of each
+        cell: all of it where nothing was seen, none where a sample just was)."""
+        if not self._found_new or self.flat is None or self.params.search_radius <= 0.0:
+            return
+        self._found_new = False
+        old_m, old_v = self.prior_at(self.t)
+        self.prior = collapsed_prior(self.flat, self.found, self.params.search_radius)
+        self._prior_now = None
+        new_m, new_v = self.prior_at(self.t)
+        w = np.clip(np.divide(self.variance, old_v, out=np.zeros_like(old_v),
+                              where=old_v > 0.0), 0.0, 1.0)
+        self.mean = self.mean + (new_m - old_m) * w
+        self.variance = np.maximum(self.variance + (new_v - old_v) * w, 0.0)
 
     def predict(self, t: float) -> None:
         """Move the state with the prior's drift to t and relax it toward the prior there."""
@@ -150,7 +192,7 @@ class Belief:
         the whole-cell shift or the prior changes."""
         dx, dy = self.prior.cells_moved(t)
         ox, oy = self.offset_cells()
-        key = (dx + ox, dy + oy, id(self.prior))
+        key = (dx + ox, dy + oy)
         if self._prior_now is None or self._prior_now[0] != key:
             m = shifted(self.prior.mean, key[0], key[1], 0.0)
             v = shifted(self.prior.variance, key[0], key[1], self.prior.floor_variance)
@@ -203,6 +245,11 @@ class Belief:
         rows, cols = rows[keep], cols[keep]
         z = np.asarray(obs.thickness, float)[keep]
         self.align(rows, cols, z)
+        if self.flat is not None:
+            oil = z > 2.0 * self.params.detection_limit
+            if np.any(oil & ~self.found[rows, cols]):
+                self.found[rows[oil], cols[oil]] = True
+                self._found_new = True
         p = self.variance[rows, cols]
         r = observation_variance(z, self.params.noise, self.params.detection_limit)
         total = p + r

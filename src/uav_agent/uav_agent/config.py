@@ -124,6 +124,12 @@ AGENT_SPECS = [
     Param('align_gain', 0.2, "knowledge forecast: share of each sample's Gauss-Newton estimate "
           "of where the true slick is from the forecast's that moves the belief's prior (0 = "
           'never move the forecast) [1]', 0.0, 1.0),
+    # A 100 bbl slick 10 min old covers about 0.12 km^2 (lehr1984_realistic: 1164 cells of
+    # 100 m^2 above 1 um), a disc of 190 m: a search closes in to that scale. Measured
+    # (docs/sensing.md): 150 m put more on oil than 250 m and as much as 80 m.
+    Param('search_radius', 150.0, 'knowledge none: once a sample confirms oil, the flat prior '
+          'becomes itself times exp(-d^2 / (2 search_radius^2)), d the distance to the nearest '
+          'cell where oil was found; 0 = it stays flat [m]', 0.0, 1e7),
     Param('belief_period', 10.0, "sensing runs: each agent publishes its belief's mean on "
           '/uav_<i>/belief at every multiple of this period (the tools score it against the '
           'truth) [s]', 1e-3, 1e7),

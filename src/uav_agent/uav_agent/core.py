@@ -141,7 +141,8 @@ def prior_of(field: Field, drift: tuple[float, float], p: AgentConfig,
 def belief_params(p: AgentConfig, mission: MissionConfig) -> BeliefParams:
     return BeliefParams(float(p.belief_memory), float(p.explore_weight),
                         float(mission.sensor_noise), float(mission.sensor_detection_limit),
-                        float(p.align_gain) if mission.knowledge == 'forecast' else 0.0)
+                        float(p.align_gain) if mission.knowledge == 'forecast' else 0.0,
+                        float(p.search_radius))
 
 
 class AgentCore:
@@ -346,6 +347,7 @@ class AgentCore:
                 self.samples += 1
             else:
                 self.shared_fused += 1
+        b.settle()
         self.shared = []
         self.last_obs = observation  # shared in the next beacon, fused at the next radio step
         self.set_field(b.density())
