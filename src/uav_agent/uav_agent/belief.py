@@ -8,7 +8,9 @@ it, m <- f + (m - f) a and P <- P_f + (P - P_f) a^2 with a = exp(-dt / memory), 
 nothing was seen for long the belief is the prior again. A measurement z of a cell with
 variance R corrects it, K = P / (P + R), m <- m + K (z - m), P <- (1 - K) P. The controller
 covers max(m, 0) + explore_weight (sqrt(P) - sigma_floor)+: the belief plus an exploration
-term where it is more uncertain than the floor every cell has.
+term where it is more uncertain than the floor every cell has. Where the prior is wrong: a
+forecast's is moved by an offset estimated from the samples (align), a flat one collapses
+about the oil found (settle).
 """
 from __future__ import annotations
 
@@ -48,12 +50,6 @@ class Prior:
         dt = t - self.stamp
         res = self.grid.resolution
         return (int(round(self.drift[0] * dt / res)), int(round(self.drift[1] * dt / res)))
-
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(mean, variance) of the prior at t: moved by whole cells, nothing moved in."""
-        dx, dy = self.cells_moved(t)
-        return shifted(self.mean, dx, dy, 0.0), shifted(self.variance, dx, dy,
-                                                         self.floor_variance)
 
 
 def forecast_prior(grid: Grid, thickness: np.ndarray, stamp: float, drift: tuple[float, float],
@@ -126,7 +122,7 @@ class Belief:
         # prior is the forecast moved by it (whole cells), so where nothing was seen lately
         # the belief relaxes toward where the oil is, not where the forecast put it.
         self.offset = np.zeros(2)
-        self._prior_now: tuple | None = None  # (t, cells, mean, variance, gradient) cached
+        self._prior_now: tuple | None = None  # (whole-cell shift, mean, variance) cached
         self.mean, self.variance = (a.copy() for a in self.prior_at(self.t))
         self.moved = prior.cells_moved(self.t)  # cells the state has moved with the prior
         self.aligned = 0  # samples that moved the offset [1]
