@@ -20,9 +20,8 @@ from spill_model.surface_oil import CleaningTotals, SurfaceOil, cleaning_totals
 from swarm_common.convert import (deposits_from_msg, deposits_to_msg, field_from_msg, field_to_msg,
                                   forecast_from_msg, observation_from_msg,
                                   observation_to_msg)
-from swarm_common.mission import sensing
 from swarm_common.grid import Field
-from swarm_common.mission import radio_divider
+from swarm_common.mission import radio_divider, sensing
 from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_mission.scenario import Scenario
 from swarm_tools.run_folder import RunData, Snapshot, first_all_converged, snapshot_times
@@ -63,7 +62,7 @@ class RunRecord:
     tank_levels: list[np.ndarray] = field(default_factory=list)  # (N,) [m^3] per step
     refills: list[int] = field(default_factory=list)  # per agent at the end
     safety: tuple[int, int] | None = None  # filter interventions, infeasible steps (all)
-    beliefs: list = field(default_factory=list)  # sensing: belief_row per belief_period
+    beliefs: list = field(default_factory=list)  # sensing: score_row per belief_period
     sensing: dict | None = None  # sensing: summary.json's sensing
 
     def run_data(self, duration: float) -> RunData:
@@ -129,8 +128,8 @@ class FieldSource:
 class ForecastSource:
     """What a sensing run's agents get instead of the truth: the forecast's frame of each
     density boundary (drift_forecast.ForecastFrames), through the OilForecast message as in
-    the nodes; each agent makes its prior of it (core.prior_of), one object per frame as a
-    node does per message."""
+    the nodes, and the prior made of it (core.prior_of): a new object per frame, as a node
+    makes per message (a belief never changes its prior)."""
 
     def __init__(self, sc: Scenario, truth: SpillSource) -> None:
         self.frames = ForecastFrames(truth, sc.spill, sc.mission.knowledge,
@@ -138,20 +137,17 @@ class ForecastSource:
         self.period_ns = period_ns(sc.mission.density_period)
         self.sc = sc
         self.boundary: int | None = None
-        self.priors: dict[int, object] = {}
+        self.prior = None
 
-    def at(self, t_ns: int, agent_id: int):
-        """Agent agent_id's prior valid at t_ns [ns]."""
+    def at(self, t_ns: int):
+        """The prior valid at t_ns [ns]."""
         b = boundary_ns(t_ns, self.period_ns)
         if b != self.boundary:
             self.boundary = b
             self.message = self.frames.frame(b)
-            self.priors = {}
-        p = self.priors.get(agent_id)
-        if p is None:
             f, drift = forecast_from_msg(self.message)
-            p = self.priors[agent_id] = prior_of(f, drift, self.sc.agent, self.sc.mission)
-        return p
+            self.prior = prior_of(f, drift, self.sc.agent, self.sc.mission)
+        return self.prior
 
 
 class StaticField:
@@ -213,7 +209,7 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                    for i, o in world.observations(f).items()}
         steps: dict[int, AgentStep] = {}
         for i in sorted(world.alive):
-            cores[i].take(world.t_ns, forecasts.at(world.t_ns, i) if sensed else f, radio,
+            cores[i].take(world.t_ns, forecasts.at(world.t_ns) if sensed else f, radio,
                           obs.get(i))
             steps[i] = cores[i].step(t, world.p[i].copy(), world.v[i].copy())
         if sensed and world.k % belief_every == 0:
@@ -229,7 +225,7 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
                                           [steps[i].cell.vertices.copy() for i in range(n)], f))
         row = world.step(f, {i: s.u for i, s in steps.items()},
                          {i for i in world.alive if cores[i].nozzle(
-                             world.p[i], forecasts.at(world.t_ns, i) if sensed else f,
+                             world.p[i], forecasts.at(world.t_ns) if sensed else f,
                              obs.get(i))}
                          if radio else None)
         if row is not None:

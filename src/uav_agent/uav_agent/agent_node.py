@@ -314,16 +314,17 @@ class AgentNode(Node):
         self.try_step()
 
     def on_forecast(self, data: bytes) -> None:
-        """A sensing run's forecast: the prior of its issue time on (core.prior_of)."""
+        """A sensing run's forecast frame: the prior valid from its stamp (core.prior_of)."""
         try:
-            f, drift = forecast_from_msg(deserialize_message(data, OilForecast))
+            msg = deserialize_message(data, OilForecast)
+            f, drift = forecast_from_msg(msg)
         except Exception as exc:  # noqa: BLE001 - a corrupt forecast must not stop the agent
             self.get_logger().error(f'/spill/forecast: dropped a forecast ({exc})')
             return
-        stamp = int(round(f.stamp * NS))
+        stamp = stamp_ns(msg.header.stamp)
         if stamp % self.proto.book.fields.period != 0:
-            self.log_error(f'/spill/forecast: dropped a forecast stamped {f.stamp:.3f} s, not '
-                           f'a multiple of density_period')
+            self.log_error(f'/spill/forecast: dropped a forecast stamped {stamp / NS:.3f} s, '
+                           f'not a multiple of density_period')
             return
         problem = self.proto.field(stamp, prior_of(f, drift, self.config, self.mission))
         if problem is not None:
