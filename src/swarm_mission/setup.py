@@ -28,6 +28,7 @@ setup(
             'radio_study = swarm_mission.radio_study:main',
             'safety_study = swarm_mission.safety_study:main',
             'sensing_study = swarm_mission.sensing_study:main',
+            'study_report = swarm_mission.sweep:report_main',
             'discovery_server = swarm_mission.discovery:main',
             'example_forecast = swarm_mission.forecast_files:main',
         ],

@@ -96,3 +96,21 @@ sim_world:
     transit_gain: 0.5         # [1/s]
     lloyd_kp: 0.05
     lloyd_kd: 0.5
+
+# What a study's --ensemble draws members from (docs/studies.md): the forecast's inputs as a
+# responder knows them on the day. Not a node's section.
+ensemble:
+  # Forecast 10 m wind: RMS vector errors of 1-2 m/s at day 1 over the sea (ECMWF, "Evaluation
+  # of ECMWF forecasts", Technical Memoranda, yearly); 1 m/s per component.
+  wind: {normal: [1.0, 1.0]}
+  # Surface current from an ocean model: RMS errors of 0.05-0.1 m/s against drifters
+  # (Metzger et al. 2017, "Validation test report for GOFS 3.1", NRL/MR/7320); 0.05 per component.
+  current: {normal: [0.05, 0.05]}
+  # Where the release is: a reported position, assumed good to about 50 m.
+  source_x: {normal: [50.0]}
+  source_y: {normal: [50.0]}
+  # How much was released: first estimates are often off by a factor of 2 or more (NRC 2003,
+  # "Oil in the Sea III"); log-normal, sd 0.5 (x 1.65 at one sd).
+  source_volumes: {lognormal: [0.5]}
+  # The forecast's own drift error (ASCE Task Committee 1996: drift factor 1-6 %, 3 % typical).
+  forecast_drift_error: {uniform: [0.0, 0.5]}

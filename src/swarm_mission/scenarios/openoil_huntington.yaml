@@ -111,3 +111,19 @@ sim_world:
     transit_gain: 0.5         # [1/s]
     lloyd_kp: 0.05
     lloyd_kd: 0.5
+
+# What a study's --ensemble draws members from (docs/studies.md); not a node's section. For
+# forcing files, add e.g. `forcing_files: {files: 'forcing/member_*.nc'}`: member m flies file m.
+ensemble:
+  # Forecast 10 m wind: RMS vector errors of 1-2 m/s at day 1 over the sea (ECMWF, "Evaluation
+  # of ECMWF forecasts", Technical Memoranda, yearly); 1 m/s per component.
+  wind: {normal: [1.0, 1.0]}
+  # Surface current: RMS errors of 0.05-0.1 m/s against drifters (Metzger et al. 2017,
+  # "Validation test report for GOFS 3.1", NRL/MR/7320).
+  current: {normal: [0.05, 0.05]}
+  # The pipeline's break, located to about 100 m before divers found it (assumed).
+  release_x: {normal: 100.0}
+  release_y: {normal: 100.0}
+  # 588 bbl was the final estimate; early ones ranged from 126,000 gallons (3000 bbl) down
+  # (USCG Unified Command, October 2021): log-normal, sd 0.5.
+  release_volume: {lognormal: 0.5, min: 1.0}

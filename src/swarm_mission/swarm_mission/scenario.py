@@ -34,6 +34,8 @@ SPILL_KEY = 'spill_model'
 WORLD_KEY = 'sim_world'
 AGENT_KEY = '/**/uav_agent'
 KNOWN_KEYS = (MISSION_KEY, SPILL_KEY, WORLD_KEY, AGENT_KEY)
+# Not a node's section: the distributions a study's --ensemble draws members from (ensemble.py).
+ENSEMBLE_KEY = 'ensemble'
 
 
 def scenario_dirs() -> list[Path]:
@@ -199,10 +201,10 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
         raise ConfigError(f'{path}: not valid YAML: {exc}') from None
     if not isinstance(doc, dict):
         raise ConfigError(f'{path}: expected a mapping of node sections, got {type(doc).__name__}')
-    unknown = sorted(set(doc) - set(KNOWN_KEYS))
+    unknown = sorted(set(doc) - set(KNOWN_KEYS) - {ENSEMBLE_KEY})
     if unknown:
         raise ConfigError(f"{path}: unknown section(s) {', '.join(unknown)}; known: "
-                          f"{', '.join(KNOWN_KEYS)}")
+                          f"{', '.join(KNOWN_KEYS + (ENSEMBLE_KEY,))}")
     sections = {k: _section(doc, k, path) for k in KNOWN_KEYS}
     for key, vals in (overrides or {}).items():
         sections[key].update(vals)

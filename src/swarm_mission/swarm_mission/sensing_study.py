@@ -5,18 +5,17 @@ lehr1984_realistic (10 UAVs, 900 s, tanks and a refill ship, removal on) flown o
 prior over the workspace), by every controller. Beside the swarm, the aircraft baseline aimed
 at the truth's slick and aimed at the forecast's, both booked on the truth. The runs go through
 the in-process reference simulator, which a lockstep run of the nodes equals to the bit
-(test_sensing_runtime). Writes sensing_table.md.
+(test_sensing_runtime). Every run is a task of the sweep engine (sweep.py: Dask, one Parquet
+row per run in sensing_rows/). Writes sensing_table.md.
 """
 from __future__ import annotations
 
 import argparse
-import os
-from concurrent.futures import ProcessPoolExecutor
+import sys
 from pathlib import Path
 from typing import Any
 
-from swarm_mission.reference import run_reference
-from swarm_mission.scenario import load_scenario
+from swarm_mission.sweep import Run, RunContext, add_sweep_options, check_sweep_options, run_study
 from swarm_tools.run_folder import aircraft_baseline
 from uav_agent.config import CONTROLLERS
 
@@ -26,12 +25,21 @@ CONDITIONS = (('oracle', 'oracle', 0.0), ('forecast 0 %', 'forecast', 0.0),
               ('none', 'none', 0.0))
 
 
-def one_run(label: str, knowledge: str, error: float, controller: str, duration: float,
-            scenario: str) -> dict[str, Any]:
-    sc = load_scenario(scenario, {'/**': {'knowledge': knowledge},
-                                  'spill_model': {'forecast_drift_error': error},
-                                  'sim_world': {'duration': duration},
-                                  '/**/uav_agent': {'controller': controller}})
+def runs(duration: float, controllers: list[str], scenario: str = 'lehr1984_realistic'
+         ) -> list[Run]:
+    """The sweep: every knowledge condition, every controller."""
+    return [Run('swarm_mission.sensing_study:sensing_row', scenario,
+                {'/**': {'knowledge': knowledge},
+                 'spill_model': {'forecast_drift_error': error},
+                 'sim_world': {'duration': duration},
+                 '/**/uav_agent': {'controller': c}},
+                {'condition': label, 'controller': c})
+            for label, knowledge, error in CONDITIONS for c in controllers]
+
+
+def sensing_row(sc, ctx: RunContext) -> dict[str, Any]:
+    """One reference run: dispersant on oil, the belief's quality, the aircraft beside it."""
+    from swarm_mission.reference import run_reference
     rec = run_reference(sc)
     last = rec.metrics[-1]
     world = sc.world.as_dict()
@@ -41,7 +49,7 @@ def one_run(label: str, knowledge: str, error: float, controller: str, duration:
                               rec.spray_started_at, rec.spray_start_forecast) \
         if rec.spray_start_forecast is not None else None
     s = rec.sensing or {}
-    return {'condition': label, 'controller': controller, 'sprayed': last.dispersant_sprayed,
+    return {'sprayed': last.dispersant_sprayed,
             'on_oil': last.dispersant_on_oil, 'iou': s.get('belief_iou'),
             'rmse': s.get('belief_rmse_m'), 'first': s.get('first_detection_s'),
             'aircraft_truth': truth['on_oil_m3'] if truth else None,
@@ -70,25 +78,30 @@ def table(rows: list[dict[str, Any]]) -> str:
     return head + '\n'.join(out) + '\n'
 
 
+def render(rows: list[dict[str, Any]], meta: dict[str, Any], out: Path) -> None:
+    """sensing_table.md from the study's rows."""
+    text = table([r for r in rows if r['status'] == 'ok'])
+    for r in rows:
+        if r['status'] != 'ok':
+            text += f"\nFailed: {r['condition']} {r['controller']}: {r['error']}\n"
+    (out / 'sensing_table.md').write_text(text)
+    print(text)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog='sensing_study.sh', description=__doc__)
     ap.add_argument('--duration', type=float, default=900.0, help='sim seconds per run')
-    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
     ap.add_argument('--controllers', default=','.join(CONTROLLERS),
                     help='comma-separated controllers (default: all)')
-    ap.add_argument('--out', default='docs', help='folder of sensing_table.md')
+    ap.add_argument('--out', default='docs', help='folder of sensing_table.md and the rows')
+    add_sweep_options(ap)
+    argv = sys.argv[1:] if argv is None else argv
     args = ap.parse_args(argv)
     controllers = [c for c in args.controllers.split(',') if c]
     bad = [c for c in controllers if c not in CONTROLLERS]
-    if args.duration <= 0 or args.jobs < 1 or bad or not controllers:
-        ap.error(f'--duration and --jobs must be positive and --controllers among '
+    if args.duration <= 0 or bad or not controllers:
+        ap.error(f'--duration must be positive and --controllers among '
                  f'{", ".join(CONTROLLERS)} (got {args.controllers!r})')
-    cases = [(label, k, e, c) for label, k, e in CONDITIONS for c in controllers]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(one_run, *zip(*cases), [args.duration] * len(cases),
-                             ['lehr1984_realistic'] * len(cases)))
-    text = table(rows)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / 'sensing_table.md').write_text(text)
-    print(text)
+    check_sweep_options(ap, args)
+    run_study(__name__, 'sensing', runs(args.duration, controllers), Path(args.out), args, argv,
+              {'duration': args.duration})

@@ -6,7 +6,10 @@ of the coverage literature) and each seed, every controller flies the same missi
 Runs go through the in-process reference simulator by default, which a lockstep run of the
 nodes equals to the last bit (test_runtime), so the study takes minutes instead of hours;
 `--runtime nodes` flies every run through mission.sh instead (statistics then come from the
-bag's 10 Hz status samples). Writes study.md (the table), study.json (every run) and study.png.
+bag's 10 Hz status samples), each on its own DDS domain. Every run is a task of the sweep engine
+(sweep.py: Dask, one Parquet row per run in study_rows/); `--ensemble N` flies each run under N
+forecast ensemble members (ensemble.py). Writes study.md (the table), study.json (every row),
+study.png and, with an ensemble, study_spread.png.
 """
 from __future__ import annotations
 
@@ -16,8 +19,6 @@ import math
 import os
 import subprocess
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,8 @@ from swarm_tools.cleaning import cleaning_summary
 from swarm_tools.run_folder import aircraft_baseline, aircraft_sorties, first_all_converged
 from swarm_mission.scenario import (AGENT_KEY, MISSION_KEY, SPILL_KEY, WORLD_KEY, Scenario,
                                 load_scenario)
+from swarm_mission.sweep import Run, RunContext, add_sweep_options, check_sweep_options, run_study
+from swarm_mission.sweep_report import spread_figure, spread_table
 from uav_agent.config import CONTROLLERS
 
 CONDITIONS = ('paper', 'no disturbance', 'drift x2', 'vehicle limits', 'single integrator')
@@ -82,17 +85,30 @@ def wasted(sprayed: float, on_oil: float) -> float | None:
     return 1.0 - on_oil / sprayed if sprayed > 0 else None
 
 
-def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
-    """One study run in the reference simulator (a process-pool worker)."""
+def runs(scenario: str, conditions: list[str], controllers: list[str], seeds: list[int],
+         duration: float, agents: int, runtime: str, sets: dict[str, dict[str, Any]]
+         ) -> list[Run]:
+    """The sweep: every condition, seed and controller (the --set overrides under each)."""
+    base = load_scenario(scenario, sets)
+    task = 'swarm_mission.study:' + ('reference_row' if runtime == 'reference' else 'nodes_row')
+    out = []
+    for cond in conditions:
+        for seed in seeds:
+            for ctl in controllers:
+                over = {k: dict(v) for k, v in sets.items()}
+                for sec, vals in condition_overrides(base, cond).items():
+                    over.setdefault(sec, {}).update(vals)
+                over.setdefault(WORLD_KEY, {}).update({'seed': seed, 'duration': duration})
+                over.setdefault(AGENT_KEY, {})['controller'] = ctl
+                over.setdefault(MISSION_KEY, {})['agents'] = agents
+                out.append(Run(task, scenario, over,
+                               {'condition': cond, 'controller': ctl, 'seed': seed}, runtime))
+    return out
+
+
+def reference_row(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
+    """One study run in the reference simulator."""
     from swarm_mission.reference import run_reference
-    scenario, condition, controller, seed, duration, agents = job
-    base = load_scenario(scenario)
-    over = condition_overrides(base, condition)
-    over.setdefault(WORLD_KEY, {}).update({'seed': seed, 'duration': duration})
-    over.setdefault(AGENT_KEY, {})['controller'] = controller
-    over.setdefault(MISSION_KEY, {})['agents'] = agents
-    sc = load_scenario(scenario, over)
-    start = time.perf_counter()
     rec = run_reference(sc)
     times = np.array(rec.times)
     conv = first_all_converged(rec.times, rec.converged)
@@ -100,8 +116,7 @@ def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
     last = rec.metrics[-1]
     air = aircraft_baseline(rec.spray_start_field, last.dispersant_sprayed, sc.world.as_dict(),
                             rec.spray_started_at)
-    out = {'condition': condition, 'controller': controller, 'seed': seed,
-           **run_stats(times, np.array(rec.errors), np.array(rec.controls), 1.0 /
+    out = {**run_stats(times, np.array(rec.errors), np.array(rec.controls), 1.0 /
                        sc.mission.control_rate, conv, costs),
            'spray_started_at_s': rec.spray_started_at,
            'wasted_fraction': wasted(last.dispersant_sprayed, last.dispersant_on_oil),
@@ -109,8 +124,7 @@ def reference_run(job: tuple[str, str, str, int, float, int]) -> dict[str, Any]:
            'useful_m3': last.dispersant_useful, 'sprayed_m3': last.dispersant_sprayed,
            'min_separation_m': min(m.min_separation for m in rec.metrics),
            'separation_violations': last.separation_violations,
-           'cost_t': [m.t for m in rec.metrics][::10], 'cost': costs[::10].tolist(),
-           'wall_s': time.perf_counter() - start}
+           'cost_t': [m.t for m in rec.metrics][::10], 'cost': costs[::10].tolist()}
     out.update(cleaning_stats(rec, sc, last.dispersant_sprayed))
     return out
 
@@ -131,24 +145,26 @@ def cleaning_stats(rec, sc: Scenario, sprayed: float) -> dict[str, Any]:
     return out
 
 
-def nodes_run(job: tuple[str, str, str, int, float, int], work: Path, domain: int
-              ) -> dict[str, Any]:
-    """One study run through mission.sh (real nodes over DDS); statistics from the bag."""
+def nodes_row(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
+    """One study run through mission.sh (real nodes over DDS, on the worker's own domain);
+    statistics from the bag. The run folder is ctx.folder/run."""
     from swarm_tools.bag_reader import read_bag
     from swarm_tools.report import metrics_rows
-    scenario, condition, controller, seed, duration, agents = job
-    base = load_scenario(scenario)
-    sets = [f'{k}={json.dumps(v)}' for sec in condition_overrides(base, condition).values()
-            for k, v in sec.items()]
-    out = work / f'{condition.replace(" ", "_")}-{controller}-{seed}'
+    sets = [f'{k}={json.dumps(v)}' for sec in ctx.overrides.values() for k, v in sec.items()]
+    out = ctx.folder / 'run'
+    if out.exists():  # a worker died mid-run before: this attempt starts afresh
+        import shutil
+        shutil.rmtree(out)
     cmd = ['bash', str(Path(os.environ['SPILL_ROOT']) / 'scripts' / 'mission.sh'),
-           '--scenario', scenario, '--controller', controller, '--seed', str(seed),
-           '--duration', str(duration), '--agents', str(agents), '--out', str(out),
-           '--rerun', 'off'] + [a for s in sets for a in ('--set', s)]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    start = time.perf_counter()
-    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+           '--scenario', str(sc.path), '--out', str(out), '--rerun', 'off'
+           ] + [a for s in sets for a in ('--set', s)]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ctx.domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    log = ctx.folder / 'mission.log'
+    with log.open('w') as fh:
+        done = subprocess.run(cmd, env=env, stdout=fh, stderr=subprocess.STDOUT)
+    if done.returncode != 0:
+        raise RuntimeError(f'mission.sh exited {done.returncode}; see {log}')
     summary = json.loads((out / 'summary.json').read_text())
     c = read_bag(out / 'bag', keep_fields=False)
     ids = sorted(c.agents)
@@ -161,8 +177,7 @@ def nodes_run(job: tuple[str, str, str, int, float, int], work: Path, domain: in
     dt = float(times[1] - times[0]) if len(times) > 1 else 0.1
     d, air = summary['dispersant'], summary.get('aircraft_baseline') or {}
     ch = summary.get('chattering') or {}  # from every recorded command, not the 10 Hz status
-    return {'condition': condition, 'controller': controller, 'seed': seed,
-            **run_stats(times, errors, controls, dt, summary['converged_at_s'], costs),
+    return {**run_stats(times, errors, controls, dt, summary['converged_at_s'], costs),
             'total_variation_per_s': ch.get('mean_total_variation_per_s'),
             'reversals_per_s': ch.get('mean_reversals_per_s'),
             'min_separation_m': summary.get('min_separation_m'),
@@ -171,8 +186,7 @@ def nodes_run(job: tuple[str, str, str, int, float, int], work: Path, domain: in
             'wasted_fraction': d['wasted_fraction'],
             'aircraft_wasted_fraction': air.get('wasted_fraction'),
             'useful_m3': d['useful_m3'], 'sprayed_m3': d['sprayed_m3'],
-            'cost_t': [r.t for r in rows][::10], 'cost': costs[::10].tolist(),
-            'wall_s': time.perf_counter() - start}
+            'cost_t': [r.t for r in rows][::10], 'cost': costs[::10].tolist()}
 
 
 def _cell(values: list[float | None], fmt: str, none: str) -> str:
@@ -280,7 +294,45 @@ def figure(runs: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
+# The ensemble's outcomes, swarm against the aircraft under the same members: (label, swarm
+# column, aircraft column, whether more is better).
+OUTCOMES = [('oil dispersed [share of release]', 'swarm_dispersed_share',
+             'aircraft_dispersed_share', True),
+            ('dispersant per m^3 dispersed', 'swarm_dispersant_per_dispersed',
+             'aircraft_dispersant_per_dispersed', False),
+            ('dispersant wasted [share]', 'wasted_fraction', 'aircraft_wasted_fraction', False)]
+
+
+def render(rows: list[dict[str, Any]], meta: dict[str, Any], out: Path) -> None:
+    """study.md, study.json, study.png (and with an ensemble study_spread.png) from the rows."""
+    m = meta['meta']
+    ok = [r for r in rows if r['status'] == 'ok']
+    seeds = sorted({r['seed'] for r in rows})
+    table = markdown_table(ok, seeds)
+    clean = cleaning_table(ok, seeds)
+    if clean:
+        table += '\n## Cleaning\n\n' + clean
+    if m.get('ensemble'):
+        table += (f"\n## Across the forecast ensemble ({m['ensemble']} members)\n\n" +
+                  spread_table(ok, ('condition', 'controller'), OUTCOMES))
+        spread_figure(ok, out / 'study_spread.png', OUTCOMES)
+        table += '\n![spread](study_spread.png)\n'
+    failed = [r for r in rows if r['status'] != 'ok']
+    if failed:
+        table += '\n## Failed runs\n\n' + ''.join(
+            f"- {r['condition']} {r['controller']} seed {r['seed']}"
+            f"{' member ' + str(r['member']) if r.get('member') is not None else ''}: "
+            f"{r['error']}\n" for r in failed)
+    (out / 'study.md').write_text(f"Scenario {m['scenario']}, {m['agents']} agents, "
+                                  f"{m['duration']:g} s, runtime {m['runtime']}.\n\n" + table)
+    (out / 'study.json').write_text(json.dumps(rows, indent=1) + '\n')
+    figure(ok, out / 'study.png')
+    print(table)
+
+
 def main(argv: list[str] | None = None) -> None:
+    from swarm_mission.cli_args import parse_sets
+    from swarm_common.errors import ConfigError
     ap = argparse.ArgumentParser(prog='study.sh', description=__doc__.split('\n')[0])
     ap.add_argument('--scenario', default='paper_table1')
     ap.add_argument('--seeds', type=int, default=5, help='seeds 1..N (default 5)')
@@ -288,45 +340,28 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--agents', type=int, default=10)
     ap.add_argument('--controllers', default=','.join(CONTROLLERS))
     ap.add_argument('--conditions', default=','.join(CONDITIONS))
-    ap.add_argument('--runtime', choices=('reference', 'nodes'), default='reference')
-    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
-                    help='parallel reference runs (nodes runs go one at a time)')
+    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    help='override one scenario parameter in every run (repeatable)')
     ap.add_argument('--out', default='study', help='output folder')
+    add_sweep_options(ap, runtime=True)
+    argv = sys.argv[1:] if argv is None else argv
     a = ap.parse_args(argv)
     ctls = [c for c in a.controllers.split(',') if c]
     conds = [c for c in a.conditions.split(',') if c]
     bad = [c for c in ctls if c not in CONTROLLERS] + [c for c in conds if c not in CONDITIONS]
-    if bad or a.seeds < 1 or not a.duration > 0 or a.jobs < 1 or a.agents < 1:
-        ap.error(f'bad option(s): {bad or "--seeds/--duration/--jobs/--agents must be >= 1"}; '
+    if bad or a.seeds < 1 or not a.duration > 0 or a.agents < 1 or not ctls or not conds:
+        ap.error(f'bad option(s): {bad or "--seeds/--duration/--agents must be >= 1"}; '
                  f'controllers {CONTROLLERS}, conditions {CONDITIONS}')
-    load_scenario(a.scenario)  # refuse a bad scenario before any run
+    check_sweep_options(ap, a)
+    try:
+        sets = parse_sets(a.set)
+        sweep_runs = runs(a.scenario, conds, ctls, list(range(1, a.seeds + 1)), a.duration,
+                          a.agents, a.runtime, sets)
+    except ConfigError as exc:  # refuse a bad scenario before any run
+        print(f'[study] {exc}', file=sys.stderr)
+        sys.exit(2)
     out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    seeds = list(range(1, a.seeds + 1))
-    jobs = [(a.scenario, c, k, s, a.duration, a.agents) for c in conds for s in seeds
-            for k in ctls]
-    print(f'[study] {len(jobs)} runs ({a.runtime}), {a.duration:g} s each', flush=True)
-    start = time.perf_counter()
-    runs = []
-    if a.runtime == 'reference':
-        with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-            for r in pool.map(reference_run, jobs):
-                runs.append(r)
-                print(f"[study] {len(runs)}/{len(jobs)} {r['condition']} {r['controller']} "
-                      f"seed {r['seed']}: {r['wall_s']:.0f} s", flush=True)
-    else:
-        domain = int(os.environ.get('ROS_DOMAIN_ID', '42'))
-        for job in jobs:
-            runs.append(nodes_run(job, out / 'runs', domain))
-            print(f'[study] {len(runs)}/{len(jobs)} {job[1]} {job[2]} seed {job[3]}', flush=True)
-    table = markdown_table(runs, seeds)
-    clean = cleaning_table(runs, seeds)
-    if clean:
-        table += '\n## Cleaning\n\n' + clean
-    (out / 'study.md').write_text(f'Scenario {a.scenario}, {a.agents} agents, {a.duration:g} s, '
-                                  f'runtime {a.runtime}.\n\n' + table)
-    (out / 'study.json').write_text(json.dumps(runs, indent=1) + '\n')
-    figure(runs, out / 'study.png')
-    print(table)
-    print(f'[study] {out}/study.md, study.json, study.png in {time.perf_counter() - start:.0f} s')
-    sys.exit(0)
+    run_study(__name__, 'study', sweep_runs, out, a, argv,
+              {'scenario': a.scenario, 'agents': a.agents, 'duration': a.duration,
+               'runtime': a.runtime})
+    print(f'[study] {out}/study.md, study.json, study.png')
