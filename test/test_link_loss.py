@@ -97,9 +97,15 @@ def test_unit_hash_is_uniform_and_keyed():
 def test_the_radio_study_runs_a_case_and_tabulates_it():
     """One tiny case of scripts/radio_study.sh: lossy beacons are fewer than N - 1 per radio
     step, the table names an unlimited radio 'unlimited'."""
-    from swarm_mission.radio_study import one_run, table
-    lossy = one_run(4, 0.0, 'Bernoulli 20 %', 1.0, 1)
-    clean = one_run(4, 0.0, 'none', 1.0, 1)
+    from swarm_mission.radio_study import radio_row, runs, table
+    from swarm_mission.sweep import resolve
+
+    def one_run(loss: str) -> dict:
+        run = next(r for r in runs(4, 1.0, 1)
+                   if r.labels == {'loss': loss, 'radio_range_m': 0.0, 'seed': 1})
+        return {**run.labels, **radio_row(resolve(run), None)}
+    lossy = one_run('Bernoulli 20 %')
+    clean = one_run('none')
     assert clean['neighbours_heard'] == pytest.approx(3.0)
     assert 1.5 < lossy['neighbours_heard'] < 3.0  # about 80 % of 3
     assert lossy['components_final'] == 1 and len(lossy['costs']) == len(lossy['metric_times'])

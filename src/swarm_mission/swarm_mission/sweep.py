@@ -111,8 +111,9 @@ def scenario_values(sc) -> dict[str, Any]:
 
 
 def run_key(run: Run, sc, version: str) -> str:
-    """A run's key: SHA-256 of its task, runtime, resolved scenario and the code's version."""
-    doc = {'task': run.task, 'runtime': run.runtime, 'scenario': sc.name,
+    """A run's key: SHA-256 of its task, runtime, labels, resolved scenario and the code's
+    version (the labels too: two runs of one scenario under two names are two rows)."""
+    doc = {'task': run.task, 'runtime': run.runtime, 'scenario': sc.name, 'labels': run.labels,
            'params': scenario_values(sc), 'version': version}
     text = json.dumps(doc, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
@@ -276,6 +277,8 @@ def add_sweep_options(ap: argparse.ArgumentParser, runtime: bool = False) -> Non
                         "'ensemble:' block (default: the scenario as it is)")
     g.add_argument('--ensemble-seed', type=int, default=0,
                    help='base seed of the ensemble draws (default 0)')
+    g.add_argument('--scheduler-timeout', type=float, default=10.0, metavar='S',
+                   help='seconds to wait for --scheduler to answer (default 10)')
     g.add_argument('--retry-failed', action='store_true',
                    help='run again the runs whose rows hold an error (default: keep them)')
     g.add_argument('--no-progress', action='store_true', help='no live bar (lines instead)')
@@ -293,6 +296,8 @@ def check_sweep_options(ap: argparse.ArgumentParser, args: argparse.Namespace) -
                  f'leave --ensemble out to fly the scenario as it is)')
     if args.scheduler is not None and not args.scheduler.strip():
         ap.error('--scheduler: empty address')
+    if not args.scheduler_timeout > 0:
+        ap.error(f'--scheduler-timeout {args.scheduler_timeout}: must be > 0 [s]')
 
 
 @dataclass
@@ -389,8 +394,8 @@ class Progress:
             self.bar.close()
 
 
-def sweep(p: Plan, out: Path, scheduler: str | None, workers: int, bar: bool = True
-          ) -> dict[str, Any]:
+def sweep(p: Plan, out: Path, scheduler: str | None, workers: int, bar: bool = True,
+          timeout: float = 10.0) -> dict[str, Any]:
     """Run the plan's todo runs; each row lands as it finishes. Returns what was computed:
     runs, failed, wall [s], cpu [s], worker threads and the cores-busy fraction."""
     rows_dir, runs_dir = out / ROWS.format(name=p.name), out / RUNS.format(name=p.name)
@@ -399,7 +404,7 @@ def sweep(p: Plan, out: Path, scheduler: str | None, workers: int, bar: bool = T
     if not p.todo:
         return stats
     from distributed import wait
-    client, cluster = connect(scheduler, workers)
+    client, cluster = connect(scheduler, workers, timeout)
     progress = None
     try:
         threads = sum(client.nthreads().values())
@@ -480,7 +485,8 @@ def run_study(module: str, name: str, runs: list[Run], out: Path, args: argparse
         out.mkdir(parents=True, exist_ok=True)
         p = plan(name, runs, out, args.ensemble, args.ensemble_seed, args.retry_failed)
         write_manifest(p, out, module, argv, {**(meta or {}), 'ensemble': args.ensemble})
-        stats = sweep(p, out, args.scheduler, workers, bar=not args.no_progress)
+        stats = sweep(p, out, args.scheduler, workers, bar=not args.no_progress,
+                      timeout=args.scheduler_timeout)
     except ConfigError as exc:
         print(f'[{name}] {exc}', file=sys.stderr)
         sys.exit(2)
