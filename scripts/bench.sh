@@ -13,6 +13,8 @@
 #   what a flood costs a sealed reader per message)
 # --sensing-only (lehr1984_realistic N = 10 for 60 s on the truth and on a forecast with every
 #   UAV's sensor and belief: CPU per agent-step of each, their ratio; ~4 min)
+# --sweep-only (the study engine on Dask: a 64-run reference study's cores-busy fraction, the
+#   same command again, a worker SIGKILLed mid-study; ~4 min)
 set -euo pipefail
 # shellcheck source=scripts/_env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"

@@ -438,6 +438,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--sensing-only', action='store_true',
                     help='only the cost of sensing: lehr1984_realistic N = 10 on the truth '
                          'and on a forecast with sensors and beliefs, CPU per agent-step')
+    ap.add_argument('--sweep-only', action='store_true',
+                    help='only the sweep engine: a 64-run reference study on the local Dask '
+                         'cluster (cores busy), the same command again, a worker killed mid-run')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
@@ -452,6 +455,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.floor_only:
         floor(work, args.domain)
         scaling(work, args.domain)
+        print(f'\nlogs: {work}')
+        return
+    if args.sweep_only:
+        from swarm_mission.bench_sweep import sweep_lines
+        sweep_lines(work)
         print(f'\nlogs: {work}')
         return
     if args.sensing_only:
@@ -517,6 +525,8 @@ def main(argv: list[str] | None = None) -> None:
     scaling(work, args.domain)
     scale(work, args.domain)
     sensing_line(work, args.domain)
+    from swarm_mission.bench_sweep import sweep_lines
+    sweep_lines(work)
     if not args.no_paper:
         p = paper_mission(work, args.domain)
         print(f'\npaper mission (10 agents, 312 s at 50 Hz, radio 10 Hz, recorder on): real-time '
