@@ -294,7 +294,7 @@ def test_openoil_huntington_over_dds_equals_the_reference_and_books_every_fate(p
     assert b['evaporated'] > 0.0 and b['surface'] > 0.0
     # The reference booked the same budget at its last boundary.
     assert rec.cleaning[-1][1].budget_kg == pytest.approx(b, rel=1e-12)
-    air = summary['aircraft_baseline']['cleaning']['budget_kg']
+    air = summary['aircraft_sorties']['budget_kg']
     assert air['released'] == b['released']  # the same OpenOil release and forcing
     assert sum(v for k, v in air.items() if k != 'released') == pytest.approx(
         air['released'], rel=1e-9)

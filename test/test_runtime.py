@@ -173,7 +173,7 @@ def test_report_sh_rebuilds_the_summary_from_the_bag_and_draws_the_figures(paper
     summary = json.loads((a / 'summary.json').read_text())
     again = build_report(a / 'bag', a.parent / 'again', load_run_info(a))
     for key in ('steps', 'converged_at_s', 'final_coverage_cost', 'final_max_tracking_error_m',
-                'agents_lost', 'messages', 'dispersant', 'aircraft_baseline',
+                'agents_lost', 'messages', 'dispersant', 'aircraft_same_volume', 'aircraft_sorties',
                 'spray_started_at_s', 'cleaning'):
         assert again[key] == summary[key], key
     # The run flew with --figures off (the tests' default); report.sh draws them into the run
@@ -185,6 +185,41 @@ def test_report_sh_rebuilds_the_summary_from_the_bag_and_draws_the_figures(paper
     assert summary['startup_wall_s'] > 0
     for key in ('startup_wall_s', 'stepping_real_time_factor', 'final_coverage_cost'):
         assert rebuilt[key] == summary[key], key
+
+
+def test_report_on_a_bag_that_ended_early_writes_the_page_marked_incomplete(paper_run,
+                                                                            tmp_path):
+    """The first 2 s of the 4 s run's bag (a copy cut at the /clock of 2 s, as a killed
+    recorder leaves it): report.sh rebuilds what is there, says the bag is short and by how
+    much, and report.html carries the same warning."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    from swarm_tools.report_cli import main as report_main
+    store = get_typestore(Stores.ROS2_JAZZY)
+    short = tmp_path / 'short'
+    short.mkdir()
+    (short / 'run_info.json').write_text((paper_run.a / 'run_info.json').read_text())
+    with Reader(paper_run.a / 'bag') as r:
+        cut = next(t for c, t, d in r.messages([c for c in r.connections if c.topic == '/clock'])
+                   if store.deserialize_cdr(d, c.msgtype).clock.sec >= 2)
+        with Writer(short / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            conns = {c.id: w.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
+                                            rihs01=c.digest,
+                                            offered_qos_profiles=c.ext.offered_qos_profiles)
+                     for c in r.connections}
+            for c, t, d in r.messages():
+                if t <= cut:
+                    w.write(conns[c.id], t, d)
+    report_main([str(short)])
+    summary = json.loads((short / 'summary.json').read_text())
+    # The run's extent is its last sealed /world/clock (1 Hz) at or before the cut.
+    end = summary['sim_time_s']
+    assert 1.0 <= end <= 2.0
+    words = f'is short: it ends at sim {end:.1f} s of the 4 s mission'
+    assert any(words in p for p in summary['incomplete']), summary['incomplete']
+    page = (short / 'report.html').read_text()
+    assert 'id="incomplete"' in page and words in page
+    assert json.loads((paper_run.a / 'summary.json').read_text())['incomplete'] is None
 
 
 @pytest.mark.parametrize('controller', ['lloyd', 'tvd'])
@@ -340,7 +375,7 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     starts = summary['spray_started_by_agent_s']
     assert len(starts) == 10 and summary['converged_at_s'] is not None
     assert min(starts.values()) == summary['spray_started_at_s'] < 15.0
-    swarm, air = summary['dispersant'], summary['aircraft_baseline']
+    swarm, air = summary['dispersant'], summary['aircraft_same_volume']
     print(f"wasted fraction: swarm {swarm['wasted_fraction']:.4f}, "
           f"aircraft {air['wasted_fraction']:.4f}")
     assert swarm['wasted_fraction'] < air['wasted_fraction']

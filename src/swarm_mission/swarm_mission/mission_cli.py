@@ -31,7 +31,7 @@ from swarm_mission.scenario import Scenario, write_params
 from swarm_mission.swarm_profile import (LARGE_SWARM_HEARTBEAT_S, SMALL_SWARM_UP_TO,
                                          large_swarm, with_heartbeat)
 from swarm_tools.report import build_report
-from swarm_tools.run_folder import write_summary
+from swarm_tools.run_folder import write_page, write_summary
 
 
 class Progress:
@@ -309,6 +309,7 @@ class Run:
         data = build_report(out / 'bag', out, self.info, wall_time_s=wall, figures=opts.figures)
         data.update(self.timing())
         write_summary(data, out / 'summary.json')
+        write_page(out, data, self.info)
         (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
         if opts.rerun != 'off':  # save, spawn and serve all keep the run's mission.rrd
             from swarm_tools.rerun_export import export_rrd
@@ -337,7 +338,8 @@ def print_summary(out: Path, data: dict) -> None:
                 'converged_at_s', 'final_coverage_cost',
                 'final_max_tracking_error_m', 'agents_lost', 'spray_started_at_s'):
         print(f'  {key}: {data.get(key)}')
-    for who, d in (('swarm', data.get('dispersant')), ('aircraft', data.get('aircraft_baseline'))):
+    for who, d in (('swarm', data.get('dispersant')),
+                   ('aircraft, same volume', data.get('aircraft_same_volume'))):
         if d and d.get('wasted_fraction') is not None:
             print(f"  dispersant ({who}): sprayed {d['sprayed_m3']:.4g} m^3, on oil "
                   f"{d['on_oil_m3']:.4g}, useful {d['useful_m3']:.4g}, wasted "

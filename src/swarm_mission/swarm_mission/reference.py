@@ -24,6 +24,7 @@ from swarm_common.grid import Field
 from swarm_common.mission import radio_divider, sensing
 from swarm_common.timebase import NS, boundary_ns, period_ns
 from swarm_mission.scenario import Scenario
+from uav_agent.payload import COVERING
 from swarm_tools.run_folder import RunData, Snapshot, first_all_converged, snapshot_times
 from spill_model.drift_forecast import ForecastFrames
 from swarm_tools.sensing import score_row, sensing_summary
@@ -222,7 +223,9 @@ def run_reference(sc: Scenario, progress: Callable[[int, int, float], None] | No
         if world.k in snaps:
             rec.snapshots.append(Snapshot(t, world.p.copy(),
                                           np.array([steps[i].centroid for i in range(n)]),
-                                          [steps[i].cell.vertices.copy() for i in range(n)], f))
+                                          [steps[i].cell.vertices.copy() for i in range(n)], f,
+                                          np.array([steps[i].phase == COVERING
+                                                    for i in range(n)])))
         row = world.step(f, {i: s.u for i, s in steps.items()},
                          {i for i in world.alive if cores[i].nozzle(
                              world.p[i], forecasts.at(world.t_ns) if sensed else f,

@@ -133,7 +133,8 @@ def cleaning_stats(rec, sc: Scenario, sprayed: float) -> dict[str, Any]:
     """Issue 15's columns: share dispersed, times to 50 % and 90 %, dispersant per m^3
     dispersed, for the swarm and for the aircraft's sorties (None without removal)."""
     swarm = cleaning_summary(rec.cleaning, sprayed, rec.removal, sum(rec.refills))
-    air = aircraft_sorties(sc.run_info(), rec.spray_started_at, sc.world.duration)
+    air = aircraft_sorties(sc.run_info(), rec.spray_started_at, sc.world.duration,
+                           [t for t, _ in rec.cleaning])
     out: dict[str, Any] = {}
     for who, c in (('swarm', swarm if rec.removal else None), ('aircraft', air[0] if air
                                                                  else None)):
@@ -175,7 +176,7 @@ def nodes_row(sc: Scenario, ctx: RunContext) -> dict[str, Any]:
     rows = metrics_rows(c)
     costs = np.array([r.coverage_cost for r in rows])
     dt = float(times[1] - times[0]) if len(times) > 1 else 0.1
-    d, air = summary['dispersant'], summary.get('aircraft_baseline') or {}
+    d, air = summary['dispersant'], summary.get('aircraft_same_volume') or {}
     ch = summary.get('chattering') or {}  # from every recorded command, not the 10 Hz status
     return {**run_stats(times, errors, controls, dt, summary['converged_at_s'], costs),
             'total_variation_per_s': ch.get('mean_total_variation_per_s'),

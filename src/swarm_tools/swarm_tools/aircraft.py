@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -61,21 +61,30 @@ def sortie_deposits(oil: Field, threshold: float, plane: Aircraft
 
 
 def aircraft_cleaning(surface: SurfaceOil, start: float, end: float, plane: Aircraft,
-                      threshold: float, ratio: float) -> tuple[list[tuple[float, CleaningTotals]],
-                                                                float, int]:
-    """(the oil budget after each sortie and at end, dispersant used [m^3], sorties) of
-    sorties every turnaround from start [s] while before end [s]."""
+                      threshold: float, ratio: float, samples: Sequence[float] = ()
+                      ) -> tuple[list[tuple[float, CleaningTotals]], float, int]:
+    """(the oil budget at start, after each sortie, at every sample instant inside (start,
+    end) and at end; dispersant used [m^3]; sorties) of sorties every turnaround from start
+    [s] while before end [s]. samples [s] are the swarm's budget instants, so both curves
+    show when the oil went where, not only when a sortie flew."""
     series = [(start, _totals_at(surface, start))]
-    used, sorties, t = 0.0, 0, start
+    used, sorties = 0.0, 0
+    flights = []
+    t = start
     while t < end:
-        oil = surface.render(t)
-        cells, volumes, sprayed = sortie_deposits(oil, threshold, plane)
-        if sprayed > 0.0:
-            surface.apply(cells, volumes, ratio, t)
-            used += sprayed
-            sorties += 1
-        series.append((t, _totals_at(surface, t)))
+        flights.append(t)
         t += plane.turnaround
+    between = sorted({float(x) for x in samples if start < x < end} - set(flights))
+    events = sorted([(x, True) for x in flights] + [(x, False) for x in between])
+    for t, sortie in events:
+        if sortie:
+            oil = surface.render(t)
+            cells, volumes, sprayed = sortie_deposits(oil, threshold, plane)
+            if sprayed > 0.0:
+                surface.apply(cells, volumes, ratio, t)
+                used += sprayed
+                sorties += 1
+        series.append((t, _totals_at(surface, t)))
     series.append((end, _totals_at(surface, end)))
     return series, used, sorties
 

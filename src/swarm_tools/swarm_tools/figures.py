@@ -1,4 +1,8 @@
-"""The paper's figures 3-7 from a run's arrays, with matplotlib (Agg). Pure."""
+"""The paper's figures 3-7 and the run's own from its arrays, with matplotlib (Agg). Pure.
+
+Each figure has a `*_figure` function that returns the matplotlib Figure (the tests read back
+what it drew from its artists) and a saver that writes it as PNG.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,23 +28,40 @@ def _density(ax, field: Field, workspace: np.ndarray) -> None:
     ax.set_ylabel('y [m]')
 
 
-def fig3_snapshots(snaps: Sequence, workspace: np.ndarray, path: Path) -> None:
-    """Fig. 3: configuration at four instants: spill, cells, agents (stars), centroids."""
+def _save(fig, path: Path) -> None:
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig3_figure(snaps: Sequence, workspace: np.ndarray):
+    """Fig. 3: configuration at four instants: spill, the partition of the covering agents
+    (cyan cells, gid 'cell'), covering agents (white stars, 'covering'), agents in transit to,
+    at or back from the refill ship (orange circles, 'away': out of the partition, no cell)
+    and the covering agents' centroids."""
     cols = len(snaps)
     fig, axes = plt.subplots(1, cols, figsize=(4.2 * cols, 4.4))
     for ax, s in zip(np.atleast_1d(axes), snaps):
         _density(ax, s.field, workspace)
-        for cell in s.cells:
-            if len(cell) >= 3:
+        cov = s.covering_mask()
+        for cell, on in zip(s.cells, cov):
+            if on and len(cell) >= 3:
                 c = np.vstack([cell, cell[:1]])
-                ax.plot(c[:, 0], c[:, 1], 'c-', lw=0.7)
-        ax.plot(s.positions[:, 0], s.positions[:, 1], 'w*', ms=9, label='UAV')
-        ax.plot(s.centroids[:, 0], s.centroids[:, 1], 'g.', ms=6, label='centroid')
-        ax.set_title(f't = {s.t:.0f} s')
-    np.atleast_1d(axes)[0].legend(loc='upper right', fontsize=7)
+                ax.plot(c[:, 0], c[:, 1], 'c-', lw=0.7, gid='cell')
+        ax.plot(s.positions[cov, 0], s.positions[cov, 1], 'w*', ms=9, label='UAV covering',
+                gid='covering')
+        ax.plot(s.centroids[cov, 0], s.centroids[cov, 1], 'g.', ms=6, label='centroid',
+                gid='centroid')
+        if not cov.all():
+            ax.plot(s.positions[~cov, 0], s.positions[~cov, 1], 'o', color='tab:orange',
+                    mfc='none', ms=7, label='UAV in transit / refilling', gid='away')
+        ax.set_title(f't = {s.t:.0f} s ({int(cov.sum())} covering, {int((~cov).sum())} away)')
+        ax.legend(loc='upper right', fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def fig3_snapshots(snaps: Sequence, workspace: np.ndarray, path: Path) -> None:
+    _save(fig3_figure(snaps, workspace), path)
 
 
 def fig4_centroids(times: np.ndarray, centroids: np.ndarray, path: Path) -> None:
@@ -74,16 +95,19 @@ def fig5_errors(times: np.ndarray, errors: np.ndarray, tolerance: float, path: P
     plt.close(fig)
 
 
-def fig6_cost(times: np.ndarray, cost: np.ndarray, path: Path) -> None:
-    """Fig. 6: coverage cost H of eq. 6 versus time."""
+def fig6_figure(times: np.ndarray, cost: np.ndarray):
+    """Fig. 6: coverage cost H of eq. 6 versus time (floored at 1e-12 for the log axis)."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.semilogy(times, np.maximum(cost, 1e-12))
+    ax.semilogy(times, np.maximum(cost, 1e-12), gid='cost')
     ax.set_xlabel('t [s]')
     ax.set_ylabel('H [m * m^4]')
     ax.set_title('Coverage cost (Fig. 6)')
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def fig6_cost(times: np.ndarray, cost: np.ndarray, path: Path) -> None:
+    _save(fig6_figure(times, cost), path)
 
 
 def fig7_actuation(snap, workspace: np.ndarray, radius: float, path: Path) -> None:
@@ -130,48 +154,55 @@ def fig_dose(dose: Field, oil: Field, workspace: np.ndarray, path: Path) -> None
 
 BUDGET_FATES = (('surface', 'surface (on the grid)', '#1f3b73'),
                 ('left_grid', 'surface, off the grid', '#7f8fb3'),
-                ('dispersed_treated', 'dispersed by the swarm', '#2ca02c'),
+                ('dispersed_treated', 'dispersed by treatment', '#2ca02c'),
                 ('dispersed_natural', 'dispersed naturally', '#98df8a'),
                 ('evaporated', 'evaporated', '#ff7f0e'),
                 ('stranded', 'stranded', '#8c564b'),
                 ('biodegraded', 'biodegraded', '#e377c2'))
+SWARM = 'UAV swarm'
+# The cleaning comparison's aircraft (summary.json aircraft_sorties), named for what it is.
+SORTIES = 'aircraft: full-hopper sorties every turnaround'
 
 
-def fig_budget(swarm: Sequence, aircraft: Sequence | None, path: Path) -> None:
+def budget_figure(swarm: Sequence, aircraft: Sequence | None):
     """Issue 29: the oil budget by fate over time [t], stacked as OpenDrift's plot_oil_budget
-    draws it, for the swarm and for the aircraft under the same OpenOil run and forcing."""
-    runs = [('UAV swarm', swarm)] + ([('aircraft sorties', aircraft)] if aircraft else [])
+    draws it, for the swarm and for the aircraft's sorties under the same OpenOil run and
+    forcing; both sampled at the same instants (the spill model's density period)."""
+    runs = [(SWARM, swarm)] + ([(SORTIES, aircraft)] if aircraft else [])
     fig, axes = plt.subplots(1, len(runs), figsize=(6.2 * len(runs), 4.6), sharey=True)
     for ax, (name, series) in zip(np.atleast_1d(axes), runs):
         pts = [(t, c.budget_kg) for t, c in series if c.budget_kg is not None]
         t = np.array([p[0] for p in pts])
         parts = [np.array([p[1][k] for p in pts]) / 1e3 for k, _, _ in BUDGET_FATES]
         ax.stackplot(t, *parts, labels=[lab for _, lab, _ in BUDGET_FATES],
-                     colors=[c for _, _, c in BUDGET_FATES], step='post' if name !=
-                     'UAV swarm' else None)
+                     colors=[c for _, _, c in BUDGET_FATES])
         ax.plot(t, np.array([p[1]['released'] for p in pts]) / 1e3, 'k--', lw=1,
-                label='released')
+                label='released', gid='released')
         ax.set_xlabel('t [s]')
-        ax.set_title(f'Oil budget: {name}')
+        ax.set_title(f'Oil budget: {name}', fontsize=10)
     np.atleast_1d(axes)[0].set_ylabel('oil mass [t]')
     np.atleast_1d(axes)[-1].legend(fontsize=7, loc='lower left')
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
-def fig_cleaning(swarm: Sequence, aircraft: Sequence | None, final: Field | None,
-                 workspace: np.ndarray, path: Path) -> None:
-    """Issue 15: oil not yet dispersed (released - dispersed) over time, the swarm against the
-    aircraft's sorties, and the remaining surface oil at the end (the treated slick)."""
+def fig_budget(swarm: Sequence, aircraft: Sequence | None, path: Path) -> None:
+    _save(budget_figure(swarm, aircraft), path)
+
+
+def cleaning_figure(swarm: Sequence, aircraft: Sequence | None, final: Field | None,
+                    workspace: np.ndarray):
+    """Issue 15: oil not yet dispersed (released - dispersed) over time [m^3], the swarm
+    (gid 'swarm') against the aircraft's full-hopper sorties ('aircraft'), sampled at the same
+    instants, and the remaining surface oil at the end (the treated slick)."""
     fig, axes = plt.subplots(1, 2 if final is not None else 1, figsize=(11, 4.6))
     ax = np.atleast_1d(axes)[0]
     t = np.array([s for s, _ in swarm])
-    ax.plot(t, [c.released - c.dispersed for _, c in swarm], 'b-', label='UAV swarm')
+    ax.plot(t, [c.released - c.dispersed for _, c in swarm], 'b-', label=SWARM, gid='swarm')
     if aircraft:
         ta = np.array([s for s, _ in aircraft])
-        ax.step(ta, [c.released - c.dispersed for _, c in aircraft], 'r-', where='post',
-                label='aircraft sorties')
+        ax.plot(ta, [c.released - c.dispersed for _, c in aircraft], 'r-', label=SORTIES,
+                gid='aircraft')
     released = swarm[0][1].released if swarm else 0.0
     for frac, style in ((0.5, ':'), (0.1, '--')):
         ax.axhline(frac * released, color='grey', ls=style, lw=0.8,
@@ -186,8 +217,12 @@ def fig_cleaning(swarm: Sequence, aircraft: Sequence | None, final: Field | None
         _density(ax2, final, workspace)
         ax2.set_title(f'Remaining surface oil at t = {final.stamp:.0f} s')
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def fig_cleaning(swarm: Sequence, aircraft: Sequence | None, final: Field | None,
+                 workspace: np.ndarray, path: Path) -> None:
+    _save(cleaning_figure(swarm, aircraft, final, workspace), path)
 
 
 def sensing_figure(series: Sequence, first_detection_s: float | None, knowledge: str):

@@ -14,6 +14,7 @@ from swarm_common.grid import Field
 from swarm_common.timebase import NS, FieldBook
 from swarm_tools.bag_reader import BagContent, read_bag, stamp_s
 from swarm_tools.sensing import score_row, sensing_summary
+from uav_agent.payload import COVERING
 from swarm_tools.run_folder import (RunData, Snapshot, first_all_converged, snapshot_times,
                                     write_run_folder)
 
@@ -63,7 +64,9 @@ def snapshots(content: BagContent, fields: FieldBook[Field], times: np.ndarray, 
         ag = [content.agents[i] for i in ids]
         out.append(Snapshot(t, np.array([a.positions[k] for a, k in zip(ag, ks)]),
                             np.array([a.centroids[k] for a, k in zip(ag, ks)]),
-                            [a.cells[k] for a, k in zip(ag, ks)], f))
+                            [a.cells[k] for a, k in zip(ag, ks)], f,
+                            np.array([(a.phases[k] if k < len(a.phases) else COVERING)
+                                      == COVERING for a, k in zip(ag, ks)])))
     return out
 
 
@@ -185,18 +188,37 @@ def radio_series(content: BagContent, ids: list[int]) -> list[tuple[float, int, 
     return out
 
 
+def bag_problems(content: BagContent, info: dict[str, Any], bag: Path) -> list[str]:
+    """What makes a run folder incomplete: no run_info.json, or a bag that ends before the
+    mission's duration (more than one control period short)."""
+    out = []
+    if not info:
+        out.append(f'{bag.parent / "run_info.json"} is missing: the scenario\'s parameters '
+                   '(workspace, spill, aircraft) are unknown, defaults are used')
+    duration = info.get('duration')
+    period = 1.0 / float(info.get('control_rate') or 10.0)
+    if duration is not None and content.last_clock_s < float(duration) - period - 1e-9:
+        out.append(f'{bag} is short: it ends at sim {content.last_clock_s:.1f} s of the '
+                   f'{float(duration):g} s mission')
+    if not content.agents:
+        out.append(f'{bag} holds no agent status: no UAV was recorded')
+    return out
+
+
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
                  wall_time_s: float | None = None, figures: bool = True) -> dict[str, Any]:
-    """Write metrics.csv, summary.json and (unless figures is False) figures/ into out from
-    the bag; return the summary."""
-    info = dict(info or {})
+    """Write metrics.csv, summary.json, (unless figures is False) figures/ and report.html
+    into out from the bag; return the summary."""
+    raw_info = dict(info or {})
+    info = dict(raw_info)
     content = read_bag(bag, commands=True)
     ids = sorted(content.agents)
     info.setdefault('scenario', bag.parent.name)
     info.setdefault('agents', len(ids))
     if not info.get('controller'):
         info['controller'] = content.agents[ids[0]].controller if ids else ''
-    return write_run_folder(run_data(content, info, wall_time_s), info, out, figures)
+    return write_run_folder(run_data(content, info, wall_time_s), info, out, figures,
+                            bag_problems(content, raw_info, bag))
 
 
 def load_run_info(run_dir: Path) -> dict[str, Any]:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from swarm_tools.report import build_report, load_run_info
-from swarm_tools.run_folder import write_summary
+from swarm_tools.run_folder import write_page, write_summary
 
 # summary.json keys that mission.sh writes from its own clocks, not from the bag.
 MISSION_ONLY = ('wall_time_s', 'real_time_factor', 'startup_wall_s', 'stepping_wall_s',
@@ -25,8 +25,20 @@ def main(argv: list[str] | None = None) -> None:
     p = Path(args.path).resolve()
     bag = p / 'bag' if (p / 'bag' / 'metadata.yaml').is_file() else p
     if not (bag / 'metadata.yaml').is_file():
-        print(f"report: '{args.path}' is neither a run folder with bag/ nor a rosbag2 directory "
-              f'(no metadata.yaml)', file=sys.stderr)
+        if (p / 'summary.json').is_file():
+            # No bag to rebuild from, but the mission's summary: the page of what is there.
+            data = json.loads((p / 'summary.json').read_text())
+            problem = f'{p / "bag" / "metadata.yaml"} is missing: nothing could be rebuilt ' \
+                      'from the bag; the page shows summary.json as the mission wrote it'
+            data['incomplete'] = list(data.get('incomplete') or []) + [problem]
+            out = Path(args.out).resolve() if args.out else p
+            out.mkdir(parents=True, exist_ok=True)
+            write_page(out, data, load_run_info(p))
+            print(f'report: {problem}; wrote {out / "report.html"}, marked incomplete',
+                  file=sys.stderr)
+            sys.exit(1)
+        print(f"report: '{args.path}' is not a run folder: no bag/metadata.yaml (nor a rosbag2 "
+              f'directory: no metadata.yaml) and no summary.json', file=sys.stderr)
         sys.exit(2)
     out = Path(args.out).resolve() if args.out else bag.parent
     info = load_run_info(bag.parent)
@@ -39,13 +51,16 @@ def main(argv: list[str] | None = None) -> None:
     if missing:
         data.update(missing)
         write_summary(data, old)
+        write_page(out, data, info)
+    for problem in data.get('incomplete') or []:
+        print(f'report: incomplete: {problem}', file=sys.stderr)
     if args.rrd:
         from swarm_tools.rerun_export import export_rrd
         export_rrd(bag, out / 'mission.rrd', info)
     if args.foxglove:
         from swarm_tools.foxglove_export import export_foxglove
         export_foxglove(bag, out / 'foxglove.mcap', info)
-    print(f'report written to {out}')
+    print(f'report written to {out} (open {out / "report.html"})')
     for key in ('scenario', 'agents', 'controller', 'mode', 'sim_time_s', 'steps',
                 'converged_at_s', 'final_coverage_cost', 'final_max_tracking_error_m',
                 'agents_lost'):

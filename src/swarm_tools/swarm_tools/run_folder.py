@@ -24,6 +24,11 @@ from sim_world.world_core import MetricsRow
 from coverage_core.voronoi import ccw_polygon
 
 WORLD_DEFAULTS = {s.name: s.default for s in WORLD_SPECS}
+# The two aircraft a run is compared with, named in summary.json for what they are.
+SAME_VOLUME_WHAT = ("one aircraft pass spraying the swarm's own total dispersant volume over "
+                    "the slick at the swarm's spray start: the dispersant comparison")
+SORTIES_WHAT = ("full-hopper sorties, one every turnaround from the swarm's spray start, "
+                "under the same removal physics: the cleaning comparison")
 
 
 @dataclass
@@ -35,6 +40,15 @@ class Snapshot:
     centroids: np.ndarray  # (N, 2)
     cells: list[np.ndarray]
     field: Field
+    # Per agent: covering then (payload phase COVERING), not in transit to, at or back from
+    # the refill ship; a covering agent's cell is its share of the partition the swarm flew
+    # (the covering agents leave the others out), an away agent's is not drawn.
+    covering: np.ndarray | None = None
+
+    def covering_mask(self) -> np.ndarray:
+        """The covering flags (every agent, for a run without payload phases)."""
+        n = len(self.positions)
+        return np.ones(n, bool) if self.covering is None else np.asarray(self.covering, bool)
 
 
 def snapshot_times(duration: float) -> list[float]:
@@ -191,7 +205,7 @@ def summary(*, scenario: str, agents: int, controller: str, mode: str, seed: int
         'spray_started_at_s': spray_started_at_s,
         'final_coverage_cost': final.coverage_cost if final else None,
         'final_max_tracking_error_m': final.max_tracking_error if final else None,
-        'dispersant': d.as_dict(), 'aircraft_baseline': aircraft,
+        'dispersant': d.as_dict(), 'aircraft_same_volume': aircraft,
         'agents_lost': sorted(agents_lost),
     }
     out.update(extra)
@@ -212,15 +226,19 @@ def aircraft_baseline(spray_start_field: Field | None, sprayed: float,
                                                         'aircraft_swath_width')}
     totals, _ = aircraft_pass(spray_start_field, sprayed, p['oil_threshold'], p['dor'],
                               p['aircraft_swath_width'], aim)
-    return {**totals.as_dict(), 'at_s': at_s,
+    return {'what': SAME_VOLUME_WHAT + (' (aimed at the forecast\'s slick, booked on the truth)'
+                                        if aim is not None else ''),
+            **totals.as_dict(), 'at_s': at_s,
             'swath_width_m': p['aircraft_swath_width']}
 
 
-def aircraft_sorties(info: dict[str, Any], start: float | None, end: float
+def aircraft_sorties(info: dict[str, Any], start: float | None, end: float,
+                     samples: Iterable[float] = ()
                      ) -> tuple[dict[str, Any], list[tuple[float, CleaningTotals]]] | None:
-    """aircraft_baseline.cleaning: sorties from the swarm's spray start under the removal
-    physics (aircraft.py), and their budget series; None without removal, a spray start or
-    the run's spill parameters (run_info.json before 0.8.0)."""
+    """summary.json's aircraft_sorties: full-hopper sorties every turnaround from the swarm's
+    spray start under the removal physics (aircraft.py), and their budget series, sampled at
+    the instants of samples [s] too (the swarm's budget series); None without removal, a
+    spray start or the run's spill parameters (run_info.json before 0.8.0)."""
     if not info.get('removal') or start is None or 'spill' not in info:
         return None
     from spill_model.source import spill_source, surface_oil_of
@@ -230,8 +248,8 @@ def aircraft_sorties(info: dict[str, Any], start: float | None, end: float
     plane = aircraft_of(p)
     series, used, sorties = aircraft_cleaning(
         surface_oil_of(src, info['spill']), start, end, plane, p['oil_threshold'],
-        p['dispersant_effectiveness'] * p['dor'])
-    out = cleaning_summary(series, used, True)
+        p['dispersant_effectiveness'] * p['dor'], list(samples))
+    out = {'what': SORTIES_WHAT, **cleaning_summary(series, used, True)}
     out.pop('refills')
     out.update(sorties=sorties, hopper_m3=plane.hopper, turnaround_s=plane.turnaround,
                application_rate_m3_per_m2=plane.application_rate)
@@ -280,11 +298,13 @@ def _workspace(info: dict[str, Any], snaps: list[Snapshot]) -> np.ndarray:
 
 
 def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
-                     draw: bool = True) -> dict[str, Any]:
-    """metrics.csv, summary.json and (draw) figures/ of a run into out; returns the summary.
+                     draw: bool = True, problems: list[str] | None = None) -> dict[str, Any]:
+    """metrics.csv, summary.json, (draw) figures/ and report.html of a run into out; returns
+    the summary.
 
     info describes the run (run_info.json: scenario, agents, controller, mode, seed, duration,
-    workspace, tolerance, spray_radius and the dispersant parameters).
+    workspace, tolerance, spray_radius and the dispersant parameters); problems name what is
+    missing or short (the page is marked incomplete; summary.json's `incomplete`).
     """
     out.mkdir(parents=True, exist_ok=True)
     write_metrics_csv(run.metrics, out / 'metrics.csv', run.cleaning, run.radio,
@@ -301,19 +321,19 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
                    agents_lost=run.agents_lost, aircraft=aircraft, **run.extra)
     if final is not None and run.spray_start_forecast is not None:
         # Beside the aircraft aimed at the truth: one aimed where the forecast put the slick.
-        data['aircraft_on_forecast'] = aircraft_baseline(
+        data['aircraft_same_volume_on_forecast'] = aircraft_baseline(
             run.spray_start_field, final.dispersant_sprayed, info, run.spray_started_at_s,
             run.spray_start_forecast)
     data.update(vehicle_summary(run, info))
     data['cleaning'] = cleaning_summary(run.cleaning, final.dispersant_sprayed if final else 0.0,
                                         run.removal, run.refills)
-    sorties = aircraft_sorties(info, run.spray_started_at_s, run.sim_time_s) if run.removal \
-        else None
-    if sorties is not None and data.get('aircraft_baseline') is not None:
-        data['aircraft_baseline']['cleaning'] = sorties[0]
+    sorties = aircraft_sorties(info, run.spray_started_at_s, run.sim_time_s,
+                               [t for t, _ in run.cleaning]) if run.removal else None
+    data['aircraft_sorties'] = sorties[0] if sorties is not None else None
     data['radio'] = radio_summary(run.radio, info, info.get('agents') or 0)
     data['realtime'] = realtime_summary(final, run.steps) \
         if final is not None and info.get('mode') == 'realtime' else None
+    data['incomplete'] = list(problems) if problems else None
     write_summary(data, out / 'summary.json')
     from swarm_tools.gis import write_gis
     ids = run.agent_ids if run.agent_ids is not None else list(range(
@@ -324,6 +344,7 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
               geo_reference=info.get('geo_reference'),
               tracks=(run.times, run.positions, ids) if run.positions is not None else None)
     if not draw:
+        write_page(out, data, info)
         return data
     from swarm_tools import figures  # matplotlib only where figures are drawn
     fig = out / 'figures'
@@ -354,4 +375,14 @@ def write_run_folder(run: RunData, info: dict[str, Any], out: Path,
         figures.fig6_cost(np.array([r.t for r in run.metrics]),
                           np.array([r.coverage_cost for r in run.metrics]),
                           fig / 'fig6_coverage_cost.png')
+    if info.get('geo_reference') and info.get('workspace'):
+        from swarm_tools.html_report import locator_figure
+        locator_figure(info['geo_reference'], info['workspace'], fig / 'locator.png')
+    write_page(out, data, info)
     return data
+
+
+def write_page(out: Path, data: dict[str, Any], info: dict[str, Any]) -> Path:
+    """report.html of the run folder from its summary (html_report.py)."""
+    from swarm_tools.html_report import write_report_html
+    return write_report_html(out, data, info, data.get('incomplete') or ())
