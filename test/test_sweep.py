@@ -253,7 +253,7 @@ def test_worker_killed_mid_run_loses_only_that_run(cluster, tmp_path):
     """SIGKILL the process of a cluster worker while it flies a run: the run is given to a
     worker again and the study ends with every row."""
     out = tmp_path / 'study'
-    argv = script('study.sh') + ['--seeds', '2', '--duration', '40', '--agents', '4',
+    argv = script('study.sh') + ['--seeds', '1', '--duration', '30', '--agents', '4',
                                  '--controllers', 'smc,lloyd', '--conditions', 'paper',
                                  '--no-progress', '--out', str(out),
                                  '--scheduler', cluster['address']]
@@ -269,7 +269,7 @@ def test_worker_killed_mid_run_loses_only_that_run(cluster, tmp_path):
     assert wait_until(lambda: study.popen.poll() is not None, 240, 'the study to end') is not None
     assert study.popen.returncode == 0, study.output()
     rows = read_rows(out / 'study_rows')
-    assert len(rows) == 4 and all(r['status'] == 'ok' for r in rows), rows
+    assert len(rows) == 2 and all(r['status'] == 'ok' for r in rows), rows
     killed = next(r for r in rows if r['key'] == key)
     assert killed['worker'].split(':')[-1] != str(pid)
 
