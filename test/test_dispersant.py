@@ -43,6 +43,32 @@ def test_footprint_area_shares_approach_the_disc(center, radius):
     np.add.at(want, (row, col), 1.0)
     want /= want.sum()
     assert np.max(np.abs(fp.weights - want)) < 0.02
+    # Against shapely's exact overlap of each cell with the disc (a 2048-gon, area to 2e-6),
+    # relatively: a cell wholly inside the disc holds its area's share to 0.5 % (the
+    # normalisation by the sampled total); a cell the rim crosses is off by at most 2 / s of
+    # a whole cell's share with s samples per cell axis (one sample row or column of the cell
+    # on the wrong side), and at most one share when s = 1 (each cell is in or out at its
+    # centre); the weights' centroid is the disc's centre.
+    from shapely.geometry import Point, box
+    from sim_world.dispersant import MAX_SUBSAMPLES
+    res = GRID.resolution
+    disc = Point(center).buffer(radius, quad_segs=512)
+    exact = np.zeros_like(fp.weights)
+    inside = np.zeros_like(fp.weights, bool)
+    for r in range(exact.shape[0]):
+        for c in range(exact.shape[1]):
+            x0, y0 = (cs.start + c) * res, (rs.start + r) * res
+            a = disc.intersection(box(x0, y0, x0 + res, y0 + res)).area
+            exact[r, c], inside[r, c] = a / disc.area, abs(a - res * res) < 1e-12
+    share = res * res / disc.area
+    s = min(MAX_SUBSAMPLES, max(1, math.ceil(32 * res / (2 * radius))))
+    if inside.any():
+        np.testing.assert_allclose(fp.weights[inside], exact[inside], rtol=5e-3)
+    assert np.max(np.abs(fp.weights - exact)[~inside]) <= share * min(1.0, 2.0 / s)
+    ys, xs = (np.arange(n_) + 0.5 for n_ in fp.weights.shape)
+    cx = res * (cs.start + (fp.weights.sum(axis=0) * xs).sum())
+    cy = res * (rs.start + (fp.weights.sum(axis=1) * ys).sum())
+    assert np.hypot(cx - center[0], cy - center[1]) < 0.02 * max(radius, res)
 
 
 def test_a_disc_smaller_than_a_cell_lands_in_its_cell():

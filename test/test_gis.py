@@ -45,8 +45,17 @@ def test_ring_has_a_clockwise_hole():
 def test_region_touching_the_grid_edge_is_closed_inside_it():
     f = Field(Grid(0.0, 0.0, 1.0, 4, 4), np.ones((4, 4)))
     (p,) = gis.regions_above(f, 0.5)
-    xmin, ymin, xmax, ymax = p.bounds
-    assert 0.0 <= xmin and xmax <= 4.0 and 0.0 <= ymin and ymax <= 4.0
+    # Every cell is above. The outline runs where the field, linear between cell centres and
+    # zero outside the grid, crosses the level (marching squares): along the grid's edges, and
+    # across each corner on the diagonal through the two edge midpoints, which cuts a triangle
+    # of 1/8 cell off each corner: area 16 - 4/8, bounds the grid's, exactly.
+    assert p.bounds == (0.0, 0.0, 4.0, 4.0)
+    assert p.area == 15.5 and not p.interiors
+    # One cell above, at a corner: the diamond through its four edge midpoints (area 1/2).
+    f = Field(Grid(0.0, 0.0, 1.0, 4, 4), np.zeros((4, 4)))
+    f.data[3, 0] = 1.0
+    (q,) = gis.regions_above(f, 0.5)
+    assert q.bounds == (0.0, 3.0, 1.0, 4.0) and q.area == 0.5
 
 
 def test_nothing_above_is_no_feature():
@@ -119,7 +128,33 @@ def test_treated_area_and_contours_at_their_doses(tmp_path):
     assert f['properties']['treat_dose_m'] == pytest.approx(5e-8)
     assert f['properties']['area_m2'] == pytest.approx(np.pi * 1.5 ** 2, rel=0.02)
     lines = json.loads((tmp_path / 'dose_contours.geojson').read_text())['features']
-    assert sorted({line['properties']['treat_doses'] for line in lines}) == list(gis.DOSE_LEVELS)
+    assert sorted({line['properties']['treat_doses'] for line in lines}) == [0.5, 1.0, 2.0, 4.0]
+
+
+def test_each_dose_contour_lies_at_its_analytic_radius(tmp_path):
+    """A Gaussian dose D0 exp(-r^2 / 2 s^2): the contour at k treat doses td is the circle
+    r_k = s sqrt(2 ln(D0 / (k td))); every vertex of every line lies on it to a tenth of a
+    cell (linear interpolation between cell centres), at the levels 0.5, 1, 2, 4 td."""
+    res, half, sigma = 0.05, 5.0, 1.0
+    n = int(round(2 * half / res))
+    c = -half + (np.arange(n) + 0.5) * res
+    x, y = np.meshgrid(c, c)
+    td = 1e-6 / 20.0  # oil_threshold / dor
+    d0 = 10.0 * td
+    dose = Field(Grid(-half, -half, res, n, n), d0 * np.exp(-(x * x + y * y) / (2 * sigma ** 2)),
+                 12.0)
+    gis.write_gis(tmp_path, final_field=None, dose=dose, oil_threshold=1e-6, dor=20.0,
+                  geo_reference=None, tracks=None)
+    lines = json.loads((tmp_path / 'dose_contours.geojson').read_text())['features']
+    seen = set()
+    for line in lines:
+        k = line['properties']['treat_doses']
+        assert line['properties']['dose_m'] == pytest.approx(k * td, rel=1e-12)
+        r_k = sigma * np.sqrt(2.0 * np.log(d0 / (k * td)))
+        r = np.hypot(*np.asarray(line['geometry']['coordinates']).T)
+        assert np.max(np.abs(r - r_k)) < 0.1 * res, (k, r_k, r.min(), r.max())
+        seen.add(k)
+    assert seen == {0.5, 1.0, 2.0, 4.0}
 
 
 def test_esri_grid_rows_run_north_to_south(tmp_path):

@@ -290,8 +290,11 @@ def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(p
     rec = run_reference(sc)
     ref_cells = rec.snapshots[0].cells
     assert _area_np(ref_cells[0]) + _area_np(ref_cells[1]) < ws_area - 1.0
-    # And the muted agent still hears the others: its own cell excludes theirs.
-    assert set(statuses[2][-1].neighbours) <= {0, 1}
+    # And the muted agent still hears the others: its own cell excludes theirs (a muted agent
+    # that heard nobody would hold the whole workspace with no neighbour).
+    last = statuses[2][-1]
+    assert last.neighbours and set(last.neighbours) <= {0, 1}
+    assert _area(last.cell.points) < ws_area - 1.0
 
 
 def _agent_published(logs: Path, i: int) -> dict[str, int]:

@@ -73,6 +73,33 @@ def test_least_violation_equals_the_lp_min_max():
     assert abs(u[0]) < 1e-9
 
 
+def test_least_violation_is_the_min_max_of_a_brute_force_search():
+    """Random infeasible row sets inside the +-5 box: the largest violation at the command
+    least_violation returns equals the least of that largest violation over a 1001^2 grid of
+    the box (to the grid's own error), and the command is inside the box; a filter returning
+    zeros would lose to the grid on almost every set."""
+    rng = np.random.default_rng(3)
+    box = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    lim = np.full(4, 5.0)
+    xs = np.linspace(-5.0, 5.0, 1001)
+    ux, uy = np.meshgrid(xs, xs)
+    grid = np.column_stack([ux.ravel(), uy.ravel()])
+    beaten = 0
+    for _ in range(12):
+        m = int(rng.integers(3, 6))
+        ang = rng.uniform(0.0, 2 * np.pi, m)
+        g = np.column_stack([np.cos(ang), np.sin(ang)])
+        k = rng.uniform(-4.0, -1.0, m)  # every row demands a push: they cannot all hold
+        u = least_violation(g, k, box, lim)
+        assert np.all(box @ u <= lim + 1e-9)
+        got = float(np.max(g @ u - k))
+        brute = float(np.min(np.max(grid @ g.T - k, axis=1)))
+        step = xs[1] - xs[0]  # |g_i| = 1: the grid is within step/sqrt(2) of any point
+        assert brute - step <= got <= brute + 1e-9, (got, brute)
+        beaten += float(np.max(-k)) > brute + 1e-6  # zeros would not be the min-max
+    assert beaten >= 10
+
+
 ACCEL = 5.0  # PX4's MPC_ACC_HOR_MAX [m/s^2], the mission default
 ALPHA = 0.5  # eq. 19's amplitude [m/s^2] (Table I)
 

@@ -110,11 +110,32 @@ def test_zero_wind_zero_current_and_source_off_grid_stay_finite():
 
 
 def test_cell_average_of_a_narrow_slick_differs_from_centre_sampling():
+    """A slick about one cell wide: the cell averages are the Gaussian's integral over each
+    cell (scipy's dblquad of scipy.stats' bivariate normal, independent of the code), they
+    keep the volume, and they differ from sampling the thickness at the cell centres, which
+    overstates the peak cell by a fifth and more."""
+    from scipy.integrate import dblquad
+    from scipy.stats import multivariate_normal
+    from spill_model.thickness import slick_thickness
     g = Grid(0.0, 0.0, 1.0, 10, 10)
-    s = model(source_x=[5.5], source_y=[5.5], spill_age_at_start=0.0,
+    s = model(source_x=[5.5], source_y=[5.5], spill_age_at_start=0.0, sigma_floor=0.6,
               grid_resolution=1.0, grid_width=10, grid_height=10).slicks_at(0.0)
     data = rasterise(s, g)
     assert data.sum() * g.cell_area == pytest.approx(V0, rel=5e-3)
+    sl = s[0]
+    assert sl.sigma_major == sl.sigma_minor == 0.6  # 0.6 cell: sub-sampled
+    c, sn = np.cos(sl.heading), np.sin(sl.heading)
+    rot = np.array([[c, -sn], [sn, c]])
+    pdf = multivariate_normal([sl.center_x, sl.center_y],
+                              rot @ np.diag([sl.sigma_major ** 2, sl.sigma_minor ** 2]) @ rot.T)
+    centres = slick_thickness(sl, g.x_centres()[None, :], g.y_centres()[:, None])
+    for r, col in ((5, 5), (5, 6), (4, 5)):  # the peak cell and two beside it
+        exact = dblquad(lambda y, x: pdf.pdf([x, y]), col, col + 1.0, r, r + 1.0,
+                        epsabs=1e-14, epsrel=1e-10)[0] * sl.volume / g.cell_area
+        # 4 x 4 midpoint sub-samples of a 0.6 m sigma: 1.2 % off the exact mean in the peak
+        # cell (measured; the midpoint rule's h^2 f'' over a cell), the volume to 0.5 %.
+        assert data[r, col] == pytest.approx(exact, rel=2e-2)
+    assert centres[5, 5] > 1.2 * data[5, 5]  # the centre sample is the peak, not the mean
 
 
 def test_update_boundaries_are_integer_multiples_of_the_period():
