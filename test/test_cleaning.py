@@ -70,7 +70,7 @@ def test_untreated_rendering_is_the_analytic_raster():
 
 
 def test_mass_balance_and_the_dispersed_oil_at_every_update():
-    """Random deposits over 20 periods: released = surface + dispersed + left_grid to 1e-12,
+    """Random deposits over 20 periods: released = surface + dispersed + other_fates to 1e-12,
     and each period disperses exactly sum_c min(oil_c, ratio x D_c) of the oil it landed on."""
     m = model(source_x=[3.0, 4.0], source_y=[17.0, 16.0], source_volumes=[2.0, 1.0])
     s = SurfaceOil(m, 128)
@@ -90,8 +90,8 @@ def test_mass_balance_and_the_dispersed_oil_at_every_update():
         f = s.render(float(k + 1) * 10.0)  # the slicks drift off the grid's top-left corner
         c = s.totals()
         assert c.surface == pytest.approx(f.integral(), rel=1e-12)
-        assert c.released == pytest.approx(c.surface + c.dispersed + c.left_grid, rel=1e-12)
-    assert c.left_grid > 0.01 * c.released and c.dispersed > 0.01 * c.released
+        assert c.released == pytest.approx(c.surface + c.dispersed + c.other_fates, rel=1e-12)
+    assert c.other_fates > 0.01 * c.released and c.dispersed > 0.01 * c.released
 
 
 def test_a_treated_patch_moves_and_spreads_with_the_slick_and_is_not_refilled():
@@ -224,7 +224,8 @@ def test_time_to_50_and_90_come_from_the_recorded_oil_budget(tmp_path):
         '/**': {'agents': 4}, 'spill_model': {'source_volumes': [0.02]},
         'sim_world': {'duration': 12.0, 'seed': 7, 'initial_box': [4.0, 3.0, 8.0, 7.0]},
         '/**/uav_agent': {'spray_deadline': 2.0, 'nozzle_threshold': 0.0}})
-    summary = write_outputs(run_reference(sc), sc, tmp_path)
+    rec = run_reference(sc)
+    summary = write_outputs(rec, sc, tmp_path)
     c = summary['cleaning']
     rows = read_metrics_csv(tmp_path / 'metrics.csv')
 
@@ -235,4 +236,12 @@ def test_time_to_50_and_90_come_from_the_recorded_oil_budget(tmp_path):
     assert c['time_to_50_s'] is not None and c['time_to_50_s'] == first(0.5)
     assert c['time_to_90_s'] is not None and c['time_to_90_s'] == first(0.9)
     assert c['time_to_50_s'] >= 3.0  # spraying began at 2 s; the first removal shows at 3 s
-    assert (tmp_path / 'figures' / 'cleaning.png').stat().st_size > 10_000
+    # The figure draws that budget: the swarm's curve ends at the summary's oil not dispersed.
+    from figure_checks import assert_drawn
+    from swarm_tools.figures import cleaning_figure
+    fig = cleaning_figure(rec.cleaning, None, None, np.asarray(sc.mission.workspace,
+                                                              float).reshape(-1, 2))
+    (swarm,) = [x for x in fig.axes[0].get_lines() if x.get_gid() == 'swarm']
+    assert swarm.get_xydata()[-1, 1] == pytest.approx(c['released_m3'] - c['dispersed_m3'],
+                                                      rel=1e-12)
+    assert_drawn(tmp_path / 'figures' / 'cleaning.png')

@@ -424,8 +424,20 @@ def test_idle_endpoints_on_a_uavs_topics_before_take_off_change_nothing(procs, r
     out = tmp_path / 'squat'
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
                             '--seed', str(seed))
+
+    def readers(topic: str) -> set[str]:
+        """The types the run's own readers of topic take (this test's node excluded)."""
+        return {i.topic_type for i in node.get_subscriptions_info_by_topic(topic)
+                if i.node_name != node.get_name()}
+    # The run's readers are on the graph beside the squatters; the wrong-typed writers match
+    # none of them (a String or an Empty is not what the world and the recorder read), the
+    # right-typed cmd_accel writer matches them.
+    ros.wait(lambda: readers('/uav_3/cmd_spray') and readers('/recorder/ready') and
+             squat[0].get_subscription_count() >= 1, 120.0, "the run's readers")
+    assert 'std_msgs/msg/String' not in readers('/uav_3/cmd_spray')
+    assert 'std_msgs/msg/Empty' not in readers('/recorder/ready')
+    assert squat[1].get_subscription_count() == 0 and squat[2].get_subscription_count() == 0
     finish_like_the_reference(ros, mission, out, n, duration, seed, {})
-    assert all(p.get_subscription_count() >= 0 for p in squat)  # they stayed, idle
     assert 'listening' not in (out / 'logs' / 'uav_3.log').read_text()  # no twin wait
     # The recorder started on the agents' sealed hellos and names the writer none vouches for.
     rec = (out / 'logs' / 'recorder.log').read_text()

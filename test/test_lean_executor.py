@@ -236,3 +236,51 @@ def test_spin_once_only_waits_on_those_subscriptions_and_still_serves_the_rest(c
         other.shutdown()
         client_node.destroy_node()
         node.destroy_node()
+
+
+def test_a_flood_of_service_requests_leaves_the_timers_their_turn(context):
+    """600 requests queued on a service before the node spins (a flood anyone may send to a
+    node's parameter services): the lean executor answers at most TAKE_BOUND of them per
+    wake-up, like a subscription's messages, so its timer runs between answers instead of
+    after the last one. Unbounded, every tick would see none or all of them answered."""
+    from rclpy.qos import QoSProfile
+    from swarm_common.lean_executor import TAKE_BOUND
+    node = rclpy.create_node('flooded', context=context)
+    client_node = rclpy.create_node('flooder', context=context)
+    other = SingleThreadedExecutor(context=context)
+    other.add_node(client_node)
+    try:
+        served = [0]
+
+        def answer(req, resp):
+            served[0] += 1
+            return resp
+        deep = QoSProfile(depth=1000)
+        node.create_service(GetParameters, '/flooded/flood', answer, qos_profile=deep)
+        ticks: list[int] = []
+        node.create_timer(0.001, lambda: ticks.append(served[0]))
+        lean = LeanExecutor(node, wake='ready')
+        client = client_node.create_client(GetParameters, '/flooded/flood', qos_profile=deep)
+
+        def spin(dt: float) -> None:
+            lean.spin_once(dt)
+            other.spin_once(0.0)
+        spin(0.0)  # the lean node watches its services from its first spin on
+        wait_until(client.service_is_ready, 20.0, 'the service', poll=spin)
+        assert lean.queue.watched() >= 1
+        before = lean.queue.events()
+        futures = [client.call_async(GetParameters.Request()) for _ in range(600)]
+        # Every request is in the service's queue before the lean node spins again.
+        wait_until(lambda: lean.queue.events() - before >= 600, 20.0, '600 request events',
+                   poll=lambda dt: other.spin_once(dt))
+        ticks.clear()
+        wait_until(lambda: served[0] == 600, 30.0, 'every request answered',
+                   poll=lambda dt: lean.spin_once(dt))
+        between = [t for t in ticks if 0 < t < 600]
+        assert between, ticks[:20]
+        assert min(between) <= TAKE_BOUND  # the first turn came after at most one bound
+        wait_until(lambda: all(f.done() for f in futures), 30.0, 'every answer', poll=spin)
+    finally:
+        other.shutdown()
+        client_node.destroy_node()
+        node.destroy_node()

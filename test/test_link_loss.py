@@ -107,7 +107,9 @@ def test_the_radio_study_runs_a_case_and_tabulates_it():
     lossy = one_run('Bernoulli 20 %')
     clean = one_run('none')
     assert clean['neighbours_heard'] == pytest.approx(3.0)
-    assert 1.5 < lossy['neighbours_heard'] < 3.0  # about 80 % of 3
+    # Bernoulli 20 %: 80 % of 3 peers, 2.4, over 4 agents x 3 peers x 10 radio steps = 120
+    # independent draws (sd of the mean 3 sqrt(0.16 / 120) = 0.11): within 3 sd.
+    assert abs(lossy['neighbours_heard'] - 2.4) < 0.35
     assert lossy['components_final'] == 1 and len(lossy['costs']) == len(lossy['metric_times'])
     text = table([clean, lossy])
     assert '| unlimited | none |' in text and '| unlimited | Bernoulli 20 % |' in text

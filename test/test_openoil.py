@@ -126,18 +126,34 @@ def test_a_deposit_over_water_with_no_oil_changes_nothing(treated_run):
 
 
 def test_the_untreated_run_equals_openoils_own_run():
-    """Stock OpenOil, same configuration and seed, run() in one go: its elements at the end
-    bin to the very field this source publishes at that time."""
+    """Stock OpenOil, configured here from the scenario's values by OpenDrift's own calls (not
+    the project's build_model, so a misconfiguration shared by both cannot pass), same seed,
+    run() in one go: its elements at the end bin to the very field this source publishes at
+    that time."""
+    from datetime import datetime
     from opendrift.models.openoil.openoil import OpenOil
-    from spill_model.openoil import build_model, openoil_config
+    from opendrift.readers import reader_constant
     src = build(elements=150)
     t = 900.0
     field = src.render(t)
-    cfg = openoil_config(params(elements=150), src.geo)
+    p = params(elements=150)
     outside = np.random.get_state()
-    stock = build_model(OpenOil, cfg, [], set(), src.oil_name)
-    stock.run(duration=timedelta(seconds=cfg.age_at_start + t),
-              time_step=timedelta(seconds=cfg.time_step))
+    stock = OpenOil(loglevel=50, weathering_model='noaa', seed=p['openoil_seed'])
+    stock.add_reader(reader_constant.Reader({
+        'x_sea_water_velocity': 0.0, 'y_sea_water_velocity': 0.0,  # SEA's current
+        'x_wind': 9.0, 'y_wind': 0.0,  # SEA's wind [m/s]
+        'sea_water_temperature': 15.0, 'sea_water_salinity': 34.0,  # the defaults
+        'sea_ice_area_fraction': 0.0, 'horizontal_diffusivity': 0.0,
+        'sea_surface_wave_significant_height': 1.5, 'land_binary_mask': 0.0}))
+    stock.set_config('general:use_auto_landmask', False)
+    stock.set_config('vertical_mixing:timestep', 60.0)
+    stock.set_config('processes:biodegradation', False)
+    # The release at the map origin, which is SEA's reference point; all 10 m^3 at once
+    # (OpenOil books an instantaneous release as one hour's flow).
+    stock.seed_elements(lon=3.0, lat=60.0, radius=50.0, number=150,
+                        time=datetime(2021, 10, 2, 1, 13), m3_per_hour=10.0,
+                        oil_type='GENERIC MEDIUM CRUDE')
+    stock.run(duration=timedelta(seconds=60.0 + t), time_step=timedelta(seconds=60.0))
     np.random.set_state(outside)
     e = stock.elements
     x, y = src.geo.to_map(e.lat, e.lon)
@@ -234,7 +250,6 @@ def test_forcing_files_without_openoils_variables_or_too_short_are_refused(tmp_p
         src.check_duration(3600.0)
 
 
-@pytest.mark.integration  # it runs mission.sh
 def test_the_oil_list_read_from_the_archive_is_opendrifts_own():
     """adios_oils reads OpenDrift's ADIOS archive without importing OpenDrift; the names and
     ids must be the ones OpenDrift itself gives (its dirjs module is the oracle)."""
@@ -253,6 +268,7 @@ def test_the_oil_list_read_from_the_archive_is_opendrifts_own():
         check_oil_type('ABU SAF')
 
 
+@pytest.mark.integration  # it runs mission.sh
 def test_mission_sh_refuses_an_unknown_oil_type_with_exit_2(tmp_path):
     out = tmp_path / 'run'
     r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--scenario',
@@ -299,6 +315,14 @@ def test_openoil_huntington_over_dds_equals_the_reference_and_books_every_fate(p
     assert sum(v for k, v in air.items() if k != 'released') == pytest.approx(
         air['released'], rel=1e-9)
     assert summary['cleaning']['dispersant_used_m3'] > 0.0
-    assert (tmp_path / 'run' / 'figures' / 'oil_budget.png').stat().st_size > 10_000
+    # The figure stacks that budget: its top is the release at every sample.
+    from figure_checks import assert_drawn
+    from swarm_tools.figures import budget_figure
+    fig = budget_figure(rec.cleaning, None)
+    series = [(t, c.budget_kg) for t, c in rec.cleaning if c.budget_kg is not None]
+    top = fig.axes[0].collections[-1].get_paths()[0].vertices[1:len(series) + 1]
+    np.testing.assert_allclose(top[:, 1], [b_['released'] / 1e3 for _, b_ in series],
+                               rtol=1e-9)
+    assert_drawn(tmp_path / 'run' / 'figures' / 'oil_budget.png')
     rows = (tmp_path / 'run' / 'metrics.csv').read_text().splitlines()
     assert 'budget_dispersed_treated_kg' in rows[0]

@@ -4,6 +4,8 @@ import json
 import numpy as np
 import pytest
 
+from figure_checks import assert_drawn
+
 from swarm_mission.reference import run_reference
 from swarm_mission.reference_cli import write_outputs
 from swarm_mission.scenario import load_scenario
@@ -42,4 +44,4 @@ def test_paper_scenario_converges_and_writes_the_run_folder(tmp_path):
     for name in ('fig3_snapshots', 'fig4_centroids', 'fig5_tracking_errors', 'fig6_coverage_cost',
                  'fig7_actuation'):
         png = tmp_path / 'figures' / f'{name}.png'
-        assert png.stat().st_size > 10_000
+        assert_drawn(png)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from coverage_msgs.msg import AgentStatus
 
+from figure_checks import assert_drawn
 from missions import finish_mission, odom_trajectories, run_mission, spawn_mission
 from swarm_tools.bag_reader import read_bag
 from swarm_tools.run_folder import read_metrics_csv
@@ -122,7 +123,7 @@ def test_removal_disperses_the_dose_times_the_ratio_and_conserves_the_oil(paper_
     assert c['removal'] is True and c['dispersant_used_m3'] == pytest.approx(want_v, rel=1e-9)
     assert c['dispersed_m3'] == pytest.approx(10.0 * want_v, rel=1e-9)
     assert c['released_m3'] == pytest.approx(c['surface_m3'] + c['dispersed_m3'] +
-                                             c['left_grid_m3'], rel=1e-9)
+                                             c['other_fates_m3'], rel=1e-9)
     content = read_bag(paper_run.a / 'bag')
     assert content.fields[4.0].integral() == pytest.approx(c['surface_m3'], rel=1e-12)
     assert [(t, x.dispersed) for t, x in content.cleaning] == [
@@ -180,7 +181,9 @@ def test_report_sh_rebuilds_the_summary_from_the_bag_and_draws_the_figures(paper
     # folder later and keeps what only the mission measured (its timing).
     assert not (a / 'figures').exists()
     report_main([str(a)])
-    assert (a / 'figures' / 'fig5_tracking_errors.png').stat().st_size > 10_000
+    for png in (a / 'figures').glob('*.png'):
+        assert_drawn(png)
+    assert (a / 'figures' / 'fig5_tracking_errors.png').is_file()
     rebuilt = json.loads((a / 'summary.json').read_text())
     assert summary['startup_wall_s'] > 0
     for key in ('startup_wall_s', 'stepping_real_time_factor', 'final_coverage_cost'):
@@ -385,7 +388,7 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     assert swarm['on_oil_m3'] + swarm['off_oil_m3'] == pytest.approx(swarm['sprayed_m3'])
     for name in ('fig3_snapshots', 'fig4_centroids', 'fig5_tracking_errors',
                  'fig6_coverage_cost', 'fig7_actuation', 'dose_map'):
-        assert (out / 'figures' / f'{name}.png').stat().st_size > 10_000
+        assert_drawn(out / 'figures' / f'{name}.png')
     assert ccw_polygon(json.loads((out / 'run_info.json').read_text())['workspace']).shape == (4, 2)
     # Recording integrity: the bag holds every contract message the publishers counted.
     counts, logs = summary['messages'], out / 'logs'
@@ -401,7 +404,7 @@ def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance
     # rounding).
     assert c['removal'] and 0.0 < c['dispersed_m3'] <= 10.0 * c['dispersant_used_m3'] * (1 + 1e-9)
     assert c['released_m3'] == pytest.approx(c['surface_m3'] + c['dispersed_m3'] +
-                                             c['left_grid_m3'], rel=1e-9)
+                                             c['other_fates_m3'], rel=1e-9)
     beacons = 0
     for i in range(10):
         sent = _agent_published(logs, i)

@@ -135,7 +135,7 @@ def test_with_removal_the_deposits_drive_the_field_and_take_their_oil_once(procs
     ros.wait(lambda: any(stamp_ns(x.header.stamp) == half for x in states), 20.0, 'its state')
     st = states[-1]
     assert st.removal and st.dispersed == pure.dispersed > 0.0
-    assert st.released == pytest.approx(st.surface + st.dispersed + st.left_grid, rel=1e-12)
+    assert st.released == pytest.approx(st.surface + st.dispersed + st.other_fates, rel=1e-12)
     publish_sealed(pub, auth, batch)  # the same period again
     proc.wait_for_line(r'dropped deposits stamped 0.500 s, not after the last boundary', 20.0)
     wrong = deposits_to_msg(cells, volumes, grid, 10.0, half, 2 * half)
@@ -174,5 +174,5 @@ def test_bad_parameter_exits_non_zero_naming_it(procs, arg, name):
     extra = ('-p', 'grid_height:=5000') if name == 'grid_width' else ()
     proc = procs.node('spill_model', 'spill_model', '-p', arg, *extra)
     code = proc.wait_exit(30.0)
-    assert code != 0
+    assert code == 2, proc.output()  # a bad parameter is a usage error, as everywhere
     assert name in proc.output()

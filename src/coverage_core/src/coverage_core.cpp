@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
+#include <string>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -30,6 +31,9 @@ constexpr int kDiskSides = 64;
 constexpr double kCoincident = 1e-12;  // [m] generators closer than this are one point
 constexpr double kJitter = 1e-9;       // [m] id-dependent displacement of every generator
 const double kGolden = M_PI * (3.0 - std::sqrt(5.0));
+// disc_footprint visits every sub-sample of the disc's window: 2e8 (about a second) at most.
+// The paper's disc (0.27 m at 0.1 m/cell) is 36 x 36 samples; a 30 m disc at 1 m/cell 60^2.
+constexpr double kMaxFootprintSamples = 2e8;
 
 struct Poly {
   std::vector<double> x, y;
@@ -93,9 +97,32 @@ void clip_half_plane(Poly& p, double nx, double ny, double offset, int64_t label
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using IdArray = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
 
-Poly from_vertices(const Array& v, int64_t label) {
+// The core trusts no caller: a message or a future caller reaches it past the wrappers.
+void require_finite(double v, const char* what) {
+  if (!std::isfinite(v)) throw std::invalid_argument(std::string(what) + " must be finite");
+}
+
+// An (M, 2) array of finite values (M may be 0); what names it in the error.
+void require_points(const Array& v, const char* what) {
   if (v.ndim() != 2 || (v.shape(0) > 0 && v.shape(1) != 2))
-    throw std::invalid_argument("vertices must be an (M, 2) array");
+    throw std::invalid_argument(std::string(what) + " must be an (M, 2) array");
+  const double* d = v.data();
+  for (py::ssize_t k = 0; k < 2 * v.shape(0); ++k)
+    if (!std::isfinite(d[k]))
+      throw std::invalid_argument(std::string(what) + " must be finite (NaN or inf at row " +
+                                  std::to_string(k / 2) + ")");
+}
+
+// floor(v) as an index clamped to [lo, hi], clamped in double before the cast (a cast of a
+// double outside the integer's range is undefined behaviour).
+long clamped_floor(double v, long lo, long hi) {
+  if (std::isnan(v)) throw std::invalid_argument("an index of NaN");
+  return static_cast<long>(std::clamp(std::floor(v), static_cast<double>(lo),
+                                      static_cast<double>(hi)));
+}
+
+Poly from_vertices(const Array& v, int64_t label) {
+  require_points(v, "vertices");
   Poly p;
   auto a = v.unchecked<2>();
   for (py::ssize_t k = 0; k < v.shape(0); ++k) {
@@ -154,6 +181,10 @@ py::tuple voronoi_cell(int64_t agent_id, double x, double y, const IdArray& ids,
   if (positions.ndim() != 2 || positions.shape(0) != ids.size() ||
       (positions.shape(0) > 0 && positions.shape(1) != 2))
     throw std::invalid_argument("positions must be (K, 2) with one row per id");
+  require_points(positions, "positions");
+  require_finite(x, "the agent's x");
+  require_finite(y, "the agent's y");
+  if (std::isnan(radius)) throw std::invalid_argument("radius must not be NaN");
   const auto [px, py] = generator(agent_id, x, y);
   Poly ws = from_vertices(workspace, kWorkspaceEdge);
   Poly cell = radius > 0.0 ? disk_in_workspace(x, y, radius, ws) : ws;
@@ -197,9 +228,16 @@ Array buffered_cell(const Array& vertices, const IdArray& labels, double x, doub
                     const IdArray& ids, const Array& positions, int64_t agent_id,
                     double margin) {
   Poly cell = from_vertices(vertices, kWorkspaceEdge);
-  auto lab = labels.unchecked<1>();
-  if (static_cast<size_t>(labels.size()) != cell.size())
+  if (labels.ndim() != 1 || static_cast<size_t>(labels.size()) != cell.size())
     throw std::invalid_argument("one label per vertex");
+  if (ids.ndim() != 1 || positions.ndim() != 2 || positions.shape(0) != ids.size() ||
+      (positions.shape(0) > 0 && positions.shape(1) != 2))
+    throw std::invalid_argument("positions must be (K, 2) with one row per id");
+  require_points(positions, "positions");
+  require_finite(x, "the agent's x");
+  require_finite(y, "the agent's y");
+  require_finite(margin, "margin");
+  auto lab = labels.unchecked<1>();
   for (size_t k = 0; k < cell.size(); ++k) cell.label[k] = lab(k);
   struct Gen { double d; int64_t id; double qx, qy; };
   std::vector<Gen> gens;
@@ -242,10 +280,11 @@ Weights coverage_weights(const std::vector<double>& gx, const std::vector<double
   const size_t m = gx.size();
   const auto [xmin, xmax] = std::minmax_element(gx.begin(), gx.end());
   const auto [ymin, ymax] = std::minmax_element(gy.begin(), gy.end());
-  const int c0 = std::max(0, static_cast<int>(std::floor(*xmin)));
-  const int c1 = std::min(width, static_cast<int>(std::ceil(*xmax)));
-  const int r0 = std::max(0, static_cast<int>(std::floor(*ymin)));
-  const int r1 = std::min(height, static_cast<int>(std::ceil(*ymax)));
+  // Clamped in double, then cast: vertices far off the grid are legal, undefined casts not.
+  const int c0 = static_cast<int>(clamped_floor(*xmin, 0, width));
+  const int c1 = static_cast<int>(std::clamp(std::ceil(*xmax), 0.0, static_cast<double>(width)));
+  const int r0 = static_cast<int>(clamped_floor(*ymin, 0, height));
+  const int r1 = static_cast<int>(std::clamp(std::ceil(*ymax), 0.0, static_cast<double>(height)));
   if (c1 <= c0 || r1 <= r0) return out;
   const int nr = r1 - r0, nc = c1 - c0;
   out.r0 = r0; out.c0 = c0; out.nr = nr; out.nc = nc;
@@ -258,8 +297,9 @@ Weights coverage_weights(const std::vector<double>& gx, const std::vector<double
     const double lo = std::min(xa, xb), hi = std::max(xa, xb);
     const double slope = (yb - ya) / (xb - xa);
     const double sgn = xb > xa ? -1.0 : 1.0;  // + on the upper boundary (running -x)
-    const int first = std::clamp(static_cast<int>(std::floor(lo)), c0, c1 - 1);
-    const int last = std::clamp(static_cast<int>(std::ceil(hi)) - 1, c0, c1 - 1);
+    const int first = static_cast<int>(clamped_floor(lo, c0, c1 - 1));
+    const int last = static_cast<int>(
+        std::clamp(std::ceil(hi) - 1.0, static_cast<double>(c0), static_cast<double>(c1 - 1)));
     for (int col = first; col <= last; ++col) {
       const double xs = std::max(lo, static_cast<double>(col));
       const double xe = std::min(hi, static_cast<double>(col + 1));
@@ -269,12 +309,16 @@ Weights coverage_weights(const std::vector<double>& gx, const std::vector<double
       const double lo_y = std::min(ys, ye), hi_y = std::max(ys, ye);
       const int lc = col - c0;
       // Rows wholly below the piece get its full height a.
-      const int top = std::clamp(static_cast<int>(std::floor(lo_y)), r0, r1) - r0;
+      const int top = static_cast<int>(clamped_floor(lo_y, r0, r1)) - r0;
       diff[lc] += a;
       diff[static_cast<size_t>(top) * nc + lc] -= a;
       // Rows it passes through get the exact mean of clamp(y - row, 0, 1) along it.
-      const int p_lo = static_cast<int>(std::floor(lo_y));
-      const int p_hi = std::max(static_cast<int>(std::ceil(hi_y)), p_lo);
+      // Only rows r0 .. r1 - 1 are visited: clamping to one beyond changes no loop bound.
+      const int p_lo = static_cast<int>(clamped_floor(lo_y, r0 - 1, r1 + 1));
+      const int p_hi = std::max(static_cast<int>(std::clamp(std::ceil(hi_y),
+                                                            static_cast<double>(r0 - 1),
+                                                            static_cast<double>(r1 + 1))),
+                                p_lo);
       for (int row = std::max(p_lo, r0); row < std::min(p_hi, r1); ++row) {
         const double us = ys - row, ue = ye - row, dy = ue - us;
         const double mean = std::abs(dy) < 1e-12 ? std::clamp(0.5 * (us + ue), 0.0, 1.0)
@@ -296,6 +340,10 @@ Weights coverage_weights(const std::vector<double>& gx, const std::vector<double
 
 void grid_units(const Array& vertices, double ox, double oy, double h, std::vector<double>& gx,
                 std::vector<double>& gy) {
+  require_points(vertices, "vertices");
+  require_finite(ox, "origin_x");
+  require_finite(oy, "origin_y");
+  if (!(h > 0.0) || !std::isfinite(h)) throw std::invalid_argument("resolution must be > 0");
   auto v = vertices.unchecked<2>();
   for (py::ssize_t k = 0; k < vertices.shape(0); ++k) {
     gx.push_back((v(k, 0) - ox) / h);
@@ -306,6 +354,7 @@ void grid_units(const Array& vertices, double ox, double oy, double h, std::vect
 // (row0, col0, W) of coverage_weights, for the tests and the tools.
 py::tuple py_coverage_weights(const Array& vertices, double ox, double oy, double h, int width,
                               int height) {
+  if (width < 0 || height < 0) throw std::invalid_argument("grid size must be >= 0");
   std::vector<double> gx, gy;
   grid_units(vertices, ox, oy, h, gx, gy);
   if (gx.size() < 3)
@@ -321,6 +370,7 @@ py::tuple py_coverage_weights(const Array& vertices, double ox, double oy, doubl
 py::tuple cell_moments(const Array& vertices, double ox, double oy, double h,
                        const Array& data) {
   if (data.ndim() != 2) throw std::invalid_argument("data must be (H, W)");
+  require_points(vertices, "vertices");
   const py::ssize_t m = vertices.shape(0);
   auto v = vertices.unchecked<2>();
   double gcx = 0.0, gcy = 0.0;
@@ -377,21 +427,41 @@ py::tuple disc_footprint(double ox, double oy, double res, int width, int height
                          double cy, double radius, int max_subsamples) {
   if (!(res > 0.0) || !(radius > 0.0) || width < 1 || height < 1 || max_subsamples < 1)
     throw std::invalid_argument("disc_footprint: resolution, radius, grid size > 0");
-  const int s = std::min(max_subsamples,
-                         std::max(1, static_cast<int>(std::ceil(32.0 * res / (2.0 * radius)))));
-  const long c0 = static_cast<long>(std::floor((cx - radius - ox) / res));
-  const long c1 = static_cast<long>(std::floor((cx + radius - ox) / res));
-  const long r0 = static_cast<long>(std::floor((cy - radius - oy) / res));
-  const long r1 = static_cast<long>(std::floor((cy + radius - oy) / res));
+  for (double v : {ox, oy, res, cx, cy, radius}) require_finite(v, "disc_footprint's input");
+  const int s = static_cast<int>(std::clamp(std::ceil(32.0 * res / (2.0 * radius)), 1.0,
+                                            static_cast<double>(max_subsamples)));
+  // The disc's window in cells, in double first: a centre far off the grid or a tiny
+  // resolution must not reach an undefined cast.
+  const double fc0 = std::floor((cx - radius - ox) / res), fc1 = std::floor((cx + radius - ox) / res);
+  const double fr0 = std::floor((cy - radius - oy) / res), fr1 = std::floor((cy + radius - oy) / res);
+  if (fc1 < 0.0 || fr1 < 0.0 || fc0 > width - 1.0 || fr0 > height - 1.0)  // wholly off the grid
+    return py::make_tuple(0, 0, Array(std::vector<py::ssize_t>{0, 0}));
+  // Every sample of the window is visited (the total normalises the weights, so that a disc
+  // partly off the grid lands its on-grid share); refuse a window too big to visit.
+  const double samples = (fr1 - fr0 + 1.0) * (fc1 - fc0 + 1.0) * s * s;
+  if (!(samples <= kMaxFootprintSamples))
+    throw std::invalid_argument(
+        "disc_footprint: the disc spans " + std::to_string(fr1 - fr0 + 1.0) + " x " +
+        std::to_string(fc1 - fc0 + 1.0) + " cells of " + std::to_string(res) +
+        " m: too fine a grid for a disc of radius " + std::to_string(radius) + " m");
+  const long c0 = static_cast<long>(fc0), c1 = static_cast<long>(fc1);
+  const long r0 = static_cast<long>(fr0), r1 = static_cast<long>(fr1);
   const long nr = r1 - r0 + 1, nc = c1 - c0 + 1;
-  std::vector<double> counts(static_cast<size_t>(nr * nc), 0.0);
+  // Counts are kept for the cells on the grid only: the buffer is the clipped window.
+  const long lo_r = std::max(r0, 0L), hi_r = std::min(r1, static_cast<long>(height) - 1);
+  const long lo_c = std::max(c0, 0L), hi_c = std::min(c1, static_cast<long>(width) - 1);
+  const bool on_grid = lo_r <= hi_r && lo_c <= hi_c;
+  const long kr = on_grid ? hi_r - lo_r + 1 : 0, kc = on_grid ? hi_c - lo_c + 1 : 0;
+  std::vector<double> counts(static_cast<size_t>(kr) * static_cast<size_t>(kc), 0.0);
   std::vector<double> sub(s);
   for (int k = 0; k < s; ++k) sub[k] = (k + 0.5) / s;
   const double r2 = radius * radius;
   double total = 0.0;
-  for (long r = 0; r < nr; ++r)
+  for (long r = 0; r < nr; ++r) {
+    const long gr = r0 + r;
+    const bool row_on = on_grid && gr >= lo_r && gr <= hi_r;
     for (int i = 0; i < s; ++i) {
-      const double y = oy + (static_cast<double>(r0 + r) + sub[i]) * res;
+      const double y = oy + (static_cast<double>(gr) + sub[i]) * res;
       const double dy2 = (y - cy) * (y - cy);
       if (dy2 > r2) continue;
       for (long c = 0; c < nc; ++c) {
@@ -400,27 +470,28 @@ py::tuple disc_footprint(double ox, double oy, double res, int width, int height
           const double x = ox + (static_cast<double>(c0 + c) + sub[j]) * res;
           in += (x - cx) * (x - cx) + dy2 <= r2;
         }
-        counts[static_cast<size_t>(r * nc + c)] += in;
+        const long gc = c0 + c;
+        if (row_on && gc >= lo_c && gc <= hi_c)
+          counts[static_cast<size_t>(gr - lo_r) * kc + (gc - lo_c)] += in;
         total += in;
       }
     }
-  if (total == 0.0) {  // the whole disc lies within one cell's sampling gap
-    const long rr = std::min(std::max(static_cast<long>(std::floor((cy - oy) / res)) - r0, 0L),
-                             nr - 1);
-    const long cc = std::min(std::max(static_cast<long>(std::floor((cx - ox) / res)) - c0, 0L),
-                             nc - 1);
-    counts[static_cast<size_t>(rr * nc + cc)] = 1.0;
+  }
+  if (total == 0.0) {  // the whole disc lies within one cell's sampling gap: its centre's cell
+    const long rr = r0 + std::min(std::max(clamped_floor((cy - oy) / res, r0, r1) - r0, 0L),
+                                  nr - 1);
+    const long cc = c0 + std::min(std::max(clamped_floor((cx - ox) / res, c0, c1) - c0, 0L),
+                                  nc - 1);
+    if (on_grid && rr >= lo_r && rr <= hi_r && cc >= lo_c && cc <= hi_c)
+      counts[static_cast<size_t>(rr - lo_r) * kc + (cc - lo_c)] = 1.0;
     total = 1.0;
   }
-  const long lo_r = std::max(r0, 0L), hi_r = std::min(r1, static_cast<long>(height) - 1);
-  const long lo_c = std::max(c0, 0L), hi_c = std::min(c1, static_cast<long>(width) - 1);
-  if (lo_r > hi_r || lo_c > hi_c)
-    return py::make_tuple(0, 0, Array(std::vector<py::ssize_t>{0, 0}));
-  Array w(std::vector<py::ssize_t>{hi_r - lo_r + 1, hi_c - lo_c + 1});
+  if (!on_grid) return py::make_tuple(0, 0, Array(std::vector<py::ssize_t>{0, 0}));
+  Array w(std::vector<py::ssize_t>{kr, kc});
   auto a = w.mutable_unchecked<2>();
-  for (long r = lo_r; r <= hi_r; ++r)
-    for (long c = lo_c; c <= hi_c; ++c)
-      a(r - lo_r, c - lo_c) = counts[static_cast<size_t>((r - r0) * nc + (c - c0))] / total;
+  for (long r = 0; r < kr; ++r)
+    for (long c = 0; c < kc; ++c)
+      a(r, c) = counts[static_cast<size_t>(r) * kc + c] / total;
   return py::make_tuple(lo_r, lo_c, w);
 }
 

@@ -6,15 +6,16 @@ std_msgs/Header header
 float64 age
 # one entry per source
 SpillSlick[] slicks
-# the oil budget at stamp: released = surface + dispersed + left_grid
+# the oil budget at stamp: released = surface + dispersed + other_fates
 # oil released by every source [m^3]
 float64 released
 # oil on the surface and on the grid, the integral of /spill/density [m^3]
 float64 surface
 # oil dispersed by dispersant since the start of the run [m^3]
 float64 dispersed
-# oil on the surface outside the grid [m^3]
-float64 left_grid
+# released oil neither on the grid's surface nor dispersed by treatment [m^3]: surface oil
+# off the grid and, with openoil, oil evaporated, dispersed naturally, stranded or biodegraded
+float64 other_fates
 # dispersant landed on the grid since the start of the run [m^3]
 float64 dispersant_applied
 # dispersant removes oil in this run (parameter removal)

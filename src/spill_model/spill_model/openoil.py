@@ -516,7 +516,7 @@ class OpenOilSpill:
 
     def totals(self) -> CleaningTotals:
         """The budget at the last rendering as the removal interface gives it [m^3, at the
-        oil's seeding density]: dispersed is the treated part; left_grid is everything that
+        oil's seeding density]: dispersed is the treated part; other_fates is everything that
         is neither on the grid nor treated (weathered, stranded, off the grid)."""
         b, r = self._budget, self.rho_ref
         released, surface, dispersed = b['released'] / r, b['surface'] / r, \

@@ -49,7 +49,7 @@ def slick_to_msg(s: Slick) -> SpillSlick:
 
 def cleaning_to_msg(state: SpillState, c: CleaningTotals, removal: bool) -> None:
     state.released, state.surface, state.dispersed = c.released, c.surface, c.dispersed
-    state.left_grid, state.dispersant_applied = c.left_grid, c.dispersant_applied
+    state.other_fates, state.dispersant_applied = c.other_fates, c.dispersant_applied
     state.removal = removal
     for k, v in (c.budget_kg or {}).items():
         setattr(state, 'budget_' + k, float(v))

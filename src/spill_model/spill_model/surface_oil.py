@@ -19,7 +19,7 @@ Rendering at time t: each (u, v) cell is split into s x s points carrying an equ
 mass, placed in the map frame and shared among the four nearest grid-cell centres with bilinear
 (cloud-in-cell) weights. Every weight is booked, on the grid or off it, so
 
-    released = surface (on the grid) + left_grid (off it) + dispersed
+    released = surface (on the grid) + other_fates (here: off it) + dispersed
 
 holds to rounding at every update.
 
@@ -94,7 +94,9 @@ class CleaningTotals:
     released: float
     surface: float  # on the grid
     dispersed: float
-    left_grid: float  # on the surface, off the grid
+    # neither on the grid's surface nor treated: off the grid (analytic), and evaporated,
+    # dispersed naturally, stranded or biodegraded too (openoil)
+    other_fates: float
     dispersant_applied: float  # dispersant landed on the grid so far
     # The budget by fate [kg]: released, surface, evaporated, dispersed_natural,
     # dispersed_treated, stranded, biodegraded, left_grid; None where no model gives it.

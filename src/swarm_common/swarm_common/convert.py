@@ -49,6 +49,9 @@ def set_grid_info(info: MapMetaData, g: Grid, stamp: Time) -> None:
     info.origin.position.y = g.origin_y
 
 
+RESOLUTION_FLOOR = 1e-6  # [m/cell]: the spill model's grid_resolution minimum (model.py)
+
+
 def grid_of(info: MapMetaData, source: str) -> Grid:
     """The Grid a MapMetaData describes; BadMessage naming what is unusable."""
     # MapMetaData.resolution is float32 on the wire (0.1 arrives as 0.10000000149); the shortest
@@ -63,6 +66,14 @@ def grid_of(info: MapMetaData, source: str) -> Grid:
     ox, oy = float(info.origin.position.x), float(info.origin.position.y)
     if not (math.isfinite(ox) and math.isfinite(oy)):
         raise BadMessage(f'{source}: info.origin = ({ox!r}, {oy!r}) is not finite')
+    # The finest cell the grid can hold: no producer of the contract makes one below the spill
+    # model's own floor, and the cell edges origin + k res (k up to the grid's size) must stay
+    # apart in float64 at the grid's extent (16 digits: 1e-12 of it leaves 4 to spare).
+    extent = max(abs(ox), abs(oy), abs(ox) + w * res, abs(oy) + h * res)
+    floor = max(RESOLUTION_FLOOR, 1e-12 * extent)
+    if res < floor:
+        raise BadMessage(f'{source}: info.resolution = {res!r} m is below the {floor:.3g} m '
+                         f'floor of a {w}x{h} grid at origin ({ox:g}, {oy:g})')
     return Grid(ox, oy, res, w, h)
 
 

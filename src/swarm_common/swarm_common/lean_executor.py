@@ -304,8 +304,14 @@ class LeanExecutor:
                 if self._drain(entity, handle, n) and token not in self._carry:
                     self._carry.append(token)
             else:
-                while self._guarded(self._serve, (entity,), entity.srv_name, n):
-                    pass
+                # Bounded as a subscription's take is: a flood of requests (parameter
+                # services answer anyone) gets TAKE_BOUND answers, then the timers their turn.
+                for _ in range(TAKE_BOUND):
+                    if not self._guarded(self._serve, (entity,), entity.srv_name, n):
+                        break
+                else:
+                    if token not in self._carry:
+                        self._carry.append(token)
         self._entities()  # a callback may have created or destroyed subscriptions
         return True
 

@@ -30,9 +30,12 @@ def stamp_s(header: Any) -> float:
 
 def iter_messages(bag: Path, topics: list[str] | None = None,
                   skipped: dict[str, int] | None = None) -> Iterator[tuple[str, int, Any]]:
-    """(topic, receive time [ns], decoded message) in bag order. In an authenticated run only
-    the messages the run's nodes sealed; a message that is not sealed or does not decode is
-    skipped, counted in skipped (topic -> messages) and said once per topic, never fatal."""
+    """(topic, receive time [ns], decoded message) in bag order, by the rules read_bag books
+    by, so that every export reads the run the report reads: in an authenticated run only the
+    messages the run's nodes sealed; a message that does not decode, cannot be what the run's
+    nodes sent (`implausible`) or repeats a stamp already booked on its topic (a genuine
+    message sent again) is skipped, counted in skipped (topic -> messages) and said once per
+    topic, never fatal."""
     auth = run_auth(bag)
     count = skipped if skipped is not None else {}
 
@@ -42,7 +45,11 @@ def iter_messages(bag: Path, topics: list[str] | None = None,
             print(f'[bag] skipped a message on {topic}: {why}', file=sys.stderr)
 
     wanted = set(topics) if topics is not None else None
+    booked: set[tuple[str, float]] = set()
     with open_bag(bag) as reader:
+        ends = BagContent()
+        _run_end(reader, auth, ends)
+        last = ends.last_clock_s if ends.first_clock_ns is not None else float('inf')
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         for conn, ts, raw in reader.messages(connections=conns):
             topic = conn.topic
@@ -54,6 +61,17 @@ def iter_messages(bag: Path, topics: list[str] | None = None,
             if msg is None:
                 note(topic, f'it does not decode as {conn.msgtype}')
                 continue
+            why = implausible(topic, getattr(msg, 'odometry', msg), AGENT_TOPIC_RE.match(topic),
+                              last)
+            if why is not None:
+                note(topic, why)
+                continue
+            key = _stamp_key(topic, getattr(msg, 'odometry', msg))
+            if key is not None and key in booked:
+                note(topic, 'its stamp was already booked (a message sent again)')
+                continue
+            if key is not None:
+                booked.add(key)
             yield topic, ts, msg
 
 
@@ -218,7 +236,9 @@ def _on_spill_state(out: BagContent, msg: Any, _m: Any) -> None:
         budget = ({k: float(getattr(msg, 'budget_' + k)) for k in BUDGET_KEYS}
                   if hasattr(msg, 'budget_released') else None)  # 0.12.0 on
         out.cleaning.append((stamp_s(msg.header), CleaningTotals(
-            msg.released, msg.surface, msg.dispersed, msg.left_grid, msg.dispersant_applied,
+            msg.released, msg.surface, msg.dispersed,
+            getattr(msg, 'other_fates', getattr(msg, 'left_grid', 0.0)),  # left_grid to 0.20
+            msg.dispersant_applied,
             budget)))
 
 

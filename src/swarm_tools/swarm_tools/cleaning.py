@@ -10,12 +10,12 @@ from typing import Any, Sequence
 from spill_model.surface_oil import BUDGET_KEYS, CleaningTotals
 
 BUDGET_COLUMNS = tuple(f'budget_{k}_kg' for k in BUDGET_KEYS)
-CLEANING_COLUMNS = ('surface_m3', 'dispersed_m3', 'left_grid_m3') + BUDGET_COLUMNS
+CLEANING_COLUMNS = ('surface_m3', 'dispersed_m3', 'other_fates_m3') + BUDGET_COLUMNS
 
 
 def cleaning_row(c: CleaningTotals) -> dict[str, float]:
     """metrics.csv's oil-budget columns of one budget [m^3, kg]."""
-    row = {'surface_m3': c.surface, 'dispersed_m3': c.dispersed, 'left_grid_m3': c.left_grid}
+    row = {'surface_m3': c.surface, 'dispersed_m3': c.dispersed, 'other_fates_m3': c.other_fates}
     if c.budget_kg is not None:
         row.update({f'budget_{k}_kg': c.budget_kg[k] for k in BUDGET_KEYS})
     return row
@@ -40,7 +40,7 @@ def cleaning_summary(series: Sequence[tuple[float, CleaningTotals]], dispersant_
         return None
     _, last = series[-1]
     return {'removal': removal, 'released_m3': last.released, 'surface_m3': last.surface,
-            'dispersed_m3': last.dispersed, 'left_grid_m3': last.left_grid,
+            'dispersed_m3': last.dispersed, 'other_fates_m3': last.other_fates,
             'dispersant_used_m3': dispersant_used,
             'dispersant_applied_m3': last.dispersant_applied,
             'dispersant_per_dispersed': (dispersant_used / last.dispersed

@@ -131,25 +131,32 @@ def fig7_actuation(snap, workspace: np.ndarray, radius: float, path: Path) -> No
     plt.close(fig)
 
 
-def fig_dose(dose: Field, oil: Field, workspace: np.ndarray, path: Path) -> None:
-    """The accumulated dispersant dose map, with the final slick's outline (1 % of peak)."""
+def dose_figure(dose: Field, oil: Field, workspace: np.ndarray):
+    """The accumulated dispersant dose map (the image, gid 'dose'), with the final slick's
+    outline at 1 % of its peak (gid 'slick')."""
     fig, ax = plt.subplots(figsize=(6, 6))
     xmin, ymin, xmax, ymax = dose.grid.bounds()
     im = ax.imshow(dose.data, origin='lower', extent=(xmin, xmax, ymin, ymax), cmap='viridis',
                    interpolation='nearest')
+    im.set_gid('dose')
     fig.colorbar(im, ax=ax, label=f'dose [{dose.unit}]')
     if oil.data.max() > 0:
         gx, gy = oil.grid.x_centres(), oil.grid.y_centres()
-        ax.contour(gx, gy, oil.data, levels=[0.01 * oil.data.max()], colors='w', linewidths=0.8)
+        cs = ax.contour(gx, gy, oil.data, levels=[0.01 * oil.data.max()], colors='w',
+                        linewidths=0.8)
+        cs.set_gid('slick')
     ws = np.vstack([workspace, workspace[:1]])
-    ax.plot(ws[:, 0], ws[:, 1], 'k-', lw=0.8)
+    ax.plot(ws[:, 0], ws[:, 1], 'k-', lw=0.8, gid='workspace')
     ax.set_aspect('equal')
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     ax.set_title(f'Dispersant dose at t = {dose.stamp:.0f} s over the slick')
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def fig_dose(dose: Field, oil: Field, workspace: np.ndarray, path: Path) -> None:
+    _save(dose_figure(dose, oil, workspace), path)
 
 
 BUDGET_FATES = (('surface', 'surface (on the grid)', '#1f3b73'),

@@ -214,12 +214,13 @@ class RerunLogger(StatusBatcher):
         self.lost = {int(i) for i in getattr(msg, 'lost_agents', [])}
 
     def on_spill_state(self, msg: Any) -> None:
-        """The oil budget: surface, dispersed and off-grid oil [m^3]."""
+        """The oil budget: surface, dispersed and other fates' oil [m^3] (SpillState)."""
         if not hasattr(msg, 'released'):  # a bag older than the budget
             return
         t = stamp_s(msg.header)
-        for name in ('surface', 'dispersed', 'left_grid'):
-            self.sample(f'plots/oil/{name}', t, getattr(msg, name))
+        for name, old in (('surface', 'surface'), ('dispersed', 'dispersed'),
+                          ('other_fates', 'left_grid')):  # a bag of 0.20 and before: left_grid
+            self.sample(f'plots/oil/{name}', t, getattr(msg, name, getattr(msg, old, 0.0)))
 
     def flush_statuses(self) -> None:
         """One batched log per entity for all agents of one status stamp."""

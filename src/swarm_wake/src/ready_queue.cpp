@@ -51,19 +51,26 @@ struct State {
   bool poked = false;
 };
 
-void on_event(const void *user_data, size_t number_of_events) {
+// Runs on a middleware thread: it must not throw (an exception escaping into rmw is a crash).
+// `ready` never grows here: new_slot reserves room for every slot's token, and a token is in
+// it at most once (queued), so the push_back cannot allocate. A failure of the mutex itself
+// (std::system_error, never seen) loses this one event rather than the process.
+void on_event(const void *user_data, size_t number_of_events) noexcept {
   auto *slot = static_cast<Slot *>(const_cast<void *>(user_data));
   State *s = slot->state;
-  {
-    std::lock_guard<std::mutex> lock(s->mutex);
-    s->events += number_of_events;
-    if (!slot->live || slot->queued) {
-      return;
+  try {
+    {
+      std::lock_guard<std::mutex> lock(s->mutex);
+      s->events += number_of_events;
+      if (!slot->live || slot->queued) {
+        return;
+      }
+      slot->queued = true;
+      s->ready.push_back(slot->token);
     }
-    slot->queued = true;
-    s->ready.push_back(slot->token);
+    s->cv.notify_one();
+  } catch (...) {
   }
-  s->cv.notify_one();
 }
 
 std::string rcl_failure(const char *what) {
@@ -121,7 +128,8 @@ class ReadyQueue {
                         [this] { return !s_->ready.empty() || s_->poked; });
       }
       s_->poked = false;
-      out.swap(s_->ready);
+      out.assign(s_->ready.begin(), s_->ready.end());  // copied: `ready` keeps its room
+      s_->ready.clear();
       for (int64_t t : out) {
         s_->slots[static_cast<size_t>(t)].queued = false;
       }
@@ -179,6 +187,7 @@ class ReadyQueue {
   Slot *new_slot() {
     std::lock_guard<std::mutex> lock(s_->mutex);
     s_->slots.push_back(Slot{s_, static_cast<int64_t>(s_->slots.size())});
+    s_->ready.reserve(s_->slots.size());  // on_event's push_back never allocates
     return &s_->slots.back();
   }
 
