@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 import signal
 import subprocess
 import time
@@ -270,6 +271,35 @@ def test_junk_and_replays_after_the_end_change_nothing_in_the_report(served, tmp
                 'agents_lost', 'dispersant'):
         assert got[key] == clean[key], key
     assert got['bag_skipped'] == {'/clock': 1, '/world/metrics': 1}
-    export_rrd(hostile, tmp_path / 'hostile.rrd', info)
-    export_foxglove(hostile, tmp_path / 'hostile.mcap', info)
+    # Both exports of the hostile bag hold what those of the clean bag hold: the junk and the
+    # replays are skipped by the rules the report reads by. Foxglove's file read back by the
+    # mcap library (messages per topic), Rerun's by its own CLI (rows per entity).
+    for name, bag in (('clean', out / 'bag'), ('hostile', hostile)):
+        export_rrd(bag, tmp_path / f'{name}.rrd', info)
+        export_foxglove(bag, tmp_path / f'{name}.mcap', info)
     assert 'ERROR' not in rrd_entities(tmp_path / 'hostile.rrd')
+    rows = {n: entity_rows(rrd_entities(tmp_path / f'{n}.rrd')) for n in ('clean', 'hostile')}
+    assert rows['hostile'] == rows['clean'] and rows['clean'].get('/plots/coverage_cost', 0) > 0
+    counts = {n: mcap_counts(tmp_path / f'{n}.mcap') for n in ('clean', 'hostile')}
+    assert counts['hostile'] == counts['clean'] and sum(counts['clean'].values()) > 0
+
+
+def entity_rows(printed: str) -> dict[str, int]:
+    """Rows per entity of a recording, from `rerun rrd print -v` (its chunk lines), without
+    the blueprint's entities (their ids are new at every export)."""
+    out: dict[str, int] = {}
+    for m in re.finditer(r'^Chunk\(\S+\) with (\d+) rows \([^)]*\) - (\S+) - ', printed, re.M):
+        if not m.group(2).startswith(('/view', '/container', '/viewport', '/time_panel',
+                                      '/__properties')):
+            out[m.group(2)] = out.get(m.group(2), 0) + int(m.group(1))
+    return out
+
+
+def mcap_counts(path: Path) -> dict[str, int]:
+    """Messages per topic of an MCAP file, read by the mcap library."""
+    from mcap.reader import make_reader
+    out: dict[str, int] = {}
+    with open(path, 'rb') as fh:
+        for _, channel, _ in make_reader(fh).iter_messages():
+            out[channel.topic] = out.get(channel.topic, 0) + 1
+    return out
