@@ -24,15 +24,12 @@ from swarm_mission.scenario import load_scenario
 from swarm_tools import figures
 from swarm_tools.html_report import get
 from swarm_tools.run_folder import aircraft_sorties, read_metrics_csv
+from test_payload import SHORT
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = Path('/usr/bin/chromium')
-TANKS = {'spray_deadline': 2.0, 'tank_volume': 1e-4, 'refill_base': [4.0, 3.0],
-         'refill_time': 0.5, 'transit_speed': 2.0, 'refill_radius': 0.3,
-         'nozzle_threshold': 2.0}
-SCENARIO = {'/**': {'agents': 4}, 'sim_world': {'duration': 8.5, 'seed': 7,
-                                                'initial_box': [4.0, 3.0, 8.0, 7.0]},
-            '/**/uav_agent': TANKS}
+# test_payload's tanks: the UAVs leave for the refill base and come back within 8.5 s.
+SCENARIO = SHORT
 
 
 @pytest.fixture(scope='module')
