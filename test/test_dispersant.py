@@ -49,17 +49,16 @@ def test_footprint_area_shares_approach_the_disc(center, radius):
     # a whole cell's share with s samples per cell axis (one sample row or column of the cell
     # on the wrong side), and at most one share when s = 1 (each cell is in or out at its
     # centre); the weights' centroid is the disc's centre.
-    from shapely.geometry import Point, box
+    import shapely
+    from shapely.geometry import Point
     from sim_world.dispersant import MAX_SUBSAMPLES
     res = GRID.resolution
     disc = Point(center).buffer(radius, quad_segs=512)
-    exact = np.zeros_like(fp.weights)
-    inside = np.zeros_like(fp.weights, bool)
-    for r in range(exact.shape[0]):
-        for c in range(exact.shape[1]):
-            x0, y0 = (cs.start + c) * res, (rs.start + r) * res
-            a = disc.intersection(box(x0, y0, x0 + res, y0 + res)).area
-            exact[r, c], inside[r, c] = a / disc.area, abs(a - res * res) < 1e-12
+    x0 = (cs.start + np.arange(fp.weights.shape[1])) * res
+    y0 = (rs.start + np.arange(fp.weights.shape[0])) * res
+    bx, by = np.meshgrid(x0, y0)
+    areas = shapely.area(shapely.intersection(disc, shapely.box(bx, by, bx + res, by + res)))
+    exact, inside = areas / disc.area, np.abs(areas - res * res) < 1e-12
     share = res * res / disc.area
     s = min(MAX_SUBSAMPLES, max(1, math.ceil(32 * res / (2 * radius))))
     if inside.any():

@@ -214,57 +214,68 @@ def run_script(argv: list[str], timeout: float = 300) -> subprocess.CompletedPro
     return subprocess.run(argv, env=env, capture_output=True, text=True, timeout=timeout)
 
 
-RADIO = ['radio_study.sh', '--agents', '4', '--duration', '2', '--no-progress']
+# 4 runs of 3 s: 2 controllers x 2 seeds of the paper scenario.
+SMALL = ['study.sh', '--seeds', '2', '--duration', '3', '--agents', '4', '--controllers',
+         'smc,lloyd', '--conditions', 'paper', '--no-progress']
 
 
 @pytest.mark.integration
 def test_cluster_rows_equal_local_rows_and_a_rerun_computes_nothing(cluster, tmp_path):
-    local = run_script(script(RADIO[0]) + RADIO[1:] + ['--out', str(tmp_path / 'local')])
-    assert local.returncode == 0, local.stderr
-    remote = run_script(script(RADIO[0]) + RADIO[1:] + ['--out', str(tmp_path / 'remote'),
+    # The same sweep run locally: planned and executed in this process, task by task, by the
+    # very function the workers run (no Dask at all).
+    from swarm_mission.study import runs as study_runs
+    from swarm_mission.sweep import execute
+    local = plan('study', study_runs('paper_table1', ['paper'], ['smc', 'lloyd'], [1, 2], 3.0, 4,
+                                     'reference', {}), tmp_path / 'local')
+    a = [execute(r.as_dict(), k, str(tmp_path / 'local' / 'runs'), local.version)
+         for r, k in zip(local.runs, local.keys)]
+    remote = run_script(script(SMALL[0]) + SMALL[1:] + ['--out', str(tmp_path / 'remote'),
                                                         '--scheduler', cluster['address']])
     assert remote.returncode == 0, remote.stderr
     assert cluster['address'] in remote.stdout
-    a = read_rows(tmp_path / 'local' / 'radio_rows')
-    b = read_rows(tmp_path / 'remote' / 'radio_rows')
-    assert len(a) == 12 and all(r['status'] == 'ok' for r in a + b)
+    b = read_rows(tmp_path / 'remote' / 'study_rows')
+    assert len(a) == 4 and all(r['status'] == 'ok' for r in a + b)
+    # The Parquet round trip is part of what must be equal: compare the local rows as read back.
+    for row in a:
+        write_row(tmp_path / 'local' / 'rows', row)
+    a = read_rows(tmp_path / 'local' / 'rows')
     assert results(a) == results(b)  # every value to the bit
     workers = {r['worker'] for r in b}
     assert len(workers) == 2  # both of the cluster's workers ran some
     # The markdown table is made from the Parquet rows; report.sh --study remakes it.
-    table = tmp_path / 'remote' / 'radio_table.md'
+    table = tmp_path / 'remote' / 'study.md'
     first = table.read_text()
     table.unlink()
     rep = run_script(script('report.sh') + ['--study', str(tmp_path / 'remote')])
     assert rep.returncode == 0, rep.stderr
     assert table.read_text() == first
     # The same command again: every row is there, nothing is computed, no cluster is asked.
-    before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / 'remote' / 'radio_rows').iterdir()}
-    again = run_script(script(RADIO[0]) + RADIO[1:] + ['--out', str(tmp_path / 'remote'),
+    rows_dir = tmp_path / 'remote' / 'study_rows'
+    before = {p.name: p.stat().st_mtime_ns for p in rows_dir.iterdir()}
+    again = run_script(script(SMALL[0]) + SMALL[1:] + ['--out', str(tmp_path / 'remote'),
                                                        '--scheduler', 'tcp://127.0.0.1:9'])
     assert again.returncode == 0, again.stderr
-    assert '0 run(s) computed (0 failed), 12 already there' in again.stdout
-    after = {p.name: p.stat().st_mtime_ns for p in (tmp_path / 'remote' / 'radio_rows').iterdir()}
+    assert '0 run(s) computed (0 failed), 4 already there' in again.stdout
+    after = {p.name: p.stat().st_mtime_ns for p in rows_dir.iterdir()}
     assert after == before
 
 
 @pytest.mark.integration
-def test_worker_killed_mid_run_loses_only_that_run(cluster, tmp_path):
-    """SIGKILL the process of a cluster worker while it flies a run: the run is given to a
-    worker again and the study ends with every row."""
+def test_worker_killed_mid_run_loses_only_that_run(procs, tmp_path):
+    """SIGKILL a worker process of the study's own LocalCluster (the default) while it flies a
+    run: its nanny starts a new one, the run is given to a worker again and the study ends
+    with every row."""
     out = tmp_path / 'study'
     argv = script('study.sh') + ['--seeds', '1', '--duration', '30', '--agents', '4',
                                  '--controllers', 'smc,lloyd', '--conditions', 'paper',
-                                 '--no-progress', '--out', str(out),
-                                 '--scheduler', cluster['address']]
-    study = cluster['procs'].spawn(argv, 'study')
+                                 '--no-progress', '--out', str(out)]
+    study = procs.spawn(argv, 'study')
     running = wait_until(lambda: next((out / 'study_runs').glob('*/running'), None)
                          if (out / 'study_runs').is_dir() else None, 120, 'a run in progress')
     key = running.parent.name
     pid = json.loads(running.read_text())['pid']
-    ours = {c.pid for w in cluster['workers'] for c in
-            psutil.Process(w.popen.pid).children(recursive=True)}
-    assert pid in ours  # a worker process of this test's cluster, nothing else
+    ours = {c.pid for c in psutil.Process(study.popen.pid).children(recursive=True)}
+    assert pid in ours  # a worker process of this test's study, nothing else
     os.kill(pid, signal.SIGKILL)
     assert wait_until(lambda: study.popen.poll() is not None, 240, 'the study to end') is not None
     assert study.popen.returncode == 0, study.output()
