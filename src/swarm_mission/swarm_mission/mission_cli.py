@@ -31,7 +31,7 @@ from swarm_mission.scenario import Scenario, write_params
 from swarm_mission.swarm_profile import (LARGE_SWARM_HEARTBEAT_S, SMALL_SWARM_UP_TO,
                                          large_swarm, with_heartbeat)
 from swarm_tools.report import build_report
-from swarm_tools.run_folder import write_page, write_summary
+from swarm_tools.run_folder import write_summary
 
 
 class Progress:
@@ -309,7 +309,6 @@ class Run:
         data = build_report(out / 'bag', out, self.info, wall_time_s=wall, figures=opts.figures)
         data.update(self.timing())
         write_summary(data, out / 'summary.json')
-        write_page(out, data, self.info)
         (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
         if opts.rerun != 'off':  # save, spawn and serve all keep the run's mission.rrd
             from swarm_tools.rerun_export import export_rrd

@@ -372,7 +372,8 @@ class Progress:
             from tqdm import tqdm
             self.bar = tqdm(total=total, initial=done, unit='run', dynamic_ncols=True)
 
-    def update(self, row: dict[str, Any] | None, running: int) -> None:
+    def update(self, row: dict[str, Any] | None, running: int,
+               labels: Iterable[str] = ()) -> None:
         if row is not None:
             self.done += 1
             self.failed += row['status'] != 'ok'
@@ -383,8 +384,7 @@ class Progress:
             else:
                 self.bar.refresh()
         elif row is not None:
-            what = _describe({k: v for k, v in row.items() if k in row.get('_labels', ())
-                              and k != 'study'})
+            what = _describe({k: row[k] for k in labels if k != 'study' and k in row})
             print(f"[sweep] {self.done}/{self.total} {row['status']} {what} "
                   f"({row['wall_s']:.1f} s){': ' + row['error'] if row['error'] else ''}; "
                   f'failed {self.failed}, running {running}', flush=True)
@@ -424,7 +424,8 @@ def sweep(p: Plan, out: Path, scheduler: str | None, workers: int, bar: bool = T
             except TimeoutError:
                 done = set()
             # processing = assigned to a worker, queued there included: at most one per thread
-            running = sum(min(len(v), client.nthreads().get(w, 1))
+            nthreads = client.nthreads()
+            running = sum(min(len(v), nthreads.get(w, 1))
                           for w, v in client.processing().items())
             if not done:
                 progress.update(None, running)
@@ -442,7 +443,7 @@ def sweep(p: Plan, out: Path, scheduler: str | None, workers: int, bar: bool = T
                 stats['computed'] += 1
                 stats['failed'] += row['status'] != 'ok'
                 stats['cpu_s'] += row['cpu_s']
-                progress.update({**row, '_labels': tuple(p.runs[i].labels)}, running)
+                progress.update(row, running, p.runs[i].labels)
         stats['wall_s'] = time.perf_counter() - start
         stats['threads'] = threads
         stats['busy'] = stats['cpu_s'] / (stats['wall_s'] * threads) if threads else None

@@ -45,11 +45,8 @@ def iter_messages(bag: Path, topics: list[str] | None = None,
             print(f'[bag] skipped a message on {topic}: {why}', file=sys.stderr)
 
     wanted = set(topics) if topics is not None else None
-    booked: set[tuple[str, float]] = set()
     with open_bag(bag) as reader:
-        ends = BagContent()
-        _run_end(reader, auth, ends)
-        last = ends.last_clock_s if ends.first_clock_ns is not None else float('inf')
+        screen = Screen(run_extent(reader, auth, BagContent()))
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         for conn, ts, raw in reader.messages(connections=conns):
             topic = conn.topic
@@ -61,17 +58,11 @@ def iter_messages(bag: Path, topics: list[str] | None = None,
             if msg is None:
                 note(topic, f'it does not decode as {conn.msgtype}')
                 continue
-            why = implausible(topic, getattr(msg, 'odometry', msg), AGENT_TOPIC_RE.match(topic),
-                              last)
+            why = screen.refusal(topic, getattr(msg, 'odometry', msg),
+                                 AGENT_TOPIC_RE.match(topic))
             if why is not None:
                 note(topic, why)
                 continue
-            key = _stamp_key(topic, getattr(msg, 'odometry', msg))
-            if key is not None and key in booked:
-                note(topic, 'its stamp was already booked (a message sent again)')
-                continue
-            if key is not None:
-                booked.add(key)
             yield topic, ts, msg
 
 
@@ -331,6 +322,35 @@ def _command(out: BagContent, topic: str, raw: Any, m: Any) -> None:
     out.commands.setdefault(int(m.group(1)), []).append((f[0] + f[1] / NS, f[2], f[3]))
 
 
+def run_extent(reader: AnyReader, auth: RunAuth | None, out: BagContent) -> float:
+    """The run's last sim time [s] by its sealed clock (_run_end, booked into out); infinity
+    for a bag without one."""
+    _run_end(reader, auth, out)
+    return out.last_clock_s if out.first_clock_ns is not None else float('inf')
+
+
+class Screen:
+    """The rules a decoded message is booked by, for read_bag and every export alike: it must
+    be plausible for the run (`implausible`) and its stamp new on its topic (a genuine message
+    sent again books nothing new)."""
+
+    def __init__(self, last_clock_s: float) -> None:
+        self.last_clock_s = last_clock_s
+        self.booked: set[tuple[str, float]] = set()
+
+    def refusal(self, topic: str, msg: Any, agent_topic: Any) -> str | None:
+        """Why msg is not booked, or None (and its stamp is booked now)."""
+        why = implausible(topic, msg, agent_topic, self.last_clock_s)
+        if why is not None:
+            return why
+        key = _stamp_key(topic, msg)
+        if key is not None:
+            if key in self.booked:
+                return 'its stamp was already booked (a message sent again)'
+            self.booked.add(key)
+        return None
+
+
 def _stamp_key(topic: str, msg: Any) -> tuple[str, float] | None:
     """What books a message once: its topic and stamp (a genuine message sent again books
     nothing new)."""
@@ -356,12 +376,10 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
     kinds = {'status', 'cmd_spray'} | ({'odom'} if odom else set()) | (
         {'belief', 'oil_obs'} if keep_fields else set()) | (
         {'cmd_accel', 'cmd_vel'} if commands else set())
-    booked: set[tuple[str, float]] = set()
     with open_bag(bag) as reader:
         for c in reader.connections:
             out.counts[c.topic] = out.counts.get(c.topic, 0) + c.msgcount
-        _run_end(reader, auth, out)
-        last = out.last_clock_s if out.first_clock_ns is not None else float('inf')
+        screen = Screen(run_extent(reader, auth, out))
         conns = [c for c in reader.connections if c.topic in wanted or (
             (a := AGENT_TOPIC_RE.match(c.topic)) and a.group(2) in kinds)]
         for conn, _, raw in reader.messages(connections=conns):
@@ -379,15 +397,9 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
                 _skip(out, topic, f'it does not decode as {conn.msgtype}')
                 continue
             msg = getattr(msg, 'odometry', msg)  # AuthOdometry, or a plain Odometry
-            why = implausible(topic, msg, m, last)
+            why = screen.refusal(topic, msg, m)
             if why is not None:
                 _skip(out, topic, why)
                 continue
-            key = _stamp_key(topic, msg)
-            if key is not None and key in booked:
-                _skip(out, topic, 'its stamp was already booked (a message sent again)')
-                continue
-            if key is not None:
-                booked.add(key)
             (HANDLERS.get(topic) or AGENT_HANDLERS[m.group(2)])(out, msg, m)
     return out

@@ -51,7 +51,6 @@ def main(argv: list[str] | None = None) -> None:
     if missing:
         data.update(missing)
         write_summary(data, old)
-        write_page(out, data, info)
     for problem in data.get('incomplete') or []:
         print(f'report: incomplete: {problem}', file=sys.stderr)
     if args.rrd:
