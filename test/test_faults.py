@@ -5,6 +5,7 @@ import json
 import re
 import os
 import signal
+import subprocess
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from faultkit import (FAULT_ENV, SimWatch, assert_flew_the_reference,
                       assert_tiles_and_converged, final_statuses, kill9, log_line, pids_of,
                       start_mission)
 from missions import odom_trajectories
-from rosproc import wait_until
+from rosproc import ROOT, wait_until
 from swarm_tools.bag_reader import read_bag
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
@@ -138,7 +139,7 @@ def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_pa
     out = tmp_path / 'loss'
     mission = start_mission(procs, out, '--agents', '4', '--mode', 'realtime', '--duration',
                             '20', '--set', 'radio_drop_fraction=0.2', '--set',
-                            'radio_reliability=best_effort')
+                            'radio_reliability=best_effort', '--recorder', 'live')
     assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
     assert 'matched every contract publisher: run may start' in (out / 'logs' / 'recorder.log').read_text()
     summary = json.loads((out / 'summary.json').read_text())
@@ -230,8 +231,9 @@ def test_lockstep_with_a_lossy_radio_equals_the_reference_without_a_timeout(proc
 def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path, domain_id, server):
     """SIGKILL of mission.sh (no handler runs): every node it started gets SIGTERM from the
     kernel (PR_SET_PDEATHSIG) and exits, so none is left to take over the next run on the
-    domain; the recorder still closes a readable bag. So does the run's own discovery server
-    (a Fast DDS binary, asked for in the fork before its exec)."""
+    domain, and each closes its bag part whole (footer and all), so report.sh merges a bag
+    with nothing cut. So does the run's own discovery server (a Fast DDS binary, asked for in
+    the fork before its exec)."""
     out = tmp_path / 'orphans'
     extra = ('--discovery-server', f'127.0.0.1:{21000 + domain_id}') if server else ()
     mission = start_mission(procs, out, '--agents', '2', '--duration', '120', *extra)
@@ -267,6 +269,12 @@ def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path, domain_id, s
         for p in pids.values():
             if alive(p):
                 os.killpg(p, signal.SIGKILL)
+    # Nobody merged the parts (the launcher was killed): report.sh does, and no part is cut.
+    assert not (out / 'bag').exists() and len(list((out / 'bag_parts').glob('*.mcap'))) == 4
+    report = subprocess.run(['bash', str(ROOT / 'scripts' / 'report.sh'), str(out)],
+                            capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr[-3000:]
+    assert json.loads((out / 'recording.json').read_text())['problems'] == []
     assert read_bag(out / 'bag', keep_fields=False).counts.get('/clock', 0) > 0
     # Each node wrote its log itself, so its last words outlived the launcher: the shutdown's
     # closing [usage] line (through a launcher's pipe they went nowhere).
@@ -274,18 +282,31 @@ def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path, domain_id, s
     for name in set(pids) - {'discovery_server'}:
         log = (out / 'logs' / f'{name}.log').read_text()
         assert '[usage] cpu_s=' in log, f'{name}: {log[-2000:]}'
-    assert '[recorder] closed ' in (out / 'logs' / 'recorder.log').read_text()
 
 
-def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path):
-    """The recorder cannot write (its max_bytes stands in for a full disk): it closes the bag
-    with what it holds, names the error and exits 4; mission.sh exits 1 naming the loss."""
+@pytest.mark.parametrize('recorder', ['source', 'live'])
+def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path, recorder):
+    """The bag cannot grow (max_bytes stands in for a full disk). Live: the recorder closes
+    the bag with what it holds, names the error and exits 4. At the source: the first part
+    that would pass it (the world's, which sends every odometry) stops, keeps what it holds and
+    says so. Either way mission.sh stops at once, exits 1 naming the loss, and still writes
+    the run folder, marked incomplete."""
     out = tmp_path / 'lost'
     mission = start_mission(procs, out, '--agents', '2', '--duration', '30',
-                            '--max-bag-bytes', '3000000')
+                            '--max-bag-bytes', '3000000', '--recorder', recorder)
     assert mission.wait_exit(300.0) == 1
     text = mission.output()
-    assert 'the recording was lost (recorder exit code 4)' in text, text[-3000:]
-    rec = (out / 'logs' / 'recorder.log').read_text()
-    assert 'recording lost: writing' in rec and 'max_bytes = 3000000 reached' in rec
+    if recorder == 'live':
+        assert 'the recording was lost (recorder exit code 4)' in text, text[-3000:]
+        rec = (out / 'logs' / 'recorder.log').read_text()
+        assert 'recording lost: writing' in rec and 'max_bytes = 3000000 reached' in rec
+    else:
+        assert re.search(r'the recording was lost: sim_world-\d+\.mcap: max_bytes = 3000000 '
+                         r'reached', text), text[-3000:]
+        assert 'recording lost: max_bytes = 3000000 reached' in \
+            (out / 'logs' / 'sim_world.log').read_text()
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['sim_time_s'] < 30.0
+    if recorder == 'source':
+        assert any('the recording was lost' in p for p in summary['incomplete']), summary
     assert read_bag(out / 'bag', keep_fields=False).counts.get('/clock', 0) > 0

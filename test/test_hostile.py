@@ -55,8 +55,10 @@ def density(width: int, height: int, data) -> DensityField:
 def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, ros, tmp_path):
     out = tmp_path / 'hostile'
     n, duration, seed = 3, 30.0, 4  # long enough that the twin below meets a running swarm
+    # The live recorder: its refusals are part of what is checked (recording at the source
+    # never takes a message in: test_source_recording checks that bag's codes).
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
-                            '--seed', str(seed))
+                            '--seed', str(seed), '--recorder', 'live')
     sim = SimWatch(ros)
     sim.wait_t(1.0)
     auth = run_auth(out)  # the insider's key
@@ -423,7 +425,7 @@ def test_idle_endpoints_on_a_uavs_topics_before_take_off_change_nothing(procs, r
     n, duration, seed = 4, 4.0, 5
     out = tmp_path / 'squat'
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
-                            '--seed', str(seed))
+                            '--seed', str(seed), '--recorder', 'live')
 
     def readers(topic: str) -> set[str]:
         """The types the run's own readers of topic take (this test's node excluded)."""

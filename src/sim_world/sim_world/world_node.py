@@ -91,7 +91,7 @@ class WorldNode(Node):
         # the same time with the run's code, sent only when the spill model has work:
         # at the first step of each density period, and at the end (one message a period, not
         # one a step: an extra delivery per step cost about 5 % of the lockstep step).
-        self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_OUT)
+        self.clock_pub = SealedPublisher(self, Clock, '/clock', STREAM_OUT, None)  # plain
         self.tick_pub = SealedPublisher(self, AuthClock, '/world/clock', STREAM_OUT, auth)
         # Removal on: what landed in each density period, sent just before the
         # clock of the next; the spill model acts on it instead of the clock.

@@ -23,6 +23,7 @@ from spill_model.model import SPECS
 from spill_model.source import spill_source, surface_oil_of
 from spill_model.surface_oil import CleaningTotals, cleaning_totals
 from spill_model.thickness import Slick
+from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.mission import MISSION_SPECS, mission_config, sensing
 from swarm_common.observation import check_sensing
@@ -57,8 +58,10 @@ def cleaning_to_msg(state: SpillState, c: CleaningTotals, removal: bool) -> None
 
 class SpillModelNode(Node):
     def __init__(self) -> None:
+        # Its time is the world's sealed clock and deposits' stamps: no /clock (rclpy's time
+        # source took a Python callback every step, one delivery per step for nothing).
         super().__init__('spill_model',
-                         parameter_overrides=[Parameter('use_sim_time', value=True)])
+                         parameter_overrides=[Parameter('use_sim_time', value=False)])
         params = declare_parameters(self, SPECS + AUTH_SPECS + MISSION_SPECS)
         mission = mission_config(params)
         auth = RunAuth.from_params(params)
@@ -103,6 +106,7 @@ class SpillModelNode(Node):
 
     def on_clock(self, data: bytes) -> None:
         """The world's clock reached t: publish every boundary up to boundary(t)."""
+        cpu_ledger.mark()  # the run is stepping: what comes after is per step, not start-up
         t = stamp_ns(deserialize_message(data, AuthClock).clock.clock)
         b = self.admit('/world/clock', t)
         if b is None:
@@ -116,6 +120,7 @@ class SpillModelNode(Node):
         """Removal on: the deposits of the period ending at their stamp leave the oil they
         disperse, then the field of that stamp is published. A stamp not after the last
         boundary is refused: applying a period twice would remove its oil twice."""
+        cpu_ledger.mark()
         msg = deserialize_message(data, SprayDeposits)
         t = stamp_ns(msg.header.stamp)
         try:

@@ -9,7 +9,8 @@ publish counts as authentication, not as send. Off, nothing is wrapped and nothi
 Categories (CPU seconds of the main thread, `time.thread_time`): wake (waiting for work: the
 wait set or the ready queue, and what rmw does there), take (DDS receive: rcl take and its
 copy into Python), send (rclpy publish into Fast DDS, without the seal), auth (making and
-checking codes), control / compute (the node's own math), and other (the rest of the main
+checking codes), record (appending what it publishes to its bag part, bag_part.py), control /
+compute (the node's own math), and other (the rest of the main
 thread: callbacks' Python, bookkeeping, conversions). dds_threads is the process's CPU outside
 its main thread: Fast DDS's receive and event threads, and the launcher-watch thread.
 """
@@ -70,7 +71,9 @@ def install(publisher_cls) -> None:
     Publisher = publisher_cls  # noqa: N806 - a class
     from swarm_common import lean_executor
     from swarm_common.auth import TopicSeal
+    from swarm_common.bag_part import PartWriter
     charge_method(Publisher, 'publish', 'send')
+    charge_method(PartWriter, 'write', 'record')
     charge_method(TopicSeal, 'code', 'auth')
     charge_method(lean_executor.LeanExecutor, '_wait', 'wake')
     charge_method(lean_executor.LeanExecutor, '_queue_wait', 'wake')

@@ -91,7 +91,12 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
     from rclpy.publisher import Publisher
 
     from swarm_common import cpu_ledger
+    from swarm_common.bag_part import recording
     cpu_ledger.install(Publisher)
+    rec = recording()
+    rec.name = name
+    rec.on_lost = lambda why: print(f'[{name}] recording lost: {why}; the part keeps what it '
+                                    f'holds', file=sys.stderr, flush=True)
     rclpy.init(args=args)
     nodes: list[Node] = []
     profile_dir = os.environ.get('SPILL_PROFILE_DIR')
@@ -128,6 +133,7 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
         cpu_ledger.dump(name)
         for n in nodes:
             n.destroy_node()
+        rec.close()  # after the nodes: their closing messages are in the part
         rclpy.try_shutdown()
         print_usage()
     return 0

@@ -9,30 +9,58 @@ from typing import Callable
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
-from swarm_common.auth import RunAuth, unsealed
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+from swarm_common.auth import RunAuth, TopicSeal, unsealed
+from swarm_common.bag_part import qos_text, recording
+
+
+def type_name(msg_type) -> str:
+    """A message class's ROS type name, pkg/msg/Name."""
+    return f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'
 
 
 class SealedPublisher:
-    """A publisher whose every message carries the run's code for its resolved topic."""
+    """A publisher whose every message carries the run's code for its resolved topic (auth
+    None: a plain topic, /clock), and, when the process records at the source (bag_part.py),
+    goes into the process's bag part as the bytes sent."""
 
-    def __init__(self, node: Node, msg_type, topic: str, qos, auth: RunAuth) -> None:
+    def __init__(self, node: Node, msg_type, topic: str, qos, auth: RunAuth | None) -> None:
         self.pub = node.create_publisher(msg_type, topic, qos)
         self.topic_name = self.pub.topic_name
-        self.seal = auth.topic(self.topic_name)
+        self.seal = auth.topic(self.topic_name) if auth is not None \
+            else TopicSeal(None, self.topic_name)
+        q = self.pub.qos_profile
+        self.record = recording().recorder(
+            self.topic_name, type_name(msg_type),
+            qos_text(q.reliability == ReliabilityPolicy.RELIABLE,
+                     q.durability == DurabilityPolicy.TRANSIENT_LOCAL, q.depth))
 
     def publish(self, msg) -> None:
         if self.seal.on:
-            self.pub.publish(self.seal.seal(serialize_message(msg)))
+            data = self.seal.seal(serialize_message(msg))
+        elif self.record is not None:
+            data = serialize_message(msg)
         else:
             self.pub.publish(msg)
+            return
+        self.pub.publish(data)
+        if self.record is not None:
+            self.record(data)
 
     def publish_buffer(self, buf: bytearray) -> None:
         """Publish a patched template (cdr.py writers), sealed in place."""
-        self.pub.publish(self.seal.seal_buffer(buf))
+        data = self.seal.seal_buffer(buf)
+        self.pub.publish(data)
+        if self.record is not None:
+            self.record(data)
 
     def publish_again(self, buf: bytearray) -> None:
         """Publish bytes publish_buffer sealed before, as they are (a genuine copy)."""
-        self.pub.publish(bytes(buf))
+        data = bytes(buf)
+        self.pub.publish(data)
+        if self.record is not None:
+            self.record(data)
 
     def get_subscription_count(self) -> int:
         return self.pub.get_subscription_count()

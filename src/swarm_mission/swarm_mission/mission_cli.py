@@ -25,6 +25,8 @@ from swarm_common.timing import read_timing
 from swarm_mission.discovery import client_env, parse_server, server_argv, server_env
 from swarm_mission.launch import (Process, checkout_root, claim_free_domain, cpu_report, exe,
                                   ros_param, wait_for)
+from swarm_common.bag_part import CONFIG as PART_CONFIG, ENV as PARTS_ENV, LOST as PART_LOST
+from swarm_tools.bag_merge import PARTS, ensure_bag
 from swarm_tools.recorder import RECORDING_LOST
 from swarm_mission.rerun_serve import READY_LINE, WebViewer
 from swarm_mission.scenario import Scenario, write_params
@@ -165,18 +167,7 @@ class Run:
         pf = ['--params-file', str(self.params)]
         if self.viewer is not None:
             self.serve(pf)
-        lossy = sc.agent.radio_reliability == 'best_effort'
-        rec = self._spawn('recorder', [
-            exe('swarm_tools', 'recorder'), '--ros-args', '-p',
-            ros_param('out', str(self.out / 'bag')), '-p', f'agents:={n}',
-            '-p', f'dynamics:={sc.mission.dynamics}', '-p', f'max_bytes:={self.opts.max_bag_bytes}',
-            '-p', f'tiled:={str(sc.mission.radio_tile > 0.0).lower()}',
-            '-p', f'sensing:={str(sc.mission.knowledge != "oracle").lower()}',
-            '-p', f'profile:={self.opts.record}',
-            '-p', f'compression:={self.opts.bag_compression}'] +
-            [a for k, v in self.auth_params.items() for a in ('-p', ros_param(k, v))] +
-            (['-p', "best_effort:=['/swarm/states']"] if lossy else []))
-        self.procs.append(rec)
+        rec = self.start_recording()
         self.procs.append(self._spawn('spill_model', [exe('spill_model', 'spill_model'),
                                                       '--ros-args', *pf]))
         k = self.opts.agents_per_process
@@ -192,18 +183,51 @@ class Run:
                     ','.join(map(str, ids)), '--parameter-services',
                     'on' if self.opts.agent_services else 'off', '--ros-args', *pf]))
         self.world = self._spawn('sim_world', [exe('sim_world', 'sim_world'), '--ros-args',
-                                               *pf, '-p', 'wait_for_recorder:=true'])
+                                               *pf, '-p', f'wait_for_recorder:='
+                                               f'{str(rec is not None).lower()}'])
         self.procs.append(self.world)
         # The recorder starts beside the nodes, not before them: the world steps only once
         # /recorder/ready says every contract publisher is matched, and what is published
         # before the first step is latched. Waiting for it first cost a 4-agent test mission
         # 2 s of its 12.
-        if not wait_for(lambda: rec.has_line('recorder ready') or not rec.running, 60.0) \
-                or not rec.running:
+        if rec is not None and (not wait_for(lambda: rec.has_line('recorder ready') or
+                                             not rec.running, 60.0) or not rec.running):
             raise RuntimeError(f'recorder did not start:\n{rec.tail()}')
         # Who runs where: fault-injection tools and users find each node's pid here.
         (self.out / 'pids.json').write_text(json.dumps(
             {p.name: p.popen.pid for p in self.procs}, indent=2) + '\n')
+
+    def start_recording(self) -> Process | None:
+        """Recording at the source (the default): the parts folder and its recording.json,
+        named to every node by SPILL_BAG_PARTS (swarm_common/bag_part.py); None. Live: the
+        recorder process, returned."""
+        sc, n = self.sc, self.sc.mission.agents
+        if self.opts.recorder == 'source':
+            parts = self.out / PARTS
+            parts.mkdir()
+            (parts / PART_CONFIG).write_text(json.dumps(
+                {'profile': self.opts.record, 'max_bytes': self.opts.max_bag_bytes}) + '\n')
+            self.env[PARTS_ENV] = str(parts)
+            return None
+        lossy = sc.agent.radio_reliability == 'best_effort'
+        rec = self._spawn('recorder', [
+            exe('swarm_tools', 'recorder'), '--ros-args', '-p',
+            ros_param('out', str(self.out / 'bag')), '-p', f'agents:={n}',
+            '-p', f'dynamics:={sc.mission.dynamics}', '-p', f'max_bytes:={self.opts.max_bag_bytes}',
+            '-p', f'tiled:={str(sc.mission.radio_tile > 0.0).lower()}',
+            '-p', f'sensing:={str(sc.mission.knowledge != "oracle").lower()}',
+            '-p', f'profile:={self.opts.record}',
+            '-p', f'compression:={self.opts.bag_compression}'] +
+            [a for k, v in self.auth_params.items() for a in ('-p', ros_param(k, v))] +
+            (['-p', "best_effort:=['/swarm/states']"] if lossy else []))
+        self.procs.append(rec)
+        return rec
+
+    def recording_lost(self) -> str | None:
+        """Why the source recording was lost (a part could not write: bag_part.LOST), or None."""
+        lost = self.out / PARTS / PART_LOST
+        return lost.read_text().strip() if self.opts.recorder == 'source' and \
+            lost.is_file() else None
 
     def serve(self, pf: list[str]) -> None:
         """The Rerun web viewer on loopback and the live bridge that streams the run to it."""
@@ -244,6 +268,9 @@ class Run:
                 raise RuntimeError(f'the mission hung: sim time has not advanced past {at} s for '
                                    f'{stuck:.0f} s of wall time (start_timeout + 3 step_timeout '
                                    f'+ 30 s = {hang_s:.0f} s); logs in {self.logs}')
+            lost = self.recording_lost()
+            if lost:
+                raise RuntimeError(f'the recording was lost: {lost}')
             for p in self.procs:
                 if p is world or p.running or p.name in gone:
                     continue
@@ -303,10 +330,18 @@ class Run:
         """The run folder from the bag (mission.rrd unless --rerun off, foxglove.mcap and its
         layout with --foxglove save)."""
         out, opts = self.out, self.opts
-        if not (out / 'bag' / 'metadata.yaml').is_file():
-            print('[mission] no bag was written', file=sys.stderr)
+        t = time.monotonic()
+        # The parts merged into bag/ (source), or a killed recorder's file rebuilt (live).
+        problems = ensure_bag(out, opts.bag_compression)
+        if problems is None:
+            print('[mission] no bag was written: no part and no recorder file', file=sys.stderr)
             sys.exit(1)
-        data = build_report(out / 'bag', out, self.info, wall_time_s=wall, figures=opts.figures)
+        if opts.recorder == 'source':
+            print(f'[mission] bag: parts merged in {time.monotonic() - t:.1f} s', flush=True)
+        for p in problems:
+            print(f'[mission] incomplete: {p}', file=sys.stderr, flush=True)
+        data = build_report(out / 'bag', out, self.info, wall_time_s=wall, figures=opts.figures,
+                            problems=problems)
         data.update(self.timing())
         write_summary(data, out / 'summary.json')
         (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
@@ -383,7 +418,8 @@ class MissionOptions:
     rerun: str = 'save'  # save | spawn | serve | off
     foxglove: bool = False
     figures: bool = True
-    record: str = 'full'  # the recorder's profile: full | light
+    recorder: str = 'source'  # source: each node records what it sends; live: a recorder node
+    record: str = 'full'  # the recording's profile: full | light
     bag_compression: str = 'zstd'
     max_bag_bytes: int = 0  # the recorder's max_bytes (0 = no limit)
     key_file: str | None = None  # the user's master key (None: a new one per run)
@@ -422,6 +458,11 @@ def add_run_options(ap) -> None:
                     'given) and make every node its super client, for runs whose nodes span '
                     'hosts: start those with ROS_DISCOVERY_SERVER=ADDR:PORT '
                     'ROS_SUPER_CLIENT=TRUE (scripts/discovery_server.sh runs one alone)')
+    ap.add_argument('--recorder', default='source', choices=('source', 'live'),
+                    help='how the bag is made: source (default: every node appends what it '
+                    'publishes to its own part, merged into bag/ at the end: no second '
+                    'delivery of every message) or live (a recorder node subscribes to every '
+                    'contract topic, as record.sh does)')
     ap.add_argument('--record', default='full', choices=('full', 'light'),
                     help='what the bag holds: full (default: every contract topic) or light '
                     '(no per-step odom and commands, no beacons; the report, figures and Rerun '
@@ -433,7 +474,8 @@ def add_run_options(ap) -> None:
                     help='MCAP chunk compression of the bag (default zstd)')
     ap.add_argument('--max-bag-bytes', type=int, default=0, metavar='N',
                     help='fail the run (exit 1) once the bag would grow past N bytes of '
-                    'messages, like on a full disk (default 0: no limit)')
+                    'messages, like on a full disk; recording at the source, once a '
+                    "process's part would (default 0: no limit)")
 
 
 def mission_options(args, sc: Scenario, root: Path) -> MissionOptions:
@@ -460,7 +502,8 @@ def mission_options(args, sc: Scenario, root: Path) -> MissionOptions:
         raise ConfigError(f"--out '{out}' exists and is not empty: choose a new folder")
     return MissionOptions(
         out=out, rerun=args.rerun, foxglove=args.foxglove == 'save',
-        figures=args.figures == 'on', record=args.record, bag_compression=args.bag_compression,
+        figures=args.figures == 'on', recorder=args.recorder, record=args.record,
+        bag_compression=args.bag_compression,
         max_bag_bytes=args.max_bag_bytes, key_file=args.key_file,
         agents_per_process=args.agents_per_process or default_packing(
             sc.mission.agents, os.cpu_count() or 1), discovery=discovery,

@@ -5,13 +5,14 @@ project's Python message packages (Foxglove, rosbags) can decode every topic.
 """
 from __future__ import annotations
 
-import re
 from functools import lru_cache
 from pathlib import Path
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+# The contract's topics (and the per-agent ones) have one definition, the source recording's.
+from swarm_common.bag_part import AGENT_TOPIC_RE, CONTRACT_TOPIC_RE  # noqa: F401 - re-exported
 from swarm_common.mission import command_topic
 
 CONTRACT_LATCHED = ('/spill/density', '/spill/state', '/world/dose', '/spill/forecast')
@@ -40,15 +41,6 @@ GLOBAL_TOPICS = {
 SENSING_AGENT_TOPICS = {'oil_obs': 'coverage_msgs/msg/OilObservation',
                         'belief': 'coverage_msgs/msg/DensityField'}
 SENSING_TOPICS = {'/spill/forecast': 'coverage_msgs/msg/OilForecast'}
-AGENT_TOPIC_RE = re.compile(r'^/uav_(\d+)/(odom|cmd_accel|cmd_vel|cmd_spray|status|oil_obs|'
-                            r'belief)$')
-# Every topic the recorder keeps without being told (the tiles' beacons included). Each of
-# their writers offers transient local (the lossy radio's best effort ones excepted).
-CONTRACT_TOPIC_RE = re.compile(r'^/(clock|spill/\w+|swarm/states|swarm/tile/x\w+|world/\w+|'
-                               r'uav_\d+/(odom|cmd_accel|cmd_vel|cmd_spray|status|oil_obs|'
-                               r'belief))$')
-
-
 def is_contract_stream(topic: str) -> bool:
     """A contract topic whose every message counts (not a latched field, where the last does)."""
     return bool(CONTRACT_TOPIC_RE.match(topic)) and topic not in CONTRACT_LATCHED

@@ -55,6 +55,7 @@ class MessageAppender:
         bio.write(data)
         if bio.tell() > CHUNK_BYTES:
             st.close_chunk()
+            st.bio.flush()  # a SIGKILL then loses only the pending chunk (bag_merge.py)
         w = self.writer
         w.counts[cid] += 1
         if timestamp < w.min_timestamp:

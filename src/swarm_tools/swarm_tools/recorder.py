@@ -24,6 +24,7 @@ from coverage_msgs.msg import AgentHello, AuthClock
 from rosgraph_msgs.msg import Clock
 
 from swarm_common.auth import AUTH_SPECS, RunAuth
+from swarm_common.bag_part import kept
 from swarm_common.errors import ConfigError
 from swarm_common.hello import hello_agent
 from swarm_common.lean_executor import LeanExecutor, take_all
@@ -37,7 +38,6 @@ from swarm_tools.bag_types import (AGENT_TOPIC_RE, COMMAND_TOPICS, CONTRACT_TOPI
                                    contract_topics, expected_publishers, typestore)
 from swarm_tools.mcap_append import MessageAppender
 
-LIGHT_DROPS = ('odom', 'cmd_accel', 'cmd_vel')  # per-agent topics a light recording skips
 RECORDING_LOST = 4  # the recorder's exit code when it could not write the bag
 
 SPECS = [
@@ -222,11 +222,7 @@ class RecorderNode(Node):
     def kept(self, topic: str) -> bool:
         """Whether the recording profile keeps a contract topic: full keeps all; light drops
         what flows at the control rate per agent (odom, commands) and the beacons."""
-        if self.profile == 'full':
-            return True
-        m = AGENT_TOPIC_RE.match(topic)
-        return not ((m and m.group(2) in LIGHT_DROPS) or topic == '/swarm/states' or
-                    topic.startswith('/swarm/tile/'))
+        return kept(topic, self.profile)
 
     def unwanted(self, topic: str) -> str | None:
         """Why a discovered topic is not recorded: an agent id beyond the run's (any process

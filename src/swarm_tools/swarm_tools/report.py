@@ -206,9 +206,11 @@ def bag_problems(content: BagContent, info: dict[str, Any], bag: Path) -> list[s
 
 
 def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
-                 wall_time_s: float | None = None, figures: bool = True) -> dict[str, Any]:
+                 wall_time_s: float | None = None, figures: bool = True,
+                 problems: list[str] | None = None) -> dict[str, Any]:
     """Write metrics.csv, summary.json, (unless figures is False) figures/ and report.html
-    into out from the bag; return the summary."""
+    into out from the bag; return the summary. problems: what else makes the run folder
+    incomplete (the recording's, bag_merge.ensure_bag)."""
     raw_info = dict(info or {})
     info = dict(raw_info)
     content = read_bag(bag, commands=True)
@@ -218,7 +220,7 @@ def build_report(bag: Path, out: Path, info: dict[str, Any] | None = None,
     if not info.get('controller'):
         info['controller'] = content.agents[ids[0]].controller if ids else ''
     return write_run_folder(run_data(content, info, wall_time_s), info, out, figures,
-                            bag_problems(content, raw_info, bag))
+                            list(problems or []) + bag_problems(content, raw_info, bag))
 
 
 def load_run_info(run_dir: Path) -> dict[str, Any]:

@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+from swarm_tools.bag_merge import ensure_bag
 from swarm_tools.report import build_report, load_run_info
 from swarm_tools.run_folder import write_page, write_summary
 
@@ -23,6 +24,9 @@ def main(argv: list[str] | None = None) -> None:
                     help='also write foxglove.mcap and foxglove_layout.json from the bag')
     args = ap.parse_args(argv)
     p = Path(args.path).resolve()
+    # A run's parts not yet merged (a mission killed before its end), or a bag whose recorder
+    # was killed: made whole first (bag_merge.py).
+    problems = ensure_bag(p) if p.is_dir() else None
     bag = p / 'bag' if (p / 'bag' / 'metadata.yaml').is_file() else p
     if not (bag / 'metadata.yaml').is_file():
         if (p / 'summary.json').is_file():
@@ -46,7 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     # run folder keeps it (mission.sh --figures off, then report.sh to draw them).
     old = out / 'summary.json'
     kept = json.loads(old.read_text()) if old.is_file() else {}
-    data = build_report(bag, out, info)
+    data = build_report(bag, out, info, problems=problems if bag != p else None)
     missing = {k: v for k, v in kept.items() if k in MISSION_ONLY and data.get(k) is None}
     if missing:
         data.update(missing)

@@ -1,0 +1,217 @@
+"""One rosbag2 MCAP bag from a run's recording: the processes' parts merged (recording at the
+source, swarm_common/bag_part.py), or a live recorder's file that was cut (a SIGKILLed recorder
+leaves its MCAP without a summary or metadata.yaml) rebuilt. Pure (no rclpy).
+
+Both are read record by record with the mcap library's stream reader, up to the first record
+that is cut: a killed process's part holds what it had flushed (bag_part.py: its last second or
+MiB is lost), a killed recorder's file its closed chunks. The messages go out in receive-time
+order through rosbags (its Writer, with the message definitions of bag_types.typestore()
+embedded), so that rosbags, the mcap library and Foxglove read the bag as one the recorder
+wrote.
+"""
+from __future__ import annotations
+
+import heapq
+import json
+import shutil
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterator
+
+from mcap.exceptions import McapError
+from mcap.records import Channel, Footer, Message, Schema
+from mcap.stream_reader import StreamReader
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                               QosTime)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.rosbag2.metadata import parse_qos
+
+from swarm_common.bag_part import CONFIG, LOST
+from swarm_tools.bag_types import typestore
+from swarm_tools.mcap_append import MessageAppender
+
+PARTS = 'bag_parts'  # the run folder's parts, while the run records at the source
+_ZERO = QosTime(sec=0, nsec=0)
+
+
+@dataclass
+class Merged:
+    """What a merge read and wrote."""
+
+    messages: int = 0
+    parts: int = 0
+    cut: list[str] = field(default_factory=list)  # parts (files) that end without a footer
+    lost: str | None = None  # why the recording was lost (a full disk, max_bytes)
+    unknown: dict[str, str] = field(default_factory=dict)  # topic -> type the store lacks
+
+    def problems(self) -> list[str]:
+        """summary.json's incomplete lines for this recording."""
+        out = [f'the bag part {c} ends without its footer (its process was killed): its last '
+               f'second or MiB of messages is missing' for c in self.cut]
+        if self.lost:
+            out.append(f'the recording was lost: {self.lost}')
+        out += [f'{t}: type {ty} is not known here, not in the bag'
+                for t, ty in sorted(self.unknown.items())]
+        return out
+
+
+def _qos_of(channel: Channel) -> list[Qos]:
+    """The offered QoS a part (bag_part.qos_text) or a rosbags file keeps for a channel."""
+    meta = channel.metadata
+    if 'qos' in meta:
+        q = json.loads(meta['qos'])
+        return [Qos(history=QosHistory.KEEP_LAST, depth=int(q['depth']),
+                    reliability=QosReliability.RELIABLE if q['reliable']
+                    else QosReliability.BEST_EFFORT,
+                    durability=QosDurability.TRANSIENT_LOCAL if q['transient_local']
+                    else QosDurability.VOLATILE,
+                    deadline=_ZERO, lifespan=_ZERO, liveliness=QosLiveliness.AUTOMATIC,
+                    liveliness_lease_duration=_ZERO, avoid_ros_namespace_conventions=False)]
+    if meta.get('offered_qos_profiles'):
+        return parse_qos(meta['offered_qos_profiles'])
+    return []
+
+
+class _Out:
+    """The merged bag's writer and its connections, one per topic."""
+
+    def __init__(self, bag: Path, compression: str) -> None:
+        self.writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compression == 'zstd':
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self.writer.open()
+        self.append = MessageAppender(self.writer).write
+        self.store = typestore()
+        self.conns: dict[str, object] = {}
+        self.result = Merged()
+
+    def connection(self, channel: Channel, schemas: dict[int, Schema]):
+        """The output connection of a part's channel (made on its first sight), or None for a
+        type the store does not know."""
+        conn = self.conns.get(channel.topic)
+        if conn is not None or channel.topic in self.conns:
+            return conn
+        typ = channel.metadata.get('type') or (
+            schemas[channel.schema_id].name if channel.schema_id in schemas else '')
+        if typ not in self.store.fielddefs:
+            self.result.unknown[channel.topic] = typ or '(none)'
+            self.conns[channel.topic] = None
+            return None
+        conn = self.conns[channel.topic] = self.writer.add_connection(
+            channel.topic, typ, typestore=self.store, serialization_format='cdr',
+            offered_qos_profiles=_qos_of(channel))
+        return conn
+
+
+def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int, object, bytes]]:
+    """(log time, rank, sequence, connection, data) of every message of one file, in file
+    order, up to its first cut record; a file without a footer is booked as cut."""
+    schemas: dict[int, Schema] = {}
+    conns: dict[int, object] = {}
+    footer = False
+    seq = 0
+    with path.open('rb') as f:
+        try:
+            for rec in StreamReader(f, skip_magic=False).records:
+                if isinstance(rec, Message):
+                    conn = conns.get(rec.channel_id)
+                    if conn is not None:
+                        seq += 1
+                        yield rec.log_time, rank, seq, conn, rec.data
+                elif isinstance(rec, Channel):
+                    conns[rec.id] = out.connection(rec, schemas)
+                elif isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Footer):
+                    footer = True
+        except (McapError, EOFError, ValueError, OSError, KeyError, IndexError,
+                struct.error) as exc:  # a cut record
+            if footer:
+                raise RuntimeError(f'{path}: unreadable after its footer: {exc}') from None
+    if not footer:
+        out.result.cut.append(path.name)
+
+
+def merge_files(files: list[Path], bag: Path, compression: str = 'zstd') -> Merged:
+    """Write the messages of files (parts, or one cut MCAP) into the new rosbag2 bag folder,
+    in receive-time order."""
+    out = _Out(bag, compression)
+    streams = [_messages(p, out, k) for k, p in enumerate(sorted(files))]
+    append = out.append
+    n = 0
+    try:
+        for t, _, _, conn, data in heapq.merge(*streams):
+            append(conn, t, data)
+            n += 1
+    finally:
+        out.writer.close()
+    out.result.messages = n
+    out.result.parts = len(files)
+    return out.result
+
+
+def merge_parts(parts: Path, bag: Path, compression: str = 'zstd', keep: bool = False
+                ) -> Merged:
+    """The run's bag from its parts folder (removed once merged unless keep)."""
+    files = sorted(parts.glob('*.mcap'))
+    result = merge_files(files, bag, compression)
+    lost = parts / LOST
+    if lost.is_file():
+        result.lost = lost.read_text().strip()
+    if not keep:
+        shutil.rmtree(parts)
+    return result
+
+
+def recording_config(parts: Path) -> dict:
+    """The parts folder's recording.json (bag_part.py)."""
+    return json.loads((parts / CONFIG).read_text())
+
+
+def salvage_bag(bag: Path) -> Merged:
+    """A live recorder's bag folder without metadata.yaml (the recorder was killed): rebuilt
+    from what its MCAP file holds, in place (the cut file is kept beside as *.mcap.cut)."""
+    files = sorted(bag.glob('*.mcap'))
+    if not files:
+        raise FileNotFoundError(f'{bag}: no metadata.yaml and no .mcap file to rebuild it from')
+    staging = bag.with_name(bag.name + '.rebuilt')
+    if staging.exists():
+        shutil.rmtree(staging)
+    result = merge_files(files, staging)
+    for f in files:
+        f.rename(f.with_name(f.name + '.cut'))
+    for f in staging.iterdir():
+        f.rename(bag / f.name)
+    staging.rmdir()
+    return result
+
+
+RECORDING = 'recording.json'  # in the run folder: what the bag was made from, its problems
+
+
+def ensure_bag(run: Path, compression: str = 'zstd') -> list[str] | None:
+    """Make run/bag a whole rosbag2 folder from what the run left: its parts (recording at the
+    source), or a cut live recording; booked in run/recording.json. Returns the problems of
+    the recording (summary.json's incomplete): those booked before when the bag was whole
+    already, or None when there is nothing to make a bag from."""
+    bag, parts, book = run / 'bag', run / PARTS, run / RECORDING
+    if parts.is_dir() and any(parts.glob('*.mcap')):
+        if bag.exists():
+            raise FileExistsError(f'{bag} exists beside {parts}: move one of them away')
+        r = merge_parts(parts, bag, compression)
+        made, problems = f'merged from {r.parts} part(s)', r.problems()
+    elif (bag / 'metadata.yaml').is_file():
+        return list(json.loads(book.read_text()).get('problems', [])) if book.is_file() else []
+    elif bag.is_dir() and any(bag.glob('*.mcap')):
+        r = salvage_bag(bag)
+        r.cut = []  # said here, for the recorder
+        made = 'rebuilt from a cut live recording'
+        problems = ['the recorder was killed: its bag was rebuilt from the chunks it had '
+                    'written (its last chunk, up to 1 MiB, is missing)'] + r.problems()
+    else:
+        return None
+    book.write_text(json.dumps({'bag': made, 'messages': r.messages, 'problems': problems},
+                               indent=2) + '\n')
+    return problems

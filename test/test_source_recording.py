@@ -1,0 +1,223 @@
+"""Recording at the source: each process's part (bag_part.py), the merge into one rosbag2 bag
+(bag_merge.py), and what a run folder holds when a process or the recorder is killed."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import struct
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
+
+from faultkit import SimWatch, pids_of, start_mission
+from missions import run_mission
+from rosproc import ROOT, wait_until
+from sealing import run_auth
+from swarm_common.bag_part import LOST, PartWriter, kept, qos_text
+from swarm_tools.bag_merge import ensure_bag, merge_files, merge_parts
+from swarm_tools.bag_reader import read_bag
+from swarm_tools.bag_types import typestore
+
+
+def clock_cdr(sec: int, nanosec: int = 0) -> bytes:
+    """rosgraph_msgs/Clock in CDR, written out by hand (little endian encapsulation)."""
+    return b'\x00\x01\x00\x00' + struct.pack('<iI', sec, nanosec)
+
+
+def write_part(path: Path, topic: str, stamps: list[int]) -> None:
+    w = PartWriter(path)
+    cid = w.channel(topic, 'rosgraph_msgs/msg/Clock', qos_text(True, False, 100))
+    for s in stamps:
+        w.write(cid, clock_cdr(s))
+    w.close()
+
+
+def test_a_part_is_an_mcap_file_the_mcap_library_reads(tmp_path):
+    """The part's records, read back by an independent reader: its channel with the type and
+    QoS, its messages in order with their bytes."""
+    p = tmp_path / 'w-1.mcap'
+    write_part(p, '/clock', [1, 2, 3])
+    with p.open('rb') as f:
+        msgs = list(make_reader(f).iter_messages())
+    assert [m[1].topic for m in msgs] == ['/clock'] * 3
+    assert msgs[0][1].metadata['type'] == 'rosgraph_msgs/msg/Clock'
+    assert json.loads(msgs[0][1].metadata['qos']) == {'reliable': True, 'transient_local': False,
+                                                      'depth': 100}
+    assert [m[2].data for m in msgs] == [clock_cdr(s) for s in (1, 2, 3)]
+    assert [m[2].log_time for m in msgs] == sorted(m[2].log_time for m in msgs)
+
+
+def test_parts_merge_into_one_bag_in_receive_time_order(tmp_path):
+    """Two processes' parts interleaved in time: one bag, its messages in log-time order,
+    decoded by rosbags with the embedded definitions and read by the mcap library."""
+    parts = tmp_path / 'parts'
+    parts.mkdir()
+    a, b = PartWriter(parts / 'a-1.mcap'), PartWriter(parts / 'b-2.mcap')
+    ca = a.channel('/clock', 'rosgraph_msgs/msg/Clock', qos_text(True, False, 100))
+    cb = b.channel('/world/clock', 'coverage_msgs/msg/AuthClock', qos_text(True, True, 1))
+    store = typestore()
+    t = store.types
+    auth_clock = store.serialize_cdr(t['coverage_msgs/msg/AuthClock'](
+        clock=t['rosgraph_msgs/msg/Clock'](clock=t['builtin_interfaces/msg/Time'](sec=7,
+                                                                                 nanosec=0)),
+        mac=np.zeros(4, np.uint32)), 'coverage_msgs/msg/AuthClock')
+    for k in range(6):
+        (a.write(ca, clock_cdr(k)) if k % 2 == 0 else b.write(cb, bytes(auth_clock)))
+    a.close()
+    b.close()
+    r = merge_parts(parts, tmp_path / 'bag')
+    assert (r.messages, r.parts, r.cut, r.lost) == (6, 2, [], None)
+    assert not parts.exists()
+    with AnyReader([tmp_path / 'bag']) as reader:
+        got = [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in
+               reader.messages()]
+        qos = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
+    assert [g[0] for g in got] == ['/clock', '/world/clock'] * 3
+    assert [g[1] for g in got] == sorted(g[1] for g in got)
+    assert [g[2].clock.sec for g in got[::2]] == [0, 2, 4]
+    assert all(g[2].clock.clock.sec == 7 for g in got[1::2])
+    assert qos['/world/clock'].durability.name == 'TRANSIENT_LOCAL'
+    assert qos['/clock'].durability.name == 'VOLATILE' and qos['/clock'].depth == 100
+    with (tmp_path / 'bag' / 'bag.mcap').open('rb') as f:
+        assert make_reader(f).get_summary().statistics.message_count == 6
+
+
+@pytest.mark.parametrize('cut_at', [-1, -17, -30, 60])
+def test_a_cut_part_gives_what_it_holds_up_to_the_cut(tmp_path, cut_at):
+    """A part cut anywhere (a SIGKILL between two writes of the buffer): the merge takes every
+    whole message before the cut, books the part as cut, and the bag is whole."""
+    p = tmp_path / 'parts' / 'uav_3-9.mcap'
+    p.parent.mkdir()
+    write_part(p, '/clock', list(range(10)))
+    data = p.read_bytes()
+    footer_at = data.index(b'\x0f\x04\x00\x00\x00\x00\x00\x00\x00')  # DataEnd: the end of data
+    cut = footer_at + cut_at if cut_at < 0 else cut_at
+    p.write_bytes(data[:cut])
+    record = 1 + 8 + 2 + 4 + 8 + 8 + len(clock_cdr(0))  # one Message record [bytes]
+    empty = tmp_path / 'empty.mcap'
+    write_part(empty, '/clock', [])
+    first = len(empty.read_bytes()) - (13 + 29 + 8)  # less DataEnd, Footer and magic
+    whole = max(0, (cut - first) // record)
+    r = merge_files([p], tmp_path / 'bag')
+    assert r.cut == ['uav_3-9.mcap'] and r.messages == min(whole, 10)
+    assert 'uav_3-9.mcap ends without its footer' in r.problems()[0]
+    with Reader(tmp_path / 'bag') as reader:
+        assert reader.message_count == r.messages
+
+
+def test_a_part_past_its_budget_is_lost_and_keeps_what_it_holds(tmp_path):
+    """max_bytes stands in for a full disk: the write that would pass it is refused, the part
+    closes with what it holds, and the folder's LOST file and the merge name why."""
+    parts = tmp_path / 'parts'
+    parts.mkdir()
+    why = []
+    w = PartWriter(parts / 'sim_world-5.mcap', max_bytes=3 * len(clock_cdr(0)),
+                   on_lost=why.append)
+    cid = w.channel('/clock', 'rosgraph_msgs/msg/Clock', qos_text(True, False, 100))
+    for s in range(5):
+        w.write(cid, clock_cdr(s))
+    assert why == ['max_bytes = 36 reached'] and w.messages == 3
+    r = merge_parts(parts, tmp_path / 'bag')
+    assert r.messages == 3 and r.lost == 'sim_world-5.mcap: max_bytes = 36 reached'
+    assert any('the recording was lost' in p for p in r.problems())
+    assert LOST == 'LOST'
+
+
+def test_the_light_profile_keeps_what_the_report_needs():
+    for topic in ('/uav_3/status', '/uav_3/cmd_spray', '/world/metrics', '/spill/density',
+                  '/clock', '/world/deposits'):
+        assert kept(topic, 'light') and kept(topic, 'full')
+    for topic in ('/uav_3/odom', '/uav_3/cmd_accel', '/uav_3/cmd_vel', '/swarm/states',
+                  '/swarm/tile/x1_y2'):
+        assert kept(topic, 'full') and not kept(topic, 'light')
+    for topic in ('/swarm/hello', '/recorder/ready', '/rosout', '/uav_3/other'):
+        assert not kept(topic, 'full')
+
+
+def test_the_source_bag_holds_what_a_live_recorder_of_the_same_run_holds(procs, ros, tmp_path):
+    """A live recorder beside a default run (recording at the source): for every topic, the
+    same messages to the byte, each carrying its topic's code under the run's key; and the
+    run's bag is a standard rosbag2 MCAP folder (rosbags, the mcap library)."""
+    live = tmp_path / 'live'
+    rec = procs.spawn(['bash', str(ROOT / 'scripts' / 'record.sh'), str(live)],
+                      name='live_recorder', env={'AGENTS': '3'})
+    rec.wait_for_line('recorder ready', 60.0)
+    out = tmp_path / 'run'
+    run_mission(procs, out, '--agents', '3', '--duration', '2.0', '--agents-per-process', '3')
+    clean, gone = rec.stop()
+    assert clean and gone, rec.output()
+    assert not (out / 'bag_parts').exists()
+    book = json.loads((out / 'recording.json').read_text())
+    assert book['bag'] == 'merged from 3 part(s)' and book['problems'] == []
+
+    def by_topic(bag: Path) -> dict[str, Counter]:
+        got: dict[str, Counter] = {}
+        with Reader(bag) as r:
+            for c, _, raw in r.messages():
+                got.setdefault(c.topic, Counter())[bytes(raw)] += 1
+        return got
+    ours, theirs = by_topic(out / 'bag'), by_topic(live)
+    assert set(ours) == set(theirs) and len(ours) == 3 * 4 + 8  # per agent, and the run's
+    for topic in ours:
+        assert ours[topic] == theirs[topic], topic
+    assert sum(ours['/clock'].values()) == 101
+    auth = run_auth(out)
+    for topic, msgs in ours.items():
+        if topic != '/clock':
+            assert all(auth.topic(topic).check(m) for m in msgs), topic
+    with (out / 'bag' / 'bag.mcap').open('rb') as f:
+        summary = make_reader(f).get_summary()
+    assert summary.statistics.message_count == sum(sum(c.values()) for c in ours.values())
+    assert all(s.encoding == 'ros2msg' and s.data for s in summary.schemas.values())
+
+
+def test_a_killed_world_still_leaves_a_run_folder_that_says_what_was_lost(procs, ros,
+                                                                         tmp_path):
+    """The world SIGKILLed mid-run: the mission ends at once (exit 1), the other parts close,
+    and the run folder reports what was flown from the world's part up to its last flush,
+    naming the cut part."""
+    out = tmp_path / 'noworld'
+    mission = start_mission(procs, out, '--agents', '2', '--duration', '60')
+    pids = pids_of(out, mission)
+    sim = SimWatch(ros)
+    sim.wait_t(10.0)  # over a second of wall time: the part has been flushed since the start
+    os.kill(pids['sim_world'], signal.SIGKILL)
+    assert mission.wait_exit(120.0) == 1
+    assert 'sim_world exited with code -9' in mission.output()
+    summary = json.loads((out / 'summary.json').read_text())
+    cut = [p for p in summary['incomplete'] if 'ends without its footer' in p]
+    assert len(cut) == 1 and re.search(r'sim_world-\d+\.mcap', cut[0]), summary['incomplete']
+    assert any('bag is short' in p for p in summary['incomplete'])
+    # What the world flushed before its death is there: at least its first 2 s of clock (the
+    # part loses at most its last second of wall time, about 3 s of sim time here, or MiB).
+    c = read_bag(out / 'bag', keep_fields=False)
+    assert c.counts['/clock'] >= 100 and summary['steps'] >= 100
+    assert (out / 'report.html').is_file()
+
+
+def test_a_sigkilled_live_recorder_leaves_a_rebuilt_bag_and_a_summary(procs, ros, tmp_path):
+    """Issue 41: a live recorder SIGKILLed mid-run ends the mission (exit 1), and the run
+    folder is still written from the chunks the recorder had written, marked incomplete."""
+    out = tmp_path / 'norec'
+    mission = start_mission(procs, out, '--agents', '2', '--duration', '60',
+                            '--recorder', 'live')
+    pids = pids_of(out, mission)
+    sim = SimWatch(ros)
+    sim.wait_t(8.0)  # past a chunk (1 MiB: about 2 s of this run's messages)
+    os.kill(pids['recorder'], signal.SIGKILL)
+    assert mission.wait_exit(120.0) == 1
+    summary = json.loads((out / 'summary.json').read_text())
+    assert any('the recorder was killed' in p for p in summary['incomplete']), summary
+    assert summary['steps'] >= 50
+    assert (out / 'bag' / 'metadata.yaml').is_file()
+    assert list((out / 'bag').glob('*.mcap.cut'))
+    with Reader(out / 'bag') as r:
+        assert r.message_count > 0
+    wait_until(lambda: (out / 'report.html').is_file(), 5.0, 'report.html')
