@@ -201,3 +201,29 @@ def test_the_status_bytes_decode_to_the_agent_status_built_field_by_field(first_
     assert deserialize_message(data, AgentStatus) == \
         deserialize_message(serialize_message(want), AgentStatus)
     assert len(data) == len(serialize_message(want))
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_field_cdr_is_the_density_field_rclpy_would_send(seed):
+    """field_cdr's bytes read back by rclpy as field_to_msg's message (every field, the data
+    to the bit) for odd grids, frames and strings; its mac is zero for the seal."""
+    import numpy as np
+    from coverage_msgs.msg import DensityField
+    from rclpy.serialization import deserialize_message
+    from swarm_common.convert import field_cdr, field_to_msg
+    from swarm_common.grid import Field, Grid
+    rng = random.Random(seed)
+    g = Grid(rng.uniform(-50, 50), rng.uniform(-50, 50), rng.choice([0.1, 0.37, 2.0]),
+             rng.randrange(1, 40), rng.randrange(1, 40))
+    data = np.random.default_rng(seed).random((g.height, g.width)) * 10.0 ** rng.randrange(-9, 3)
+    f = Field(g, data, 1.5, 'q' * rng.randrange(0, 7), 'm' * rng.randrange(0, 3))
+    stamp = rng.randrange(0, 2 ** 40)
+    frame = 'map' + 'x' * rng.randrange(0, 4)
+    buf = field_cdr(f, stamp, frame)
+    got = deserialize_message(bytes(buf), DensityField)
+    want = deserialize_message(serialize_message(field_to_msg(f, stamp, frame)), DensityField)
+    for name in ('header', 'info', 'quantity', 'unit', 'integral'):
+        assert getattr(got, name) == getattr(want, name), name
+    np.testing.assert_array_equal(np.asarray(got.data), data.ravel())
+    assert list(got.mac) == [0, 0, 0, 0] and bytes(buf[-16:]) == bytes(16)
+    assert len(buf) == len(serialize_message(want))

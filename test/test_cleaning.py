@@ -245,3 +245,47 @@ def test_time_to_50_and_90_come_from_the_recorded_oil_budget(tmp_path):
     assert swarm.get_xydata()[-1, 1] == pytest.approx(c['released_m3'] - c['dispersed_m3'],
                                                       rel=1e-12)
     assert_drawn(tmp_path / 'figures' / 'cleaning.png')
+
+
+def test_the_compiled_slick_cloud_places_points_as_the_frame_map_says():
+    """slick_cloud against the map written out here in numpy: u, v cell centres of the
+    truncated frame, rotated by the heading and scaled by the spreads, then cloud-in-cell, to
+    the bit; its cells and weights go into the caller's arrays, and wrong ones are refused."""
+    import coverage_core as core
+    g = Grid(-1.0, 2.0, 0.25, 40, 30)
+    m, half, cx, cy, h, smaj, smin = 12, 3.0, 4.0, 5.5, 0.7, 1.3, 0.6
+    sub = -half + (np.arange(m) + 0.5) * (2.0 * half / m)
+    u, v = np.meshgrid(sub, sub)
+    c, sn = math.cos(h), math.sin(h)
+    x = (cx + c * (u * smaj) - sn * (v * smin)).ravel()
+    y = (cy + sn * (u * smaj) + c * (v * smin)).ravel()
+    gx, gy = (x - g.origin_x) / g.resolution - 0.5, (y - g.origin_y) / g.resolution - 0.5
+    fx, fy = gx - np.floor(gx), gy - np.floor(gy)
+    want_w = np.stack([(1 - fy) * (1 - fx), (1 - fy) * fx, fy * (1 - fx), fy * fx], axis=1)
+    cells, w = np.empty((m * m, 4), np.int64), np.empty((m * m, 4))
+    core.slick_cloud(cells, w, m, half, cx, cy, c, sn, smaj, smin, g.origin_x, g.origin_y,
+                     g.resolution, g.width, g.height)
+    np.testing.assert_array_equal(w, want_w)
+    r0, c0 = np.floor(gy).astype(int), np.floor(gx).astype(int)
+    for k, (dr, dc) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        r, cc = r0 + dr, c0 + dc
+        ok = (r >= 0) & (r < g.height) & (cc >= 0) & (cc < g.width)
+        np.testing.assert_array_equal(cells[:, k], np.where(ok, r * g.width + cc, -1))
+    assert (cells == -1).any() and (cells >= 0).any()  # the slick overhangs the grid's edge
+    # The masses: np.bincount's sums, and what lies off the grid.
+    pm = np.linspace(0.5, 2.0, m * m)
+    oil, left = core.cloud_mass(cells, w, pm, g.size)
+    share = pm[:, None] * w
+    np.testing.assert_array_equal(oil, np.bincount(cells[cells >= 0],
+                                                   weights=share[cells >= 0],
+                                                   minlength=g.size))
+    assert left == pytest.approx(share[cells < 0].sum(), rel=1e-14)
+    assert oil.sum() + left == pytest.approx(pm.sum(), rel=1e-14)
+    with pytest.raises(ValueError, match='C-contiguous'):
+        core.slick_cloud(cells[:, :2], w, m, half, cx, cy, c, sn, smaj, smin, 0.0, 0.0, 0.25,
+                         40, 30)
+    with pytest.raises(ValueError, match='cloud_mass'):
+        core.cloud_mass(cells, w, pm[:-1], g.size)
+    with pytest.raises(ValueError, match='not finite'):
+        core.slick_cloud(cells, w, m, half, math.nan, cy, c, sn, smaj, smin, 0.0, 0.0, 0.25,
+                         40, 30)

@@ -288,8 +288,8 @@ def test_a_killed_launcher_takes_its_nodes_with_it(procs, tmp_path, domain_id, s
 def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path, recorder):
     """The bag cannot grow (max_bytes stands in for a full disk). Live: the recorder closes
     the bag with what it holds, names the error and exits 4. At the source: the first part
-    that would pass it (the world's, which sends every odometry) stops, keeps what it holds and
-    says so. Either way mission.sh stops at once, exits 1 naming the loss, and still writes
+    that would pass it (the spill model's, which sends a 320 kB field a second, or the
+    world's, which sends every odometry) stops, keeps what it holds and says so. Either way mission.sh stops at once, exits 1 naming the loss, and still writes
     the run folder, marked incomplete."""
     out = tmp_path / 'lost'
     mission = start_mission(procs, out, '--agents', '2', '--duration', '30',
@@ -301,10 +301,12 @@ def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path, record
         rec = (out / 'logs' / 'recorder.log').read_text()
         assert 'recording lost: writing' in rec and 'max_bytes = 3000000 reached' in rec
     else:
-        assert re.search(r'the recording was lost: sim_world-\d+\.mcap: max_bytes = 3000000 '
-                         r'reached', text), text[-3000:]
+        m = re.search(r'the recording was lost: (spill_model|sim_world)-\d+\.mcap: max_bytes = '
+                      r'3000000 reached', text)
+        assert m, text[-3000:]
         assert 'recording lost: max_bytes = 3000000 reached' in \
-            (out / 'logs' / 'sim_world.log').read_text()
+            (out / 'logs' / f'{m.group(1)}.log').read_text()
+        assert 'ends without its footer' not in text  # stopped whole, not cut
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['sim_time_s'] < 30.0
     if recorder == 'source':

@@ -125,7 +125,7 @@ def test_a_part_past_its_budget_is_lost_and_keeps_what_it_holds(tmp_path):
         w.write(cid, clock_cdr(s))
     assert why == ['max_bytes = 36 reached'] and w.messages == 3
     r = merge_parts(parts, tmp_path / 'bag')
-    assert r.messages == 3 and r.lost == 'sim_world-5.mcap: max_bytes = 36 reached'
+    assert r.messages == 3 and r.cut == [] and r.lost == 'sim_world-5.mcap: max_bytes = 36 reached'
     assert any('the recording was lost' in p for p in r.problems())
     assert LOST == 'LOST'
 

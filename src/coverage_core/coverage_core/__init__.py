@@ -2,4 +2,5 @@
 density over them. coverage_core.voronoi and coverage_core.integrals are its Python face."""
 from coverage_core._coverage_core import (DISK_SIDES, JITTER, RANGE_EDGE,  # noqa: F401
                                           WORKSPACE_EDGE, buffered_cell, cell_moments,
-                                          coverage_weights, disc_footprint, voronoi_cell)
+                                          cic_weights, cloud_mass, coverage_weights,
+                                          disc_footprint, slick_cloud, voronoi_cell)

@@ -495,6 +495,114 @@ py::tuple disc_footprint(double ox, double oy, double res, int width, int height
   return py::make_tuple(lo_r, lo_c, w);
 }
 
+// Cloud-in-cell (surface_oil.py): the four cell centres nearest a point (flat index
+// row * width + col, -1 off the grid) and its bilinear share of each, in the arithmetic order
+// numpy used, so that the rendering is the same to the bit.
+void cic_point(double x, double y, double ox, double oy, double res, long width, long height,
+               int64_t* cells, double* w) {
+  const double gx = (x - ox) / res - 0.5, gy = (y - oy) / res - 0.5;
+  if (!std::isfinite(gx) || !std::isfinite(gy))
+    throw std::invalid_argument("cic: a point or the grid is not finite");
+  const double fc = std::floor(gx), fr = std::floor(gy);
+  const double fx = gx - fc, fy = gy - fr;
+  // Clamped before the cast: anything beyond one cell off the grid is off it either way.
+  const long c0 = static_cast<long>(std::clamp(fc, -2.0, static_cast<double>(width) + 1.0));
+  const long r0 = static_cast<long>(std::clamp(fr, -2.0, static_cast<double>(height) + 1.0));
+  const double ws[4] = {(1.0 - fy) * (1.0 - fx), (1.0 - fy) * fx, fy * (1.0 - fx), fy * fx};
+  static const long dr[4] = {0, 0, 1, 1}, dc[4] = {0, 1, 0, 1};
+  for (int k = 0; k < 4; ++k) {
+    const long r = r0 + dr[k], c = c0 + dc[k];
+    cells[k] = (r >= 0 && r < height && c >= 0 && c < width) ? r * width + c : -1;
+    w[k] = ws[k];
+  }
+}
+
+void require_grid(double res, long width, long height) {
+  if (!(res > 0.0) || !std::isfinite(res) || width <= 0 || height <= 0)
+    throw std::invalid_argument("the grid needs a finite resolution > 0 and width, height > 0");
+}
+
+// (cells (P, 4), weights (P, 4)) of points (x, y) [m, map].
+py::tuple cic_weights(double ox, double oy, double res, long width, long height, const Array& x,
+                      const Array& y) {
+  require_grid(res, width, height);
+  if (x.ndim() != 1 || y.ndim() != 1 || x.shape(0) != y.shape(0))
+    throw std::invalid_argument("cic_weights: x and y must be 1-D arrays of one length");
+  const py::ssize_t n = x.shape(0);
+  IdArray cells(std::vector<py::ssize_t>{n, 4});
+  Array w(std::vector<py::ssize_t>{n, 4});
+  int64_t* c = cells.mutable_data();
+  double* wd = w.mutable_data();
+  const double *xd = x.data(), *yd = y.data();
+  for (py::ssize_t p = 0; p < n; ++p) cic_point(xd[p], yd[p], ox, oy, res, width, height,
+                                                c + 4 * p, wd + 4 * p);
+  return py::make_tuple(cells, w);
+}
+
+// A slick's m x m points in its own frame (u along the heading, v across, each in
+// [-half, half] standard deviations), placed in the map and shared among cells, written into
+// cells and weights (m^2, 4): surface_oil.SurfaceOil._place, rows v, columns u. The caller's
+// arrays are reused from one rendering to the next: at the paper's 2.6e6 points, fresh ones
+// cost more in page faults than the arithmetic.
+void slick_cloud(py::array_t<int64_t> cells, py::array_t<double> w, long m, double half,
+                 double cx, double cy, double cos_h, double sin_h, double sigma_major,
+                 double sigma_minor, double ox, double oy, double res, long width, long height) {
+  require_grid(res, width, height);
+  if (m <= 0 || m > 100000) throw std::invalid_argument("slick_cloud: m must be in [1, 1e5]");
+  const py::ssize_t n = static_cast<py::ssize_t>(m) * m;
+  const auto fits = [n](const py::array& a) {
+    return a.ndim() == 2 && a.shape(0) == n && a.shape(1) == 4 &&
+           (a.flags() & py::array::c_style) && a.writeable();
+  };
+  if (!fits(cells) || !fits(w))
+    throw std::invalid_argument("slick_cloud: cells (int64) and weights (float64) must be "
+                                "writable C-contiguous (m^2, 4) arrays");
+  const double step = 2.0 * half / static_cast<double>(m);
+  std::vector<double> sub(m);
+  for (long k = 0; k < m; ++k) sub[k] = -half + (static_cast<double>(k) + 0.5) * step;
+  int64_t* c = cells.mutable_data();
+  double* wd = w.mutable_data();
+  for (long r = 0; r < m; ++r) {
+    const double b = sub[r] * sigma_minor;
+    for (long col = 0; col < m; ++col) {
+      const double a = sub[col] * sigma_major;
+      const double x = cx + cos_h * a - sin_h * b;
+      const double y = cy + sin_h * a + cos_h * b;
+      const py::ssize_t p = static_cast<py::ssize_t>(r) * m + col;
+      cic_point(x, y, ox, oy, res, width, height, c + 4 * p, wd + 4 * p);
+    }
+  }
+}
+
+// (oil per grid cell (size,), mass off the grid): each point's mass shared by its weights,
+// summed cell by cell in point order (numpy's bincount), and what falls off the grid.
+py::tuple cloud_mass(const IdArray& cells, const Array& weights, const Array& point_mass,
+                     long size) {
+  if (cells.ndim() != 2 || cells.shape(1) != 4 || weights.ndim() != 2 ||
+      weights.shape(0) != cells.shape(0) || weights.shape(1) != 4 || point_mass.ndim() != 1 ||
+      point_mass.shape(0) != cells.shape(0) || size <= 0)
+    throw std::invalid_argument("cloud_mass: cells and weights (P, 4), point_mass (P,), size > 0");
+  Array oil(std::vector<py::ssize_t>{size});
+  double* o = oil.mutable_data();
+  std::fill(o, o + size, 0.0);
+  const int64_t* c = cells.data();
+  const double *w = weights.data(), *pm = point_mass.data();
+  double left = 0.0;
+  for (py::ssize_t p = 0; p < cells.shape(0); ++p)
+    for (int k = 0; k < 4; ++k) {
+      const int64_t cell = c[4 * p + k];
+      const double share = pm[p] * w[4 * p + k];
+      if (cell < 0) {
+        left += share;
+      } else if (cell < size) {
+        o[cell] += share;
+      } else {
+        throw std::invalid_argument("cloud_mass: a cell index beyond size");
+      }
+    }
+  return py::make_tuple(oil, left);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_coverage_core, mod) {
@@ -520,4 +628,16 @@ PYBIND11_MODULE(_coverage_core, mod) {
   mod.def("cell_moments", &cell_moments, py::arg("vertices"), py::arg("origin_x"),
           py::arg("origin_y"), py::arg("resolution"), py::arg("data"),
           "(mass, first_x, first_y, second, centroid_x, centroid_y) over the polygon.");
+  mod.def("cic_weights", &cic_weights, py::arg("origin_x"), py::arg("origin_y"),
+          py::arg("resolution"), py::arg("width"), py::arg("height"), py::arg("x"), py::arg("y"),
+          "(cells (P, 4), weights (P, 4)): cloud-in-cell shares of points among cell centres.");
+  mod.def("slick_cloud", &slick_cloud, py::arg("cells"), py::arg("weights"), py::arg("m"),
+          py::arg("half"), py::arg("cx"),
+          py::arg("cy"), py::arg("cos_h"), py::arg("sin_h"), py::arg("sigma_major"),
+          py::arg("sigma_minor"), py::arg("origin_x"), py::arg("origin_y"),
+          py::arg("resolution"), py::arg("width"), py::arg("height"),
+          "Fill (cells, weights) with a slick's m x m frame points placed in the map.");
+  mod.def("cloud_mass", &cloud_mass, py::arg("cells"), py::arg("weights"),
+          py::arg("point_mass"), py::arg("size"),
+          "(oil per cell, mass off the grid) of points with masses and cloud-in-cell weights.");
 }

@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import OdometryWriter
-from swarm_common.convert import (density_from_msg, deposits_to_msg, field_to_msg,
+from swarm_common.convert import (density_from_msg, deposits_to_msg, field_cdr,
                                    observation_to_msg, stamp_ns, time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
@@ -396,8 +396,8 @@ class WorldNode(Node):
         if self.core.ledger is None or self.dose_stamp == self.core.t_ns:
             return
         self.dose_stamp = self.core.t_ns
-        self.dose_pub.publish(field_to_msg(self.core.ledger.field(self.core.t_ns / NS),
-                                           self.core.t_ns))
+        self.dose_pub.publish_buffer(field_cdr(self.core.ledger.field(self.core.t_ns / NS),
+                                              self.core.t_ns))
         self.sent['world/dose'] += 1
 
     def world_step(self, commands: dict[int, np.ndarray], spraying: set[int] | None) -> None:

@@ -27,7 +27,7 @@ from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.mission import MISSION_SPECS, mission_config, sensing
 from swarm_common.observation import check_sensing
-from swarm_common.convert import deposits_from_msg, field_to_msg, stamp_ns, time_msg
+from swarm_common.convert import deposits_from_msg, field_cdr, stamp_ns, time_msg
 from swarm_common.errors import BadMessage
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, boundary_ns, period_ns
@@ -194,7 +194,7 @@ class SpillModelNode(Node):
             # Before the field: a lockstep agent waits for the forecast of its step only.
             self.forecast_pub.publish(self.frames.frame(b_ns))
             self.sent['spill/forecast'] += 1
-        self.density_pub.publish(field_to_msg(field, b_ns))
+        self.density_pub.publish_buffer(field_cdr(field, b_ns))
         self.state_pub.publish(state)
         self.sent['spill/density'] += 1
         self.sent['spill/state'] += 1

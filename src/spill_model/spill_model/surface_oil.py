@@ -36,6 +36,8 @@ from typing import Mapping
 
 import numpy as np
 
+import coverage_core as _core
+
 from spill_model.model import SpillModel
 from spill_model.thickness import Slick, rasterise_slick
 from swarm_common.grid import Field, Grid
@@ -60,22 +62,11 @@ def cic_weights(grid: Grid, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, n
     """Cloud-in-cell share of each point (x, y) [m, map] among the four nearest cell centres.
 
     Returns (cells, weights), both (P, 4): flat cell indices row * width + col, -1 where the
-    neighbour lies off the grid; the weights of a point sum to 1.
+    neighbour lies off the grid; the weights of a point sum to 1. Compiled (coverage_core).
     """
-    gx = (x - grid.origin_x) / grid.resolution - 0.5
-    gy = (y - grid.origin_y) / grid.resolution - 0.5
-    c0, r0 = np.floor(gx), np.floor(gy)
-    fx, fy = gx - c0, gy - r0
-    c0, r0 = c0.astype(np.int64), r0.astype(np.int64)
-    cells = np.empty((x.size, 4), np.int64)
-    weights = np.empty((x.size, 4))
-    for k, (dr, dc, w) in enumerate(((0, 0, (1 - fy) * (1 - fx)), (0, 1, (1 - fy) * fx),
-                                     (1, 0, fy * (1 - fx)), (1, 1, fy * fx))):
-        r, c = r0 + dr, c0 + dc
-        ok = (r >= 0) & (r < grid.height) & (c >= 0) & (c < grid.width)
-        cells[:, k] = np.where(ok, r * grid.width + c, -1)
-        weights[:, k] = w
-    return cells, weights
+    return _core.cic_weights(grid.origin_x, grid.origin_y, grid.resolution, grid.width,
+                             grid.height, np.ascontiguousarray(x, float),
+                             np.ascontiguousarray(y, float))
 
 
 @dataclass
@@ -117,6 +108,7 @@ class SurfaceOil:
         self.applied = 0.0
         self.placed_at: float | None = None
         self._placements: list[_Placement] = []
+        self._spare: list[tuple[np.ndarray, np.ndarray]] = []  # arrays to reuse (_place)
         self._oil = np.zeros(self.grid.size)  # [m^3] per cell at the last rendering
         self._left_grid = 0.0
 
@@ -131,15 +123,19 @@ class SurfaceOil:
         return int(min(MAX_SPLIT, max(1, math.ceil(2.0 * spacing / self.grid.resolution))))
 
     def _place(self, slick: Slick) -> _Placement:
+        """The slick's (n s)^2 points, u = v = -T + (k + 1/2) 2T / (n s) in its frame, at
+        centre + R(heading) (u sigma_major, v sigma_minor) in the map, shared among cells
+        (cic_weights): compiled, a rendering was 49 ms of numpy at n = 200 here."""
         s = self.split_for(slick)
+        g = self.grid
         m = self.n * s
-        sub = -TRUNCATION + (np.arange(m) + 0.5) * (2.0 * TRUNCATION / m)  # point centres
-        u, v = np.meshgrid(sub, sub)  # rows v, columns u
-        c, sn = math.cos(slick.heading), math.sin(slick.heading)
-        a, b = u * slick.sigma_major, v * slick.sigma_minor
-        x = slick.center_x + c * a - sn * b
-        y = slick.center_y + sn * a + c * b
-        cells, weights = cic_weights(self.grid, x.ravel(), y.ravel())
+        cells, weights = self._spare.pop() if self._spare and \
+            self._spare[-1][0].shape[0] == m * m else (np.empty((m * m, 4), np.int64),
+                                                        np.empty((m * m, 4)))
+        _core.slick_cloud(cells, weights, m, TRUNCATION, slick.center_x, slick.center_y,
+                          math.cos(slick.heading), math.sin(slick.heading), slick.sigma_major,
+                          slick.sigma_minor, g.origin_x, g.origin_y, g.resolution, g.width,
+                          g.height)
         return _Placement(cells, weights, s)
 
     def _point_masses(self, k: int, s: int) -> np.ndarray:
@@ -150,14 +146,17 @@ class SurfaceOil:
     def render(self, t: float) -> Field:
         """The remaining surface oil at sim time t [s] on the grid, thickness [m]."""
         slicks = self.model.slicks_at(t)
+        # The last rendering's arrays are this one's (slick k's to slick k where they fit).
+        self._spare = [(pl.cells, pl.weights) for pl in reversed(self._placements)]
         self._placements = [self._place(sl) for sl in slicks]
+        self._spare = []
         oil = np.zeros(self.grid.size)
         left = 0.0
         for k, pl in enumerate(self._placements):
-            share = self._point_masses(k, pl.split)[:, None] * pl.weights
-            on = pl.cells >= 0
-            oil += np.bincount(pl.cells[on], weights=share[on], minlength=self.grid.size)
-            left += float(share[~on].sum())
+            on, off = _core.cloud_mass(pl.cells, pl.weights, self._point_masses(k, pl.split),
+                                       self.grid.size)
+            oil += on
+            left += off
         self._oil, self._left_grid, self.placed_at = oil, left, t
         data = (oil / self.grid.cell_area).reshape(self.grid.height, self.grid.width)
         for sl in slicks:

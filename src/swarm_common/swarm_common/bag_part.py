@@ -149,9 +149,10 @@ class PartWriter:
             return
         self.closed = True
         try:
-            if self.lost is None:
-                self.file.write(_record(0x0F, struct.pack('<I', 0)) +
-                                _record(0x02, struct.pack('<QQI', 0, 0, 0)) + MAGIC)
+            # Also when lost: a part that stopped (its budget) is whole, not cut; on a full
+            # disk this write fails like the one before it, and the part reads as cut.
+            self.file.write(_record(0x0F, struct.pack('<I', 0)) +
+                            _record(0x02, struct.pack('<QQI', 0, 0, 0)) + MAGIC)
             self.file.close()
         except OSError as exc:
             self.lost = self.lost or f'closing {self.path}: {exc}'

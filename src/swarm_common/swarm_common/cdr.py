@@ -257,6 +257,18 @@ class CdrOut:
         self.buf += struct.pack(f'<{len(values)}d', *values)
         return self
 
+    def f32(self, *values: float) -> 'CdrOut':
+        self._pad(4)
+        self.buf += struct.pack(f'<{len(values)}f', *values)
+        return self
+
+    def f64_sequence(self, data) -> 'CdrOut':
+        """A float64[] from a contiguous float64 array, its bytes as they are."""
+        self.u32(len(data))
+        self._pad(8)
+        self.buf += memoryview(data).cast('B')
+        return self
+
     def string(self, text: str) -> 'CdrOut':
         data = text.encode() + b'\x00'
         self.u32(len(data))

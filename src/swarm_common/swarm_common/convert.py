@@ -8,6 +8,7 @@ from builtin_interfaces.msg import Time
 from coverage_msgs.msg import DensityField, OilForecast, OilObservation, SprayDeposits
 from nav_msgs.msg import MapMetaData
 
+from swarm_common.cdr import CdrOut
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
 from swarm_common.observation import MAX_FOOTPRINT_CELLS, Observation, bonn_code
@@ -35,8 +36,29 @@ def field_to_msg(field: Field, stamp_nanos: int, frame_id: str = 'map') -> Densi
     msg.unit = field.unit
     data = np.ascontiguousarray(field.data, dtype=np.float64).ravel()
     msg.data = data  # rclpy accepts a float64 ndarray for float64[] without a copy to list
-    msg.integral = float(data.sum() * g.cell_area)
+    msg.integral = field_integral(data, g)
     return msg
+
+
+def field_integral(data: np.ndarray, g: Grid) -> float:
+    """DensityField.integral: the sum of the row-major data times the cell area."""
+    return float(data.sum() * g.cell_area)
+
+
+def field_cdr(field: Field, stamp_nanos: int, frame_id: str = 'map') -> bytearray:
+    """field_to_msg's DensityField as CDR bytes, its mac zero (SealedPublisher.publish_buffer
+    seals it): the data's bytes copied once. rclpy's setter checks a float64[] element by
+    element and its serialiser converts it again: 6 ms of the spill model's 22 per field at
+    200 x 200 cells."""
+    g = field.grid
+    sec, nanosec = divmod(int(stamp_nanos), NS)
+    data = np.ascontiguousarray(field.data, dtype=np.float64).ravel()
+    out = CdrOut().i32_u32(sec, nanosec).string(frame_id)
+    out.i32_u32(sec, nanosec).f32(float(g.resolution)).u32(g.width, g.height)
+    out.f64(g.origin_x, g.origin_y, 0.0, 0.0, 0.0, 0.0, 1.0)  # origin: position, orientation
+    out.string(field.quantity).string(field.unit).f64_sequence(data)
+    out.f64(field_integral(data, g)).u32(0, 0, 0, 0)
+    return out.buf
 
 
 def set_grid_info(info: MapMetaData, g: Grid, stamp: Time) -> None:

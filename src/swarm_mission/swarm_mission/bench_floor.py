@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import time
 from pathlib import Path
@@ -21,18 +22,19 @@ from swarm_mission.launch import exe
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 
-CATEGORIES = ('control', 'take', 'send', 'auth', 'wake', 'other', 'dds_threads')
+CATEGORIES = ('control', 'take', 'send', 'auth', 'wake', 'record', 'other', 'dds_threads')
 LABELS = {'control': 'control / compute (the node\'s own math)',
           'take': 'DDS receive (rcl take)', 'send': 'DDS send (publish)',
           'auth': 'authentication (codes made and checked)',
           'wake': 'executor wake-ups (wait set or ready queue)',
+          'record': 'recording at the source (appending to the bag part)',
           'other': 'Python glue (callbacks, protocol, conversions)',
           'dds_threads': 'Fast DDS threads (outside the main thread)'}
 
 
 def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, ledger_on: bool,
                 wake: str = 'ready', sets: tuple[str, ...] = (),
-                scenario: str = 'paper_table1') -> dict:
+                scenario: str = 'paper_table1', recorder: str = 'source') -> dict:
     """One mission.sh run (the paper scenario unless named), with cpu_ledger on or off and the
     wake mode given; its ledgers, timing, processes."""
     out = work / tag
@@ -44,12 +46,13 @@ def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, le
         env['SPILL_CPU_LEDGER'] = str(ledger)
     argv = [exe('swarm_mission', 'mission'), '--scenario', scenario, '--agents', str(agents),
             '--duration', str(sim_s),
-            '--rerun', 'off', '--figures', 'off', '--out', str(out)]
+            '--rerun', 'off', '--figures', 'off', '--out', str(out), '--recorder', recorder]
     for s in sets:
         argv += ['--set', s]
     t = time.monotonic()
-    subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run(argv, env=env, check=True, stdout=subprocess.PIPE, text=True)
     total = time.monotonic() - t
+    merged = re.search(r'parts merged in ([\d.]+) s', done.stdout)
     summary = json.loads((out / 'summary.json').read_text())
     procs = json.loads((out / 'processes.json').read_text())
     world = read_timing(out / 'timing', 'sim_world') or {}
@@ -59,7 +62,7 @@ def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, le
             'lost': list(summary.get('agents_lost') or []),
             'stepping_s': float(world.get('stepping_wall_s', 0.0)),
             'startup_s': float(summary['startup_wall_s']), 'procs': procs, 'books': books,
-            'agents': agents}
+            'agents': agents, 'merge_s': float(merged.group(1)) if merged else 0.0}
 
 
 def split(run: dict, kind: str) -> dict[str, float]:
@@ -80,6 +83,12 @@ def process_cpu(run: dict, name: str) -> float:
     return sum(v['cpu_s'] for k, v in run['procs'].items() if k == name)
 
 
+def stepping_cpu(run: dict, name: str) -> float:
+    """The process's CPU from its ledger's mark (stepping began) to its end [s]: its start-up
+    (imports, the model's set-up) is not a step's."""
+    return sum(b['process_cpu_s'] for b in run['books'] if b['name'].startswith(name))
+
+
 def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dict:
     """The floor table, printed; the figures as a dict."""
     sc = load_scenario('paper_table1', {'/**': {'agents': agents},
@@ -95,6 +104,7 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
         'null': mission_run('floor-null', work, domain, sim_s, agents, True,
                             sets=('null_agent=true',)),
         'plain': mission_run('floor-plain', work, domain, sim_s, agents, False),
+        'live': mission_run('floor-live', work, domain, sim_s, agents, True, recorder='live'),
     }
     cols = ('ready', 'waitset', 'null')
     head = {'ready': 'ready queue', 'waitset': 'wait set', 'null': 'null agents'}
@@ -111,23 +121,31 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
             w = split(r, 'sim_world')[cat] * 1e3 / r['steps']
             cells += [f'{a:.0f}', f'{w:.2f}']
         print(f'| {LABELS[cat]} | ' + ' | '.join(cells) + ' |')
-    for name, label in (('recorder', 'recorder (its whole process)'),
-                        ('spill_model', 'spill model (its whole process)')):
-        cells = []
-        for c in cols:
-            r = runs[c]
-            cells += [f'{process_cpu(r, name) * 1e6 / (agents * r["steps"]):.0f}', '-']
-        print(f'| {label} | ' + ' | '.join(cells) + ' |')
+    def per(r: dict, cpu_s: float) -> str:
+        return f'{cpu_s * 1e6 / (agents * r["steps"]):.0f}'
+    rec = {c: sum(split(runs[c], k)['record'] for k in ('uav_agent', 'sim_world', 'spill_model'))
+           for c in cols}
+    print('| recording at the source: appends in every process + the merge at the end | ' +
+          ' | '.join(f'{per(runs[c], rec[c] + runs[c]["merge_s"])} | -' for c in cols) + ' |')
+    print(f'| live recorder instead (its whole process; --recorder live, ready queue) | '
+          f'{per(runs["live"], process_cpu(runs["live"], "recorder"))} | - | - | - | - | - |')
+    print('| spill model, stepping (from its first deposits on) | ' +
+          ' | '.join(f'{per(runs[c], stepping_cpu(runs[c], "spill_model"))} | -' for c in cols)
+          + ' |')
+    print('| spill model, its whole process (start-up included) | ' +
+          ' | '.join(f'{per(runs[c], process_cpu(runs[c], "spill_model"))} | -' for c in cols)
+          + ' |')
     print(f'| reference simulator, the compute alone (one process, one core) | '
           f'{ref_cpu * 1e6 / (agents * ref_steps):.0f} | - | - | - | - | - |')
     print('\n| run | stepping wall [s] | whole run wall [s] | stepping / reference | '
           'whole run / reference |')
     print('|---|---|---|---|---|')
     print(f'| reference simulator | {ref_wall:.1f} | {ref_wall:.1f} | 1.00 | 1.00 |')
-    for c in ('plain', 'ready', 'waitset', 'null'):
+    for c in ('plain', 'ready', 'waitset', 'null', 'live'):
         r = runs[c]
         label = {'plain': 'distributed, defaults (no ledger)', 'ready': 'ready queue, ledger',
-                 'waitset': 'wait set, ledger', 'null': 'null agents, ledger'}[c]
+                 'waitset': 'wait set, ledger', 'null': 'null agents, ledger',
+                 'live': 'live recorder, ledger'}[c]
         print(f'| {label} | {r["stepping_s"]:.1f} | {r["total_s"]:.1f} | '
               f'{r["stepping_s"] / ref_wall:.2f} | {r["total_s"] / ref_wall:.2f} |', flush=True)
     return {'reference_wall_s': ref_wall, 'reference_cpu_s': ref_cpu,

@@ -84,6 +84,35 @@ def run_auth(bag: Path) -> RunAuth | None:
         return None
 
 
+def _per_distinct(fn):
+    """fn memoised on its string arguments. rosbags (0.11.9) parses every connection's
+    embedded definition and QoS text anew (get_types_from_msg, 33 ms; ruamel's YAML, 46 ms
+    here): opening the paper run's 24-topic bag took 4.1 s, growing with the topics, while the
+    texts are a handful. The results are only read (typs.update, a connection's QoS list)."""
+    cache: dict[tuple, Any] = {}
+
+    def memo(*args):
+        if not all(isinstance(a, str) for a in args):
+            return fn(*args)
+        if args not in cache:
+            cache[args] = fn(*args)
+        return cache[args]
+    memo.__wrapped__ = fn
+    return memo
+
+
+def _parse_once() -> None:
+    from rosbags.highlevel import anyreader
+    from rosbags.rosbag2 import storage_mcap
+    for module, name in ((anyreader, 'get_types_from_msg'), (storage_mcap, 'parse_qos')):
+        fn = getattr(module, name, None)
+        if fn is not None and not hasattr(fn, '__wrapped__'):
+            setattr(module, name, _per_distinct(fn))
+
+
+_parse_once()
+
+
 def open_bag(bag: Path) -> AnyReader:
     """A reader whose types are the bag's own embedded definitions."""
     return AnyReader([Path(bag)], default_typestore=get_typestore(Stores.EMPTY))
