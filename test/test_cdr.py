@@ -227,3 +227,39 @@ def test_field_cdr_is_the_density_field_rclpy_would_send(seed):
     np.testing.assert_array_equal(np.asarray(got.data), data.ravel())
     assert list(got.mac) == [0, 0, 0, 0] and bytes(buf[-16:]) == bytes(16)
     assert len(buf) == len(serialize_message(want))
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_density_from_cdr_reads_what_rclpy_reads_and_refuses_a_cut(seed):
+    """density_from_cdr on rclpy's own bytes of a field: the stamp and the field that
+    density_from_msg gives after rclpy's deserialiser; any cut, another encoding or an
+    all-zero field is a BadMessage naming /spill/density."""
+    import numpy as np
+    from coverage_msgs.msg import DensityField
+    from rclpy.serialization import deserialize_message
+    from swarm_common.convert import density_from_cdr, density_from_msg, field_to_msg, stamp_ns
+    from swarm_common.errors import BadMessage
+    from swarm_common.grid import Field, Grid
+    rng = random.Random(seed)
+    g = Grid(rng.uniform(-50, 50), rng.uniform(-50, 50), rng.choice([0.5, 1.0, 2.0]),
+             rng.randrange(1, 30), rng.randrange(1, 30))
+    data = np.random.default_rng(seed).random((g.height, g.width))
+    f = Field(g, data, 0.0, 'oil_thickness', 'm')
+    stamp = rng.randrange(0, 2 ** 40)
+    wire = serialize_message(field_to_msg(f, stamp, 'map'))
+    want_msg = deserialize_message(wire, DensityField)
+    want = density_from_msg(want_msg)
+    got_stamp, got = density_from_cdr(wire)
+    assert got_stamp == stamp_ns(want_msg.header.stamp) == stamp
+    assert got.grid == want.grid
+    assert (got.quantity, got.unit) == (want.quantity, want.unit)
+    np.testing.assert_array_equal(got.data, want.data)
+    for cut in sorted({0, 3, 4, 9, 40, len(wire) // 2, len(wire) - 24}):
+        with pytest.raises(BadMessage, match='/spill/density'):
+            density_from_cdr(wire[:cut])
+    with pytest.raises(BadMessage, match='/spill/density'):
+        density_from_cdr(b'\x00\x00' + wire[2:])  # big-endian CDR
+    zero = serialize_message(field_to_msg(Field(g, np.zeros_like(data), 0.0, 'oil_thickness', 'm'),
+                                          stamp, 'map'))
+    with pytest.raises(BadMessage, match='all zero'):
+        density_from_cdr(zero)

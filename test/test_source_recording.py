@@ -221,3 +221,37 @@ def test_a_sigkilled_live_recorder_leaves_a_rebuilt_bag_and_a_summary(procs, ros
     with Reader(out / 'bag') as r:
         assert r.message_count > 0
     wait_until(lambda: (out / 'report.html').is_file(), 5.0, 'report.html')
+
+
+def test_the_merged_metadata_is_the_text_ruamel_would_write(tmp_path):
+    """The merge writes metadata.yaml through libyaml (bag_merge._LibYaml): line for line the
+    text ruamel's safe dumper (rosbags' own) gives for the same document, but for the long
+    words ruamel folds onto a line of their own; ruamel reads it back, and rosbags too."""
+    from io import StringIO
+
+    import yaml
+    from ruamel.yaml import YAML
+    from swarm_tools.bag_merge import _LibYaml
+    p = tmp_path / 'parts' / 'sim_world-1.mcap'
+    p.parent.mkdir()
+    write_part(p, '/clock', list(range(4)))
+    merge_parts(p.parent, tmp_path / 'bag')
+    text = (tmp_path / 'bag' / 'metadata.yaml').read_text()
+    ruamel = YAML(typ='safe')
+    ruamel.default_flow_style = False
+    out = StringIO()
+    doc = yaml.safe_load(text)
+    ruamel.dump(doc, out)
+    theirs = out.getvalue().replace(': \n', ': ')  # ruamel's fold: a long word on its own line
+    assert text.split() == theirs.split() and 'offered_qos_profiles' in text
+    assert [ln.split(':')[0] for ln in text.splitlines()] == \
+        [ln.split(':')[0] for ln in out.getvalue().splitlines() if ln.strip() and
+         not ln.strip().startswith('RIHS01_')]
+    assert ruamel.load(text) == doc
+    mine = StringIO()
+    _LibYaml().dump({'b': [{'z': 1, 'a': None}], 'a': ''}, mine)
+    theirs = StringIO()
+    ruamel.dump({'b': [{'z': 1, 'a': None}], 'a': ''}, theirs)
+    assert mine.getvalue() == theirs.getvalue()
+    with Reader(tmp_path / 'bag') as reader:
+        assert reader.message_count == 4

@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import OdometryWriter
-from swarm_common.convert import (density_from_msg, deposits_to_msg, field_cdr,
+from swarm_common.convert import (density_from_cdr, deposits_to_msg, field_cdr,
                                    observation_to_msg, stamp_ns, time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
@@ -206,9 +206,8 @@ class WorldNode(Node):
         self.recorder_ready = True
 
     def on_density(self, data: bytes) -> None:
-        msg = deserialize_message(data, DensityField)
         try:
-            f = density_from_msg(msg)
+            stamp, f = density_from_cdr(data)
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
             return
@@ -216,7 +215,6 @@ class WorldNode(Node):
         if problem is not None:
             self.throttle.log(self.get_logger().error, problem, time.monotonic())
             return
-        stamp = stamp_ns(msg.header.stamp)
         self.fields.add(stamp, f)
         self.fields.prune(max(self.fields.fields))
 

@@ -13,6 +13,7 @@ _CDR_LE = b'\x00\x01'
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _XYZ = struct.Struct('<3d')
+_F32 = struct.Struct('<f')
 _POSE_SKIP = 7 * 8 + 36 * 8  # position, orientation, pose covariance [bytes]
 
 
@@ -50,6 +51,56 @@ def _odometry_offsets(data: bytes) -> tuple[int, int]:
     (n,) = _U32.unpack_from(body, off)
     off = _align(off + 4 + n, 8)
     return 4 + off, 4 + off + _POSE_SKIP
+
+
+class CdrIn:
+    """A little-endian CDR reader over one message's bytes (alignment counted from the body,
+    as CdrOut writes); ValueError at a cut or a foreign encoding."""
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4 or bytes(data[:2]) != _CDR_LE:
+            raise ValueError('not little-endian CDR')
+        self.body = memoryview(data)[4:]
+        self.off = 0
+
+    def _take(self, fmt: struct.Struct, align: int) -> tuple:
+        self.off = _align(self.off, align)
+        if self.off + fmt.size > len(self.body):
+            raise ValueError(f'cut at byte {4 + self.off} of {4 + len(self.body)}')
+        got = fmt.unpack_from(self.body, self.off)
+        self.off += fmt.size
+        return got
+
+    def u32(self) -> int:
+        return self._take(_U32, 4)[0]
+
+    def stamp(self) -> tuple[int, int]:
+        return self._take(_STAMP, 4)
+
+    def f32(self) -> float:
+        return self._take(_F32, 4)[0]
+
+    def f64(self, n: int = 1) -> tuple[float, ...]:
+        return self._take(struct.Struct(f'<{n}d'), 8)
+
+    def string(self) -> str:
+        n = self.u32()
+        if n < 1 or self.off + n > len(self.body):
+            raise ValueError(f'a string of {n} bytes at byte {4 + self.off} does not fit')
+        text = bytes(self.body[self.off:self.off + n - 1]).decode()
+        self.off += n
+        return text
+
+    def f64_sequence(self):
+        """A float64[] as a numpy array of its bytes, copied (the caller may keep it)."""
+        import numpy as np
+        n = self.u32()
+        self.off = _align(self.off, 8) if n else self.off
+        if self.off + 8 * n > len(self.body):
+            raise ValueError(f'a float64[{n}] at byte {4 + self.off} does not fit')
+        out = np.frombuffer(self.body, np.float64, n, self.off).copy()
+        self.off += 8 * n
+        return out
 
 
 class OdometryWriter:

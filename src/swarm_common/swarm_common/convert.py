@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from coverage_msgs.msg import DensityField, OilForecast, OilObservation, SprayDeposits
 from nav_msgs.msg import MapMetaData
 
-from swarm_common.cdr import CdrOut
+from swarm_common.cdr import CdrIn, CdrOut
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, Grid
 from swarm_common.observation import MAX_FOOTPRINT_CELLS, Observation, bonn_code
@@ -59,6 +60,37 @@ def field_cdr(field: Field, stamp_nanos: int, frame_id: str = 'map') -> bytearra
     out.string(field.quantity).string(field.unit).f64_sequence(data)
     out.f64(field_integral(data, g)).u32(0, 0, 0, 0)
     return out.buf
+
+
+class _Wire:
+    """The attributes of a DensityField that field_from_msg reads, from its CDR bytes."""
+
+    def __init__(self, data: bytes) -> None:
+        r = CdrIn(data)
+        sec, nanosec = r.stamp()
+        self.header = SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec),
+                                      frame_id=r.string())
+        r.stamp()  # info.map_load_time
+        res = r.f32()
+        width, height = r.u32(), r.u32()
+        ox, oy, *_ = r.f64(7)  # origin: position, orientation
+        self.info = SimpleNamespace(resolution=res, width=width, height=height,
+                                    origin=SimpleNamespace(position=SimpleNamespace(x=ox, y=oy)))
+        self.quantity, self.unit = r.string(), r.string()
+        self.data = r.f64_sequence()
+        (self.integral,) = r.f64()
+
+
+def density_from_cdr(data: bytes, source: str = '/spill/density') -> tuple[int, Field]:
+    """(stamp [ns], field) of a DensityField's CDR bytes, checked as density_from_msg checks
+    (BadMessage naming what is wrong, a cut message too). rclpy's deserialiser turned the
+    40 000 values back into a Python sequence: 5.7 ms per field, for every agent and the world
+    each density period; this copies their bytes once."""
+    try:
+        msg = _Wire(data)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise BadMessage(f'{source}: not a DensityField ({exc})') from None
+    return stamp_ns(msg.header.stamp), density_from_msg(msg, source)
 
 
 def set_grid_info(info: MapMetaData, g: Grid, stamp: Time) -> None:

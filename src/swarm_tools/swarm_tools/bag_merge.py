@@ -2,8 +2,8 @@
 source, swarm_common/bag_part.py), or a live recorder's file that was cut (a SIGKILLed recorder
 leaves its MCAP without a summary or metadata.yaml) rebuilt. Pure (no rclpy).
 
-Both are read record by record with the mcap library's stream reader, up to the first record
-that is cut: a killed process's part holds what it had flushed (bag_part.py: its last second or
+Both are read record by record (the MCAP specification's layout, mcap.dev), up to the first
+record that is cut: a killed process's part holds what it had flushed (bag_part.py: its last second or
 MiB is lost), a killed recorder's file its closed chunks. The messages go out in receive-time
 order through rosbags (its Writer, with the message definitions of bag_types.typestore()
 embedded), so that rosbags, the mcap library and Foxglove read the bag as one the recorder
@@ -11,6 +11,7 @@ wrote.
 """
 from __future__ import annotations
 
+import contextlib
 import heapq
 import json
 import shutil
@@ -19,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
-from mcap.exceptions import McapError
-from mcap.records import Channel, Footer, Message, Schema
-from mcap.stream_reader import StreamReader
+import rosbags.rosbag2.writer as rosbags_writer
+import yaml
+from backports import zstd
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -57,7 +58,7 @@ class Merged:
         return out
 
 
-def _qos_of(channel: Channel) -> list[Qos]:
+def _qos_of(channel: '_Channel') -> list[Qos]:
     """The offered QoS a part (bag_part.qos_text) or a rosbags file keeps for a channel."""
     meta = channel.metadata
     if 'qos' in meta:
@@ -74,6 +75,30 @@ def _qos_of(channel: Channel) -> list[Qos]:
     return []
 
 
+class _LibYaml:
+    """ruamel.yaml's YAML as rosbags' Writer uses it (typ='safe', default_flow_style, dump),
+    emitting through PyYAML's libyaml dumper: the same document (keys sorted, as ruamel's safe
+    dumper sorts them; a long word stays on its key's line where ruamel folds it), and a merge no longer spends a third of its time in ruamel's
+    pure-Python representer (once per topic and at close)."""
+
+    def __init__(self, typ: str = 'safe') -> None:
+        self.default_flow_style = False
+
+    def dump(self, data: object, stream) -> None:
+        yaml.dump(data, stream, Dumper=yaml.CSafeDumper, sort_keys=True,
+                  default_flow_style=self.default_flow_style)
+
+
+@contextlib.contextmanager
+def _libyaml_writer() -> Iterator[None]:
+    """rosbags' Writer with _LibYaml while the merge writes (its module-level YAML)."""
+    saved, rosbags_writer.YAML = rosbags_writer.YAML, _LibYaml
+    try:
+        yield
+    finally:
+        rosbags_writer.YAML = saved
+
+
 class _Out:
     """The merged bag's writer and its connections, one per topic."""
 
@@ -87,7 +112,7 @@ class _Out:
         self.conns: dict[str, object] = {}
         self.result = Merged()
 
-    def connection(self, channel: Channel, schemas: dict[int, Schema]):
+    def connection(self, channel: '_Channel', schemas: dict):
         """The output connection of a part's channel (made on its first sight), or None for a
         type the store does not know."""
         conn = self.conns.get(channel.topic)
@@ -105,31 +130,124 @@ class _Out:
         return conn
 
 
+@dataclass
+class _Channel:
+    id: int
+    schema_id: int
+    topic: str
+    metadata: dict[str, str]
+
+
+@dataclass
+class _Schema:
+    name: str
+
+
+class _Cut(Exception):
+    """A record runs past the end of what was written."""
+
+
+class _Records:
+    """MCAP records of a buffer, by the specification's layout (mcap.dev): what the merge needs
+    of them, and no object per record it does not (the mcap library's stream reader cost 30 us
+    per message, most of a merge)."""
+
+    def __init__(self, buf) -> None:
+        self.buf = buf
+
+    def string(self, off: int) -> tuple[str, int]:
+        (n,) = _U32.unpack_from(self.buf, off)
+        end = off + 4 + n
+        if end > len(self.buf):
+            raise _Cut
+        return bytes(self.buf[off + 4:end]).decode(), end
+
+    def channel(self, off: int, end: int) -> _Channel:
+        cid, schema = _U16U16.unpack_from(self.buf, off)
+        topic, off = self.string(off + 4)
+        _, off = self.string(off)  # message encoding: cdr
+        (n,) = _U32.unpack_from(self.buf, off)
+        off, stop = off + 4, off + 4 + n
+        meta = {}
+        while off < stop:
+            k, off = self.string(off)
+            meta[k], off = self.string(off)
+        if stop > end:
+            raise _Cut
+        return _Channel(cid, schema, topic, meta)
+
+    def walk(self, off: int, end: int):
+        """(op, body start, body end) of each whole record in [off, end)."""
+        buf = self.buf
+        while off + 9 <= end:
+            op, n = _HEAD.unpack_from(buf, off)
+            body = off + 9
+            if body + n > end:
+                raise _Cut
+            yield op, body, body + n
+            off = body + n
+        if off != end:
+            raise _Cut
+
+
+_HEAD = struct.Struct('<BQ')
+_U32 = struct.Struct('<I')
+_U16U16 = struct.Struct('<HH')
+_MSG = struct.Struct('<HIQQ')  # channel, sequence, log time, publish time
+_CHUNK = struct.Struct('<QQQI')  # start, end, uncompressed size, crc
+_MAGIC = b'\x89MCAP0\r\n'
+
+
 def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int, object, bytes]]:
     """(log time, rank, sequence, connection, data) of every message of one file, in file
     order, up to its first cut record; a file without a footer is booked as cut."""
-    schemas: dict[int, Schema] = {}
+    schemas: dict[int, _Schema] = {}
     conns: dict[int, object] = {}
     footer = False
     seq = 0
     with path.open('rb') as f:
-        try:
-            for rec in StreamReader(f, skip_magic=False).records:
-                if isinstance(rec, Message):
-                    conn = conns.get(rec.channel_id)
-                    if conn is not None:
-                        seq += 1
-                        yield rec.log_time, rank, seq, conn, rec.data
-                elif isinstance(rec, Channel):
-                    conns[rec.id] = out.connection(rec, schemas)
-                elif isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Footer):
-                    footer = True
-        except (McapError, EOFError, ValueError, OSError, KeyError, IndexError,
-                struct.error) as exc:  # a cut record
-            if footer:
-                raise RuntimeError(f'{path}: unreadable after its footer: {exc}') from None
+        data = f.read()
+    if data[:8] != _MAGIC:
+        out.result.cut.append(path.name)
+        return
+    top = _Records(data)
+
+    def records(rec: _Records, off: int, end: int):
+        nonlocal footer
+        for op, b, e in rec.walk(off, end):
+            if op == 0x05:
+                cid, _, log, _ = _MSG.unpack_from(rec.buf, b)
+                yield cid, log, rec.buf[b + _MSG.size:e]
+            elif op == 0x04:
+                ch = rec.channel(b, e)
+                conns[ch.id] = out.connection(ch, schemas)
+            elif op == 0x03:
+                name, _ = rec.string(b + 2)
+                (sid,) = struct.unpack_from('<H', rec.buf, b)
+                schemas[sid] = _Schema(name)
+            elif op == 0x06:  # a chunk (a live recorder's file): its records, uncompressed
+                _, _, size, _ = _CHUNK.unpack_from(rec.buf, b)
+                compression, off2 = rec.string(b + _CHUNK.size)
+                (n,) = struct.unpack_from('<Q', rec.buf, off2)
+                raw = rec.buf[off2 + 8:off2 + 8 + n]
+                inner = zstd.decompress(raw) if compression == 'zstd' else bytes(raw)
+                if compression not in ('', 'zstd') or len(inner) != size:
+                    raise _Cut
+                yield from records(_Records(inner), 0, len(inner))
+            elif op == 0x02:
+                footer = True
+                return
+    view = memoryview(data)
+    top.buf = view
+    try:
+        for cid, log, msg in records(top, 8, len(data)):
+            conn = conns.get(cid)
+            if conn is not None:
+                seq += 1
+                yield log, rank, seq, conn, msg
+    except (_Cut, struct.error, UnicodeDecodeError, zstd.ZstdError):
+        if footer:
+            raise RuntimeError(f'{path}: unreadable before its footer') from None
     if not footer:
         out.result.cut.append(path.name)
 
@@ -137,16 +255,17 @@ def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int,
 def merge_files(files: list[Path], bag: Path, compression: str = 'zstd') -> Merged:
     """Write the messages of files (parts, or one cut MCAP) into the new rosbag2 bag folder,
     in receive-time order."""
-    out = _Out(bag, compression)
-    streams = [_messages(p, out, k) for k, p in enumerate(sorted(files))]
-    append = out.append
-    n = 0
-    try:
-        for t, _, _, conn, data in heapq.merge(*streams):
-            append(conn, t, data)
-            n += 1
-    finally:
-        out.writer.close()
+    with _libyaml_writer():
+        out = _Out(bag, compression)
+        streams = [_messages(p, out, k) for k, p in enumerate(sorted(files))]
+        append = out.append
+        n = 0
+        try:
+            for t, _, _, conn, data in heapq.merge(*streams):
+                append(conn, t, data)
+                n += 1
+        finally:
+            out.writer.close()
     out.result.messages = n
     out.result.parts = len(files)
     return out.result

@@ -21,7 +21,7 @@ from rclpy.type_description_service import START_TYPE_DESCRIPTION_SERVICE_PARAM
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import AgentStateWriter, SprayWriter, StampedLinearWriter
-from swarm_common.convert import (density_from_msg, field_to_msg, forecast_from_msg,
+from swarm_common.convert import (density_from_cdr, field_to_msg, forecast_from_msg,
                                    observation_from_msg, stamp_ns)
 from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.grid import Field
@@ -301,13 +301,12 @@ class AgentNode(Node):
             self.twin_commands += 1
 
     def on_density(self, data: bytes) -> None:
-        msg = deserialize_message(data, DensityField)
         try:
-            f = density_from_msg(msg)
+            stamp, f = density_from_cdr(data)
         except BadMessage as exc:
             self.get_logger().error(f'dropped a density field: {exc}')
             return
-        problem = self.proto.field(stamp_ns(msg.header.stamp), f)
+        problem = self.proto.field(stamp, f)
         if problem is not None:
             self.log_error(problem)
             return
