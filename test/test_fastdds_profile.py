@@ -31,10 +31,13 @@ while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
 msg = String(data="x" * 1000)
 for _ in range(int(sys.argv[1])):
     pub.publish(msg)
-print("acked", pub.wait_for_all_acked(Duration(seconds=3.0)), flush=True)
+from rclpy.executors import ExternalShutdownException
+acked = pub.wait_for_all_acked(Duration(seconds=3.0))
 try:
+    # The test's SIGINT may come before the spin (a loaded host): inside the try, either way.
+    print("acked", acked, flush=True)
     rclpy.spin(node)  # until the test stops it (SIGINT)
-except KeyboardInterrupt:
+except (KeyboardInterrupt, ExternalShutdownException):
     pass
 finally:
     rclpy.try_shutdown()

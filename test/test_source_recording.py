@@ -255,3 +255,29 @@ def test_the_merged_metadata_is_the_text_ruamel_would_write(tmp_path):
     assert mine.getvalue() == theirs.getvalue()
     with Reader(tmp_path / 'bag') as reader:
         assert reader.message_count == 4
+
+
+def test_a_node_started_with_a_running_missions_params_records_into_its_parts(tmp_path,
+                                                                           monkeypatch):
+    """A restarted agent (`--params-file RUN/params.yaml`) records into RUN/bag_parts while the
+    mission runs (its recording.json is there); not once the parts are merged away, not with
+    SPILL_BAG_PARTS set empty, and SPILL_BAG_PARTS set wins."""
+    from swarm_common.bag_part import ENV, SourceRecording, run_parts_of
+    run = tmp_path / 'run'
+    (run / 'bag_parts').mkdir(parents=True)
+    argv = ['uav_agent', '--ros-args', '--params-file', str(run / 'params.yaml'), '-r',
+            '__ns:=/uav_1']
+    assert run_parts_of(argv) == ''  # no recording.json: a live recorder's run, or none
+    (run / 'bag_parts' / 'recording.json').write_text('{"profile": "light", "max_bytes": 0}')
+    monkeypatch.delenv(ENV, raising=False)
+    r = SourceRecording(argv)
+    assert r.on and r.folder == str(run / 'bag_parts') and r.profile == 'light'
+    assert not SourceRecording(['uav_agent', '--ros-args', '-p', 'agent_id:=1']).on
+    assert not SourceRecording(argv[:3]).on  # --params-file without its value
+    monkeypatch.setenv(ENV, '')
+    assert not SourceRecording(argv).on
+    other = tmp_path / 'other'
+    other.mkdir()
+    (other / 'recording.json').write_text('{}')
+    monkeypatch.setenv(ENV, str(other))
+    assert SourceRecording(argv).folder == str(other)

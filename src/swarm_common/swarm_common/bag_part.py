@@ -14,7 +14,10 @@ MiB of messages, and the part reads up to there (the merge stops at the first cu
 
 On when SPILL_BAG_PARTS names a folder (mission.sh sets it for its nodes); that folder's
 recording.json gives the profile (full | light), and max_bytes (a part's budget of message
-bytes, 0 = none: reached, the recording is lost as on a full disk).
+bytes, 0 = none: reached, the recording is lost as on a full disk). Without the variable, a node
+started with a running mission's `--params-file RUN/params.yaml` (a restarted agent,
+docs/faults.md) records into RUN/bag_parts, as the live recorder took in any node that joined;
+SPILL_BAG_PARTS set empty records nothing.
 """
 from __future__ import annotations
 
@@ -22,6 +25,7 @@ import json
 import os
 import re
 import struct
+import sys
 import time
 from pathlib import Path
 from typing import Callable
@@ -158,11 +162,27 @@ class PartWriter:
             self.lost = self.lost or f'closing {self.path}: {exc}'
 
 
+PARTS_DIR = 'bag_parts'  # a run folder's parts while it records at the source
+
+
+def run_parts_of(argv: list[str]) -> str:
+    """The parts folder of the running mission whose params.yaml argv's --params-file names
+    (RUN/bag_parts, with its recording.json), or ''."""
+    for k, a in enumerate(argv[:-1]):
+        if a == '--params-file':
+            parts = Path(argv[k + 1]).parent / PARTS_DIR
+            if (parts / CONFIG).is_file():
+                return str(parts)
+    return ''
+
+
 class SourceRecording:
     """This process's recording: off unless SPILL_BAG_PARTS names a folder."""
 
-    def __init__(self) -> None:
-        self.folder = os.environ.get(ENV, '')
+    def __init__(self, argv: list[str] | None = None) -> None:
+        folder = os.environ.get(ENV)
+        self.folder = run_parts_of(sys.argv if argv is None else argv) if folder is None \
+            else folder
         self.name = 'node'
         self.part: PartWriter | None = None
         self.profile = 'full'

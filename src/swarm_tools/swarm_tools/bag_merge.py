@@ -29,11 +29,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
 
-from swarm_common.bag_part import CONFIG, LOST
+from swarm_common.bag_part import CONFIG, LOST, PARTS_DIR
 from swarm_tools.bag_types import typestore
 from swarm_tools.mcap_append import MessageAppender
 
-PARTS = 'bag_parts'  # the run folder's parts, while the run records at the source
+PARTS = PARTS_DIR  # the run folder's parts, while the run records at the source
 _ZERO = QosTime(sec=0, nsec=0)
 
 
