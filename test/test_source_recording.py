@@ -224,14 +224,14 @@ def test_a_sigkilled_live_recorder_leaves_a_rebuilt_bag_and_a_summary(procs, ros
 
 
 def test_the_merged_metadata_is_the_text_ruamel_would_write(tmp_path):
-    """The merge writes metadata.yaml through libyaml (bag_merge._LibYaml): line for line the
+    """The merge writes metadata.yaml through libyaml (swarm_tools/libyaml.py): line for line the
     text ruamel's safe dumper (rosbags' own) gives for the same document, but for the long
     words ruamel folds onto a line of their own; ruamel reads it back, and rosbags too."""
     from io import StringIO
 
     import yaml
     from ruamel.yaml import YAML
-    from swarm_tools.bag_merge import _LibYaml
+    from swarm_tools.libyaml import LibYaml
     p = tmp_path / 'parts' / 'sim_world-1.mcap'
     p.parent.mkdir()
     write_part(p, '/clock', list(range(4)))
@@ -249,7 +249,7 @@ def test_the_merged_metadata_is_the_text_ruamel_would_write(tmp_path):
          not ln.strip().startswith('RIHS01_')]
     assert ruamel.load(text) == doc
     mine = StringIO()
-    _LibYaml().dump({'b': [{'z': 1, 'a': None}], 'a': ''}, mine)
+    LibYaml().dump({'b': [{'z': 1, 'a': None}], 'a': ''}, mine)
     theirs = StringIO()
     ruamel.dump({'b': [{'z': 1, 'a': None}], 'a': ''}, theirs)
     assert mine.getvalue() == theirs.getvalue()
@@ -281,3 +281,25 @@ def test_a_node_started_with_a_running_missions_params_records_into_its_parts(tm
     (other / 'recording.json').write_text('{}')
     monkeypatch.setenv(ENV, str(other))
     assert SourceRecording(argv).folder == str(other)
+
+
+@pytest.mark.parametrize('little_endian', [True, False])
+def test_the_clock_read_from_its_bytes_is_what_rosbags_decodes(little_endian):
+    """bag_reader reads /clock and /world/clock from their CDR bytes: the time rosbags' own
+    deserialiser gives, in either encoding; None for a cut, foreign or padded-out message."""
+    import random
+    from rosbags.typesys import Stores, get_typestore
+    from swarm_tools.bag_reader import _AUTH_CLOCK_BYTES, _clock_s
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t = store.types
+    rng = random.Random(7)
+    for _ in range(100):
+        sec, nanosec = rng.randrange(-2 ** 31, 2 ** 31), rng.randrange(0, 10 ** 9)
+        raw = store.serialize_cdr(t['rosgraph_msgs/msg/Clock'](
+            clock=t['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)),
+            'rosgraph_msgs/msg/Clock', little_endian=little_endian).tobytes()
+        back = store.deserialize_cdr(raw, 'rosgraph_msgs/msg/Clock')
+        assert _clock_s(raw) == back.clock.sec + back.clock.nanosec / 1e9
+        assert _clock_s(raw + bytes(16), _AUTH_CLOCK_BYTES) == _clock_s(raw)  # the mac after
+        assert _clock_s(raw[:-1]) is None and _clock_s(raw + bytes(4)) is None
+        assert _clock_s(b'\x00\x02' + bytes(raw[2:])) is None

@@ -11,7 +11,6 @@ wrote.
 """
 from __future__ import annotations
 
-import contextlib
 import heapq
 import json
 import shutil
@@ -20,8 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
-import rosbags.rosbag2.writer as rosbags_writer
-import yaml
 from backports import zstd
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                QosTime)
@@ -31,9 +28,11 @@ from rosbags.rosbag2.metadata import parse_qos
 
 from swarm_common.bag_part import CONFIG, LOST, PARTS_DIR
 from swarm_tools.bag_types import typestore
+from swarm_tools.libyaml import use_libyaml
 from swarm_tools.mcap_append import MessageAppender
 
 PARTS = PARTS_DIR  # the run folder's parts, while the run records at the source
+use_libyaml()  # rosbags' metadata and QoS text through libyaml: a third of a merge in ruamel
 _ZERO = QosTime(sec=0, nsec=0)
 
 
@@ -73,30 +72,6 @@ def _qos_of(channel: '_Channel') -> list[Qos]:
     if meta.get('offered_qos_profiles'):
         return parse_qos(meta['offered_qos_profiles'])
     return []
-
-
-class _LibYaml:
-    """ruamel.yaml's YAML as rosbags' Writer uses it (typ='safe', default_flow_style, dump),
-    emitting through PyYAML's libyaml dumper: the same document (keys sorted, as ruamel's safe
-    dumper sorts them; a long word stays on its key's line where ruamel folds it), and a merge no longer spends a third of its time in ruamel's
-    pure-Python representer (once per topic and at close)."""
-
-    def __init__(self, typ: str = 'safe') -> None:
-        self.default_flow_style = False
-
-    def dump(self, data: object, stream) -> None:
-        yaml.dump(data, stream, Dumper=yaml.CSafeDumper, sort_keys=True,
-                  default_flow_style=self.default_flow_style)
-
-
-@contextlib.contextmanager
-def _libyaml_writer() -> Iterator[None]:
-    """rosbags' Writer with _LibYaml while the merge writes (its module-level YAML)."""
-    saved, rosbags_writer.YAML = rosbags_writer.YAML, _LibYaml
-    try:
-        yield
-    finally:
-        rosbags_writer.YAML = saved
 
 
 class _Out:
@@ -255,17 +230,16 @@ def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int,
 def merge_files(files: list[Path], bag: Path, compression: str = 'zstd') -> Merged:
     """Write the messages of files (parts, or one cut MCAP) into the new rosbag2 bag folder,
     in receive-time order."""
-    with _libyaml_writer():
-        out = _Out(bag, compression)
-        streams = [_messages(p, out, k) for k, p in enumerate(sorted(files))]
-        append = out.append
-        n = 0
-        try:
-            for t, _, _, conn, data in heapq.merge(*streams):
-                append(conn, t, data)
-                n += 1
-        finally:
-            out.writer.close()
+    out = _Out(bag, compression)
+    streams = [_messages(p, out, k) for k, p in enumerate(sorted(files))]
+    append = out.append
+    n = 0
+    try:
+        for t, _, _, conn, data in heapq.merge(*streams):
+            append(conn, t, data)
+            n += 1
+    finally:
+        out.writer.close()
     out.result.messages = n
     out.result.parts = len(files)
     return out.result

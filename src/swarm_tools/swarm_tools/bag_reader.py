@@ -3,8 +3,8 @@ bag (an empty typestore), so neither rclpy nor the project's message packages ar
 from __future__ import annotations
 
 import math
+import struct
 import sys
-
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
@@ -22,6 +22,7 @@ from swarm_common.errors import BadMessage, ConfigError
 from swarm_common.grid import Field
 from swarm_common.timebase import NS
 from swarm_tools.bag_types import AGENT_TOPIC_RE
+from swarm_tools.libyaml import use_libyaml
 
 
 def stamp_s(header: Any) -> float:
@@ -111,6 +112,7 @@ def _parse_once() -> None:
 
 
 _parse_once()
+use_libyaml()  # rosbags' metadata.yaml read by libyaml, not ruamel's pure Python (0.5 s a bag)
 
 
 def open_bag(bag: Path) -> AnyReader:
@@ -215,6 +217,25 @@ def _decode(reader: AnyReader, raw: Any, msgtype: str) -> Any | None:
         return None
 
 
+_CLOCK_BYTES = 4 + 8  # CDR: encapsulation, builtin_interfaces/Time (int32 sec, uint32 nanosec)
+_AUTH_CLOCK_BYTES = _CLOCK_BYTES + 4 * 4  # AuthClock: the Clock, then uint32[4] mac
+
+
+def _clock_s(raw: Any, size: int = _CLOCK_BYTES) -> float | None:
+    """The time [s] of a Clock's (or an AuthClock's, size) little-endian CDR bytes, read as
+    rosbags would decode them; None for bytes that are not one (another length or encoding).
+    A run's bag holds a /clock per step: decoding each through rosbags was most of a report's
+    reading of the clock."""
+    fmt = _SEC_NANOSEC.get(bytes(raw[:2]))
+    if fmt is None or not size <= len(raw) <= size + 3:  # rosbags allows 3 bytes of padding
+        return None
+    sec, nanosec = fmt.unpack_from(raw, 4)
+    return sec + nanosec / NS
+
+
+_SEC_NANOSEC = {b'\x00\x01': struct.Struct('<iI'), b'\x00\x00': struct.Struct('>iI')}
+
+
 def _run_end(reader: AnyReader, auth: RunAuth | None, out: BagContent) -> None:
     """The run's clock span and end [s]. The end is the latest stamp of the world's sealed
     /world/clock where there is one (any process can publish /clock; a replayed early clock
@@ -224,11 +245,11 @@ def _run_end(reader: AnyReader, auth: RunAuth | None, out: BagContent) -> None:
     for conn, ts, raw in reader.messages(connections=clock):
         out.first_clock_ns = ts if out.first_clock_ns is None else out.first_clock_ns
         out.last_clock_ns = ts
-        m = _decode(reader, raw, conn.msgtype)
-        if m is None:
+        t = _clock_s(raw)
+        if t is None:
             _skip(out, '/clock', 'it does not decode as a Clock')
             continue
-        out.last_clock_s = max(out.last_clock_s, m.clock.sec + m.clock.nanosec / NS)
+        out.last_clock_s = max(out.last_clock_s, t)
     sealed = [c for c in reader.connections if c.topic == '/world/clock']
     seal = auth.topic('/world/clock') if auth is not None and sealed else None
     end = None
@@ -236,12 +257,11 @@ def _run_end(reader: AnyReader, auth: RunAuth | None, out: BagContent) -> None:
         if seal is not None and not seal.check(bytes(raw)):
             _skip(out, '/world/clock', "it does not carry the run's code")
             continue
-        m = _decode(reader, raw, conn.msgtype)
-        if m is None:
+        t = _clock_s(raw, _AUTH_CLOCK_BYTES)
+        if t is None:
             _skip(out, '/world/clock', 'it does not decode')
             continue
-        c = m.clock.clock
-        end = max(end if end is not None else -math.inf, c.sec + c.nanosec / NS)
+        end = max(end if end is not None else -math.inf, t)
     if end is not None:
         out.last_clock_s = end
 
