@@ -150,3 +150,35 @@ def test_a_key_file_is_checked_on_the_open_file_not_through_a_link(tmp_path):
     os.chown(theirs, 54321, 54321)
     with pytest.raises(ConfigError, match=r'theirs.key.*owned by uid 54321'):
         read_key_file(theirs)
+
+
+def test_what_passed_serves_the_other_nodes_of_the_process_and_nothing_else():
+    """Two nodes' RunAuths of one run share a topic's seal: bytes the first checked pass the
+    second without a new code (TopicSeal.vouched), a forgery is never kept (refused at every
+    delivery), another run or topic shares nothing, and the memory is bounded."""
+    from swarm_common.auth import VOUCHED_KEPT
+    from swarm_common.recent import Recent
+    a, b = RunAuth(MASTER, 'run-v'), RunAuth(MASTER, 'run-v')
+    sa, sb = a.topic('/swarm/states'), b.topic('/swarm/states')
+    assert sa is sb and a.topic('/uav_0/odom') is not sa
+    assert RunAuth(MASTER, 'run-w').topic('/swarm/states') is not sa
+    data = sa.seal(beacon_bytes(1.25))
+    assert sb.check(data) and data in sa.vouched.values
+    forged = data[:-1] + bytes([data[-1] ^ 1])
+    for _ in range(3):
+        assert not sb.check(forged)
+    assert forged not in sa.vouched.values
+    assert not RunAuth(MASTER, 'run-w').topic('/swarm/states').check(data)
+    assert sb.check(bytearray(data)) and sb.check(memoryview(data))
+    for k in range(VOUCHED_KEPT + 10):
+        assert sa.check(sa.seal(beacon_bytes(float(k))))
+    assert len(sa.vouched.values) == VOUCHED_KEPT and data not in sa.vouched.values
+    r = Recent(2)
+    r.put('x', 1)
+    r.put('y', 2)
+    r.put('x', 3)  # a key put again keeps its place: still the oldest
+    r.put('z', 4)
+    assert r.values == {'y': 2, 'z': 4}
+    assert r.get('z') == 4 and r.get('q') is None
+    with pytest.raises(ValueError, match='at least 1'):
+        Recent(0)

@@ -23,9 +23,13 @@ from typing import Any
 from swarm_common.errors import ConfigError
 from swarm_common.private_files import open_private
 from swarm_common.paramspec import Param
+from swarm_common.recent import Recent
 
 MAC_BYTES = 16
 KEY_BYTES = 32
+# Messages of a topic that passed check, kept for the other nodes of the process: a radio
+# step's beacons (N of them) at N = 150 per container, twice over [messages].
+VOUCHED_KEPT = 512
 _ZERO = bytes(MAC_BYTES)
 
 AUTH_SPECS = [
@@ -80,6 +84,9 @@ def read_key_file(path: str | Path) -> bytes:
     return key
 
 
+_SEALS: dict[tuple[bytes | None, str], 'TopicSeal'] = {}  # (run key, topic) -> its seal
+
+
 class TopicSeal:
     """Seal and check the messages of one topic."""
 
@@ -87,6 +94,7 @@ class TopicSeal:
         self.topic = topic
         self.base = None if run_key is None else hashlib.blake2b(
             topic.encode() + b'\0', key=run_key, digest_size=MAC_BYTES)
+        self.vouched = Recent(VOUCHED_KEPT)  # bytes that passed check (recent.py)
 
     @property
     def on(self) -> bool:
@@ -118,7 +126,13 @@ class TopicSeal:
             return True
         if len(data) < 4 + MAC_BYTES:
             return False
-        return secrets.compare_digest(self.code(data), data[-MAC_BYTES:])
+        key = data if type(data) is bytes else bytes(data)
+        if self.vouched.get(key) is not None:
+            return True
+        ok = secrets.compare_digest(self.code(key), key[-MAC_BYTES:])
+        if ok:
+            self.vouched.put(key, True)
+        return ok
 
 
 def warn_if_unauthenticated(node: Any, auth: 'RunAuth', what: str) -> None:
@@ -145,7 +159,12 @@ class RunAuth:
         """The seal of topic name (made once: its key derivation is a hash per topic)."""
         seal = self._seals.get(name)
         if seal is None:
-            seal = self._seals[name] = TopicSeal(self.key, name)
+            # One per key and topic in the process: the nodes of a container share what
+            # passed (TopicSeal.vouched).
+            seal = _SEALS.get((self.key, name))
+            if seal is None:
+                seal = _SEALS[(self.key, name)] = TopicSeal(self.key, name)
+            self._seals[name] = seal
         return seal
 
     @classmethod

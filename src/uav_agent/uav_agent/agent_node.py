@@ -19,7 +19,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.type_description_service import START_TYPE_DESCRIPTION_SERVICE_PARAM
 
 from swarm_common import cpu_ledger
-from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
+from swarm_common.auth import AUTH_SPECS, VOUCHED_KEPT, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import AgentStateWriter, SprayWriter, StampedLinearWriter
 from swarm_common.convert import (density_from_cdr, field_to_msg, forecast_from_msg,
                                    observation_from_msg, stamp_ns)
@@ -33,6 +33,7 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import (LATCHED, LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT,
                               STREAM_OUT, step_inputs)
+from swarm_common.recent import Recent
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, period_ns
@@ -62,6 +63,10 @@ RUNTIME_SPECS = [
           choices=('lockstep', 'realtime')),
     TIMING_SPEC,
 ]
+
+
+# The beacons this process parsed, for its other agents (the same sealed bytes: recent.py).
+_PARSED = Recent(VOUCHED_KEPT)
 
 
 class AgentNode(Node):
@@ -349,11 +354,14 @@ class AgentNode(Node):
         self.try_step()
 
     def on_beacon(self, data: bytes) -> None:
-        try:
-            fields = BeaconFields(*read_agent_state(data))
-        except Exception as exc:  # noqa: BLE001 - a corrupt beacon must not stop the agent
-            self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
-            return
+        fields = _PARSED.get(data)
+        if fields is None:
+            try:
+                fields = BeaconFields(*read_agent_state(data))
+            except Exception as exc:  # noqa: BLE001 - a corrupt beacon must not stop the agent
+                self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
+                return
+            _PARSED.put(data, fields)
         got = self.proto.beacon(fields)
         if got.problem is not None:
             self.log_error(got.problem)
