@@ -131,9 +131,12 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
             profiler.disable()
             profiler.dump_stats(os.path.join(profile_dir, f'{name}-{os.getpid()}.prof'))
         cpu_ledger.dump(name)
+        # Before the nodes are destroyed: nothing publishes once the spin has ended, and a
+        # container of 150 agents outlived mission.sh's 10 s grace destroying them (SIGKILLed,
+        # its part cut, a whole N = 300 run marked incomplete).
+        rec.close()
         for n in nodes:
             n.destroy_node()
-        rec.close()  # after the nodes: their closing messages are in the part
         rclpy.try_shutdown()
         print_usage()
     return 0
