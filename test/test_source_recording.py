@@ -303,3 +303,55 @@ def test_the_clock_read_from_its_bytes_is_what_rosbags_decodes(little_endian):
         assert _clock_s(raw + bytes(16), _AUTH_CLOCK_BYTES) == _clock_s(raw)  # the mac after
         assert _clock_s(raw[:-1]) is None and _clock_s(raw + bytes(4)) is None
         assert _clock_s(b'\x00\x02' + bytes(raw[2:])) is None
+
+
+SLOW_TO_DESTROY = '''
+import sys, threading
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from swarm_common.node_main import run_nodes
+from swarm_common.sealed import SealedPublisher
+
+class Slow(Node):
+    """Publishes /clock 1, 2, 3 ..., then takes for ever to be destroyed (as a container of
+    150 agents takes longer than mission.sh's grace)."""
+    def __init__(self):
+        super().__init__('slow')
+        self.pub = SealedPublisher(self, Clock, '/clock', 10, None)
+        self.k = 0
+        self.create_timer(0.01, self.tick)
+    def tick(self):
+        if self.k < 5:
+            self.k += 1
+            msg = Clock()
+            msg.clock.sec = self.k
+            self.pub.publish(msg)
+            print('published', self.k, flush=True)
+    def destroy_node(self):
+        print('destroying', flush=True)
+        threading.Event().wait()
+
+sys.exit(run_nodes('slow', lambda: [Slow()]))
+'''
+
+
+def test_a_process_killed_while_it_destroys_its_nodes_leaves_a_whole_part(procs, tmp_path):
+    """SIGINT, then SIGKILL while the nodes are being destroyed: the part was closed when the
+    spin ended, so it has its footer and every message published, and the merge books no cut
+    part (an N = 300 run was marked incomplete for a container SIGKILLed in its destroy)."""
+    import sys
+    parts = tmp_path / 'bag_parts'
+    parts.mkdir()
+    (parts / 'recording.json').write_text('{"profile": "full", "max_bytes": 0}')
+    p = procs.spawn([sys.executable, '-c', SLOW_TO_DESTROY], name='slow',
+                    env={'SPILL_BAG_PARTS': str(parts)})
+    p.wait_for_line(r'published 5', 60.0)
+    p.signal_group(signal.SIGINT)
+    p.wait_for_line(r'destroying', 30.0)
+    p.signal_group(signal.SIGKILL)
+    assert p.wait_exit(30.0) == -signal.SIGKILL
+    r = merge_parts(parts, tmp_path / 'bag')
+    assert r.cut == [] and r.parts == 1 and r.messages == 5, r
+    with AnyReader([tmp_path / 'bag']) as reader:
+        got = [reader.deserialize(raw, c.msgtype).clock.sec for c, _, raw in reader.messages()]
+    assert got == [1, 2, 3, 4, 5]
