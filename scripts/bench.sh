@@ -5,7 +5,8 @@
 # --scale-only (N = 10, 30, 100 with one beacon topic and with tiles, and N = 300 with tiles
 #   for 60 s; ~35 min)
 # --safety-only (the safety filter: us per call, agent-step with and without it)
-# --realtime-only (that, and realtime quality: stale commands and step lateness, N = 10 and 50)
+# --realtime-only (that, and realtime quality: stale commands and step lateness, N = 10, 50
+#   and 100)
 # --core-only (the coverage core: ours beside CoverageControl's C++ core on one field)
 # --floor-only (where a step's CPU goes: ready queue, wait set, null agents, reference; and the
 #   CPU per agent-step at N = 10 and 100 in lehr1984_realistic, radio 60 m; ~9 min)

@@ -193,7 +193,8 @@ def safety_filter_cost(sim_s: float = 6.0) -> tuple[float, float, float]:
     return call_us, per_step[0], per_step[1]
 
 
-REALTIME_CASES = [(10, 50.0), (50, 10.0)]  # (agents, control rate [Hz]): the issue's two
+REALTIME_CASES = [(10, 50.0), (50, 10.0), (100, 10.0)]  # (agents, control rate [Hz]); at
+# most 1 % stale is the target at N = 10, 50 Hz and (issue 41) N = 100, 10 Hz
 
 
 def realtime_quality(work: Path, domain: int, sim_s: float = 20.0) -> list[dict]:
