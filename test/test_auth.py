@@ -153,9 +153,10 @@ def test_a_key_file_is_checked_on_the_open_file_not_through_a_link(tmp_path):
 
 
 def test_what_passed_serves_the_other_nodes_of_the_process_and_nothing_else():
-    """Two nodes' RunAuths of one run share a topic's seal: bytes the first checked pass the
-    second without a new code (TopicSeal.vouched), a forgery is never kept (refused at every
-    delivery), another run or topic shares nothing, and the memory is bounded."""
+    """Two nodes' RunAuths of one run share a topic's seal: once two subscriptions read it,
+    bytes the first checked pass the second without a new code (TopicSeal.vouched), a forgery
+    is never kept (refused at every delivery), another run or topic shares nothing, and the
+    memory is bounded."""
     from swarm_common.auth import VOUCHED_KEPT
     from swarm_common.recent import Recent
     a, b = RunAuth(MASTER, 'run-v'), RunAuth(MASTER, 'run-v')
@@ -163,6 +164,8 @@ def test_what_passed_serves_the_other_nodes_of_the_process_and_nothing_else():
     assert sa is sb and a.topic('/uav_0/odom') is not sa
     assert RunAuth(MASTER, 'run-w').topic('/swarm/states') is not sa
     data = sa.seal(beacon_bytes(1.25))
+    assert sb.check(data) and not sa.vouched.values  # one reader in the process: nothing kept
+    sa.readers = 2  # two nodes' sealed subscriptions (sealed.sealed_subscription counts them)
     assert sb.check(data) and data in sa.vouched.values
     forged = data[:-1] + bytes([data[-1] ^ 1])
     for _ in range(3):

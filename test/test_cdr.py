@@ -263,3 +263,27 @@ def test_density_from_cdr_reads_what_rclpy_reads_and_refuses_a_cut(seed):
                                           stamp, 'map'))
     with pytest.raises(BadMessage, match='all zero'):
         density_from_cdr(zero)
+
+
+@pytest.mark.parametrize('frame', ['map', '', 'map_with_a_longer_frame'])
+def test_spray_command_fields_read_what_rclpy_reads_and_a_cut_one_raises(frame):
+    """wire.read_spray_command's fast path on rclpy's bytes of any SprayCommand, and on the
+    SprayWriter's patched bytes; a cut message raises (the world drops it, naming it)."""
+    import struct as st
+    from coverage_msgs.msg import SprayCommand
+    from swarm_common.cdr import SprayWriter, spray_command_fields
+    rng = random.Random(len(frame))
+    for _ in range(20):
+        m = SprayCommand(agent_id=rng.randrange(0, 2 ** 32), spraying=rng.random() < 0.5)
+        m.header.frame_id = frame
+        m.header.stamp.sec, m.header.stamp.nanosec = rng.randrange(0, 2 ** 31), rng.randrange(
+            0, 10 ** 9)
+        data = serialize_message(m)
+        assert spray_command_fields(data) == (m.header.stamp.sec, m.header.stamp.nanosec,
+                                              m.agent_id, m.spraying)
+        w = SprayWriter(data)
+        assert spray_command_fields(bytes(w.patch(5, 7, not m.spraying))) == \
+            (5, 7, m.agent_id, not m.spraying)
+        with pytest.raises(st.error):
+            spray_command_fields(data[:4 + 12 + len(frame) + 1 + 3])
+    assert spray_command_fields(b'\x00\x00' + bytes(30)) is None  # big-endian: rclpy reads it

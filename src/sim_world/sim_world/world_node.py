@@ -18,14 +18,14 @@ from coverage_msgs.msg import (AgentHello, AuthAccelStamped, AuthClock, AuthOdom
                                OilObservation, RadioLinks, SprayCommand, SprayDeposits)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import OdometryWriter
 from swarm_common.convert import (density_from_cdr, deposits_to_msg, field_cdr,
-                                   observation_to_msg, stamp_ns, time_msg)
+                                   observation_to_msg, time_msg)
 from swarm_common.errors import BadMessage
 from swarm_common.grid import Field, other_grid
 from swarm_common.hello import hello_agent
@@ -42,7 +42,7 @@ from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import radio_links
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
 from swarm_common.timing import TIMING_SPEC, write_timing
-from swarm_common.wire import read_accel_stamped, read_twist_stamped
+from swarm_common.wire import read_accel_stamped, read_spray_command, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS, WorldConfig
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, WorldCore
@@ -180,13 +180,17 @@ class WorldNode(Node):
             self.log_sent_again(f'/uav_{i}/{self.cmd_name}', stamp)
 
     def on_spray(self, i: int, data: bytes) -> None:
-        msg = deserialize_message(data, SprayCommand)
-        if msg.agent_id != i:
-            self.get_logger().error(f'/uav_{i}/cmd_spray: dropped a command with agent_id '
-                                    f'{msg.agent_id} on agent {i}\'s topic')
+        try:
+            sec, nanosec, agent_id, spraying = read_spray_command(data)
+        except Exception as exc:  # noqa: BLE001 - a corrupt command must not stop the world
+            self.get_logger().error(f'/uav_{i}/cmd_spray: dropped an undecodable message ({exc})')
             return
-        stamp = stamp_ns(msg.header.stamp)
-        if self.proto.spray(i, stamp, bool(msg.spraying)) == DROPPED:
+        if agent_id != i:
+            self.get_logger().error(f'/uav_{i}/cmd_spray: dropped a command with agent_id '
+                                    f'{agent_id} on agent {i}\'s topic')
+            return
+        stamp = sec * NS + nanosec
+        if self.proto.spray(i, stamp, bool(spraying)) == DROPPED:
             self.log_sent_again(f'/uav_{i}/cmd_spray', stamp)
 
     def log_sent_again(self, topic: str, stamp: int) -> None:

@@ -95,6 +95,10 @@ class TopicSeal:
         self.base = None if run_key is None else hashlib.blake2b(
             topic.encode() + b'\0', key=run_key, digest_size=MAC_BYTES)
         self.vouched = Recent(VOUCHED_KEPT)  # bytes that passed check (recent.py)
+        # Subscriptions of this process that check this topic (sealed.sealed_subscription):
+        # what passed is kept only where another may take the same bytes (a container's
+        # beacons), not on a topic one node reads (its odometry, the world's commands).
+        self.readers = 0
 
     @property
     def on(self) -> bool:
@@ -126,6 +130,8 @@ class TopicSeal:
             return True
         if len(data) < 4 + MAC_BYTES:
             return False
+        if self.readers < 2:
+            return secrets.compare_digest(self.code(data), data[-MAC_BYTES:])
         key = data if type(data) is bytes else bytes(data)
         if self.vouched.get(key) is not None:
             return True

@@ -266,6 +266,21 @@ class AgentStateWriter:
         return self.buf
 
 
+_ID_FLAG = struct.Struct('<I?')  # SprayCommand: agent_id, spraying
+
+
+def spray_command_fields(data: bytes) -> tuple[int, int, int, bool] | None:
+    """(sec, nanosec, agent_id, spraying) of a CDR little-endian coverage_msgs/SprayCommand
+    (the layout SprayWriter patches); None if not that encoding, struct.error if cut. The world
+    took each through rclpy's deserialiser, ten per radio step on its critical path."""
+    h = _header(data)
+    if h is None:
+        return None
+    body, sec, nanosec, off = h
+    agent_id, spraying = _ID_FLAG.unpack_from(body, _align(off, 4))
+    return sec, nanosec, agent_id, spraying
+
+
 class SprayWriter:
     """Serialised nozzle command for one agent: a coverage_msgs/SprayCommand template (its frame
     id and agent id set), patched per radio step with the stamp and the nozzle flag. Building

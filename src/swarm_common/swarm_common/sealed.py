@@ -109,4 +109,5 @@ def sealed_subscription(node: Node, msg_type, topic: str, callback: Callable[[by
             forgeries(sub.topic_name, data)
     sub = node.create_subscription(msg_type, topic, checked, qos, raw=True)
     seal = auth.topic(sub.topic_name)
+    seal.readers += 1
     return sub

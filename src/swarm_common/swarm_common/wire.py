@@ -45,6 +45,16 @@ def read_twist_stamped(data: bytes) -> tuple[int, int, float, float]:
     return _stamped_linear(data, 'TwistStamped', 'twist')
 
 
+def read_spray_command(data: bytes) -> tuple[int, int, int, bool]:
+    """(sec, nanosec, agent_id, spraying) of a coverage_msgs/SprayCommand."""
+    f = cdr.spray_command_fields(data)
+    if f is not None:
+        return f
+    from coverage_msgs.msg import SprayCommand
+    m = _deserialize(data, SprayCommand)
+    return m.header.stamp.sec, m.header.stamp.nanosec, m.agent_id, bool(m.spraying)
+
+
 def read_agent_state(data: bytes) -> tuple:
     """(sec, nanosec, agent_id, px, py, vx, vy, tracking_error, converged, spraying, bx, by,
     phase, ax, ay, obs_sec, obs_nanosec, obs_cells, obs_thickness) of a
