@@ -12,6 +12,7 @@ import argparse
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -310,7 +311,7 @@ FLAT_UP_TO = 100  # the largest case also run with one beacon topic
 def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bool,
               work: Path, domain: int, per_process: int = 0, sets: tuple[str, ...] = (),
               tag: str = '') -> dict:
-    """One whole mission as a user runs it (recorder on, Rerun off): start-up, stepping
+    """One whole mission as a user runs it (recording on, Rerun off): start-up, stepping
     real-time factor, CPU per step of each kind of process, total peak RSS, radio deliveries."""
     tag = tag or f'scale-n{n}-{"tiled" if tiled else "flat"}'
     out = work / tag
@@ -323,11 +324,15 @@ def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bo
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     t = time.monotonic()
-    subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run(argv, env=env, check=True, stdout=subprocess.PIPE, text=True)
     total = time.monotonic() - t
     s = json.loads((out / 'summary.json').read_text())
     procs = json.loads((out / 'processes.json').read_text())
     steps = max(1, s['steps'])
+    # Recording at the source has no recorder process: its cost is the appends (in each
+    # process's own line) and the merge, mission.sh's one thread at the end.
+    merged = re.search(r'parts merged in ([\d.]+) s', done.stdout)
+    merge_ms = 1e3 * float(merged.group(1)) / steps if merged else 0.0
 
     def cpu_ms(pred) -> float:
         return 1e3 * sum(v['cpu_s'] for k, v in procs.items() if pred(k)) / steps
@@ -335,7 +340,7 @@ def scale_run(n: int, scenario: str, radio_range: float, sim_s: float, tiled: bo
             'stepping_rtf': s['stepping_real_time_factor'], 'rtf': s['real_time_factor'],
             'total_s': total, 'world_ms': cpu_ms(lambda k: k == 'sim_world'),
             'agents_ms': cpu_ms(lambda k: k.startswith('uav_')),
-            'recorder_ms': cpu_ms(lambda k: k == 'recorder'),
+            'recorder_ms': cpu_ms(lambda k: k == 'recorder') + merge_ms,
             'spill_ms': cpu_ms(lambda k: k == 'spill_model'),
             'rss_mb': sum(v['rss_mb'] for v in procs.values()),
             'processes': len(procs), 'radio': s.get('radio') or {},
@@ -360,7 +365,7 @@ def scale(work: Path, domain: int) -> None:
               f'deliveries {tile["radio"].get("delivered_per_agent_per_radio_step", 0) / max(1e-9, flat["radio"].get("delivered_per_agent_per_radio_step", 0)):.2f}x',
               flush=True)
     print('\n| N | scenario | range [m] | beacons | start-up [s] | stepping [x real time] | '
-          'whole run [x] | CPU per step [ms]: world / agents / recorder / spill | total peak '
+          'whole run [x] | CPU per step [ms]: world / agents / recording (merge) / spill | total peak '
           'RSS [MB] (processes) | delivered / used per agent per radio step | agents lost |')
     print('|---|---|---|---|---|---|---|---|---|---|---|')
     for scenario, rng, r in rows:
