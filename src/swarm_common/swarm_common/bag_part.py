@@ -162,7 +162,7 @@ class PartWriter:
             self.lost = self.lost or f'closing {self.path}: {exc}'
 
 
-PARTS_DIR = 'bag_parts'  # a run folder's parts while it records at the source
+PARTS = 'bag_parts'  # a run folder's parts while it records at the source (RUN/bag_parts)
 
 
 def run_parts_of(argv: list[str]) -> str:
@@ -170,7 +170,7 @@ def run_parts_of(argv: list[str]) -> str:
     (RUN/bag_parts, with its recording.json), or ''."""
     for k, a in enumerate(argv[:-1]):
         if a == '--params-file':
-            parts = Path(argv[k + 1]).parent / PARTS_DIR
+            parts = Path(argv[k + 1]).parent / PARTS
             if (parts / CONFIG).is_file():
                 return str(parts)
     return ''

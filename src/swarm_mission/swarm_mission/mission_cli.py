@@ -25,8 +25,9 @@ from swarm_common.timing import read_timing
 from swarm_mission.discovery import client_env, parse_server, server_argv, server_env
 from swarm_mission.launch import (Process, checkout_root, claim_free_domain, cpu_report, exe,
                                   ros_param, wait_for)
-from swarm_common.bag_part import CONFIG as PART_CONFIG, ENV as PARTS_ENV, LOST as PART_LOST
-from swarm_tools.bag_merge import PARTS, ensure_bag
+from swarm_common.bag_part import (CONFIG as PART_CONFIG, ENV as PARTS_ENV, LOST as PART_LOST,
+                                    PARTS)
+from swarm_tools.bag_merge import ensure_bag
 from swarm_tools.recorder import RECORDING_LOST
 from swarm_mission.rerun_serve import READY_LINE, WebViewer
 from swarm_mission.scenario import Scenario, write_params

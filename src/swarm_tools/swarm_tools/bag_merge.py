@@ -26,12 +26,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
 
-from swarm_common.bag_part import CONFIG, LOST, PARTS_DIR
+from swarm_common.bag_part import CONFIG, LOST, PARTS
 from swarm_tools.bag_types import typestore
 from swarm_tools.libyaml import use_libyaml
 from swarm_tools.mcap_append import MessageAppender
 
-PARTS = PARTS_DIR  # the run folder's parts, while the run records at the source
 use_libyaml()  # rosbags' metadata and QoS text through libyaml: a third of a merge in ruamel
 _ZERO = QosTime(sec=0, nsec=0)
 
@@ -185,7 +184,6 @@ def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int,
     if data[:8] != _MAGIC:
         out.result.cut.append(path.name)
         return
-    top = _Records(data)
 
     def records(rec: _Records, off: int, end: int):
         nonlocal footer
@@ -203,26 +201,25 @@ def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int,
             elif op == 0x06:  # a chunk (a live recorder's file): its records, uncompressed
                 _, _, size, _ = _CHUNK.unpack_from(rec.buf, b)
                 compression, off2 = rec.string(b + _CHUNK.size)
+                if compression not in ('', 'zstd'):
+                    raise _Cut
                 (n,) = struct.unpack_from('<Q', rec.buf, off2)
                 raw = rec.buf[off2 + 8:off2 + 8 + n]
                 inner = zstd.decompress(raw) if compression == 'zstd' else bytes(raw)
-                if compression not in ('', 'zstd') or len(inner) != size:
+                if len(inner) != size:
                     raise _Cut
                 yield from records(_Records(inner), 0, len(inner))
-            elif op == 0x02:
+            elif op == 0x02:  # the footer: nothing after it is read
                 footer = True
                 return
-    view = memoryview(data)
-    top.buf = view
     try:
-        for cid, log, msg in records(top, 8, len(data)):
+        for cid, log, msg in records(_Records(memoryview(data)), 8, len(data)):
             conn = conns.get(cid)
             if conn is not None:
                 seq += 1
                 yield log, rank, seq, conn, msg
     except (_Cut, struct.error, UnicodeDecodeError, zstd.ZstdError):
-        if footer:
-            raise RuntimeError(f'{path}: unreadable before its footer') from None
+        pass  # a cut record: what came before it is merged, the file booked as cut below
     if not footer:
         out.result.cut.append(path.name)
 
