@@ -165,8 +165,29 @@ def test_the_source_bag_holds_what_a_live_recorder_of_the_same_run_holds(procs, 
         return got
     ours, theirs = by_topic(out / 'bag'), by_topic(live)
     assert set(ours) == set(theirs) and len(ours) == 3 * 4 + 8  # per agent, and the run's
+    # The live recorder is not waited for in a run that records at the source: a writer it
+    # had not matched yet when it sent is missing from its bag (a loaded CI host once matched
+    # the spill model 2.4 s late, and the latched topics gave it their newest field only).
+    # What it took is in ours to the byte and as often; what ours holds is every message its
+    # publishers say they sent (their closing lines), and where the live recorder missed
+    # nothing the two are equal.
     for topic in ours:
-        assert ours[topic] == theirs[topic], topic
+        assert not theirs[topic] - ours[topic], topic
+    sent = {}
+    for log in (out / 'logs').glob('*.log'):
+        for m in re.finditer(r'(?:agent (\d+)|spill_model|world): published (.*)',
+                             log.read_text()):
+            for name, n in re.findall(r'([\w/]+) (\d+)', m.group(2)):
+                if m.group(1) is not None and name != 'swarm/states':
+                    name = f'uav_{m.group(1)}/{name}'
+                sent['/' + name] = sent.get('/' + name, 0) + int(n)
+    odom = sent.pop('/odom')  # the world's count over its agents
+    assert sum(sum(ours[f'/uav_{i}/odom'].values()) for i in range(3)) == odom
+    for topic in ('/clock', '/radio_links'):  # /clock the world's, /world/clock too; no links
+        sent.pop(topic)
+    assert len(sent) == 3 * 3 + 6, sent  # cmd_accel, cmd_spray, status per agent; the rest
+    for topic, n in sent.items():
+        assert sum(ours.get(topic, Counter()).values()) == n, topic
     assert sum(ours['/clock'].values()) == 101
     auth = run_auth(out)
     for topic, msgs in ours.items():
