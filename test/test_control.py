@@ -1,4 +1,5 @@
-"""Sliding-mode control (eqs. 10-11, 18), the eq. 17 filter, convergence flag and eq. 19 dynamics.
+"""The compiled law: sliding-mode control (eqs. 10-11, 18), smc_smooth, Lloyd, TVD's tracking,
+the eq. 17 filter; convergence flag and eq. 19 dynamics.
 
 Expected values come from the equations' closed forms, not from earlier runs of the code.
 """
@@ -8,41 +9,96 @@ import numpy as np
 import pytest
 
 from sim_world.dynamics import Disturbance, integrate, propagate_exact
-from uav_agent.centroid_filter import CentroidFilter
-from uav_agent.controllers import Observation, SlidingModeController
 from uav_agent.convergence import ConvergenceMonitor
-from uav_agent.sliding_mode import SmcGains, regularised_rate_term, saturation, sliding_surface
+from uav_agent.law import lloyd_law, smc_law, smooth_law, tvd_law
+from uav_agent.sliding_mode import SmcGains
+from uav_agent.super_twisting import StaGains
 
 T = 0.02  # 50 Hz
 
 
+def filter_only(xi, theta, period):
+    """The compiled eq. 17 filter with a law that commands nothing (TVD, kv = 0)."""
+    return tvd_law(0.0, 0.0, xi, theta, period)
+
+
 def simulate(e0, v0, seconds, alpha=0.0, omega=2.0, gains=SmcGains()):
     """One agent tracking a static centroid at the origin; returns times and |e|."""
-    ctrl = SlidingModeController(gains)
-    filt = CentroidFilter(1.0, 5.0, T)
+    law = smc_law(gains, 1.0, 5.0, T)
     p, v = np.array([e0], float), np.array([v0], float)
-    c = np.zeros(2)
     times, errs = [], []
     for k in range(int(round(seconds / T))):
-        cf, dcf, ddcf = filt.estimate(c)
-        out = ctrl.control(Observation(k * T, p[0], v[0], c, cf, dcf, ddcf))
-        filt.advance(c)
+        u = law.step(p[0, 0], p[0, 1], v[0, 0], v[0, 1], 0.0, 0.0)[5]
         times.append(k * T)
         errs.append(float(np.hypot(*p[0])))
-        p, v, _ = integrate(p, v, out.u[None, :], k * T, T, Disturbance(alpha, omega), np.zeros(1), 4)
+        p, v, _ = integrate(p, v, u[None, :], k * T, T, Disturbance(alpha, omega), np.zeros(1), 4)
     return np.array(times), np.array(errs)
 
 
-def test_saturation_is_linear_inside_the_layer_and_sign_outside():
-    np.testing.assert_allclose(saturation([0.05, -0.2, 0.3], 0.1), [0.5, -1.0, 1.0])
+def sliding_surface(z1, z2, beta):
+    """sigma = z2 + beta sign(z1) |z1|^(1/2), eq. 10 (the test's own, for the bounds)."""
+    return z2 + beta * np.sign(z1) * np.sqrt(np.abs(z1))
 
 
-def test_sliding_surface_and_regularised_term_are_finite_at_zero_error():
-    g = SmcGains()
-    z1, z2 = np.zeros(2), np.array([0.3, -0.3])
-    assert np.all(np.isfinite(regularised_rate_term(z1, z2, g)))
-    assert np.all(np.abs(regularised_rate_term(z1, z2, g)) <= g.beta + g.lambda_margin)
-    np.testing.assert_allclose(sliding_surface(np.array([4.0, -1.0]), np.zeros(2), 2.0), [4.0, -2.0])
+@pytest.mark.parametrize('z1, v, sigma, u', [
+    # At z1 = 0 the rate term z2 |z1|^(-1/2) is clipped to lambda = 3 and sat(sigma / eps) to 1.
+    ((0.0, 0.0), (0.3, -0.3), (0.3, -0.3), (-0.5 * 2 * 3 - 5, 0.5 * 2 * 3 + 5)),
+    # Inside the layer sat is linear: sigma / eps = (0.5, -0.2); rate (5 -> 3, -2).
+    ((0.0, 0.0), (0.05, -0.02), (0.05, -0.02), (-3.0 - 2.5, 2.0 + 1.0)),
+    # At rest away from C: sigma = beta sign(z1) |z1|^(1/2), u = -M sign(sigma).
+    ((4.0, -1.0), (0.0, 0.0), (4.0, -2.0), (-5.0, 5.0)),
+])
+def test_the_first_smc_step_is_eqs_10_11_and_18_with_the_filter_at_rest(z1, v, sigma, u):
+    # The filter starts at rest on the first centroid (C^a = C, dC^a = ddC^a = 0), so
+    # z2 = v and u = -(1/2) beta z2 |z1|^(-1/2) - M sat(sigma / eps) in closed form.
+    c = np.array([3.0, 7.0])
+    law = smc_law(SmcGains(), 1.0, 5.0, T)
+    rows = law.step(c[0] + z1[0], c[1] + z1[1], v[0], v[1], c[0], c[1])
+    np.testing.assert_array_equal(rows[0], c)
+    np.testing.assert_array_equal(rows[1:3], np.zeros((2, 2)))
+    np.testing.assert_allclose(rows[3], z1, atol=1e-15)
+    np.testing.assert_allclose(rows[4], sigma, rtol=1e-14)
+    np.testing.assert_allclose(rows[5], u, rtol=1e-14)
+    assert np.all(np.isfinite(rows))
+
+
+def test_accel_max_scales_the_smc_command_down_along_its_direction():
+    free = smc_law(SmcGains(), 1.0, 5.0, T).step(4.0, -1.0, 0.0, 0.0, 0.0, 0.0)[5]
+    bound = smc_law(SmcGains(accel_max=2.0), 1.0, 5.0, T).step(4.0, -1.0, 0.0, 0.0, 0.0, 0.0)[5]
+    np.testing.assert_allclose(bound, free * 2.0 / np.hypot(*free), rtol=1e-15)
+    # On a single integrator the command is the velocity dC^a - beta sign(z1) |z1|^(1/2).
+    first = smc_law(SmcGains(accel_max=2.0), 1.0, 5.0, T, first_order=True)
+    np.testing.assert_allclose(first.step(4.0, -1.0, 0.0, 0.0, 0.0, 0.0)[5], [-4.0, 2.0])
+
+
+def test_smc_smooth_is_the_layered_surface_and_the_super_twisting_law():
+    g = StaGains()
+    law = smooth_law(g, 0.0, 1.0, 5.0, T)
+    z1, v = np.array([0.5, -0.005]), np.array([0.1, 0.0])  # outside and inside the layer
+    rows = law.step(z1[0], z1[1], v[0], v[1], 0.0, 0.0)
+    root_l = math.sqrt(g.layer)
+    phi = np.array([math.sqrt(0.5), -0.005 / root_l])
+    dphi = np.array([0.5 / math.sqrt(0.5), 1.0 / root_l])
+    sigma = v + g.beta * phi
+    np.testing.assert_allclose(rows[4], sigma, rtol=1e-14)
+    u = -g.beta * dphi * v - g.k1 * np.sqrt(np.abs(sigma)) * np.sign(sigma)  # w = 0 at first
+    np.testing.assert_allclose(rows[5], u, rtol=1e-14)
+    # w_dot = -k2 sign(sigma), one explicit Euler period per step.
+    np.testing.assert_allclose(law.state()[3], -T * g.k2 * np.sign(sigma), rtol=1e-15)
+    law.reset()
+    started, _, _, w = law.state()
+    assert not started and w == (0.0, 0.0)
+
+
+def test_lloyd_and_tvd_commands_are_their_closed_forms():
+    e, v = np.array([1.0, -2.0]), np.array([0.5, 0.25])
+    pd = lloyd_law(1.0, 2.0, 0.7, 0.0, 1.0, 5.0, T).step(*(e + 1.0), *v, 1.0, 1.0)
+    np.testing.assert_allclose(pd[5], -1.0 * e - 2.0 * v)  # dC^a = 0 at the first step
+    first = lloyd_law(1.0, 2.0, 0.7, 0.0, 1.0, 5.0, T, first_order=True)
+    np.testing.assert_allclose(first.step(*e, *v, 0.0, 0.0)[5], -0.7 * e)
+    tvd = tvd_law(5.0, 0.0, 1.0, 5.0, T).step(*e, *v, 0.0, 0.0, 0.3, -0.1)
+    np.testing.assert_allclose(tvd[5], 5.0 * (np.array([0.3, -0.1]) - v))
+    np.testing.assert_array_equal(tvd[4], [0.0, 0.0])
 
 
 def test_nominal_smc_converges_within_the_finite_time_bound_of_eqs_14_to_16():
@@ -72,11 +128,10 @@ def test_with_the_eq_19_disturbance_the_error_stays_within_the_boundary_layer_bo
 
 def test_filter_tracks_a_ramp_with_the_type_one_lag():
     a, xi, theta = 0.3, 1.0, 5.0
-    f = CentroidFilter(xi, theta, T)
+    f = filter_only(xi, theta, T)
     for k in range(1000):
         c = np.array([a * k * T, -a * k * T])
-        cf, dcf, ddcf = f.estimate(c)
-        f.advance(c)
+        cf, dcf, ddcf = f.step(0.0, 0.0, 0.0, 0.0, *c)[:3]
     # Steady state of eq. 17 for C = a t: C - C^a = 2 xi a / theta, dC^a = a, ddC^a = 0; the
     # input held over each period lags the ramp by half a period, a T / 2 more.
     lag = 2 * xi * a / theta + a * T / 2
@@ -92,13 +147,11 @@ def test_filter_follows_a_sinusoid_with_the_transfer_function_gain_and_phase():
     # H(jw) = theta^2 / (theta^2 - w^2 + 2j xi theta w) = 25 / (24 + 10j): |H| = 25/26.
     gain = theta ** 2 / math.hypot(theta ** 2 - w ** 2, 2 * xi * theta * w)
     phase = -math.atan2(2 * xi * theta * w, theta ** 2 - w ** 2)
-    f = CentroidFilter(xi, theta, 0.001)
+    f = filter_only(xi, theta, 0.001)
     out, ts = [], []
     for k in range(40000):
         t = k * 0.001
-        c = np.array([math.sin(w * t), 0.0])
-        cf, _, _ = f.estimate(c)
-        f.advance(c)
+        cf = f.step(0.0, 0.0, 0.0, 0.0, math.sin(w * t), 0.0)[0]
         if t > 20:
             out.append(cf[0])
             ts.append(t)

@@ -605,6 +605,8 @@ py::tuple cloud_mass(const IdArray& cells, const Array& weights, const Array& po
 
 }  // namespace
 
+void register_law(py::module_& mod);  // coverage_law.cpp: the per-step control law
+
 PYBIND11_MODULE(_coverage_core, mod) {
   mod.doc() = "Coverage geometry and integrals (compiled): cells and their density moments.";
   mod.attr("WORKSPACE_EDGE") = kWorkspaceEdge;
@@ -640,4 +642,5 @@ PYBIND11_MODULE(_coverage_core, mod) {
   mod.def("cloud_mass", &cloud_mass, py::arg("cells"), py::arg("weights"),
           py::arg("point_mass"), py::arg("size"),
           "(oil per cell, mass off the grid) of points with masses and cloud-in-cell weights.");
+  register_law(mod);
 }

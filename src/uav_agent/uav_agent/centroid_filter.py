@@ -3,20 +3,12 @@
 ddC^a + 2 xi theta dC^a + theta^2 (C^a - C) = 0 per axis: a critically damped (xi = 1) tracker
 of the raw centroid C whose states give dC and ddC without differentiating C numerically. With C
 held over one control period T the update x+ = Phi x + Gamma C is exact (matrix exponential).
+The filter runs compiled with the control law (law.py: CoverageLaw, which starts at rest on the
+first raw centroid it sees); this module gives it Phi and Gamma.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-
-
-@dataclass
-class FilterState:
-    """C^a [m], dC^a [m/s] per axis; both (2,)."""
-
-    position: np.ndarray
-    velocity: np.ndarray
 
 
 def small_expm(m: np.ndarray) -> np.ndarray:
@@ -49,31 +41,3 @@ def filter_matrices(xi: float, theta: float, period: float) -> tuple[np.ndarray,
     e = small_expm(aug)
     return e[:2, :2], e[:2, 2]
 
-
-def filter_acceleration(state: FilterState, raw: np.ndarray, xi: float, theta: float) -> np.ndarray:
-    """ddC^a = -2 xi theta dC^a - theta^2 (C^a - C) [m/s^2], eq. 17."""
-    return -2.0 * xi * theta * state.velocity - theta * theta * (state.position - raw)
-
-
-class CentroidFilter:
-    """Eq. 17 on both axes; starts at rest on the first raw centroid it sees."""
-
-    def __init__(self, xi: float, theta: float, period: float) -> None:
-        self.xi, self.theta = xi, theta
-        self.phi, self.gamma = filter_matrices(xi, theta, period)
-        self.state: FilterState | None = None
-
-    def estimate(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(C^a, dC^a, ddC^a) at this step given the raw centroid C of this step."""
-        raw = np.asarray(raw, float)
-        if self.state is None:
-            self.state = FilterState(raw.copy(), np.zeros(2))
-        acc = filter_acceleration(self.state, raw, self.xi, self.theta)
-        return self.state.position.copy(), self.state.velocity.copy(), acc
-
-    def advance(self, raw: np.ndarray) -> None:
-        """Propagate the state one period with raw held (call after estimate)."""
-        assert self.state is not None
-        x = np.stack([self.state.position, self.state.velocity])  # (2 states, 2 axes)
-        x_next = self.phi @ x + np.outer(self.gamma, np.asarray(raw, float))
-        self.state = FilterState(x_next[0], x_next[1])

@@ -21,10 +21,8 @@ from swarm_common.tiles import within_range
 from swarm_common.timebase import NS
 from uav_agent.belief import (Belief, BeliefParams, Prior, flat_prior, forecast_prior,
                               shared_problem)
-from uav_agent.centroid_filter import CentroidFilter
-from uav_agent.controllers import (Controller, LloydController, NeighbourTerms, Observation,
-                                   SlidingModeController, SmoothSlidingModeController,
-                                   TvdController)
+from uav_agent.controllers import NeighbourTerms, tvd_desired
+from uav_agent.law import CoverageLaw, lloyd_law, smc_law, smooth_law, tvd_law
 from uav_agent.convergence import ConvergenceMonitor
 from coverage_core.integrals import CellMoments, cell_moments
 from uav_agent.payload import COVERING, Payload, transit_command
@@ -40,6 +38,8 @@ from coverage_core.voronoi import (Cell, buffered_cell, ccw_polygon, closest_poi
 
 
 UNKNOWN_ERROR = 1e9  # beacon tracking_error before the first step [m]
+ZERO2 = np.zeros(2)
+ZERO2.flags.writeable = False  # shared by every step without a TVD b_i
 
 
 def accel_bound(p: AgentConfig, mission: MissionConfig) -> float:
@@ -48,21 +48,21 @@ def accel_bound(p: AgentConfig, mission: MissionConfig) -> float:
     return min(bounds) if bounds else 0.0
 
 
-def make_controller(p: AgentConfig, mission: MissionConfig) -> Controller:
-    """The controller named by p.controller with its gains from p, in the form of the
-    mission's vehicle (an acceleration or a velocity command)."""
+def make_law(p: AgentConfig, mission: MissionConfig) -> CoverageLaw:
+    """The eq. 17 filter and the controller named by p.controller, with their gains from p, in
+    the form of the mission's vehicle (an acceleration or a velocity command): law.py."""
     first = mission.dynamics == 'single_integrator'
     a = accel_bound(p, mission)
+    T = 1.0 / mission.control_rate
     if p.controller == 'lloyd':
-        return LloydController(p.lloyd_kp, p.lloyd_kd, a, first, p.lloyd_kappa)
+        return lloyd_law(p.lloyd_kp, p.lloyd_kd, p.lloyd_kappa, a, p.xi, p.theta, T, first)
     if p.controller == 'tvd':
-        return TvdController(p.tvd_kappa, p.tvd_kv, a, first)
+        return tvd_law(p.tvd_kv, a, p.xi, p.theta, T, first)
     if p.controller == 'smc_smooth':
-        return SmoothSlidingModeController(
-            StaGains(p.beta, p.sta_k1, p.sta_k2, p.z1_layer),
-            1.0 / mission.control_rate, a, first)
-    return SlidingModeController(SmcGains(p.beta, p.m_gain, p.eps, p.delta,
-                                          p.lambda_margin, a), first)
+        return smooth_law(StaGains(p.beta, p.sta_k1, p.sta_k2, p.z1_layer), a, p.xi, p.theta,
+                          T, first)
+    return smc_law(SmcGains(p.beta, p.m_gain, p.eps, p.delta, p.lambda_margin, a), p.xi,
+                   p.theta, T, first)
 
 
 def safety_bounds(p: AgentConfig, mission: MissionConfig) -> SafetyBounds:
@@ -151,9 +151,9 @@ class AgentCore:
         self.params, self.mission = params, mission
         self.workspace = ccw_polygon(mission.workspace)
         self.period = 1.0 / mission.control_rate
-        self.filter = CentroidFilter(params.xi, params.theta, self.period)
-        self.controller = make_controller(params, mission)
-        self.first_order = self.controller.first_order
+        self.law = make_law(params, mission)
+        self.first_order = self.law.first_order
+        self.tvd_kappa = float(params.tvd_kappa) if params.controller == 'tvd' else None
         self.body_radius = float(mission.body_radius)
         self.radio_range = float(mission.radio_range)  # 0 = unlimited [m]
         self.accel = accel_bound(params, mission)
@@ -274,8 +274,7 @@ class AgentCore:
         """Back from a refill: the centroid filter, the controller's state and convergence
         start as at take-off (their history is of another place)."""
         p = self.params
-        self.filter = CentroidFilter(p.xi, p.theta, self.period)
-        self.controller = make_controller(p, self.mission)
+        self.law.reset()
         self.monitor = ConvergenceMonitor(p.tolerance, p.hold_time)
         self.converged = False
         self.last_error_norm = float('inf')
@@ -418,10 +417,13 @@ class AgentCore:
             c = mom.centroid()
         safe = self.body_radius > 0.0 and self.cell is not None and not self.cell.empty
         goal = self.safe_goal(c, v) if safe else c
-        cf, dcf, ddcf = self.filter.estimate(goal)
-        terms = self.neighbour_terms() if self.controller.needs_terms else None
-        out = self.controller.control(Observation(t, p, v, goal, cf, dcf, ddcf, terms))
-        u = out.u
+        tvd_b = ZERO2
+        if self.tvd_kappa is not None:
+            tvd_b, pdot = tvd_desired(p - goal, self.neighbour_terms(), self.tvd_kappa)
+            rows = self.law.step(p[0], p[1], v[0], v[1], goal[0], goal[1], pdot[0], pdot[1])
+        else:
+            rows = self.law.step(p[0], p[1], v[0], v[1], goal[0], goal[1])
+        cf, dcf, ddcf, error, sigma, u = rows  # views of one array: never written to
         if safe:
             cell = self.buffered(self.body_radius)
             if self.first_order:
@@ -429,15 +431,13 @@ class AgentCore:
             elif self.safety is None:  # the barrier filter supersedes the stopping cut
                 u = stopping_filter(p, v, u, cell, self.accel, self.period)
         u, active = self.filtered(t, p, v, u)
-        self.last_tvd_b = out.tvd_b
-        self.filter.advance(goal)
-        err = float(np.hypot(out.error[0], out.error[1]))
+        self.last_tvd_b = tvd_b
+        err = float(np.hypot(error[0], error[1]))
         self.last_error_norm = err
         self.converged = self.monitor.update(t, err)
-        return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, out.error,
-                         out.sliding_surface, u, mom.cost(p), self.converged, self.spraying,
-                         out.tvd_b, goal, self.payload.phase, self.payload.level,
-                         self.payload.refills, active)
+        return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, error, sigma, u,
+                         mom.cost(p), self.converged, self.spraying, tvd_b, goal,
+                         self.payload.phase, self.payload.level, self.payload.refills, active)
 
     def track_applied(self, u: np.ndarray) -> None:
         """Advance the model of the applied acceleration by one held step of command u (the

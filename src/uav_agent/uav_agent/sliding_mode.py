@@ -1,4 +1,6 @@
-"""Sliding surface (eq. 10) and control law (eq. 11) with the saturation of eq. 18. Pure.
+"""Sliding surface (eq. 10) and control law (eq. 11) with the saturation of eq. 18: the gains.
+
+The law itself runs compiled (law.py, coverage_core/src/coverage_law.cpp); this is its derivation.
 
 Per axis, with z1 = e = p - C and z2 = v - dC^a:
   sigma = z2 + beta sign(z1) |z1|^(1/2)                                             (eq. 10)
@@ -16,8 +18,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 
 @dataclass(frozen=True)
 class SmcGains:
@@ -28,36 +28,3 @@ class SmcGains:
     lambda_margin: float = 1.0  # delta_lambda of eq. 12: lambda = beta + delta_lambda [m^(1/2)/s]
     accel_max: float = 0.0  # optional bound on |u| [m/s^2]; 0 = none
 
-
-def saturation(sigma: np.ndarray, eps: float) -> np.ndarray:
-    """Sat(sigma, eps) of eq. 18: sigma/eps inside the boundary layer, sign(sigma) outside."""
-    return np.clip(np.asarray(sigma, float) / eps, -1.0, 1.0)
-
-
-def sliding_surface(z1: np.ndarray, z2: np.ndarray, beta: float) -> np.ndarray:
-    """sigma = z2 + beta sign(z1) |z1|^(1/2) per axis [m/s], eq. 10."""
-    return z2 + beta * np.sign(z1) * np.sqrt(np.abs(z1))
-
-
-def regularised_rate_term(z1: np.ndarray, z2: np.ndarray, gains: SmcGains) -> np.ndarray:
-    """z2 |z1|^(-1/2), regularised and clipped to the H_i bound lambda (eq. 12) [m^(1/2)/s]."""
-    lam = gains.beta + gains.lambda_margin
-    return np.clip(z2 / np.sqrt(np.abs(z1) + gains.delta), -lam, lam)
-
-
-def bound_acceleration(u: np.ndarray, accel_max: float) -> np.ndarray:
-    """Scale u down to |u| <= accel_max (no bound when accel_max <= 0) [m/s^2]."""
-    norm = float(np.hypot(u[0], u[1]))
-    if accel_max > 0.0 and norm > accel_max:
-        return u * (accel_max / norm)
-    return u
-
-
-def smc_control(z1: np.ndarray, z2: np.ndarray, centroid_accel: np.ndarray,
-                gains: SmcGains, f: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(u, sigma): control input of eq. 11 with sat of eq. 18 [m/s^2], and sigma of eq. 10."""
-    sigma = sliding_surface(z1, z2, gains.beta)
-    u = (centroid_accel - (0.0 if f is None else f)
-         - 0.5 * gains.beta * regularised_rate_term(z1, z2, gains)
-         - gains.m_gain * saturation(sigma, gains.eps))
-    return bound_acceleration(u, gains.accel_max), sigma

@@ -1,5 +1,6 @@
 """smc_smooth: the paper's sliding surface with a boundary layer on z1 and a super-twisting
-reaching law in place of M sat(sigma / eps). Pure.
+reaching law in place of M sat(sigma / eps): the gains. The law itself runs compiled (law.py,
+coverage_core/src/coverage_law.cpp); this is its derivation.
 
 Why: in discrete time the SMC of eq. 11 chatters through two terms. The switching term
 M sat(sigma / eps) flips at every step once sigma sits in the boundary layer, and the rate term
@@ -24,8 +25,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 
 @dataclass(frozen=True)
 class StaGains:
@@ -34,44 +33,3 @@ class StaGains:
     k2: float = 2.2  # 1.1 L [m/s^3]; single integrator [m/s^2]
     layer: float = 0.01  # boundary layer l on z1 [m]
 
-
-def layered_root(z1: np.ndarray, layer: float) -> tuple[np.ndarray, np.ndarray]:
-    """(phi(z1), phi'(z1)): sign(z1) |z1|^(1/2) outside the layer, z1 / sqrt(l) inside [m^(1/2)]."""
-    a = np.abs(z1)
-    inside = a < layer
-    root_l = np.sqrt(layer)
-    safe = np.where(inside, layer, a)
-    phi = np.where(inside, z1 / root_l, np.sign(z1) * np.sqrt(safe))
-    dphi = np.where(inside, 1.0 / root_l, 0.5 / np.sqrt(safe))
-    return phi, dphi
-
-
-def twisting_term(sigma: np.ndarray, k1: float) -> np.ndarray:
-    """-k1 |sigma|^(1/2) sign(sigma), the continuous part of the super-twisting law."""
-    return -k1 * np.sqrt(np.abs(sigma)) * np.sign(sigma)
-
-
-class SuperTwisting:
-    """The super-twisting state w per axis, integrated with the control period (explicit Euler
-    of w_dot = -k2 sign(sigma), the held-input discretisation)."""
-
-    def __init__(self, gains: StaGains, period: float) -> None:
-        self.gains, self.period = gains, period
-        self.w = np.zeros(2)
-
-    def second_order(self, z1: np.ndarray, z2: np.ndarray, centroid_accel: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
-        """(u [m/s^2], sigma [m/s]) for the double integrator; advances w by one period."""
-        g = self.gains
-        phi, dphi = layered_root(z1, g.layer)
-        sigma = z2 + g.beta * phi
-        u = centroid_accel - g.beta * dphi * z2 + twisting_term(sigma, g.k1) + self.w
-        self.w = self.w - self.period * g.k2 * np.sign(sigma)
-        return u, sigma
-
-    def first_order(self, z1: np.ndarray, centroid_velocity: np.ndarray) -> np.ndarray:
-        """u [m/s] for the single integrator (sigma = z1); advances w by one period."""
-        g = self.gains
-        u = centroid_velocity + twisting_term(z1, g.k1) + self.w
-        self.w = self.w - self.period * g.k2 * np.sign(z1)
-        return u
