@@ -53,6 +53,7 @@ from uav_agent.tile_radio import TileRadio
 # asks (SEND_AGAIN_S), so each request is answered, while a replay of the odometry at any rate
 # draws two copies a second.
 ANSWER_AGAIN_S = 0.5
+STARTUP_NOTE_S = 10.0  # a start that has not flown says why this often [s, wall]
 
 # The floor table's 'control' (cpu_ledger, bench.sh --floor-only): the agent's own math.
 for _method in ('step', 'hear', 'rebuild_cell', 'nozzle', 'beacon', 'set_field'):
@@ -205,6 +206,7 @@ class AgentNode(Node):
         self.timeout_timer = self.create_timer(0.1, self.check_timeouts, clock=self.wall) \
             if timers else None
         self.next_timeout_check = 0.0  # poll(): wall time of the next timeout check [s]
+        self.next_waiting_note = STARTUP_NOTE_S  # since the start [s, wall]: log_waiting
 
     def poll(self) -> None:
         """What the two timers do, for a container's shared timer (20 Hz): the start-up check
@@ -282,6 +284,7 @@ class AgentNode(Node):
                                self.radio_ns)
         self.log_notes(self.gate.notes)
         if not go or not self.world_matched():
+            self.log_waiting(go, heard_all)
             return  # my command publisher, which the world waits for, comes after both
         if self.ready_timer is not None:
             self.ready_timer.cancel()
@@ -297,6 +300,30 @@ class AgentNode(Node):
             f'agent {self.id} ready ({self.config.controller}, {"lockstep" if self.lockstep else "realtime"}); '
             + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
                if self.tiles is None else f'tiled radio, {self.mission.radio_tile:g} m tiles'))
+
+    def log_waiting(self, gate_open: bool, heard_all: bool) -> None:
+        """Every STARTUP_NOTE_S of a start that has not flown: what it waits for (a user whose
+        agent never starts reads why; a CI run once saw one wait 90 s and say nothing)."""
+        now = self.now_s()
+        if now - self.gate.started < self.next_waiting_note:
+            return
+        self.next_waiting_note += STARTUP_NOTE_S
+        parts = []
+        if not gate_open:
+            parts.append(f'the join gate waits for {self.gate.waiting}')
+        if not heard_all:
+            parts.append(f'{self.beacon_pub.get_subscription_count()} readers and '
+                         f'{self.count_publishers("/swarm/states")} writers of /swarm/states '
+                         f'matched of {self.n}')
+        if not self.world_matched():
+            parts.append("the world's odom" + ('' if self.links_sub is None else
+                                                 ', radio_links') +
+                         ('' if self.obs_sub is None else ', oil_obs') + ' not all matched')
+        radio = self.proto.radio
+        self.get_logger().warning(
+            f'agent {self.id}: not flying after {now - self.gate.started:.0f} s: '
+            + '; '.join(parts) + f' ({radio.heard} beacons of others heard, '
+            f'{radio.own_id_claims + radio.own_id_old} with my id dropped)')
 
     # --- inputs ----------------------------------------------------------------------------
     def on_own_cmd(self, data: bytes) -> None:

@@ -356,6 +356,7 @@ class JoinGate:
         self.twin_stamp: int | None = None  # newest peer beacon stamp when listening began [ns]
         self.listen_stamp: int | None = None  # the same when join_listen began [ns]
         self.notes: list[tuple[str, str]] = []
+        self.waiting = 'not asked yet'  # what the last may_fly waited for (the start-up log)
 
     def may_fly(self, now: float, heard_all: bool, have_field: bool, impostors: int,
                 cmd_publishers: int, newest_ns: int | None = None,
@@ -366,11 +367,14 @@ class JoinGate:
                               f'beacon(s) on /swarm/states carry agent_id {self.agent_id}; '
                               f'refusing to fly')
         if not have_field or not (heard_all or now - self.started > self.ready_timeout):
+            self.waiting = ('a field' if not have_field else
+                            f'every peer heard (or ready_timeout {self.ready_timeout:g} s)')
             return False
         if self.heard_all_since is None:
             self.heard_all_since = now
             self.listen_stamp = newest_ns
         if now - self.heard_all_since < self.join_listen:
+            self.waiting = f'join_listen {self.join_listen:g} s of listening for a twin'
             return False
         if cmd_publishers > 0:
             # Another process commands my id, sealed: a live twin (its beacons carry my id and
@@ -383,12 +387,15 @@ class JoinGate:
                                               f'{self.command}; listening {self.peer_timeout} s '
                                               f'for beacons with my id before flying'))
             if now - self.twin_since < self.peer_timeout:
+                self.waiting = f'peer_timeout {self.peer_timeout:g} s of listening (sealed ' \
+                               'commands on my topic)'
                 return False
             # A twin beacons only while the swarm steps: a run stalled while this agent
             # listened (a CI run saw 5 s of it) proves nothing.
             if self.twin_stamp is not None and \
                     not self._moved_on(now, newest_ns, self.twin_stamp, self.twin_since,
                                        radio_period_ns):
+                self.waiting = self._moving_note(newest_ns, self.twin_stamp)
                 return False
         elif self.listen_stamp is not None and self.listen_stamp >= 0 and \
                 not self._moved_on(now, newest_ns, self.listen_stamp, self.heard_all_since,
@@ -399,8 +406,16 @@ class JoinGate:
             # or commands in it, and fly): listen until the peers have moved on two radio
             # periods too. A starting swarm beacons only once everyone has said hello: nothing
             # to wait for then.
+            self.waiting = self._moving_note(newest_ns, self.listen_stamp)
             return False
+        self.waiting = 'nothing'
         return True
+
+    @staticmethod
+    def _moving_note(newest_ns: int | None, since_ns: int) -> str:
+        newest = 'none' if newest_ns is None else f'{newest_ns / 1e9:.3f} s'
+        return (f'the peers to beacon two radio periods past t = {since_ns / 1e9:.3f} s '
+                f'(newest heard: {newest})')
 
     def _moved_on(self, now: float, newest_ns: int | None, since_ns: int, since: float,
                   radio_period_ns: int) -> bool:
