@@ -72,7 +72,9 @@ def install(publisher_cls) -> None:
     from swarm_common import lean_executor
     from swarm_common.auth import TopicSeal
     from swarm_common.bag_part import PartWriter
+    from swarm_common.sealed import SealedPublisher
     charge_method(Publisher, 'publish', 'send')
+    charge_method(SealedPublisher, 'send', 'send')
     charge_method(PartWriter, 'write', 'record')
     charge_method(TopicSeal, 'code', 'auth')
     charge_method(lean_executor.LeanExecutor, '_wait', 'wake')

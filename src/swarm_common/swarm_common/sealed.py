@@ -27,6 +27,10 @@ class SealedPublisher:
 
     def __init__(self, node: Node, msg_type, topic: str, qos, auth: RunAuth | None) -> None:
         self.pub = node.create_publisher(msg_type, topic, qos)
+        # Bytes go straight to rcl: rclpy's publish() takes the handle's context and tests the
+        # type on every call, a fifth of a sealed publish's Python (the executors here are
+        # single-threaded, so nothing destroys the publisher while it sends).
+        self._publish_raw = self.pub.handle.publish_raw
         self.topic_name = self.pub.topic_name
         self.seal = auth.topic(self.topic_name) if auth is not None \
             else TopicSeal(None, self.topic_name)
@@ -44,23 +48,27 @@ class SealedPublisher:
         else:
             self.pub.publish(msg)
             return
-        self.pub.publish(data)
+        self.send(data)
         if self.record is not None:
             self.record(data)
 
     def publish_buffer(self, buf: bytearray) -> None:
         """Publish a patched template (cdr.py writers), sealed in place."""
         data = self.seal.seal_buffer(buf)
-        self.pub.publish(data)
+        self.send(data)
         if self.record is not None:
             self.record(data)
 
     def publish_again(self, buf: bytearray) -> None:
         """Publish bytes publish_buffer sealed before, as they are (a genuine copy)."""
         data = bytes(buf)
-        self.pub.publish(data)
+        self.send(data)
         if self.record is not None:
             self.record(data)
+
+    def send(self, data: bytes) -> None:
+        """Serialized bytes to rcl (the floor table's 'send')."""
+        self._publish_raw(data)
 
     def get_subscription_count(self) -> int:
         return self.pub.get_subscription_count()
