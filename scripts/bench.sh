@@ -9,7 +9,8 @@
 #   and 100)
 # --core-only (the coverage core: ours beside CoverageControl's C++ core on one field)
 # --floor-only (where a step's CPU goes: ready queue, wait set, null agents, reference; and the
-#   CPU per agent-step at N = 10 and 100 in lehr1984_realistic, radio 60 m; ~3 min)
+#   CPU per agent-step at N = 10 and 100 in lehr1984_realistic, radio 60 m; ~3 min;
+#   --floor-sizes 10,100,300 adds N = 300, ~3 min more)
 # --wake-only (one wake-up's CPU at K = 10, 50, 150 nodes, wait set against ready queue; and
 #   what a flood costs a sealed reader per message)
 # --sensing-only (lehr1984_realistic N = 10 for 60 s on the truth and on a forecast with every

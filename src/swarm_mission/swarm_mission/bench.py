@@ -447,8 +447,18 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--sweep-only', action='store_true',
                     help='only the sweep engine: a 64-run reference study on the local Dask '
                          'cluster (cores busy), the same command again, a worker killed mid-run')
+    ap.add_argument('--floor-sizes', default='10,100', metavar='N,N,...',
+                    help='swarm sizes of the floor bench\'s scaling lines, the first the base '
+                         '(10,100,300 adds about 3 min)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')))
     args = ap.parse_args(argv)
+    try:
+        sizes = tuple(int(v) for v in args.floor_sizes.split(','))
+    except ValueError:
+        sizes = ()
+    if not sizes or min(sizes) < 1:
+        ap.error(f'--floor-sizes {args.floor_sizes!r}: expected agent counts >= 1 separated '
+                 'by commas, e.g. 10,100,300')
     work = Path(args.work) / time.strftime('%Y%m%dT%H%M%S')
     work.mkdir(parents=True)
     if args.core_only:
@@ -460,7 +470,7 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.floor_only:
         floor(work, args.domain)
-        scaling(work, args.domain)
+        scaling(work, args.domain, sizes)
         print(f'\nlogs: {work}')
         return
     if args.sweep_only:
@@ -528,7 +538,7 @@ def main(argv: list[str] | None = None) -> None:
               f'{real["agent_compute_ms"]:.3f} | {real["agent_rss_mb"]:.0f} |')
     print()
     floor(work, args.domain)
-    scaling(work, args.domain)
+    scaling(work, args.domain, sizes)
     scale(work, args.domain)
     sensing_line(work, args.domain)
     from swarm_mission.bench_sweep import sweep_lines
