@@ -144,7 +144,7 @@ class CoverageLaw {
         u[a] = dc[a] - root;
       } else {
         const double rate = clip(z2 / std::sqrt(std::abs(z1[a]) + delta), -lam, lam);
-        u[a] = ddc[a] - 0.0 - 0.5 * beta * rate - m * clip(sigma[a] / eps, -1.0, 1.0);
+        u[a] = ddc[a] - 0.5 * beta * rate - m * clip(sigma[a] / eps, -1.0, 1.0);
       }
     }
     if (!first_order_) bound_norm(u[0], u[1], gain_[5]);

@@ -9,7 +9,7 @@ terms in Python and hands it to the law, which tracks it. Every controller has a
 vehicle: an acceleration command [m/s^2] (eq. 19's double integrator) or, with first_order, a
 velocity [m/s] (p_dot = u).
 
-CoverageLaw.step(px, py, vx, vy, gx, gy[, dx, dy]) returns a (6, 2) array, one row each of ROWS:
+CoverageLaw.step(px, py, vx, vy, gx, gy[, dx, dy]) returns a (6, 2) array, one row each of
 C^a [m], dC^a [m/s], ddC^a [m/s^2] of eq. 17 at this step, e = p - g [m] (eq. 8), sigma [m/s]
 (eq. 10; zeros for the controllers without one) and u; and then advances the filter one period
 with the goal g held. (dx, dy) is TVD's desired velocity p_dot [m/s], ignored by the others.
@@ -23,11 +23,9 @@ from uav_agent.centroid_filter import filter_matrices
 from uav_agent.sliding_mode import SmcGains
 from uav_agent.super_twisting import StaGains
 
-ROWS = ('centroid_filtered', 'centroid_velocity', 'centroid_acceleration', 'error',
-        'sliding_surface', 'u')
 KINDS = {'smc': 0, 'smc_smooth': 1, 'lloyd': 2, 'tvd': 3}
 
-__all__ = ['CoverageLaw', 'KINDS', 'ROWS', 'lloyd_law', 'smc_law', 'smooth_law', 'tvd_law']
+__all__ = ['CoverageLaw', 'KINDS', 'lloyd_law', 'smc_law', 'smooth_law', 'tvd_law']
 
 
 def _law(kind: str, gains: tuple[float, ...], xi: float, theta: float, period: float,

@@ -413,8 +413,8 @@ class JoinGate:
 
     @staticmethod
     def _moving_note(newest_ns: int | None, since_ns: int) -> str:
-        newest = 'none' if newest_ns is None else f'{newest_ns / 1e9:.3f} s'
-        return (f'the peers to beacon two radio periods past t = {since_ns / 1e9:.3f} s '
+        newest = 'none' if newest_ns is None else f'{newest_ns / NS:.3f} s'
+        return (f'the peers to beacon two radio periods past t = {since_ns / NS:.3f} s '
                 f'(newest heard: {newest})')
 
     def _moved_on(self, now: float, newest_ns: int | None, since_ns: int, since: float,
