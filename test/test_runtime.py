@@ -1,5 +1,6 @@
 """The distributed runtime: real node processes over DDS, against the in-process reference."""
 import json
+import os
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -16,6 +17,7 @@ from swarm_tools.bag_reader import read_bag
 from swarm_tools.run_folder import read_metrics_csv
 from swarm_common.auth import run_auth_params
 from swarm_mission.scenario import write_params
+from swarm_mission.bench_floor import stepping_cpu_s
 from swarm_mission.reference import run_reference
 from swarm_mission.scenario import load_scenario
 from swarm_common.qos import STREAM
@@ -359,6 +361,15 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
     for i in range(4):
         agent = json.loads((out / 'timing' / f'uav_{i}.json').read_text())
         assert agent['steps'] > 900 and agent['compute_ms_per_step'] > 0.0
+        assert agent['process_cpu_at_first_step_s'] > 0.0  # the start-up's CPU, at least
+    # The stepping's CPU without the start-up (bench.sh's scaling lines): the world's within
+    # what the cores can give in its stepping wall time, the agents' less than their whole.
+    assert 0.0 < world['stepping_cpu_s'] <= os.cpu_count() * world['stepping_wall_s'] + 0.5
+    procs = json.loads((out / 'processes.json').read_text())
+    stepping = stepping_cpu_s(out / 'timing', procs, world)
+    assert stepping['world'] == world['stepping_cpu_s']
+    assert 0.0 < stepping['agents'] < sum(v['cpu_s'] for k, v in procs.items()
+                                          if k.startswith('uav_'))
 
 
 def test_paper_mission_ten_agents_lockstep_ends_with_every_error_under_tolerance(procs,

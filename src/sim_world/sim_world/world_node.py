@@ -461,6 +461,7 @@ class WorldNode(Node):
         self.wall_start = time.monotonic()
         cpu_ledger.mark()
         ready_unix_s = time.time()  # epoch, as the launcher's clock
+        cpu_start = time.process_time()  # this process's CPU [s], all threads
         if self.config.mode == 'lockstep':
             self.run_lockstep()
         else:
@@ -473,7 +474,8 @@ class WorldNode(Node):
             sim = self.core.t_ns / NS
             write_timing(self.timing_dir, 'sim_world', {
                 'ready_unix_s': ready_unix_s, 'steps': self.core.k, 'sim_s': sim,
-                'stepping_wall_s': wall, 'lost': sorted(set(range(self.n)) - self.core.alive)})
+                'stepping_wall_s': wall, 'lost': sorted(set(range(self.n)) - self.core.alive),
+                'stepping_cpu_s': time.process_time() - cpu_start})
             self.get_logger().info(
                 f'mission complete: {self.core.k} steps, sim {sim:.1f} s in {wall:.3f} s wall '
                 f'(real-time factor {sim / max(wall, 1e-9):.2f}), lost '

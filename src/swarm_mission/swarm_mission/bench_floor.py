@@ -56,13 +56,38 @@ def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, le
     summary = json.loads((out / 'summary.json').read_text())
     procs = json.loads((out / 'processes.json').read_text())
     world = read_timing(out / 'timing', 'sim_world') or {}
+    stepping_cpu = stepping_cpu_s(out / 'timing', procs, world)
     books = [json.loads(p.read_text()) for p in sorted(ledger.glob('*.json'))] \
         if ledger.is_dir() else []
     return {'tag': tag, 'total_s': total, 'steps': int(summary['steps']),
             'lost': list(summary.get('agents_lost') or []),
             'stepping_s': float(world.get('stepping_wall_s', 0.0)),
             'startup_s': float(summary['startup_wall_s']), 'procs': procs, 'books': books,
-            'agents': agents, 'merge_s': float(merged.group(1)) if merged else 0.0}
+            'agents': agents, 'merge_s': float(merged.group(1)) if merged else 0.0,
+            'stepping_cpu': stepping_cpu}
+
+
+def agent_ids(process: str) -> range:
+    """The agents a mission.sh process hosts, from its name: uav_<i> or uav_<first>-<last>."""
+    first, _, last = process.removeprefix('uav_').partition('-')
+    return range(int(first), int(last or first) + 1)
+
+
+def stepping_cpu_s(timing: Path, procs: dict, world: dict) -> dict[str, float | None]:
+    """CPU [s] of the stepping alone, start-up left out: the agent processes' from their first
+    agent's first step (timing/uav_<i>.json) to the launcher's reading before the stop, and the
+    world's from its first step to its last; None where a process wrote no first step."""
+    agents = 0.0
+    for name, v in procs.items():
+        if not name.startswith('uav_'):
+            continue
+        firsts = [t.get('process_cpu_at_first_step_s') for t in
+                  (read_timing(timing, f'uav_{i}') or {} for i in agent_ids(name))]
+        firsts = [f for f in firsts if f is not None]
+        if not firsts:
+            return {'agents': None, 'world': world.get('stepping_cpu_s')}
+        agents += v['cpu_s'] - min(firsts)
+    return {'agents': agents, 'world': world.get('stepping_cpu_s')}
 
 
 def split(run: dict, kind: str) -> dict[str, float]:
@@ -165,17 +190,32 @@ def scaling(work: Path, domain: int, sizes: tuple[int, ...] = (10, 100), sim_s: 
         per = 1e3 / (n * r['steps'])
         all_cpu = sum(v['cpu_s'] for v in r['procs'].values()) * per
         agents = sum(v['cpu_s'] for k, v in r['procs'].items() if k.startswith('uav_')) * per
+        sc = r['stepping_cpu']
         rows.append({'agents': n, 'all_ms': all_cpu, 'agents_ms': agents,
+                     'stepping_agents_ms': None if sc['agents'] is None else sc['agents'] * per,
+                     'stepping_world_ms': None if sc['world'] is None else sc['world'] * per,
                      'stepping_s': r['stepping_s'], 'steps': r['steps'], 'lost': r['lost'],
                      'startup_s': r['startup_s']})
     base = rows[0]
+    b = str(base['agents'])
+
+    def ratio(r: dict, key: str) -> str:
+        return '-' if r[key] is None or not base[key] else f'{r[key] / base[key]:.2f}'
+
+    def ms(v: float | None) -> str:
+        return '-' if v is None else f'{v:.2f}'
     print(f'\nlehr1984_realistic, radio {radio_range:g} m, {sim_s:g} s, defaults: CPU per '
-          f'agent-step against N = {base["agents"]}')
-    print('| N | all processes [ms] | agents [ms] | all / N = ' + str(base['agents']) +
-          ' | agents / N = ' + str(base['agents']) + ' | stepping [x real time] | lost |')
-    print('|---|---|---|---|---|---|---|')
+          f'agent-step against N = {b}; whole processes (start-up included), and the stepping '
+          f'alone (from each process\'s first step)')
+    print(f'| N | all processes [ms] | agents [ms] | all / N = {b} | agents / N = {b} | '
+          f'stepping: agents [ms] | stepping: agents / N = {b} | stepping: world [ms] | '
+          f'stepping: world / N = {b} | stepping [x real time] | start-up [s] | lost |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|')
     for r in rows:
         print(f'| {r["agents"]} | {r["all_ms"]:.2f} | {r["agents_ms"]:.2f} | '
               f'{r["all_ms"] / base["all_ms"]:.2f} | {r["agents_ms"] / base["agents_ms"]:.2f} | '
-              f'{sim_s / r["stepping_s"]:.2f} | {len(r["lost"])} |', flush=True)
+              f'{ms(r["stepping_agents_ms"])} | {ratio(r, "stepping_agents_ms")} | '
+              f'{ms(r["stepping_world_ms"])} | {ratio(r, "stepping_world_ms")} | '
+              f'{sim_s / r["stepping_s"]:.2f} | {r["startup_s"]:.1f} | {len(r["lost"])} |',
+              flush=True)
     return rows

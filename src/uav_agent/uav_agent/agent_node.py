@@ -130,6 +130,9 @@ class AgentNode(Node):
                                    m.radio_tile > 0.0, cfg.radio_latency, self.sensing)
         self.compute_s = 0.0
         self.compute_started = 0.0
+        # This process's CPU [s, all threads] at this agent's first step: what a bench
+        # subtracts to get the stepping's cost without the start-up (timing/uav_<id>.json).
+        self.first_step_cpu: float | None = None
         self.steps = 0
         self.sent = {self.cmd_name: 0, 'cmd_spray': 0, 'swarm/states': 0, 'status': 0}
         if self.sensing:
@@ -471,6 +474,8 @@ class AgentNode(Node):
         self.log_notes(self.proto.notes)
         if inputs is None:
             return
+        if self.first_step_cpu is None:
+            self.first_step_cpu = time.process_time()
         self.compute_started = time.thread_time()
         if not self.config.null_agent and inputs.beacons is not None:
             if inputs.cell_only:
@@ -593,6 +598,7 @@ class AgentNode(Node):
                                 if self.tiles is not None else ''))
         write_timing(self.timing_dir, f'uav_{self.id}', {
             'steps': self.steps, 'compute_cpu_s': self.compute_s,
+            'process_cpu_at_first_step_s': self.first_step_cpu,
             'compute_ms_per_step': 1e3 * self.compute_s / self.steps if self.steps else None})
         if self.steps:
             self.get_logger().info(f'agent {self.id}: {self.steps} steps, compute '
