@@ -185,3 +185,41 @@ def test_what_passed_serves_the_other_nodes_of_the_process_and_nothing_else():
     assert r.get('z') == 4 and r.get('q') is None
     with pytest.raises(ValueError, match='at least 1'):
         Recent(0)
+
+
+@pytest.mark.parametrize('key_len', [0, 1, 32, 64])
+def test_the_compiled_code_equals_hashlibs_blake2b_at_every_block_boundary(key_len):
+    # swarm_wake's Mac is a BLAKE2b of its own (RFC 7693); hashlib's is the reference. The
+    # lengths straddle the 128-byte block edges, where a lazy final block goes wrong first.
+    from swarm_wake import Mac
+    key = bytes((7 * i + 3) % 256 for i in range(key_len))
+    for prefix in (b'', b'/swarm/states\0', bytes(200)):
+        for size in (1, 16, 64):
+            mac = Mac(key, prefix, size)
+            for n in (0, 1, 111, 127, 128, 129, 255, 256, 257, 1000):
+                data = bytes((i * 31 + n) % 256 for i in range(n)) + bytes(size)
+                want = hashlib.blake2b(prefix + data[:n], key=key, digest_size=size).digest()
+                assert mac.code(data) == want, (key_len, len(prefix), size, n)
+                if n >= 4:  # room for a message and its code
+                    sealed = bytearray(data)
+                    mac.seal(sealed)
+                    assert bytes(sealed[-size:]) == want and mac.check(bytes(sealed))
+                    sealed[0] ^= 1
+                    # (a 1-byte code matches a changed message once in 256: not asked of it)
+                    assert size == 1 or not mac.check(bytes(sealed))
+
+
+def test_the_compiled_code_refuses_what_cannot_hold_a_code():
+    from swarm_wake import Mac
+    with pytest.raises(ValueError, match='digest_size 65: BLAKE2b gives 1 to 64 bytes'):
+        Mac(b'k', b'', 65)
+    with pytest.raises(ValueError, match='key of 65 bytes: BLAKE2b takes at most 64'):
+        Mac(bytes(65), b'', 16)
+    mac = Mac(MASTER, b'/t\0', MAC_BYTES)
+    assert not mac.check(bytes(MAC_BYTES + 3))  # too short for a message and its code
+    with pytest.raises(ValueError, match='3 bytes cannot hold a message and its 16-byte mac'):
+        mac.seal(bytearray(3))
+    with pytest.raises(ValueError, match='5 bytes cannot hold a 16-byte mac'):
+        mac.code(bytes(5))
+    with pytest.raises(BufferError, match='not writable'):
+        mac.seal(bytes(40))  # read-only: the code is written in place

@@ -130,3 +130,85 @@ def test_a_flood_is_taken_in_bounded_drains_and_a_timer_runs_between_them(contex
     assert got == list(range(flood))  # nothing lost, order kept
     runs = ''.join(order).split('t')
     assert max(len(r) for r in runs) <= TAKE_BOUND  # the timer ran between the drains
+
+
+def test_raw_subscriptions_are_taken_in_one_compiled_call_bounded_and_in_order(context):
+    from rclpy.serialization import deserialize_message
+
+    from swarm_wake import take_serialized
+    node = rclpy.create_node('rq_raw', context=context)
+    tx = rclpy.create_node('rq_raw_tx', context=context)
+    got: list[int] = []
+    order: list[str] = []
+
+    def on(data: bytes) -> None:
+        got.append(deserialize_message(data, UInt64).data)
+        order.append('m')
+    sub = node.create_subscription(UInt64, '/rq/raw', on, DEEP, raw=True)
+    node.create_timer(0.0001, lambda: order.append('t'))
+    pub = tx.create_publisher(UInt64, '/rq/raw', DEEP)
+    ex = LeanExecutor(node, tx, wake='ready')
+    wait_until(lambda: pub.get_subscription_count() == 1, 20.0, 'the match',
+               poll=lambda dt: ex.spin_once(dt))
+    flood = 2 * TAKE_BOUND + 7
+    for k in range(flood):
+        pub.publish(value(k))
+    ex.spin_once(0.0)
+    assert 0 < len(got) <= TAKE_BOUND
+    wait_until(lambda: len(got) == flood, 20.0, 'the whole flood',
+               poll=lambda dt: ex.spin_once(dt))
+    assert got == list(range(flood))
+    assert max(len(r) for r in ''.join(order).split('t')) <= TAKE_BOUND
+    assert take_serialized(sub.handle.pointer, 10) == ([], False)  # nothing left
+    assert take_serialized(0, 10) == ([], False)  # a destroyed subscription's pointer
+
+
+def test_a_raw_batch_outlives_its_subscription_destroyed_in_a_callback(context):
+    node = rclpy.create_node('rq_raw_gone', context=context)
+    tx = rclpy.create_node('rq_raw_gone_tx', context=context)
+    got: list[bytes] = []
+    subs: list = []
+
+    def on(data: bytes) -> None:  # as a tiled agent leaves a tile: the first message unsubscribes
+        got.append(data)
+        if subs:
+            node.destroy_subscription(subs.pop())
+    subs.append(node.create_subscription(UInt64, '/rq/gone', on, DEEP, raw=True))
+    pub = tx.create_publisher(UInt64, '/rq/gone', DEEP)
+    wait_until(lambda: pub.get_subscription_count() == 1, 20.0, 'the match')
+    for k in range(5):
+        pub.publish(value(k))
+    ex = LeanExecutor(node, tx, wake='ready')
+    wait_until(lambda: len(got) >= 1, 20.0, 'the first message', poll=lambda dt: ex.spin_once(dt))
+    pub.publish(value(9))  # to nobody now
+    ex.spin_once(0.05)
+    assert not subs and len(got) == 5 and ex.errors == 0  # the batch taken, then delivered
+
+
+@pytest.mark.parametrize('wake', ['ready', 'waitset'])
+def test_a_node_with_after_wake_gets_its_deferred_call_once_after_the_drains(context, wake):
+    node = rclpy.create_node('rq_after', context=context)
+    tx = rclpy.create_node('rq_after_tx', context=context)
+    node.after_wake = None  # the executor hands its list to a node that has the attribute
+    node.wanted = False
+    log: list = []
+
+    def on(m) -> None:  # as an agent's callbacks: file, and ask for one step
+        log.append(m.data)
+        if not node.wanted:
+            node.wanted = True
+            node.after_wake.append(step)
+
+    def step() -> None:
+        node.wanted = False
+        log.append('step')
+    node.create_subscription(UInt64, '/rq/after', on, DEEP)
+    pub = tx.create_publisher(UInt64, '/rq/after', DEEP)
+    wait_until(lambda: pub.get_subscription_count() == 1, 20.0, 'the match')
+    for k in range(4):
+        pub.publish(value(k))
+    ex = LeanExecutor(node, tx, wake=wake)
+    assert node.after_wake is not None and not hasattr(tx, 'after_wake')
+    wait_until(lambda: 'step' in log, 20.0, 'the deferred call', poll=lambda dt: ex.spin_once(dt))
+    assert log == [0, 1, 2, 3, 'step']  # every message filed first, then one call
+    assert node.after_wake == []

@@ -24,6 +24,7 @@ from swarm_common.errors import ConfigError
 from swarm_common.private_files import open_private
 from swarm_common.paramspec import Param
 from swarm_common.recent import Recent
+from swarm_wake import Mac
 
 MAC_BYTES = 16
 KEY_BYTES = 32
@@ -88,12 +89,12 @@ _SEALS: dict[tuple[bytes | None, str], 'TopicSeal'] = {}  # (run key, topic) -> 
 
 
 class TopicSeal:
-    """Seal and check the messages of one topic."""
+    """Seal and check the messages of one topic (the code is compiled: swarm_wake's Mac, one
+    call per message where hashlib took four)."""
 
     def __init__(self, run_key: bytes | None, topic: str) -> None:
         self.topic = topic
-        self.base = None if run_key is None else hashlib.blake2b(
-            topic.encode() + b'\0', key=run_key, digest_size=MAC_BYTES)
+        self.mac = None if run_key is None else Mac(run_key, topic.encode() + b'\0', MAC_BYTES)
         self.vouched = Recent(VOUCHED_KEPT)  # bytes that passed check (recent.py)
         # Subscriptions of this process that check this topic (sealed.sealed_subscription):
         # what passed is kept only where another may take the same bytes (a container's
@@ -102,40 +103,39 @@ class TopicSeal:
 
     @property
     def on(self) -> bool:
-        return self.base is not None
+        return self.mac is not None
 
     def code(self, data: bytes) -> bytes:
-        h = self.base.copy()
-        h.update(memoryview(data)[:len(data) - MAC_BYTES])
-        return h.digest()
+        """The code of data, its last MAC_BYTES (the mac field) not covered."""
+        return self.mac.code(data)
 
     def seal(self, data: bytes) -> bytes:
         """data (serialised, its mac field last) with the code written in; unchanged when off."""
-        if self.base is None:
+        if self.mac is None:
             return data
         if len(data) < 4 + MAC_BYTES:
             raise ValueError(f'{self.topic}: {len(data)} bytes cannot hold a message and its mac')
-        return b''.join((memoryview(data)[:len(data) - MAC_BYTES], self.code(data)))
+        buf = bytearray(data)
+        self.mac.seal(buf)
+        return bytes(buf)
 
     def seal_buffer(self, buf: bytearray) -> bytes:
         """The bytes of buf (a serialised message being patched in place) with the code
         written into its last 16 bytes; one copy fewer than seal()."""
-        if self.base is not None:
-            buf[-MAC_BYTES:] = self.code(buf)
+        if self.mac is not None:
+            self.mac.seal(buf)
         return bytes(buf)
 
     def check(self, data: bytes) -> bool:
         """True if data carries this topic's code under the run key (always, when off)."""
-        if self.base is None:
+        if self.mac is None:
             return True
-        if len(data) < 4 + MAC_BYTES:
-            return False
         if self.readers < 2:
-            return secrets.compare_digest(self.code(data), data[-MAC_BYTES:])
+            return self.mac.check(data)
         key = data if type(data) is bytes else bytes(data)
         if self.vouched.get(key) is not None:
             return True
-        ok = secrets.compare_digest(self.code(key), key[-MAC_BYTES:])
+        ok = self.mac.check(key)
         if ok:
             self.vouched.put(key, True)
         return ok

@@ -77,9 +77,13 @@ def install(publisher_cls) -> None:
     charge_method(SealedPublisher, 'send', 'send')
     charge_method(PartWriter, 'write', 'record')
     charge_method(TopicSeal, 'code', 'auth')
+    charge_method(TopicSeal, 'seal', 'auth')
+    charge_method(TopicSeal, 'check', 'auth')  # the compiled check, and the vouched lookup
+    charge_method(TopicSeal, 'seal_buffer', 'auth')  # the compiled seal, and the bytes' copy
     charge_method(lean_executor.LeanExecutor, '_wait', 'wake')
     charge_method(lean_executor.LeanExecutor, '_queue_wait', 'wake')
     lean_executor._take = charged('take', lean_executor._take)
+    lean_executor._take_serialized = charged('take', lean_executor._take_serialized)
 
 
 def _books() -> dict:

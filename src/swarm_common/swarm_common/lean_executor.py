@@ -37,6 +37,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from swarm_common.errors import ConfigError
+from swarm_wake import take_serialized
 
 SUPPORTED_RCLPY = (7, 1)  # Jazzy
 SERVICE_PERIOD = 0.2  # how often services are waited on [s]
@@ -52,9 +53,30 @@ def _take(handle, sub):
     return handle.take_message(sub.msg_type, sub.raw)
 
 
+def _take_serialized(handle, bound: int) -> tuple[list[bytes], bool]:
+    """Up to bound serialized messages of a raw subscription (its rcl handle) in one compiled
+    call, and whether it stopped at the bound; none once destroyed (a seam for cpu_ledger's
+    'take'). rclpy's take_message built a message-info dict per message and a drain ended in
+    a take that found nothing: 6.7 us per message against 3.4 (bench_wake's raw takes)."""
+    try:
+        with handle:  # InvalidHandle once destroyed: the pointer is read only while it lives
+            return take_serialized(handle.pointer, bound)
+    except _rclpy.InvalidHandle:
+        return [], False
+
+
 def take_all(sub, handle, fn, bound: int | None = None) -> bool:
     """Take the messages subscription sub (its rcl handle) holds now, each to fn(message), at
-    most bound of them (None: all); True if it stopped at the bound."""
+    most bound of them (None: all); True if it stopped at the bound. A raw subscription's are
+    taken first and then delivered: a callback that destroys the subscription still gets
+    what was taken."""
+    if sub.raw:
+        while True:
+            msgs, more = _take_serialized(handle, TAKE_BOUND if bound is None else bound)
+            for m in msgs:
+                fn(m)
+            if bound is not None or not more:
+                return more
     taken_n = 0
     while bound is None or taken_n < bound:
         try:
@@ -186,6 +208,13 @@ class LeanExecutor:
         self._seen = -1  # the count the cached lists below were built at
         for n in self.nodes:
             track_entities(n, self._changes)
+        # Calls a node asked for once this wake-up's drains are done (an agent's step: it
+        # tries once per wake-up, not once per message). A node that has `after_wake` is
+        # handed this list; one that has not is never deferred.
+        self._after: list = []
+        for n in self.nodes:
+            if hasattr(n, 'after_wake'):
+                n.after_wake = self._after
 
     def _entities(self) -> None:
         """Rebuild the cached entity lists when a node's subscriptions, timers or services
@@ -274,6 +303,7 @@ class LeanExecutor:
         for srv, handle, ptr, n in services:
             if ptr in ready_services:
                 self._guarded(self._serve, (srv,), srv.srv_name, n)
+        self._run_after()
         return True
 
     def _spin_ready(self, timeout_sec: float | None) -> bool:
@@ -312,6 +342,7 @@ class LeanExecutor:
                 else:
                     if token not in self._carry:
                         self._carry.append(token)
+        self._run_after()
         self._entities()  # a callback may have created or destroyed subscriptions
         return True
 
@@ -330,7 +361,18 @@ class LeanExecutor:
         for s in subs:
             if s.handle.pointer in ready:
                 self._drain(s, s.handle, self.node)
+        self._run_after()
         return True
+
+    def _run_after(self) -> None:
+        """Make the calls the nodes deferred to the end of the drains, each guarded as a
+        callback is (one may defer another: all run before the next wait)."""
+        after = self._after
+        while after:
+            calls = after[:]
+            del after[:]  # in place: the nodes hold this very list
+            for fn in calls:
+                self._guarded(fn, (), 'a deferred call', getattr(fn, '__self__', None))
 
     def _wait(self, subs: list, timers: list, services: list, timeout_ns: int):
         """A wait set of these handles, waited on up to timeout_ns (-1: for ever); None once

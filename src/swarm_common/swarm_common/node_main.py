@@ -104,6 +104,7 @@ def run_nodes(name: str, factory: Callable[[], list[Node]],
     if profile_dir:  # benchmarking aid: one cProfile dump per process
         import cProfile
         import time
+        os.makedirs(profile_dir, exist_ok=True)  # before the run: a dump at exit must not fail
         profiler = cProfile.Profile(time.process_time)  # CPU, not wall: nodes share 2 cores
         profiler.enable()
     try:

@@ -1,4 +1,6 @@
-"""Wake-ups that cost what is ready: see src/ready_queue.cpp and swarm_common/lean_executor.py."""
+"""Wake-ups that cost what is ready (src/ready_queue.cpp, swarm_common/lean_executor.py), and
+the compiled message path: serialized takes and the run's message code (src/fast_path.cpp)."""
+from swarm_wake._fast_path import Mac, take_serialized
 from swarm_wake._ready_queue import ReadyQueue
 
-__all__ = ['ReadyQueue']
+__all__ = ['Mac', 'ReadyQueue', 'take_serialized']

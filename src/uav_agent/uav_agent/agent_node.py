@@ -92,6 +92,10 @@ class AgentNode(Node):
         p = declare_parameters(self, AGENT_SPECS + RUNTIME_SPECS + AUTH_SPECS + MISSION_SPECS)
         self.config = cfg = AgentConfig.of(p)
         self.mission = m = mission_config(p)
+        # The lean executor's calls after a wake-up's drains (lean_executor.py sets it; None,
+        # under another executor: a message's callback tries the step at once).
+        self.after_wake: list | None = None
+        self.step_wanted = False
         self.lockstep = p['mode'] == 'lockstep'
         self.timing_dir = p['timing_dir']
         self.id = cfg.agent_id
@@ -345,7 +349,7 @@ class AgentNode(Node):
         if problem is not None:
             self.log_error(problem)
             return
-        self.try_step()
+        self.want_step()
 
     def on_forecast(self, data: bytes) -> None:
         """A sensing run's forecast frame: the prior valid from its stamp (core.prior_of)."""
@@ -364,7 +368,7 @@ class AgentNode(Node):
         if problem is not None:
             self.log_error(problem.replace('/spill/density', '/spill/forecast'))
             return
-        self.try_step()
+        self.want_step()
 
     def on_obs(self, data: bytes) -> None:
         """This UAV's own sensor sample (dropped and counted if malformed, never fused)."""
@@ -381,7 +385,7 @@ class AgentNode(Node):
         if problem is not None:
             self.log_error(problem)
             return
-        self.try_step()
+        self.want_step()
 
     def on_beacon(self, data: bytes) -> None:
         fields = _PARSED.get(data)
@@ -397,7 +401,7 @@ class AgentNode(Node):
             self.log_error(got.problem)
             self.check_twin()
         if got.beacon is not None:
-            self.try_step()
+            self.want_step()
 
     def on_hello(self, data: bytes) -> None:
         """Keep the sealed hellos of my id that are not mine: a twin's, or a predecessor's."""
@@ -441,7 +445,7 @@ class AgentNode(Node):
         if problem is not None:
             self.log_error(problem)
             return
-        self.try_step()
+        self.want_step()
 
     def on_odom(self, data: bytes) -> None:
         try:
@@ -458,9 +462,24 @@ class AgentNode(Node):
             return
         if self.tiles is not None:
             self.tiles.listen_near(fields.px, fields.py)
-        self.try_step()
+        self.want_step()
 
     # --- the step ----------------------------------------------------------------------------
+    def want_step(self) -> None:
+        """Try the step once this wake-up's messages are all filed (the lean executor calls it
+        after its drains), not once per message: a radio step's beacons arrive in bursts, and
+        each try that found a peer still missing cost a readiness check. The step's inputs
+        are its stamp's, so when it runs changes nothing it computes."""
+        if self.after_wake is None:
+            self.try_step()
+        elif not self.step_wanted:
+            self.step_wanted = True
+            self.after_wake.append(self.wanted_step)
+
+    def wanted_step(self) -> None:
+        self.step_wanted = False
+        self.try_step()
+
     def try_step(self) -> None:
         if self.proto.pending is None or self.cmd_pub is None:
             return

@@ -1,0 +1,290 @@
+// The compiled message path: a subscription's serialized messages taken in one call, and the
+// run's message code (keyed BLAKE2b, RFC 7693) made and checked without Python's hashlib.
+//
+// rclpy's take_message(raw=True) allocates a serialized message and builds a message-info
+// dict of four timestamps and counters for every message, and a drain ends in one more take
+// that finds nothing: about 13 us per message delivered to an agent (the floor table's
+// 'take'). Here one call takes up to `bound` messages into one reused buffer and hands back
+// their bytes. The code was a hashlib copy, update, digest and compare_digest per message
+// (four Python calls); here it is one. Both run with the GIL held: the executors that call
+// them are single-threaded, and releasing the GIL costs more than a take.
+#include <pybind11/pybind11.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+#include "rcl/error_handling.h"
+#include "rcl/subscription.h"
+#include "rmw/serialized_message.h"
+
+namespace py = pybind11;
+
+namespace {
+
+// --- BLAKE2b, RFC 7693 -------------------------------------------------------------------------
+constexpr std::array<uint64_t, 8> kIv = {
+    0x6a09e667f3bcc908ULL, 0xbb67ae8584caa73bULL, 0x3c6ef372fe94f82bULL, 0xa54ff53a5f1d36f1ULL,
+    0x510e527fade682d1ULL, 0x9b05688c2b3e6c1fULL, 0x1f83d9abfb41bd6bULL, 0x5be0cd19137e2179ULL};
+
+constexpr uint8_t kSigma[12][16] = {
+    {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15},
+    {14, 10, 4, 8, 9, 15, 13, 6, 1, 12, 0, 2, 11, 7, 5, 3},
+    {11, 8, 12, 0, 5, 2, 15, 13, 10, 14, 3, 6, 7, 1, 9, 4},
+    {7, 9, 3, 1, 13, 12, 11, 14, 2, 6, 5, 10, 4, 0, 15, 8},
+    {9, 0, 5, 7, 2, 4, 10, 15, 14, 1, 11, 12, 6, 8, 3, 13},
+    {2, 12, 6, 10, 0, 11, 8, 3, 4, 13, 7, 5, 15, 14, 1, 9},
+    {12, 5, 1, 15, 14, 13, 4, 10, 0, 7, 6, 3, 9, 2, 8, 11},
+    {13, 11, 7, 14, 12, 1, 3, 9, 5, 0, 15, 4, 8, 6, 2, 10},
+    {6, 15, 14, 9, 11, 3, 0, 8, 12, 2, 13, 7, 1, 4, 10, 5},
+    {10, 2, 8, 4, 7, 6, 1, 5, 15, 11, 9, 14, 3, 12, 13, 0},
+    {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15},
+    {14, 10, 4, 8, 9, 15, 13, 6, 1, 12, 0, 2, 11, 7, 5, 3}};
+
+constexpr size_t kBlock = 128;
+
+inline uint64_t rotr(uint64_t x, int n) { return (x >> n) | (x << (64 - n)); }
+
+inline uint64_t load64(const uint8_t *p) {
+  uint64_t v = 0;
+  for (int i = 7; i >= 0; --i) {
+    v = (v << 8) | p[i];  // little-endian on every host
+  }
+  return v;
+}
+
+struct Blake2b {
+  uint64_t h[8];
+  uint64_t t[2] = {0, 0};  // bytes compressed so far
+  uint8_t buf[kBlock] = {};
+  size_t n = 0;  // bytes in buf
+  size_t out_len;
+
+  Blake2b(size_t out, const uint8_t *key, size_t key_len) : out_len(out) {
+    for (int i = 0; i < 8; ++i) {
+      h[i] = kIv[i];
+    }
+    h[0] ^= 0x01010000ULL ^ (static_cast<uint64_t>(key_len) << 8) ^ out;  // fanout 1, depth 1
+    if (key_len > 0) {
+      std::memcpy(buf, key, key_len);  // the key is the first block, zero padded
+      n = kBlock;
+    }
+  }
+
+  void compress(bool last) {
+    uint64_t m[16], v[16];
+    for (int i = 0; i < 16; ++i) {
+      m[i] = load64(buf + 8 * i);
+    }
+    for (int i = 0; i < 8; ++i) {
+      v[i] = h[i];
+      v[i + 8] = kIv[i];
+    }
+    v[12] ^= t[0];
+    v[13] ^= t[1];
+    if (last) {
+      v[14] = ~v[14];
+    }
+    auto g = [&v](int a, int b, int c, int d, uint64_t x, uint64_t y) {
+      v[a] = v[a] + v[b] + x;
+      v[d] = rotr(v[d] ^ v[a], 32);
+      v[c] = v[c] + v[d];
+      v[b] = rotr(v[b] ^ v[c], 24);
+      v[a] = v[a] + v[b] + y;
+      v[d] = rotr(v[d] ^ v[a], 16);
+      v[c] = v[c] + v[d];
+      v[b] = rotr(v[b] ^ v[c], 63);
+    };
+    for (const auto &s : kSigma) {
+      g(0, 4, 8, 12, m[s[0]], m[s[1]]);
+      g(1, 5, 9, 13, m[s[2]], m[s[3]]);
+      g(2, 6, 10, 14, m[s[4]], m[s[5]]);
+      g(3, 7, 11, 15, m[s[6]], m[s[7]]);
+      g(0, 5, 10, 15, m[s[8]], m[s[9]]);
+      g(1, 6, 11, 12, m[s[10]], m[s[11]]);
+      g(2, 7, 8, 13, m[s[12]], m[s[13]]);
+      g(3, 4, 9, 14, m[s[14]], m[s[15]]);
+    }
+    for (int i = 0; i < 8; ++i) {
+      h[i] ^= v[i] ^ v[i + 8];
+    }
+  }
+
+  void count(size_t bytes) {
+    t[0] += bytes;
+    if (t[0] < bytes) {
+      ++t[1];
+    }
+  }
+
+  // A full buffer is compressed only when more data follows: the last block, full or not,
+  // is compressed by final() with the last-block flag.
+  void update(const uint8_t *in, size_t len) {
+    while (len > 0) {
+      if (n == kBlock) {
+        count(kBlock);
+        compress(false);
+        n = 0;
+      }
+      size_t take = std::min(kBlock - n, len);
+      std::memcpy(buf + n, in, take);
+      n += take;
+      in += take;
+      len -= take;
+    }
+  }
+
+  void final(uint8_t *out) {
+    count(n);
+    std::memset(buf + n, 0, kBlock - n);
+    compress(true);
+    for (size_t i = 0; i < out_len; ++i) {
+      out[i] = static_cast<uint8_t>(h[i / 8] >> (8 * (i % 8)));
+    }
+  }
+};
+
+// The code of one topic: BLAKE2b keyed with the run key over the topic's name, a NUL, and the
+// message without its last digest-size bytes (the mac field, last in every sealed message).
+class Mac {
+ public:
+  Mac(py::bytes key, py::bytes prefix, size_t digest_size) : base_(1, nullptr, 0) {
+    std::string k = key, p = prefix;
+    if (digest_size < 1 || digest_size > 64) {
+      throw std::invalid_argument("digest_size " + std::to_string(digest_size) +
+                                  ": BLAKE2b gives 1 to 64 bytes");
+    }
+    if (k.size() > 64) {
+      throw std::invalid_argument("key of " + std::to_string(k.size()) +
+                                  " bytes: BLAKE2b takes at most 64");
+    }
+    base_ = Blake2b(digest_size, reinterpret_cast<const uint8_t *>(k.data()), k.size());
+    base_.update(reinterpret_cast<const uint8_t *>(p.data()), p.size());
+  }
+
+  size_t digest_size() const { return base_.out_len; }
+
+  // The code of data (its mac field, the last digest_size bytes, not covered).
+  py::bytes code(py::buffer data) const {
+    py::buffer_info b = data.request();
+    uint8_t out[64];
+    code_of(span(b), out);
+    return py::bytes(reinterpret_cast<const char *>(out), base_.out_len);
+  }
+
+  // Whether data's last digest_size bytes are its code (constant time in their content);
+  // False for data too short to hold a message and a code.
+  bool check(py::buffer data) const {
+    py::buffer_info b = data.request();
+    auto [p, len] = span(b);
+    if (len < 4 + base_.out_len) {
+      return false;
+    }
+    uint8_t out[64];
+    code_of({p, len}, out);
+    uint8_t diff = 0;
+    for (size_t i = 0; i < base_.out_len; ++i) {
+      diff |= out[i] ^ p[len - base_.out_len + i];
+    }
+    return diff == 0;
+  }
+
+  // Write data's code into its last digest_size bytes (a writable buffer: a bytearray).
+  void seal(py::buffer data) const {
+    py::buffer_info b = data.request(true);
+    auto [p, len] = span(b);
+    if (len < 4 + base_.out_len) {
+      throw std::invalid_argument(std::to_string(len) + " bytes cannot hold a message and its " +
+                                  std::to_string(base_.out_len) + "-byte mac");
+    }
+    code_of({p, len}, const_cast<uint8_t *>(p) + len - base_.out_len);
+  }
+
+ private:
+  struct Span {
+    const uint8_t *p;
+    size_t len;
+  };
+
+  static Span span(const py::buffer_info &b) {
+    if (b.ndim != 1 || b.itemsize != 1) {
+      throw std::invalid_argument("expected a flat buffer of bytes");
+    }
+    return {static_cast<const uint8_t *>(b.ptr), static_cast<size_t>(b.size)};
+  }
+
+  void code_of(Span s, uint8_t *out) const {
+    if (s.len < base_.out_len) {
+      throw std::invalid_argument(std::to_string(s.len) + " bytes cannot hold a " +
+                                  std::to_string(base_.out_len) + "-byte mac");
+    }
+    Blake2b h = base_;
+    h.update(s.p, s.len - base_.out_len);
+    h.final(out);
+  }
+
+  Blake2b base_;
+};
+
+// --- serialized takes --------------------------------------------------------------------------
+std::string rcl_failure(const char *what) {
+  std::string msg = std::string(what) + ": " + rcl_get_error_string().str;
+  rcl_reset_error();
+  return msg;
+}
+
+// One buffer for every take of the process (taken with the GIL held, copied out at once); rmw
+// grows it to the largest message seen. Never freed: it lives as long as the module.
+rcl_serialized_message_t &take_buffer() {
+  static rcl_serialized_message_t msg = [] {
+    rcl_serialized_message_t m = rmw_get_zero_initialized_serialized_message();
+    rcutils_allocator_t alloc = rcutils_get_default_allocator();
+    if (rmw_serialized_message_init(&m, 4096, &alloc) != RMW_RET_OK) {
+      throw std::runtime_error("rmw_serialized_message_init failed");
+    }
+    return m;
+  }();
+  return msg;
+}
+
+// Up to bound serialized messages of a subscription (its rcl_subscription_t *, rclpy's
+// handle.pointer; 0, a destroyed one, has none), and whether it stopped at the bound.
+py::tuple take_serialized(uintptr_t pointer, size_t bound) {
+  py::list out;
+  if (pointer == 0) {
+    return py::make_tuple(out, false);
+  }
+  auto *sub = reinterpret_cast<const rcl_subscription_t *>(pointer);
+  rcl_serialized_message_t &msg = take_buffer();
+  for (size_t i = 0; i < bound; ++i) {
+    rmw_message_info_t info = rmw_get_zero_initialized_message_info();
+    rcl_ret_t ret = rcl_take_serialized_message(sub, &msg, &info, nullptr);
+    if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
+      return py::make_tuple(out, false);
+    }
+    if (ret != RCL_RET_OK) {
+      throw std::runtime_error(rcl_failure("rcl_take_serialized_message"));
+    }
+    out.append(py::bytes(reinterpret_cast<const char *>(msg.buffer), msg.buffer_length));
+  }
+  return py::make_tuple(out, true);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_fast_path, m) {
+  m.doc() = "Serialized takes in one call, and the run's keyed BLAKE2b message code.";
+  py::class_<Mac>(m, "Mac")
+      .def(py::init<py::bytes, py::bytes, size_t>(), py::arg("key"), py::arg("prefix"),
+           py::arg("digest_size"),
+           "BLAKE2b keyed with key, over prefix and then each message less its mac field.")
+      .def_property_readonly("digest_size", &Mac::digest_size, "Bytes of a code [1].")
+      .def("code", &Mac::code, py::arg("data"), "The code of data (its mac field excluded).")
+      .def("check", &Mac::check, py::arg("data"), "Whether data carries its code.")
+      .def("seal", &Mac::seal, py::arg("data"), "Write data's code into its mac field.");
+  m.def("take_serialized", &take_serialized, py::arg("pointer"), py::arg("bound"),
+        "Up to bound serialized messages of an rcl subscription, and whether more may wait.");
+}
