@@ -1,6 +1,7 @@
 """Coverage cost H of eq. 6 over all agents and tracking-error statistics. Pure."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,12 +41,22 @@ def error_stats(error_norms: np.ndarray) -> tuple[float, float]:
     return float(np.max(error_norms)), float(np.mean(error_norms))
 
 
+@functools.lru_cache(maxsize=8)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of every unordered pair of n (np.triu_indices, built once per n: it cost
+    the world 0.1-0.3 ms at every step, more than the distances)."""
+    i, j = np.triu_indices(n, k=1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
+
+
 def pair_distances(positions: np.ndarray) -> np.ndarray:
     """Distances of every unordered pair of rows of positions (N, 2) [m], (N (N - 1) / 2,)."""
     n = len(positions)
     if n < 2:
         return np.zeros(0)
-    i, j = np.triu_indices(n, k=1)
+    i, j = _pairs(n)
     d = positions[i] - positions[j]
     return np.hypot(d[:, 0], d[:, 1])
 

@@ -91,7 +91,8 @@ class AgentProtocol:
     def odometry(self, f: OdometryFields) -> str | None:
         """File the odometry of a step; the reason it was refused, ANSWER_AGAIN for a copy of
         the step last computed (send its command again), or None."""
-        if not all(math.isfinite(x) for x in (f.px, f.py, f.vx, f.vy)):
+        # x * 0 is 0 for a finite x and NaN otherwise: one test for four (radio.py does so).
+        if not math.isfinite(f.px * 0.0 + f.py * 0.0 + f.vx * 0.0 + f.vy * 0.0):
             return (f'odom: dropped a message with a non-finite pose.pose.position or '
                     f'twist.twist.linear ({f.px}, {f.py}, {f.vx}, {f.vy})')
         t = f.sec * NS + f.nanosec
