@@ -63,6 +63,54 @@ def test_one_constraint_is_the_projection_on_its_line():
     np.testing.assert_allclose(got, u0 - (n @ u0 - 1.0) * n, atol=1e-15)
 
 
+def test_a_pair_row_is_the_braking_barrier_of_wang_et_al_in_closed_form():
+    """Analytic, from the module docstring: a double integrator at rest at the origin, one peer
+    at rest d ahead on x, fresh beacon, no lag or disturbance. Its row is u_x <= gamma h / 2
+    with h = sqrt(2 a_s (d - D')) - 2 a T, a_s = 2 (0.9 b), b = a cos(pi / 16) (the bound's
+    inscribed 16-gon), D' = D + a T^2 (the held step at the relative acceleration 2 a) and
+    D = 2 r + margin / 2; the edges of a far workspace add rows that do not bind."""
+    a, r, margin, gamma, period, d = 4.0, 0.3, 0.2, 5.0, 0.02, 0.75  # the row within the bound
+    bounds = SafetyBounds(r, margin, a, 0.0, 0.0, period, gamma)
+    filt = SafetyFilter(bounds, ccw_polygon([-100, -100, 100, -100, 100, 100, -100, 100]))
+    g, k, gb, kb = filt.rows(np.zeros(2), np.zeros(2), [Body(np.array([d, 0.0]), np.zeros(2),
+                                                             0.0)])
+    b = a * math.cos(math.pi / 16)
+    h = math.sqrt(2 * (2 * 0.9 * b) * (d - (2 * r + margin / 2) - a * period ** 2)) - 2 * a * period
+    np.testing.assert_allclose(g[0], [1.0, 0.0], atol=1e-15)
+    assert k[0] == pytest.approx(0.5 * gamma * h, rel=1e-12)
+    assert len(k) == 5 and len(kb) == 16  # the body, four edges; the bound's sides
+    np.testing.assert_allclose(np.hypot(gb[:, 0], gb[:, 1]), 1.0)
+    np.testing.assert_allclose(kb, a * math.cos(math.pi / 16))
+    # A command toward the peer beyond the row is cut to it; one away from it flies as it is.
+    got = filt.filter(np.zeros(2), np.zeros(2), np.array([k[0] + 1.0, 0.0]),
+                      [Body(np.array([d, 0.0]), np.zeros(2), 0.0)])
+    assert got.active and got.feasible and got.u[0] == pytest.approx(k[0], rel=1e-12)
+    away = filt.filter(np.zeros(2), np.zeros(2), np.array([-1.0, 0.5]),
+                       [Body(np.array([d, 0.0]), np.zeros(2), 0.0)])
+    assert not away.active and away.u.tolist() == [-1.0, 0.5]
+
+
+def test_filter_heard_ages_the_beacons_as_bodies_from_does():
+    """The agent's path (arrays kept per radio period, ages per step) gives filter()'s command
+    over bodies_from at every step, to the bit, lagging vehicle included."""
+    from uav_agent.lockstep import Beacon
+    from uav_agent.safety_filter import bodies_from
+    rng = np.random.default_rng(7)
+    bounds = SafetyBounds(0.3, 0.1, 5.0, 0.7, 0.05, 0.02, 5.0)
+    ws = ccw_polygon([0, 0, 20, 0, 20, 20, 0, 20])
+    heard, plain = SafetyFilter(bounds, ws), SafetyFilter(bounds, ws)
+    beacons = {j: Beacon(j, 2 * 10 ** 9, rng.uniform(8, 12, 2), rng.uniform(-1, 1, 2), 0.0,
+                         False, False, acceleration=rng.uniform(-1, 1, 2)) for j in range(6)}
+    for step in range(5):
+        t = 2.0 + 0.02 * step
+        p, v, u = rng.uniform(8, 12, 2), rng.uniform(-1, 1, 2), rng.uniform(-5, 5, 2)
+        a = rng.uniform(-1, 1, 2)
+        one = heard.filter_heard(p, v, u, beacons, 3, t, a)
+        two = plain.filter(p, v, u, bodies_from(beacons, 3, t), a)
+        assert one.u.tolist() == two.u.tolist() and (one.active, one.feasible, one.rows) == \
+            (two.active, two.feasible, two.rows)
+
+
 def test_least_violation_equals_the_lp_min_max():
     """Two opposed rows that cannot both hold inside a box: the fallback command balances them
     (u_x = 0 violates x >= 1 and x <= -1 by 1 each, the least possible)."""

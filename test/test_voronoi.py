@@ -107,3 +107,25 @@ def test_bad_workspaces_are_refused():
         ccw_polygon([0, 0, 10, 0, 5, 1, 10, 10, 0, 10])
     with pytest.raises(ValueError, match='3'):
         ccw_polygon([0, 0, 1, 1])
+
+
+def test_closest_point_in_polygon_against_a_dense_sampling_of_the_boundary():
+    # The compiled projection against the nearest of 4000 points along each edge (independent
+    # of its clamp-and-compare): within the sampling's spacing, on a skewed hexagon, from
+    # points outside on every side and from inside (returned as they are).
+    rng = np.random.default_rng(3)
+    poly = ccw_polygon([0, 0, 4, -1, 7, 2, 6, 5, 2, 6, -1, 3])
+    edges = [(poly[k], poly[(k + 1) % len(poly)]) for k in range(len(poly))]
+    s = np.linspace(0.0, 1.0, 4001)[:, None]
+    dense = np.vstack([a + s * (b - a) for a, b in edges])
+    for _ in range(200):
+        q = rng.uniform(-5, 12, 2)
+        got = closest_point_in_polygon(q, poly)
+        inside = all((b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]) >= 0
+                     for a, b in edges)
+        if inside:
+            assert got.tolist() == q.tolist()
+            continue
+        best = dense[np.argmin(np.hypot(*(dense - q).T))]
+        assert np.hypot(*(got - q)) <= np.hypot(*(best - q)) + 1e-12
+        assert np.hypot(*(got - best)) < 2e-3  # the same point, to the sampling

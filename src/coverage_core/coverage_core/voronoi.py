@@ -109,31 +109,10 @@ def voronoi_cell(agent_id: int, position: np.ndarray, neighbours: Mapping[int, n
 
 def closest_point_in_polygon(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """The point itself if inside the convex CCW polygon, else the nearest boundary point [m].
-
-    Plain floats: polygons here have a handful of vertices, where numpy's per-call overhead
-    is most of the cost (it runs at every control step with buffered cells)."""
-    px, py = float(point[0]), float(point[1])
-    pts = polygon.tolist()
-    m = len(pts)
-    edges = []
-    inside = True
-    for k in range(m):
-        ax, ay = pts[k]
-        bx, by = pts[(k + 1) % m]
-        ex, ey = bx - ax, by - ay
-        edges.append((ax, ay, ex, ey))
-        if ex * (py - ay) - ey * (px - ax) < 0.0:
-            inside = False
-    if inside:
-        return np.array([px, py])
-    best, bx_, by_ = math.inf, px, py
-    for ax, ay, ex, ey in edges:
-        s = min(1.0, max(0.0, ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)))
-        cx, cy = ax + s * ex, ay + s * ey
-        d = (cx - px) ** 2 + (cy - py) ** 2
-        if d < best:
-            best, bx_, by_ = d, cx, cy
-    return np.array([bx_, by_])
+    Compiled: it runs at every control step with buffered cells, on a handful of vertices,
+    where Python's loop was 60 us."""
+    return np.array(_core.closest_point_in_polygon(float(point[0]), float(point[1]),
+                                                   np.asarray(polygon, float).reshape(-1, 2)))
 
 
 def buffered_cell(cell: Cell, own: np.ndarray, generators: Mapping[int, np.ndarray],

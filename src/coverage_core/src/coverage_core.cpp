@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -603,9 +604,46 @@ py::tuple cloud_mass(const IdArray& cells, const Array& weights, const Array& po
   return py::make_tuple(oil, left);
 }
 
+// The point itself if inside the convex CCW polygon (V, 2), else the nearest boundary point:
+// voronoi.closest_point_in_polygon, the same operations in the same order.
+py::tuple closest_point_in_polygon(double px, double py, const Array& polygon) {
+  if (polygon.ndim() != 2 || polygon.shape(1) != 2) {
+    throw std::invalid_argument("closest_point_in_polygon: polygon must be (V, 2)");
+  }
+  const py::ssize_t m = polygon.shape(0);
+  const double* v = polygon.data();
+  bool inside = true;
+  for (py::ssize_t k = 0; k < m && inside; ++k) {
+    const double ax = v[2 * k], ay = v[2 * k + 1];
+    const py::ssize_t n = (k + 1) % m;
+    const double ex = v[2 * n] - ax, ey = v[2 * n + 1] - ay;
+    inside = !(ex * (py - ay) - ey * (px - ax) < 0.0);
+  }
+  if (inside) {
+    return py::make_tuple(px, py);
+  }
+  double best = std::numeric_limits<double>::infinity(), bx = px, by = py;
+  for (py::ssize_t k = 0; k < m; ++k) {
+    const double ax = v[2 * k], ay = v[2 * k + 1];
+    const py::ssize_t n = (k + 1) % m;
+    const double ex = v[2 * n] - ax, ey = v[2 * n + 1] - ay;
+    const double s = std::min(1.0, std::max(0.0, ((px - ax) * ex + (py - ay) * ey) /
+                                                     (ex * ex + ey * ey)));
+    const double cx = ax + s * ex, cy = ay + s * ey;
+    const double d = (cx - px) * (cx - px) + (cy - py) * (cy - py);
+    if (d < best) {
+      best = d;
+      bx = cx;
+      by = cy;
+    }
+  }
+  return py::make_tuple(bx, by);
+}
+
 }  // namespace
 
 void register_law(py::module_& mod);  // coverage_law.cpp: the per-step control law
+void register_safety(py::module_& mod);  // safety_filter.cpp: the safety filter's rows and QP
 
 PYBIND11_MODULE(_coverage_core, mod) {
   mod.doc() = "Coverage geometry and integrals (compiled): cells and their density moments.";
@@ -642,5 +680,9 @@ PYBIND11_MODULE(_coverage_core, mod) {
   mod.def("cloud_mass", &cloud_mass, py::arg("cells"), py::arg("weights"),
           py::arg("point_mass"), py::arg("size"),
           "(oil per cell, mass off the grid) of points with masses and cloud-in-cell weights.");
+  mod.def("closest_point_in_polygon", &closest_point_in_polygon, py::arg("x"), py::arg("y"),
+          py::arg("polygon"), "(x, y): the point if inside the convex CCW polygon, else the "
+          "nearest point of its boundary [m].");
   register_law(mod);
+  register_safety(mod);
 }

@@ -32,7 +32,7 @@ from uav_agent.tvd import centroid_jacobians, centroid_rate
 from uav_agent.sliding_mode import SmcGains
 from uav_agent.super_twisting import StaGains
 from uav_agent.safety import braking_margin, goal_in_buffer, stopping_filter, velocity_in_buffer
-from uav_agent.safety_filter import SafetyBounds, SafetyFilter, bodies_from
+from uav_agent.safety_filter import SafetyBounds, SafetyFilter
 from coverage_core.voronoi import (Cell, buffered_cell, ccw_polygon, closest_point_in_polygon,
                                voronoi_cell)
 
@@ -458,8 +458,9 @@ class AgentCore:
         if self.safety is None:
             self.track_applied(u)
             return u, False
-        res = self.safety.filter(p, v, u, bodies_from(self.bodies, self.agent_id, t),
-                                 self.applied)
+        # self.bodies is a new dict at each radio step, never changed in place: the filter
+        # keeps its arrays while it is the same one.
+        res = self.safety.filter_heard(p, v, u, self.bodies, self.agent_id, t, self.applied)
         self.track_applied(res.u)
         if not res.feasible and t >= self._next_infeasible_note:
             self.safety_notes.append(

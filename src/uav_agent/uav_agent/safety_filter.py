@@ -48,19 +48,16 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from swarm_common.timebase import NS
+from coverage_core import _coverage_core as _core
 from coverage_core.voronoi import workspace_edges
 
-# Sides of the polygon inscribed in the acceleration disk: a command inside it is within the
-# bound, so the world never rescales it (a rescaled command could break a constraint).
+# The command bound is the 16-gon inscribed in the acceleration disk: a command inside it is
+# within the bound, so the world never rescales it (a rescaled command could break a
+# constraint). Its sides, the feasibility tolerance, the root's floor and the barriers' share
+# of the braking (0.9: the rest is authority the held step and the sampling spend) are
+# constants of the compiled filter (coverage_core's safety_filter.cpp).
 BOUND_SIDES = 16
-_ANG = 2.0 * math.pi * np.arange(BOUND_SIDES) / BOUND_SIDES
-_BOUND_NORMALS = np.column_stack([np.cos(_ANG), np.sin(_ANG)])
 _BOUND_APOTHEM = math.cos(math.pi / BOUND_SIDES)
-_TOL = 1e-9  # feasibility tolerance of a constraint row [m/s^2 or m/s]
-_FLOOR = 1e-6  # [m] the least distance to a barrier's zero level used under a square root
-# The barriers plan to brake at this share of b: the rest is authority the held step and the
-# sampling spend (at the braking curve's edge the continuous condition asks for all of b).
-PLAN_SHARE = 0.9
 
 
 @dataclass(frozen=True)
@@ -116,154 +113,41 @@ def pair_distance(bounds: SafetyBounds) -> float:
     return 2.0 * bounds.body_radius + 0.5 * bounds.margin
 
 
-def lag_step_factors(period: float, lag: float) -> tuple[float, float]:
-    """(T_u, T_v): a velocity lagging its command u with time constant lag moves a held step by
-    T_u u + T_v v0 from velocity v0 (exact first-order response) [s]."""
-    if lag <= 0.0:
-        return period, 0.0
-    c = lag * (1.0 - math.exp(-period / lag))
-    return period - c, c
+def _bounds_tuple(b: SafetyBounds) -> tuple:
+    return (b.body_radius, b.margin, b.accel, b.disturbance, b.lag, b.period, b.gamma,
+            b.first_order)
 
 
-def double_integrator_rows(p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
-                           bounds: SafetyBounds, react: float | None = None,
-                           extra_d: np.ndarray | float = 0.0, extra_v: float = 0.0
-                           ) -> tuple[np.ndarray, np.ndarray]:
-    """Rows G, k of G u <= k for each body heard: agent i's half of the pair barrier condition
-    of Wang et al. (eq. 14 barrier, eq. 17 split), made robust to the beacons' age, the reaction
-    time T + tau and the disturbance (module docstring); react [s] overrides the reaction time,
-    extra_d [m] widens D per body and extra_v [m/s] is a further velocity error [1], [m/s^2]."""
-    if not bodies:
-        return np.zeros((0, 2)), np.zeros(0)
+def _body_arrays(bodies: Sequence[Body]) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray, bool]:
+    """(positions, velocities, ages, accelerations (0 where a beacon has none), all known)."""
+    m = len(bodies)
+    if m == 0:
+        z = np.zeros((0, 2))
+        return z, z, np.zeros(0), z, True
     q = np.array([b.position for b in bodies], float)
     w = np.array([b.velocity for b in bodies], float)
     age = np.array([b.age for b in bodies], float)
-    a_peer = bounds.accel + bounds.disturbance  # A: a peer's largest acceleration
-    q = q + w * age[:, None]  # constant-velocity extrapolation to the step
-    e_p = 0.5 * a_peer * age * age + extra_d
-    e_v = a_peer * age + extra_v
-    dp = p[None, :] - q
-    dv = v[None, :] - w
-    d = np.hypot(dp[:, 0], dp[:, 1])
-    d = np.maximum(d, 1e-12)
-    n = dp / d[:, None]
-    ndv = np.einsum('ij,ij->i', n, dv)
-    closing = np.maximum(-ndv, 0.0) + e_v
-    react = bounds.period + bounds.lag if react is None else react
-    a_rel = 2.0 * a_peer
-    big_d = pair_distance(bounds) + e_p + closing * react + 0.5 * a_rel * react * react
-    a_s = 2.0 * PLAN_SHARE * max(bounds.braking, 1e-9)
-    gap = d - big_d
-    root = np.sqrt(2.0 * a_s * np.maximum(gap, _FLOOR))
-    h = root + ndv - e_v - a_rel * react
-    tangential = (np.einsum('ij,ij->i', dv, dv) - ndv * ndv) / d
-    b_pair = bounds.gamma * h + a_s * ndv / root + tangential
-    # n . u_i >= -B / 2 + g  <=>  -n . u_i <= B / 2 - g. At or inside the barrier's zero
-    # level (no room to brake left) h recovers at gamma, asking at most b of each agent.
-    inside = 0.5 * bounds.gamma * (ndv - e_v - a_rel * react) - bounds.disturbance
-    k = np.where(gap > _FLOOR, 0.5 * b_pair - bounds.disturbance,
-                 np.maximum(inside, -max(bounds.braking, 0.0)))
-    return -n, k
-
-
-def double_integrator_walls(p: np.ndarray, v: np.ndarray, normals: np.ndarray,
-                            offsets: np.ndarray, bounds: SafetyBounds,
-                            react: float | None = None, extra_s: np.ndarray | float = 0.0,
-                            extra_v: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of G u <= k keeping the body inside every edge: the barrier sqrt(2 b s) - m . v of
-    the distance s to the edge (the agent alone brakes), robust like the pair rows; react,
-    extra_s [m] and extra_v [m/s] as for the pair rows."""
-    a_own = bounds.accel + bounds.disturbance
-    react = bounds.period + bounds.lag if react is None else react
-    mv = normals @ v + extra_v
-    s = offsets - normals @ p - bounds.body_radius - 0.25 * bounds.margin - extra_s
-    s = s - np.maximum(mv, 0.0) * react - 0.5 * a_own * react * react
-    b = PLAN_SHARE * max(bounds.braking, 1e-9)
-    root = np.sqrt(2.0 * b * np.maximum(s, _FLOOR))
-    h = root - mv - a_own * react
-    inside = bounds.gamma * (-mv - a_own * react) - bounds.disturbance
-    k = np.where(s > _FLOOR, bounds.gamma * h - b * mv / root - bounds.disturbance,
-                 np.maximum(inside, -max(bounds.braking, 0.0)))
-    return normals.copy(), k
-
-
-def single_integrator_rows(p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
-                           bounds: SafetyBounds) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of G u <= k: agent i's half of n . (u_i - u_j) >= -gamma (|dp| - D), from the
-    convexity bound |dp'| >= n . (dp + T_u du + T_v dv0) of a held (lagged) step; a peer's
-    beacon age widens D by what its bounded velocity change can have moved it [m/s]."""
-    if not bodies:
-        return np.zeros((0, 2)), np.zeros(0)
-    q = np.array([b.position for b in bodies], float)
-    w = np.array([b.velocity for b in bodies], float)
-    age = np.array([b.age for b in bodies], float)
-    q = q + w * age[:, None]
-    big_d = pair_distance(bounds) + 0.5 * bounds.accel * age * age
-    dp = p[None, :] - q
-    d = np.maximum(np.hypot(dp[:, 0], dp[:, 1]), 1e-12)
-    n = dp / d[:, None]
-    t_u, t_v = lag_step_factors(bounds.period, bounds.lag)
-    drift = t_v * np.einsum('ij,ij->i', n, v[None, :] - w)
-    # T_u n . u_i >= -(gamma T (d - D) + drift) / 2
-    k = (0.5 * bounds.gamma * bounds.period * (d - big_d) + 0.5 * drift) / t_u
-    return -n, k
-
-
-def single_integrator_walls(p: np.ndarray, v: np.ndarray, normals: np.ndarray,
-                            offsets: np.ndarray, bounds: SafetyBounds
-                            ) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of G u <= k: the step's end stays inside each edge, m . p' <= c - r, closing at
-    most gamma T of the distance left per step [m/s]."""
-    t_u, t_v = lag_step_factors(bounds.period, bounds.lag)
-    s = offsets - normals @ p - bounds.body_radius - 0.25 * bounds.margin
-    return normals.copy(), (bounds.gamma * bounds.period * s - t_v * (normals @ v)) / t_u
-
-
-def bound_rows(bounds: SafetyBounds, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The command bound as rows of G u <= k: the polygon inscribed in |u| <= a (double), or
-    in |u - v| <= a T about the present velocity (single, its bounded change per period);
-    none without a bound."""
-    if bounds.accel <= 0.0:
-        return np.zeros((0, 2)), np.zeros(0)
-    if not bounds.first_order:
-        return _BOUND_NORMALS, np.full(BOUND_SIDES, bounds.accel * _BOUND_APOTHEM)
-    if bounds.lag > 0.0:  # the change bound acts on the lag's input, which the agent sees not
-        return np.zeros((0, 2)), np.zeros(0)
-    r = bounds.accel * bounds.period
-    return _BOUND_NORMALS, _BOUND_NORMALS @ v + r * _BOUND_APOTHEM
+    known = all(b.acceleration is not None for b in bodies)
+    acc = np.array([b.acceleration if b.acceleration is not None else (0.0, 0.0)
+                    for b in bodies], float)
+    return q, w, age, acc, known
 
 
 def nearest_feasible(u0: np.ndarray, g: np.ndarray, k: np.ndarray) -> np.ndarray | None:
     """argmin |u - u0|^2 s.t. g u <= k in the plane, by its active sets: the optimum is u0, the
     projection on one constraint line or the crossing of two; None when infeasible. Rows of g
-    are unit vectors."""
-    slack = k - g @ u0
-    if np.all(slack >= -_TOL):
-        return u0.copy()
-    cands = [u0[None, :] + slack[:, None] * g]  # projections on each line
-    m = len(k)
-    if m >= 2:
-        i, j = np.triu_indices(m, 1)
-        det = g[i, 0] * g[j, 1] - g[i, 1] * g[j, 0]
-        ok = np.abs(det) > 1e-12
-        i, j, det = i[ok], j[ok], det[ok]
-        x = (k[i] * g[j, 1] - k[j] * g[i, 1]) / det
-        y = (g[i, 0] * k[j] - g[j, 0] * k[i]) / det
-        cands.append(np.column_stack([x, y]))
-    c = np.concatenate(cands)
-    feasible = np.all(c @ g.T <= k[None, :] + _TOL * (1.0 + np.abs(k)[None, :]), axis=1)
-    if not feasible.any():
-        return None
-    c = c[feasible]
-    dist = np.einsum('ij,ij->i', c - u0, c - u0)
-    return c[int(np.argmin(dist))]
+    are unit vectors. Compiled (coverage_core's safety_filter.cpp)."""
+    got = _core.nearest_feasible(float(u0[0]), float(u0[1]),
+                                 np.asarray(g, float).reshape(-1, 2), np.asarray(k, float))
+    return None if got is None else np.array(got)
 
 
 def least_violation(g_safe: np.ndarray, k_safe: np.ndarray, g_hard: np.ndarray,
                     k_hard: np.ndarray) -> np.ndarray:
     """The command inside the hard rows (the bound) that minimises the largest violation of the
     safety rows: the linear program min t s.t. g_safe u - t <= k_safe, g_hard u <= k_hard."""
-    from scipy.optimize import linprog  # only when a step cannot be made safe
+    from scipy.optimize import linprog  # imported by SafetyFilter's set-up, not mid-flight
     m = len(k_safe)
     a_ub = np.vstack([np.column_stack([g_safe, -np.ones(m)]),
                       np.column_stack([g_hard, np.zeros(len(k_hard))])])
@@ -279,76 +163,69 @@ class SafetyFilter:
 
     def __init__(self, bounds: SafetyBounds, workspace: np.ndarray) -> None:
         self.bounds = bounds
-        self.normals, self.offsets = workspace_edges(workspace)
+        normals, offsets = workspace_edges(workspace)
+        self.normals = np.ascontiguousarray(normals, float)
+        self.offsets = np.ascontiguousarray(offsets, float)
+        self._bounds = _bounds_tuple(bounds)
+        # scipy's import takes 0.3-0.5 s: paid at set-up, not at the first step no command
+        # makes safe (a realtime agent would miss its deadlines there; a benchmark counted it
+        # as the filter's cost per step).
+        import scipy.optimize  # noqa: F401
         self.interventions = 0  # steps whose command the filter changed [1]
         self.infeasible = 0  # steps no command within the bound made safe [1]
+        self._heard: object = None  # the beacons filter_heard last made arrays of
+        self._heard_arrays: tuple = ()
+        self._heard_stamps = np.zeros(0)
 
     def rows(self, p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
-             applied: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Every safety row (bodies, then workspace edges) at state (p, v), with the applied
-        acceleration [m/s^2] of a lagging double integrator."""
-        b = self.bounds
-        if not b.first_order and b.lag > 0.0:
-            return self.lead_rows(p, v, bodies, np.zeros(2) if applied is None else applied)
-        if b.first_order and b.accel > 0.0:
-            # A bounded velocity change makes the first-order robot brake like a double
-            # integrator: the rows of its acceleration (u - v) / T.
-            gp, kp = double_integrator_rows(p, v, bodies, b)
-            gw, kw = double_integrator_walls(p, v, self.normals, self.offsets, b)
-            g = np.vstack([gp, gw])
-            # The velocity follows its command within the lag: (u - v) / max(T, tau).
-            return g, np.concatenate([kp, kw]) * max(b.period, b.lag) + g @ v
-        if b.first_order:
-            gp, kp = single_integrator_rows(p, v, bodies, b)
-            gw, kw = single_integrator_walls(p, v, self.normals, self.offsets, b)
-        else:
-            gp, kp = double_integrator_rows(p, v, bodies, b)
-            gw, kw = double_integrator_walls(p, v, self.normals, self.offsets, b)
-        return np.vstack([gp, gw]), np.concatenate([kp, kw])
-
-    def lead_rows(self, p: np.ndarray, v: np.ndarray, bodies: Sequence[Body],
-                  applied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The rows of a double integrator whose applied acceleration a lags the command with
-        time constant tau: in the lead state x = p + tau v, w = v + tau a the lag is gone
-        (w_dot = u + g exactly, x_dot = w + tau g), so the rows of an ideal double integrator
-        apply to it with one period of reaction. What the lead state hides is bounded: a
-        peer's applied acceleration (|a_j| <= a: its lead velocity within tau a of its
-        beacon's unless its beacon carries it), the tau g drift of each lead position, and the
-        bodies themselves, which are tau |v_i - v_j| from where the lead states put them
-        (tau |m . v| from an edge)."""
-        b = self.bounds
-        tau = b.lag
-        x = p + tau * v
-        w = v + tau * applied
-        known = all(q.acceleration is not None for q in bodies)
-        lead = [Body(q.position + tau * q.velocity, q.velocity + tau * (
-            q.acceleration if q.acceleration is not None else 0.0), q.age) for q in bodies]
-        extra_v = tau * (2.0 * b.disturbance + (0.0 if known else b.accel))
-        dv = np.array([v - q.velocity for q in bodies], float).reshape(-1, 2)
-        age = np.array([q.age for q in bodies], float)
-        gp, kp = double_integrator_rows(x, w, lead, b, b.period,
-                                        tau * np.hypot(dv[:, 0], dv[:, 1]) +
-                                        tau * b.disturbance * age, extra_v)
-        gw, kw = double_integrator_walls(x, w, self.normals, self.offsets, b, b.period,
-                                         tau * np.maximum(-(self.normals @ v), 0.0),
-                                         tau * b.disturbance)
-        return np.vstack([gp, gw]), np.concatenate([kp, kw])
+             applied: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                        np.ndarray]:
+        """(G, k, G_bound, k_bound): every safety row (bodies, then workspace edges) at state
+        (p, v), with the applied acceleration [m/s^2] of a lagging double integrator, and the
+        command bound's rows. The module docstring derives them; compiled."""
+        a = np.zeros(2) if applied is None else applied
+        q, w, age, acc, known = _body_arrays(bodies)
+        return _core.safety_rows(_bounds_tuple(self.bounds), self.normals, self.offsets,
+                                 float(p[0]), float(p[1]), float(v[0]), float(v[1]), q, w, age,
+                                 acc, known, float(a[0]), float(a[1]))
 
     def filter(self, p: np.ndarray, v: np.ndarray, u_nom: np.ndarray,
                bodies: Sequence[Body], applied: np.ndarray | None = None) -> FilterResult:
         """The command nearest u_nom that meets every safety row within the bound (applied:
-        the lagging double integrator's applied acceleration [m/s^2])."""
-        p, v, u_nom = (np.asarray(x, float) for x in (p, v, u_nom))
-        g, k = self.rows(p, v, bodies, applied)
-        if np.all(g @ u_nom <= k + _TOL):
-            return FilterResult(u_nom.copy(), False, True, len(k))
-        gb, kb = bound_rows(self.bounds, v)
-        u = nearest_feasible(u_nom, np.vstack([g, gb]), np.concatenate([k, kb]))
+        the lagging double integrator's applied acceleration [m/s^2]). One compiled call; a
+        step no command makes safe solves the least-violation LP here."""
+        return self._filter(p, v, u_nom, _body_arrays(bodies), applied, lambda: bodies)
+
+    def filter_heard(self, p: np.ndarray, v: np.ndarray, u_nom: np.ndarray,
+                     beacons: Mapping[int, object], own_id: int, t: float,
+                     applied: np.ndarray | None = None) -> FilterResult:
+        """filter() over the bodies of heard beacons (bodies_from), their arrays kept while
+        the beacons are the same dict (a radio period) and only their ages made per step."""
+        if self._heard is not beacons:
+            ids = [j for j in sorted(beacons) if j != own_id]
+            self._heard = beacons
+            self._heard_arrays = _body_arrays(bodies_from(beacons, own_id, 0.0))
+            self._heard_stamps = np.array([beacons[j].stamp_ns / NS for j in ids], float)
+        q, w, _, acc, known = self._heard_arrays
+        age = np.maximum(0.0, t - self._heard_stamps)  # as bodies_from ages them
+        return self._filter(p, v, u_nom, (q, w, age, acc, known), applied,
+                            lambda: bodies_from(beacons, own_id, t))
+
+    def _filter(self, p, v, u_nom, arrays, applied, bodies) -> FilterResult:
+        a = np.zeros(2) if applied is None else applied
+        q, w, age, acc, known = arrays
+        ux, uy, status, n = _core.safety_filter(
+            self._bounds, self.normals, self.offsets, float(p[0]), float(p[1]), float(v[0]),
+            float(v[1]), float(u_nom[0]), float(u_nom[1]), q, w, age, acc, known, float(a[0]),
+            float(a[1]))
+        if status == 0:
+            return FilterResult(np.array([ux, uy]), False, True, n)
         self.interventions += 1
-        if u is not None:
-            return FilterResult(u, True, True, len(k))
+        if status == 1:
+            return FilterResult(np.array([ux, uy]), True, True, n)
         self.infeasible += 1
-        return FilterResult(least_violation(g, k, gb, kb), True, False, len(k))
+        g, k, gb, kb = self.rows(p, v, bodies(), applied)
+        return FilterResult(least_violation(g, k, gb, kb), True, False, n)
 
 
 def bodies_from(beacons: Mapping[int, object], own_id: int, t: float) -> list[Body]:

@@ -23,7 +23,7 @@ def _align(off: int, n: int) -> int:
     return -off % n
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=1024)
 def _layout(controller_bytes: int, vertices: int, neighbours: int) -> struct.Struct:
     """The little-endian CDR layout of an AgentStatus with these lengths (alignment counted
     from the body, after the 4-byte encapsulation header, as Fast CDR does)."""
