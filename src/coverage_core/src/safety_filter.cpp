@@ -53,7 +53,8 @@ struct BodyArrays {
   size_t m;
 };
 
-// The lag's exact held-step factors (T_u, T_v) of safety_filter.lag_step_factors.
+// (T_u, T_v): a velocity lagging its command u with time constant lag moves a held step by
+// T_u u + T_v v0 from velocity v0 (the exact first-order response) [s].
 void lag_factors(const Bounds &b, double &t_u, double &t_v) {
   if (b.lag <= 0.0) {
     t_u = b.period;
@@ -65,7 +66,10 @@ void lag_factors(const Bounds &b, double &t_u, double &t_v) {
   t_v = c;
 }
 
-// safety_filter.double_integrator_rows: agent i's half of each pair barrier condition.
+// Rows G u <= k for each body heard: agent i's half of the pair barrier condition of Wang et
+// al. (eq. 14 barrier, eq. 17 split), made robust to the beacons' age, the reaction time react
+// [s] and the disturbance; extra_d [m] widens D per body, extra_v [m/s] is a further velocity
+// error. The barrier h = sqrt(2 a_s (|dp| - D')) + n . dv - e_v - 2 A react, a_s = 2 (0.9 b).
 void di_rows(double px, double py, double vx, double vy, const double *q, const double *w,
              const double *age, size_t m, const Bounds &b, double react,
              const double *extra_d, double extra_v, Rows &out) {
@@ -96,7 +100,8 @@ void di_rows(double px, double py, double vx, double vy, const double *q, const 
   }
 }
 
-// safety_filter.double_integrator_walls: the body brakes before each edge.
+// Rows keeping the body inside every edge: the barrier sqrt(2 b s) - m . v of the distance s to
+// the edge (the agent alone brakes), robust like the pair rows; extra_s [m] per edge.
 void di_walls(double px, double py, double vx, double vy, const double *normals,
               const double *offsets, size_t e, const Bounds &b, double react,
               const double *extra_s, double extra_v, Rows &out) {
@@ -117,7 +122,9 @@ void di_walls(double px, double py, double vx, double vy, const double *normals,
   }
 }
 
-// safety_filter.single_integrator_rows: n . (u_i - u_j) >= -gamma (|dp| - D), halved.
+// Rows of a single integrator: agent i's half of n . (u_i - u_j) >= -gamma (|dp| - D), from the
+// convexity bound |dp'| >= n . (dp + T_u du + T_v dv0) of a held (lagged) step; a peer's beacon
+// age widens D by what its bounded velocity change can have moved it [m/s].
 void si_rows(double px, double py, double vx, double vy, const BodyArrays &bodies,
              const Bounds &b, Rows &out) {
   double t_u, t_v;
@@ -135,7 +142,8 @@ void si_rows(double px, double py, double vx, double vy, const BodyArrays &bodie
   }
 }
 
-// safety_filter.single_integrator_walls: the step's end stays inside each edge.
+// Rows of a single integrator: the step's end stays inside each edge, m . p' <= c - r, closing
+// at most gamma T of the distance left per step [m/s].
 void si_walls(double px, double py, double vx, double vy, const double *normals,
               const double *offsets, size_t e, const Bounds &b, Rows &out) {
   double t_u, t_v;
@@ -148,14 +156,17 @@ void si_walls(double px, double py, double vx, double vy, const double *normals,
 }
 
 // SafetyFilter.rows: every safety row (bodies, then edges) at (p, v); applied is the lagging
-// double integrator's applied acceleration (lead_rows).
+// double integrator's applied acceleration (the lead state below).
 Rows safety_rows(const Bounds &b, const double *normals, const double *offsets, size_t e,
                  double px, double py, double vx, double vy, const BodyArrays &bodies,
                  bool known, double ax, double ay) {
   Rows r;
   const double react = b.period + b.lag;
   if (!b.first_order && b.lag > 0.0) {
-    // The lead state x = p + tau v, w = v + tau a, in which the lag is gone (lead_rows).
+    // The lead state x = p + tau v, w = v + tau a, in which the lag is gone (w_dot = u + g
+    // exactly): the ideal rows apply to it with one period of reaction. What it hides is
+    // bounded: a peer's applied acceleration (tau a of lead-velocity error unless its beacon
+    // carries it), the tau g drift, and the bodies' tau |v_i - v_j| offset (tau |m . v| to an edge).
     const double tau = b.lag;
     const double xx = px + tau * vx, xy = py + tau * vy;
     const double wx = vx + tau * ax, wy = vy + tau * ay;
@@ -201,7 +212,9 @@ Rows safety_rows(const Bounds &b, const double *normals, const double *offsets, 
   return r;
 }
 
-// safety_filter.bound_rows: the command bound as rows (none without one).
+// The command bound as rows: the 16-gon inscribed in |u| <= a (double integrator), or in
+// |u - v| <= a T about the present velocity (single, its bounded change per period); none without
+// a bound, or on a lagging single integrator (the bound acts on the lag's input).
 Rows bound_rows(const Bounds &b, double vx, double vy) {
   Rows r;
   if (b.accel <= 0.0 || (b.first_order && b.lag > 0.0)) {

@@ -23,7 +23,7 @@ eq. 14 with both agents braking at b). Robust to what the agent cannot know:
     the speed it gains;
   - an actuator lag tau (the applied acceleration a follows the command, a_dot = (u - a) /
     tau): the rows apply to the lead state p + tau v, v + tau a, in which the lag is gone, with
-    the agent's own model of its applied acceleration (SafetyFilter.lead_rows);
+    the agent's own model of its applied acceleration (the lead state of safety_filter.cpp);
   - its own disturbance g: every constraint is tightened by g along its normal.
 Single integrator (p_dot = u, the first-order robot) with a bound a on the velocity's change:
 it brakes like a double integrator, so the rows above constrain its acceleration (u - v) / T.
