@@ -346,3 +346,29 @@ def test_a_flat_prior_collapses_about_the_oil_found():
     m1, p1 = 1e-5 + k1 * (3e-7 - 1e-5), (1 - k1) * 1e-10
     k2 = p1 / (p1 + r)
     assert b.mean.ravel()[c] == pytest.approx(m1 + k2 * (5e-5 - m1), rel=1e-9)
+
+
+def test_the_compiled_fusion_writes_in_place_and_refuses_arrays_it_cannot_write():
+    """belief_correct's mean by hand (m + P / (P + R) (z - m)) at a cell a sample moved onto
+    with the prior (taken 2 cells west, fused after the prior moved 2 cells east), and a clear
+    refusal of a read-only or mis-shaped state (it writes in place: a copy would lose it)."""
+    from coverage_core import _coverage_core as core
+    f = slick().data
+    mean, var = f.copy(), np.full(f.shape, 4e-10)
+    c = 10 * 40 + 12
+    n, step, new = core.belief_correct(mean, var, None, f, np.array([c]), np.array([2e-4]),
+                                       2, 0, 1.0, 0.0, 3e-7, 0.3)
+    r = (0.3 * 2e-4) ** 2 + (3e-7) ** 2
+    m0 = f.ravel()[c + 2]
+    assert (n, step, new) == (1, None, False)
+    assert mean.ravel()[c + 2] == pytest.approx(m0 + 4e-10 / (4e-10 + r) * (2e-4 - m0), rel=1e-12)
+    assert var.ravel()[c + 2] == pytest.approx(4e-10 * r / (4e-10 + r), rel=1e-12)
+    assert mean.ravel()[c] == f.ravel()[c]  # the cell it was taken over is not the one fused
+    ro = f.copy()
+    ro.setflags(write=False)
+    with pytest.raises(ValueError, match='mean: expected a writable C-contiguous array'):
+        core.belief_correct(ro, var, None, f, np.array([c]), np.array([2e-4]), 0, 0, 1.0, 0.0,
+                            3e-7, 0.3)
+    with pytest.raises(ValueError, match="variance: expected the grid's shape"):
+        core.belief_correct(mean, var[:, :5].copy(), None, f, np.array([c]), np.array([2e-4]),
+                            0, 0, 1.0, 0.0, 3e-7, 0.3)

@@ -18,7 +18,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
 
 pybind11_add_module(_coverage_core MODULE src/coverage_core.cpp src/coverage_law.cpp
-                    src/safety_filter.cpp)
+                    src/safety_filter.cpp src/belief_update.cpp)
 # -ffp-contract=off: no fused multiply-add where the source has two roundings (a -march
 # with FMA would otherwise change the bits between hosts).
 target_compile_options(_coverage_core PRIVATE -O2 -Wall -Wextra -ffp-contract=off)

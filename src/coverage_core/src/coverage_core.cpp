@@ -644,6 +644,7 @@ py::tuple closest_point_in_polygon(double px, double py, const Array& polygon) {
 
 void register_law(py::module_& mod);  // coverage_law.cpp: the per-step control law
 void register_safety(py::module_& mod);  // safety_filter.cpp: the safety filter's rows and QP
+void register_belief(py::module_& mod);  // belief_update.cpp: a sensing agent's sample fusion
 
 PYBIND11_MODULE(_coverage_core, mod) {
   mod.doc() = "Coverage geometry and integrals (compiled): cells and their density moments.";
@@ -685,4 +686,5 @@ PYBIND11_MODULE(_coverage_core, mod) {
           "nearest point of its boundary [m].");
   register_law(mod);
   register_safety(mod);
+  register_belief(mod);
 }

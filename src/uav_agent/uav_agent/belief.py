@@ -21,6 +21,7 @@ import numpy as np
 
 from swarm_common.grid import Field, Grid
 from swarm_common.observation import Observation
+from coverage_core import _coverage_core as _core
 
 
 @dataclass(frozen=True)
@@ -195,65 +196,36 @@ class Belief:
             self._prior_now = (key, m, v)
         return self._prior_now[1], self._prior_now[2]
 
-    def align(self, rows: np.ndarray, cols: np.ndarray, z: np.ndarray) -> None:
-        """One Gauss-Newton step of the offset toward these measurements [m] of these cells:
-        f_d(x) = f(x - d), so Delta = -sum(r grad f) / sum(|grad f|^2) with r = z - f_d over
-        the cells where either shows oil (a sample of clean sea far from the forecast's slick
-        tells nothing of where it is), clipped to a cell and taken by align_gain (a noisy
-        sample moves it a little)."""
-        gain = self.params.align_gain
-        if gain <= 0.0 or rows.size == 0:
-            return
-        f, _ = self.prior_at(self.t)
-        fz = f[rows, cols]
-        use = (z > 0.0) | (fz > self.params.detection_limit)
-        if not np.any(use):
-            return
-        rows, cols, z, fz = rows[use], cols[use], z[use], fz[use]
-        g = self.grid
-        res = g.resolution
-        # Central differences at the cells themselves (one-sided at the grid's edge).
-        c0, c1 = np.maximum(cols - 1, 0), np.minimum(cols + 1, g.width - 1)
-        r0, r1 = np.maximum(rows - 1, 0), np.minimum(rows + 1, g.height - 1)
-        gx = (f[rows, c1] - f[rows, c0]) / ((c1 - c0) * res)
-        gy = (f[r1, cols] - f[r0, cols]) / ((r1 - r0) * res)
-        norm = float(np.sum(gx * gx + gy * gy))
-        if not norm > 0.0:
-            return
-        r = z - fz
-        step = -np.array([float(np.sum(r * gx)), float(np.sum(r * gy))]) / norm
-        size = float(np.hypot(step[0], step[1]))
-        if size > res:
-            step *= res / size
-        self.offset = self.offset + gain * step
-        self.aligned += 1
-
     def correct(self, obs: Observation) -> int:
         """Fuse one sample taken at obs.stamp_ns (its cells moved on with the prior since);
-        the number of cells fused."""
+        the number of cells fused. Compiled (coverage_core's belief_update.cpp), in this order:
+
+        - align: one Gauss-Newton step of the offset toward the measurements, f_d(x) = f(x - d),
+          so Delta = -sum(r grad f) / sum(|grad f|^2) with r = z - f_d over the cells where
+          either shows oil (a sample of clean sea far from the forecast's slick tells nothing
+          of where it is), central differences at the cells (one-sided at the grid's edge),
+          clipped to a cell and taken by align_gain (a noisy sample moves it a little);
+        - knowledge none: the cells where the sample confirms oil (thicker than twice the
+          detection limit: a look-alike reads at the limit);
+        - the cell-wise Kalman correction, R = observation_variance(z).
+        """
         g = self.grid
-        cells = np.asarray(obs.cells, np.int64)
-        rows, cols = cells // g.width, cells % g.width
         dx, dy = self.prior.cells_moved(self.t)
         ox, oy = self.prior.cells_moved(obs.stamp_ns / 1e9)
-        rows, cols = rows + (dy - oy), cols + (dx - ox)
-        keep = (rows >= 0) & (rows < g.height) & (cols >= 0) & (cols < g.width)
-        rows, cols = rows[keep], cols[keep]
-        z = np.asarray(obs.thickness, float)[keep]
-        self.align(rows, cols, z)
-        if self.flat is not None:
-            oil = z > 2.0 * self.params.detection_limit
-            if np.any(oil & ~self.found[rows, cols]):
-                self.found[rows[oil], cols[oil]] = True
-                self._found_new = True
-        p = self.variance[rows, cols]
-        r = observation_variance(z, self.params.noise, self.params.detection_limit)
-        total = p + r
-        gain = np.divide(p, total, out=np.ones_like(p), where=total > 0.0)
-        m = self.mean[rows, cols]
-        self.mean[rows, cols] = m + gain * (z - m)
-        self.variance[rows, cols] = (1.0 - gain) * p
-        return int(rows.size)
+        f, _ = self.prior_at(self.t)
+        params = self.params
+        self.mean = np.ascontiguousarray(self.mean)  # written in place
+        self.variance = np.ascontiguousarray(self.variance)
+        fused, step, found_new = _core.belief_correct(
+            self.mean, self.variance, self.found if self.flat is not None else None,
+            np.ascontiguousarray(f), np.asarray(obs.cells, np.int64),
+            np.asarray(obs.thickness, float), dx - ox, dy - oy, g.resolution,
+            params.align_gain, params.detection_limit, params.noise)
+        if step is not None:
+            self.offset = self.offset + params.align_gain * np.array(step)
+            self.aligned += 1
+        self._found_new = self._found_new or found_new
+        return int(fused)
 
     def density(self) -> Field:
         """What the controller covers: max(m, 0) + explore_weight (sqrt(P) - sigma_floor)+ [m],
