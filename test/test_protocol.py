@@ -440,3 +440,33 @@ def test_the_odometry_of_the_pending_step_once_more_changes_nothing():
     assert pr.odometry(OdometryFields(0, 5 * DT, 9.0, 9.0, 0.0, 0.0)) is None
     assert pr.waiting_since == 3.0 and pr.pending_k == 5
     assert list(pr.pending[0]) == [1.0, 2.0]
+
+
+def test_a_heard_beacon_is_checked_once_and_shared_by_a_containers_agents():
+    """HeardBeacon (one per sealed bytes in a process): every receiver files the one Beacon,
+    its arrays read-only, and gets the refusal a fresh check gives, in receive's order (a
+    beacon past my window and outside the box is refused for the window first)."""
+    from uav_agent.lockstep import LockstepBook
+    from uav_agent.radio import BeaconBounds, HeardBeacon, RadioIntake
+    ws = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+    bounds = BeaconBounds.of_workspace(ws, 100_000_000, accel=5.0)
+    radios = [RadioIntake(i, 4, None, bounds) for i in (0, 1, 2)]
+    books = [LockstepBook(i, set(range(4))) for i in (0, 1, 2)]
+    h = HeardBeacon(beacon_fields(3, 200_000_000, 4.0, 5.0))
+    got = [r.receive(h, b).beacon for r, b in zip(radios, books)]
+    assert got[0] is got[1] is got[2] and got[0].position.tolist() == [4.0, 5.0]
+    with pytest.raises(ValueError, match='read-only'):
+        got[0].position[0] = 9.0  # one agent cannot move another's copy: there is one
+    assert all(b.heard(200_000_000)[3] is got[0] for b in books)
+    far = beacon_fields(3, 900_000_000, 4e9, 5.0)  # outside the box, and late
+    r = RadioIntake(0, 4, None, bounds)
+    r.now_ns = 100_000_000
+    shared = HeardBeacon(far)
+    for intake in (r, RadioIntake(1, 4, None, bounds)):
+        fresh = RadioIntake(intake.agent_id, 4, None, bounds)
+        fresh.now_ns = intake.now_ns
+        want = fresh.receive(far, LockstepBook(intake.agent_id, set(range(4)))).problem
+        assert intake.receive(shared, LockstepBook(intake.agent_id, set(range(4)))).problem \
+            == want
+    assert 'after my newest odometry' in r.receive(shared, LockstepBook(0, {0})).problem
+    assert 'outside' in RadioIntake(1, 4, None, bounds).receive(shared, LockstepBook(1, {1})).problem

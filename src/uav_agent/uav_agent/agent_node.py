@@ -45,7 +45,7 @@ from uav_agent.link_loss import radio_loss_of, unit_hash
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryFields,
                                 StepInputs, twin_that_flew_first)
-from uav_agent.radio import BeaconBounds, BeaconFields
+from uav_agent.radio import BeaconBounds, BeaconFields, HeardBeacon
 from uav_agent.status_wire import status_cdr
 from uav_agent.tile_radio import TileRadio
 
@@ -66,7 +66,8 @@ RUNTIME_SPECS = [
 ]
 
 
-# The beacons this process parsed, for its other agents (the same sealed bytes: recent.py).
+# The beacons this process parsed, for its other agents (the same sealed bytes: recent.py):
+# their fields, the checks that depend only on the run, and the Beacon (radio.HeardBeacon).
 _PARSED = Recent(VOUCHED_KEPT)
 
 
@@ -388,15 +389,15 @@ class AgentNode(Node):
         self.want_step()
 
     def on_beacon(self, data: bytes) -> None:
-        fields = _PARSED.get(data)
-        if fields is None:
+        heard = _PARSED.get(data)
+        if heard is None:
             try:
-                fields = BeaconFields(*read_agent_state(data))
+                heard = HeardBeacon(BeaconFields(*read_agent_state(data)))
             except Exception as exc:  # noqa: BLE001 - a corrupt beacon must not stop the agent
                 self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
                 return
-            _PARSED.put(data, fields)
-        got = self.proto.beacon(fields)
+            _PARSED.put(data, heard)
+        got = self.proto.beacon(heard)
         if got.problem is not None:
             self.log_error(got.problem)
             self.check_twin()

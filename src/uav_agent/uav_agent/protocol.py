@@ -19,7 +19,7 @@ from swarm_common.observation import Observation
 from swarm_common.timebase import NS
 from uav_agent.link_loss import RadioLoss
 from uav_agent.lockstep import Beacon, LockstepBook
-from uav_agent.radio import BeaconBounds, BeaconFields, Intake, RadioIntake
+from uav_agent.radio import BeaconBounds, BeaconFields, HeardBeacon, Intake, RadioIntake
 
 # What odometry() returns for a copy of the step last computed: not a refusal, a request to
 # send that step's command again.
@@ -169,7 +169,7 @@ class AgentProtocol:
         self.observations[t] = obs
         return None
 
-    def beacon(self, f: BeaconFields) -> Intake:
+    def beacon(self, f: BeaconFields | HeardBeacon) -> Intake:
         return self.radio.receive(f, self.book)
 
     def field(self, stamp_ns: int, f: Field) -> str | None:

@@ -67,6 +67,84 @@ def shared_of(f: BeaconFields) -> Observation | None:
                        np.asarray(f.obs_cells, np.uint32), np.asarray(f.obs_thickness, float))
 
 
+class HeardBeacon:
+    """A beacon as its bytes say, with what is the same for every receiver of the process,
+    made once and shared by a container's agents (agent_node keeps one per sealed bytes): the
+    checks that depend only on the run, and the Beacon itself, its arrays read-only (every
+    agent's book holds the one object). Who receives it (the window after my odometry, my
+    own id, the loss model, the motion since the sender's last beacon I kept, my book) is
+    RadioIntake.receive's."""
+
+    __slots__ = ('fields', 'stamp_ns', '_key', '_problems', '_beacon')
+
+    def __init__(self, fields: BeaconFields) -> None:
+        self.fields = fields
+        self.stamp_ns = fields.sec * NS + fields.nanosec
+        self._key: tuple | None = None  # (agents, bounds) the problems below were found under
+        self._problems: tuple[str | None, str | None] = (None, None)
+        self._beacon: Beacon | None = None
+
+    def problems(self, agents: int, bounds: 'BeaconBounds | None'
+                 ) -> tuple[str | None, str | None]:
+        """(the refusal of the checks before the window's, the refusal of those after it), in
+        receive's order, each None when they pass."""
+        key = (agents, bounds)
+        if self._key != key:
+            self._problems = run_problems(self.fields, self.stamp_ns, agents, bounds)
+            self._key = key
+        return self._problems
+
+    def beacon(self) -> Beacon:
+        """The Beacon this agent files (made at the first receiver that gets this far)."""
+        if self._beacon is None:
+            f = self.fields
+            arrays = np.array([[f.px, f.py], [f.vx, f.vy], [f.bx, f.by], [f.ax, f.ay]])
+            arrays.setflags(write=False)  # shared by the books of a container's agents
+            self._beacon = Beacon(f.agent_id, self.stamp_ns, arrays[0], arrays[1],
+                                  f.tracking_error, bool(f.converged), bool(f.spraying),
+                                  arrays[2], int(f.phase), arrays[3], shared_of(f))
+        return self._beacon
+
+
+def run_problems(f: BeaconFields, stamp: int, agents: int, bounds: 'BeaconBounds | None'
+                 ) -> tuple[str | None, str | None]:
+    """What refuses a beacon whoever receives it, split where the receiver's window check
+    goes: (an id outside the run, non-finite numbers, a phase that is none, a stamp that is no
+    radio step; the position outside the box, a speed or acceleration beyond the run's)."""
+    aid = f.agent_id
+    if aid >= agents:
+        return (f'{TOPIC}: dropped a beacon from agent_id {aid}, not in this run '
+                f'(0..{agents - 1})', None)
+    # x * 0 is 0 for a finite x and NaN for an infinite or NaN one: one test for seven.
+    if not math.isfinite(f.px * 0.0 + f.py * 0.0 + f.vx * 0.0 + f.vy * 0.0 +
+                         f.tracking_error * 0.0 + f.bx * 0.0 + f.by * 0.0):
+        return (f'{TOPIC}: dropped a beacon of agent {aid}: '
+                f'position/velocity/tracking_error/tvd_b not finite', None)
+    if not (math.isfinite(f.ax) and math.isfinite(f.ay)):
+        return (f'{TOPIC}: dropped a beacon of agent {aid}: acceleration '
+                f'({f.ax}, {f.ay}) not finite', None)
+    if not 0 <= int(f.phase) < len(PHASES):
+        return (f'{TOPIC}: dropped a beacon of agent {aid}: phase '
+                f'{int(f.phase)} is not a payload phase (0..{len(PHASES) - 1})', None)
+    b = bounds
+    if b is None:
+        return None, None
+    at = f'{TOPIC}: dropped a beacon of agent {aid} at t = {stamp / NS:.3f} s: '
+    if stamp % b.radio_period_ns != 0:
+        return (at + f'header.stamp {stamp} ns is not a radio step (multiple of '
+                     f'{b.radio_period_ns} ns)', None)
+    xmin, ymin, xmax, ymax = b.box
+    if not (xmin <= f.px <= xmax and ymin <= f.py <= ymax):
+        return None, at + (f'position ({f.px:.6g}, {f.py:.6g}) is outside [{xmin:g}, {xmax:g}] '
+                           f'x [{ymin:g}, {ymax:g}] (the workspace and a margin)')
+    if b.speed > 0.0 and math.hypot(f.vx, f.vy) > b.speed:
+        return None, at + f'velocity ({f.vx:.6g}, {f.vy:.6g}) is faster than {b.speed:g} m/s'
+    if b.accel > 0.0 and math.hypot(f.ax, f.ay) > b.accel * (1.0 + 1e-9):
+        return None, at + (f'acceleration ({f.ax:.6g}, {f.ay:.6g}) exceeds accel_limit '
+                           f'{b.accel:g} m/s^2')
+    return None, None
+
+
 @dataclass(frozen=True)
 class BeaconBounds:
     """What a legitimate beacon of this run can hold."""
@@ -168,30 +246,25 @@ class RadioIntake:
         for old in [s for s in self.own_sent if s < b.stamp_ns - OWN_MEMORY_NS]:
             del self.own_sent[old]
 
-    def receive(self, f: BeaconFields, book: LockstepBook) -> Intake:
+    def receive(self, f: BeaconFields | HeardBeacon, book: LockstepBook) -> Intake:
         """Check one heard beacon and file it in book if it passes."""
+        h = f if isinstance(f, HeardBeacon) else HeardBeacon(f)
+        f = h.fields
         aid = f.agent_id
         if aid != self.agent_id:
             self.heard += 1
-        if aid >= self.agents:
-            return Intake(problem=f'{TOPIC}: dropped a beacon from agent_id {aid}, not in this '
-                                  f'run (0..{self.agents - 1})')
-        # x * 0 is 0 for a finite x and NaN for an infinite or NaN one: one test for seven.
-        if not math.isfinite(f.px * 0.0 + f.py * 0.0 + f.vx * 0.0 + f.vy * 0.0 +
-                             f.tracking_error * 0.0 + f.bx * 0.0 + f.by * 0.0):
-            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: '
-                                  f'position/velocity/tracking_error/tvd_b not finite')
-        if not (math.isfinite(f.ax) and math.isfinite(f.ay)):
-            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: acceleration '
-                                  f'({f.ax}, {f.ay}) not finite')
-        if not 0 <= int(f.phase) < len(PHASES):
-            return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid}: phase '
-                                  f'{int(f.phase)} is not a payload phase (0..{len(PHASES) - 1})')
-        stamp = f.sec * NS + f.nanosec
-        problem = self.out_of_bounds(f, stamp)
-        if problem is not None:
+        before, after = h.problems(self.agents, self.bounds)
+        if before is not None:
+            return Intake(problem=before)
+        stamp = h.stamp_ns
+        b = self.bounds
+        if b is not None and self.now_ns is not None and stamp > self.now_ns + b.window_ns:
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid} at t = '
-                                  f'{stamp / NS:.3f} s: {problem}')
+                                  f'{stamp / NS:.3f} s: header.stamp is more than '
+                                  f'{b.window_ns / NS:g} s after my newest odometry '
+                                  f'({self.now_ns / NS:.3f} s)')
+        if after is not None:
+            return Intake(problem=after)
         if aid == self.agent_id:
             if self.own_sent and stamp < min(self.own_sent):
                 # Older than my memory: a predecessor's, sent again, or my own tile history
@@ -208,47 +281,25 @@ class RadioIntake:
                                       f'I did not send (another process with agent_id {aid}, '
                                       f'or a replay?)')
             return Intake()  # my own beacon, in the book already
-        b = Beacon(aid, stamp, np.array([f.px, f.py]), np.array([f.vx, f.vy]),
-                   f.tracking_error, bool(f.converged), bool(f.spraying), np.array([f.bx, f.by]),
-                   int(f.phase), np.array([f.ax, f.ay]), shared_of(f))
-        if self.loss is not None and self.bounds is not None and self.loss.lost(
-                aid, stamp // self.bounds.radio_period_ns):
+        if self.loss is not None and b is not None and self.loss.lost(
+                aid, stamp // b.radio_period_ns):
             self.dropped += 1
             book.add_lost(aid, stamp)
             return Intake()
+        beacon = h.beacon()
         prev = self.last.get(aid)
-        if self.bounds is not None and prev is not None and stamp > prev.stamp_ns and \
-                not self.bounds.plausible_motion((stamp - prev.stamp_ns) / NS, prev.position,
-                                                 prev.velocity, b.position, b.velocity):
+        if b is not None and prev is not None and stamp > prev.stamp_ns and \
+                not b.plausible_motion((stamp - prev.stamp_ns) / NS, prev.position,
+                                       prev.velocity, beacon.position, beacon.velocity):
             return Intake(problem=f'{TOPIC}: dropped a beacon of agent {aid} at t = '
                                   f'{stamp / NS:.3f} s: position/velocity moved from '
                                   f'({prev.position[0]:.3f}, {prev.position[1]:.3f}) at '
                                   f'{prev.stamp_ns / NS:.3f} s further than accel_limit '
-                                  f'{self.bounds.accel} m/s^2 allows')
-        if not book.add_beacon(b):
+                                  f'{b.accel} m/s^2 allows')
+        if not book.add_beacon(beacon):
             return Intake(problem=f'{TOPIC}: dropped a second, different beacon of agent_id '
                                   f'{aid} at t = {stamp / NS:.3f} s (two agents claim id '
                                   f'{aid}); keeping the first')
         if prev is None or stamp > prev.stamp_ns:
-            self.last[aid] = b
-        return Intake(beacon=b)
-
-    def out_of_bounds(self, f: BeaconFields, stamp: int) -> str | None:
-        """Why a beacon's stamp, position or velocity cannot be a legitimate one; or None."""
-        b = self.bounds
-        if b is None:
-            return None
-        if stamp % b.radio_period_ns != 0:
-            return f'header.stamp {stamp} ns is not a radio step (multiple of {b.radio_period_ns} ns)'
-        if self.now_ns is not None and stamp > self.now_ns + b.window_ns:
-            return (f'header.stamp is more than {b.window_ns / NS:g} s after my newest odometry '
-                    f'({self.now_ns / NS:.3f} s)')
-        xmin, ymin, xmax, ymax = b.box
-        if not (xmin <= f.px <= xmax and ymin <= f.py <= ymax):
-            return (f'position ({f.px:.6g}, {f.py:.6g}) is outside [{xmin:g}, {xmax:g}] x '
-                    f'[{ymin:g}, {ymax:g}] (the workspace and a margin)')
-        if b.speed > 0.0 and math.hypot(f.vx, f.vy) > b.speed:
-            return f'velocity ({f.vx:.6g}, {f.vy:.6g}) is faster than {b.speed:g} m/s'
-        if b.accel > 0.0 and math.hypot(f.ax, f.ay) > b.accel * (1.0 + 1e-9):
-            return f'acceleration ({f.ax:.6g}, {f.ay:.6g}) exceeds accel_limit {b.accel:g} m/s^2'
-        return None
+            self.last[aid] = beacon
+        return Intake(beacon=beacon)
