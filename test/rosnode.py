@@ -15,7 +15,10 @@ from rosproc import wait_until
 class TestNode:
     """A node plus its executor; wait_* methods spin it until a condition holds or a deadline."""
 
+    __test__ = False  # a helper, not a test class, wherever a test module imports it
+
     def __init__(self, domain_id: int, name: str = 'test_probe') -> None:
+        self.domain_id = domain_id
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node: Node = rclpy.create_node(name, context=self.context)

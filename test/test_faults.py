@@ -14,6 +14,7 @@ from faultkit import (FAULT_ENV, SimWatch, assert_flew_the_reference,
                       assert_tiles_and_converged, final_statuses, kill9, log_line, pids_of,
                       start_mission)
 from missions import odom_trajectories
+from rosnode import TestNode
 from rosproc import ROOT, wait_until
 from swarm_tools.bag_reader import read_bag
 from swarm_mission.reference import run_reference
@@ -104,10 +105,19 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
         # [1], or [1, 2] when a transport stall after the SIGKILL held a live peer too.
         log_line(out / 'logs' / f'uav_{i}.log', r'no beacon from agent\(s\) \[[\d, ]*\b1\b')
     sim.wait_t(sim.t() + 4.0)  # the three cover without it for a while
-    again = procs.node('uav_agent', 'uav_agent', '--params-file', str(out / 'params.yaml'),
-                       '-r', '__ns:=/uav_1', '-p', 'agent_id:=1', name='uav_1_again',
-                       env=FAULT_ENV)
-    back = sim.wait_alive(4, timeout=90.0)
+    # Fast DDS gives a new participant the lowest free index, and with it the shared-memory
+    # port of the agent just SIGKILLed, into whose dead segment the others may still write
+    # (docs/faults.md: a restarted agent): a successor so started once matched everyone and
+    # heard nothing for 80 s. A participant of the test's holds that index, so the successor
+    # gets a port nobody wrote to; what is tested is the swarm's side of the rejoin.
+    holder = TestNode(ros.domain_id, 'index_holder')
+    try:
+        again = procs.node('uav_agent', 'uav_agent', '--params-file', str(out / 'params.yaml'),
+                           '-r', '__ns:=/uav_1', '-p', 'agent_id:=1', name='uav_1_again',
+                           env=FAULT_ENV)
+        back = sim.wait_alive(4, timeout=90.0)
+    finally:
+        holder.close()
     assert sim.t() < 28.0, 'rejoined too late to check the re-merge'
     # Spinning, so the replay goes on to the end: the successor flies through it.
     ros.wait(lambda: not mission.running, 120.0, 'the mission to end')
