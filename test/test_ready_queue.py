@@ -105,16 +105,22 @@ def test_a_subscription_made_in_a_callback_is_served_and_a_destroyed_one_forgott
     assert late == [7] and ex.errors == 0
 
 
-def test_a_flood_is_taken_in_bounded_drains_and_a_timer_runs_between_them(context):
+@pytest.mark.parametrize('raw', [False, True])
+def test_a_flood_is_taken_in_bounded_drains_and_a_timer_runs_between_them(context, raw):
+    """Bounded drains, the timer between them, nothing lost and the order kept; a raw
+    subscription's (every sealed topic's) are taken in one compiled call per drain."""
+    from rclpy.serialization import deserialize_message
+
+    from swarm_wake import take_serialized
     node = rclpy.create_node('rq_flood', context=context)
     tx = rclpy.create_node('rq_flood_tx', context=context)
     got: list[int] = []
     order: list[str] = []
 
     def on(m) -> None:
-        got.append(m.data)
+        got.append(deserialize_message(m, UInt64).data if raw else m.data)
         order.append('m')
-    node.create_subscription(UInt64, '/rq/flood', on, DEEP)
+    sub = node.create_subscription(UInt64, '/rq/flood', on, DEEP, raw=raw)
     node.create_timer(0.0001, lambda: order.append('t'))
     pub = tx.create_publisher(UInt64, '/rq/flood', DEEP)
     ex = LeanExecutor(node, tx, wake='ready')
@@ -130,37 +136,9 @@ def test_a_flood_is_taken_in_bounded_drains_and_a_timer_runs_between_them(contex
     assert got == list(range(flood))  # nothing lost, order kept
     runs = ''.join(order).split('t')
     assert max(len(r) for r in runs) <= TAKE_BOUND  # the timer ran between the drains
-
-
-def test_raw_subscriptions_are_taken_in_one_compiled_call_bounded_and_in_order(context):
-    from rclpy.serialization import deserialize_message
-
-    from swarm_wake import take_serialized
-    node = rclpy.create_node('rq_raw', context=context)
-    tx = rclpy.create_node('rq_raw_tx', context=context)
-    got: list[int] = []
-    order: list[str] = []
-
-    def on(data: bytes) -> None:
-        got.append(deserialize_message(data, UInt64).data)
-        order.append('m')
-    sub = node.create_subscription(UInt64, '/rq/raw', on, DEEP, raw=True)
-    node.create_timer(0.0001, lambda: order.append('t'))
-    pub = tx.create_publisher(UInt64, '/rq/raw', DEEP)
-    ex = LeanExecutor(node, tx, wake='ready')
-    wait_until(lambda: pub.get_subscription_count() == 1, 20.0, 'the match',
-               poll=lambda dt: ex.spin_once(dt))
-    flood = 2 * TAKE_BOUND + 7
-    for k in range(flood):
-        pub.publish(value(k))
-    ex.spin_once(0.0)
-    assert 0 < len(got) <= TAKE_BOUND
-    wait_until(lambda: len(got) == flood, 20.0, 'the whole flood',
-               poll=lambda dt: ex.spin_once(dt))
-    assert got == list(range(flood))
-    assert max(len(r) for r in ''.join(order).split('t')) <= TAKE_BOUND
-    assert take_serialized(sub.handle.pointer, 10) == ([], False)  # nothing left
-    assert take_serialized(0, 10) == ([], False)  # a destroyed subscription's pointer
+    if raw:
+        assert take_serialized(sub.handle.pointer, 10) == ([], False)  # nothing left
+        assert take_serialized(0, 10) == ([], False)  # a destroyed subscription's pointer
 
 
 def test_a_raw_batch_outlives_its_subscription_destroyed_in_a_callback(context):

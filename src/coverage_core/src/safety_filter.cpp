@@ -31,9 +31,12 @@ constexpr double kPlanShare = 0.9;  // the share of the braking b the barriers p
 struct Bounds {
   double body_radius, margin, accel, disturbance, lag, period, gamma;
   bool first_order;
+  double braking_;  // b: SafetyBounds.braking, given (one formula, in Python) [m/s^2]
 
   double apothem() const { return std::cos(M_PI / kBoundSides); }
-  double braking() const { return std::min(accel - disturbance, accel * apothem()); }
+  double braking() const { return braking_; }
+  // D = 2 r + margin / 2: the pair barriers' zero level. Random starts are drawn 2 r + margin
+  // apart, so a swarm at rest starts with room to brake in [m].
   double pair_distance() const { return 2.0 * body_radius + 0.5 * margin; }
 };
 
@@ -279,13 +282,13 @@ bool nearest(double u0x, double u0y, const Rows &r, double &ux, double &uy) {
 }
 
 Bounds bounds_of(py::tuple t) {
-  if (t.size() != 8) {
+  if (t.size() != 9) {
     throw std::invalid_argument("bounds: expected (body_radius, margin, accel, disturbance, "
-                                "lag, period, gamma, first_order)");
+                                "lag, period, gamma, first_order, braking)");
   }
   return Bounds{t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>(),
                 t[3].cast<double>(), t[4].cast<double>(), t[5].cast<double>(),
-                t[6].cast<double>(), t[7].cast<bool>()};
+                t[6].cast<double>(), t[7].cast<bool>(), t[8].cast<double>()};
 }
 
 using Arr = py::array_t<double, py::array::c_style | py::array::forcecast>;

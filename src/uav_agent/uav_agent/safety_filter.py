@@ -107,15 +107,11 @@ class FilterResult:
     rows: int  # constraints that could bind this step
 
 
-def pair_distance(bounds: SafetyBounds) -> float:
-    """D = 2 r + margin / 2: the zero level of the pair barriers [m]. Random starts are drawn
-    2 r + margin apart, so a swarm at rest starts with room to brake in."""
-    return 2.0 * bounds.body_radius + 0.5 * bounds.margin
-
-
 def _bounds_tuple(b: SafetyBounds) -> tuple:
+    """The bounds as the compiled filter takes them, the braking b included (one formula:
+    SafetyBounds.braking). The pair distance D = 2 r + margin / 2 is the compiled filter's."""
     return (b.body_radius, b.margin, b.accel, b.disturbance, b.lag, b.period, b.gamma,
-            b.first_order)
+            b.first_order, b.braking)
 
 
 def _body_arrays(bodies: Sequence[Body]) -> tuple[np.ndarray, np.ndarray, np.ndarray,
