@@ -268,6 +268,8 @@ def test_a_large_swarm_runs_on_the_projects_profile_with_a_one_second_heartbeat(
     (ours_period,) = xml.dom.minidom.parse(str(ours)).getElementsByTagName('heartbeatPeriod')
     assert ours_period.getElementsByTagName('nanosec')[0].firstChild.data == '100000000'
     assert len(doc.getElementsByTagName('max_samples')) == 1
+    (piggyback,) = doc.getElementsByTagName('disable_heartbeat_piggyback')
+    assert piggyback.firstChild.data == 'true'
     # A profile of the user's own is theirs to tune.
     mine = tmp_path / 'mine.xml'
     mine.write_text(ours.read_text())

@@ -18,6 +18,17 @@
      Above 100 agents mission.sh runs the nodes on a copy of this file with 1 s instead
      (swarm_mission/swarm_profile.py says why), in the run folder as fastdds_profiles.xml.
 
+     No piggybacked heartbeats: a reliable writer whose history is full (KEEP_LAST, transient
+     local: every stream writer here after its first depth samples) adds a heartbeat to every
+     sample it sends (Fast DDS 2.14, StatefulWriter::send_heartbeat_piggyback_nts_), and every
+     matched reader answers each with an acknowledgement: a second message each way per sample,
+     with its wake-ups. Without them a reader acknowledges the periodic heartbeat above, ten a
+     second at most; samples are still pushed at once, and a lost one is asked again at that
+     heartbeat. It is the writer's own behaviour, no QoS a reader matches against (a foreign
+     tool's readers and writers match as before). Measured on the paper mission, 30 s, two
+     interleaved pairs: stepping 7.6-8.6 s against 10.3-10.4 s, the world's CPU 3.7-4.3 s
+     against 5.4 (docs/performance.md, the floor table).
+
      Reader resource limits: a reader that keeps all (the step inputs, the latched fields as
      the nodes read them) holds whatever any writer on its topic sends until the node takes it,
      and Fast DDS's default bound is 5000 samples (measured: 4940 held from a 6 s flood). Any
@@ -50,6 +61,9 @@
       </topic>
     </data_reader>
     <data_writer profile_name="spill_swarm_writer" is_default_profile="true">
+      <qos>
+        <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
+      </qos>
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
       </times>
