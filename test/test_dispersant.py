@@ -176,3 +176,35 @@ def test_paper_scenario_swarm_wastes_less_than_the_aircraft():
     print(f'wasted fraction: swarm {swarm_wasted:.4f}, aircraft {air["wasted_fraction"]:.4f}')
     assert swarm_wasted < air['wasted_fraction']
     assert air['wasted_fraction'] > 0.2  # at least the corners of the box
+
+
+def test_integrating_first_and_observing_after_is_the_step_bit_for_bit():
+    """The world node integrates t_k -> t_{k+1} before it observes t_k (WorldCore.observe on a
+    held Truth): the metrics rows, the dose ledger and the trajectory must be the step's, in
+    the order the reference runs them. Wrong if the integration wrote into the held positions
+    or the observation read the state after it."""
+    from sim_world.world_core import WorldCore
+    sc = load_scenario('paper_table1')
+    m = sc.mission
+    n = m.agents
+    one, two = WorldCore(n, sc.world, m), WorldCore(n, sc.world, m)
+    assert one.metrics_every > 1  # metrics steps and others both occur below
+    oil = uniform_disc_oil(10.0, 10.0, 6.0, 1e-3)
+    rng = np.random.default_rng(7)
+    rows_one, rows_two = [], []
+    for k in range(3 * one.metrics_every + 1):
+        commands = {i: rng.normal(0.0, 0.5, 2) for i in range(n)}
+        spraying = {i for i in range(n) if rng.random() < 0.5} if k % 2 == 0 else None
+        rows_one.append(one.step(oil, commands, spraying))
+        at = two.truth()
+        p_before = at.p.copy()
+        two.apply(commands)
+        assert not np.array_equal(two.p, p_before)  # it moved, and into new arrays:
+        assert np.array_equal(at.p, p_before)
+        rows_two.append(two.observe(at, oil, spraying))
+    assert [r is None for r in rows_one] == [r is None for r in rows_two]
+    assert sum(r is not None for r in rows_one) == 4
+    assert rows_one == rows_two  # every field, to the bit (dataclass equality of floats)
+    assert np.array_equal(one.p, two.p) and np.array_equal(one.v, two.v)
+    assert one.dose_totals() == two.dose_totals() and one.dose_totals().sprayed > 0.0
+    assert one.metrics(oil) == two.metrics(oil)

@@ -51,6 +51,16 @@ class MetricsRow:
     lateness_max: float = 0.0
 
 
+@dataclass(frozen=True)
+class Truth:
+    """What a step observes: its index, every agent's position at t_k [m], (N, 2), and who
+    was live. The world integrates into new arrays, so a Truth held past the integration
+    stays t_k's."""
+    k: int
+    p: np.ndarray
+    alive: frozenset[int]
+
+
 class WorldCore:
     """Ground truth of every agent: positions self.p [m] and velocities self.v [m/s], (N, 2)."""
 
@@ -93,8 +103,14 @@ class WorldCore:
     def done(self) -> bool:
         return self.k >= self.steps_total
 
-    def is_metrics_step(self) -> bool:
-        return self.k % self.metrics_every == 0 or self.k == self.steps_total
+    def is_metrics_step(self, k: int | None = None) -> bool:
+        """Step k (default: now) writes a metrics row."""
+        k = self.k if k is None else k
+        return k % self.metrics_every == 0 or k == self.steps_total
+
+    def truth(self) -> Truth:
+        """The truth at t_k, as a step observes it."""
+        return Truth(self.k, self.p, frozenset(self.alive))
 
     def observations(self, truth: Field) -> dict[int, Observation]:
         """Every live UAV's sensor sample at t_k over the truth, in id order (a sensing run's
@@ -112,13 +128,15 @@ class WorldCore:
         """Nozzle states from the agents' cmd_spray, held until the next change."""
         self.spraying = set(ids)
 
-    def deposit(self, oil: Field) -> None:
-        """Every live spraying agent sprays flow * dt over its circle at p(t_k), in id order."""
+    def deposit(self, oil: Field, at: Truth | None = None) -> None:
+        """Every live spraying agent sprays flow * dt over its circle at p(t_k) (default: now),
+        in id order."""
         if self.ledger is None:
             self.ledger = DoseLedger(oil.grid, self.oil_threshold, self.dor)
+        at = self.truth() if at is None else at
         volume = self.flow_rate * self.dt
-        for i in sorted(self.spraying & self.alive):
-            self.ledger.deposit(self.p[i], self.spray_radius, volume, oil)
+        for i in sorted(self.spraying & at.alive):
+            self.ledger.deposit(at.p[i], self.spray_radius, volume, oil)
 
     def take_deposits(self) -> Deposits:
         """The dispersant landed since the last call (one density period's), per cell."""
@@ -145,34 +163,44 @@ class WorldCore:
                                                veh.max_speed, self.a, veh.actuator_tau)
         self.k += 1
 
-    def look_at_separation(self) -> None:
-        """Pair distances of the live agents at t_k, once per step."""
-        self.separation.look(self.k, self.p[sorted(self.alive)])
+    def look_at_separation(self, at: Truth | None = None) -> None:
+        """Pair distances of the live agents at t_k (default: now), once per step."""
+        at = self.truth() if at is None else at
+        self.separation.look(at.k, at.p[sorted(at.alive)])
+
+    def observe(self, at: Truth, oil: Field, spraying: set[int] | None = None
+                ) -> MetricsRow | None:
+        """A step's look at the truth at its t_k, in the one order the node and the reference
+        share: the metrics (on metrics steps, before the step's nozzle states), the nozzle
+        states (None: held) and deposition under the open nozzles at p(t_k). Nothing the
+        integration reads: the world node integrates first and observes once the next
+        odometry is out, while the agents compute."""
+        self.look_at_separation(at)
+        row = self.metrics(oil, at) if self.is_metrics_step(at.k) else None
+        if spraying is not None:
+            self.set_spraying(spraying)
+        self.deposit(oil, at)
+        return row
 
     def step(self, oil: Field, commands: Mapping[int, np.ndarray],
              spraying: set[int] | None = None) -> MetricsRow | None:
-        """The world's step at t_k, in the one order the node and the reference share: the
-        metrics of the truth at t_k (on metrics steps, before this step's commands act), the
-        nozzle states (None: held), deposition under the open nozzles at p(t_k), and the
-        integration to t_{k+1}."""
-        self.look_at_separation()
-        row = self.metrics(oil) if self.is_metrics_step() else None
-        if spraying is not None:
-            self.set_spraying(spraying)
-        self.deposit(oil)
+        """The world's step at t_k: observe the truth at t_k, then integrate to t_{k+1}."""
+        row = self.observe(self.truth(), oil, spraying)
         self.apply(commands)
         return row
 
-    def metrics(self, field: Field) -> MetricsRow:
-        """Coverage cost and tracking errors of the live agents, from the truth at t_k."""
-        self.look_at_separation()
-        live = sorted(self.alive)
-        cov = swarm_coverage({i: self.p[i] for i in live}, field, self.workspace)
+    def metrics(self, field: Field, at: Truth | None = None) -> MetricsRow:
+        """Coverage cost and tracking errors of the live agents, from the truth at t_k
+        (default: now)."""
+        at = self.truth() if at is None else at
+        self.look_at_separation(at)
+        live = sorted(at.alive)
+        cov = swarm_coverage({i: at.p[i] for i in live}, field, self.workspace)
         mx, mean = error_stats(cov.errors)
-        lost = tuple(sorted(set(range(self.n)) - self.alive))
+        lost = tuple(sorted(set(range(self.n)) - at.alive))
         d = self.dose_totals()
-        return MetricsRow(self.k, self.t_ns / NS, len(live), cov.cost, mx, mean,
-                          bool(self.spraying & self.alive), d.sprayed, d.on_oil, d.useful,
+        return MetricsRow(at.k, at.k * self.dt_ns / NS, len(live), cov.cost, mx, mean,
+                          bool(self.spraying & at.alive), d.sprayed, d.on_oil, d.useful,
                           lost_agents=lost, min_separation=self.separation.take_window(),
                           separation_violations=self.separation.violations,
-                          radio_components=radio_components(self.p[live], self.radio_range))
+                          radio_components=radio_components(at.p[live], self.radio_range))

@@ -45,11 +45,12 @@ from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_accel_stamped, read_spray_command, read_twist_stamped
 from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS, WorldConfig
 from sim_world.realtime_quality import RealtimeQuality
-from sim_world.world_core import MetricsRow, WorldCore
+from sim_world.world_core import MetricsRow, Truth, WorldCore
 from sim_world.world_protocol import DROPPED, REJOINED, SendAgainDelay, WorldProtocol
 
 # The floor table's 'compute' (cpu_ledger, bench.sh --floor-only): dynamics, metrics, deposition.
-cpu_ledger.charge_method(WorldCore, 'step', 'compute')
+for _name in ('step', 'apply', 'observe', 'metrics'):
+    cpu_ledger.charge_method(WorldCore, _name, 'compute')
 
 # How long a lockstep step waits at least before it sends its odometry again to the agents
 # that have not answered [s, wall]: far above a step's normal latency (milliseconds), far below
@@ -87,6 +88,9 @@ class WorldNode(Node):
         self.proto = WorldProtocol(self.core.alive, self.divider)
         self.again = SendAgainDelay(SEND_AGAIN_S)  # the wait before sending odometry again
         self.dose_stamp = -1
+        # Lockstep: the step integrated but not yet observed (its truth at t_k, the field and
+        # nozzle states of t_k), observed once the odometry of t_{k+1} is out (observe_late).
+        self.unobserved: tuple[Truth, Field, set[int] | None] | None = None
         # /clock is rclpy's time source and the tools'; the spill model acts on /world/clock,
         # the same time with the run's code, sent only when the spill model has work:
         # at the first step of each density period, and at the end (one message a period, not
@@ -405,10 +409,33 @@ class WorldNode(Node):
     def world_step(self, commands: dict[int, np.ndarray], spraying: set[int] | None) -> None:
         """WorldCore.step on the field valid at t_k; metrics and dose maps as they fall due."""
         row = self.core.step(self.field_now(), commands, spraying)
+        self.observed(row)
+
+    def observed(self, row: MetricsRow | None) -> None:
+        """A step's metrics row, if any, and the dose map when it falls due (after the step)."""
         if row is not None:
             self.publish_metrics(row)
         if self.core.k % self.dose_every == 0:
             self.publish_dose()
+
+    def integrate_first(self, commands: dict[int, np.ndarray], spraying: set[int] | None
+                        ) -> None:
+        """Lockstep: integrate to t_{k+1} now, and observe t_k (metrics, nozzles, deposition)
+        only once the odometry of t_{k+1} is out (observe_late). The observation reads
+        nothing the integration writes, so the order changes no result, only who waits: the
+        world's metrics and deposition were on every step's critical path, the agents idle."""
+        oil = self.field_now()
+        at = self.core.truth()
+        self.core.apply(commands)
+        self.unobserved = (at, oil, spraying)
+
+    def observe_late(self) -> None:
+        """The step integrated last, observed (WorldCore.observe), if it is not yet."""
+        if self.unobserved is None:
+            return
+        at, oil, spraying = self.unobserved
+        self.unobserved = None
+        self.observed(self.core.observe(at, oil, spraying))
 
     def declare_lost(self, ids: set[int], why: str) -> None:
         for i in self.proto.lose(ids):
@@ -466,6 +493,7 @@ class WorldNode(Node):
             self.run_lockstep()
         else:
             self.run_realtime()
+        self.observe_late()  # the last step's, before the state at the end
         if rclpy.ok():
             self.publish_state(last=True)
             self.publish_metrics(self.core.metrics(self.field_now()))
@@ -492,8 +520,11 @@ class WorldNode(Node):
         core = self.core
         while not core.done and rclpy.ok():
             t_ns = core.t_ns
+            if boundary_ns(t_ns, self.field_period_ns) != self.ticked:
+                self.observe_late()  # the period's deposits, sent now, hold the last step's
             self.check_rivals()
             self.publish_state()
+            self.observe_late()  # while the agents compute t_k's commands
 
             radio = self.proto.is_radio(core.k)
 
@@ -510,7 +541,7 @@ class WorldNode(Node):
                 self.declare_lost(set(self.proto.unanswered(t_ns, radio)),
                                   f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
                                   f'{self.config.step_timeout} s')
-            self.world_step(*self.proto.step_inputs(t_ns, radio))
+            self.integrate_first(*self.proto.step_inputs(t_ns, radio))
 
     def run_realtime(self) -> None:
         core = self.core
