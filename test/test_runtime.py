@@ -192,6 +192,32 @@ def test_report_sh_rebuilds_the_summary_from_the_bag_and_draws_the_figures(paper
         assert rebuilt[key] == summary[key], key
 
 
+def test_the_world_sends_a_periods_deposits_a_step_before_its_boundary(paper_run):
+    """With removal on, the world sends the deposits of [b - 1 s, b) at the period's last step
+    (not a radio step: the nozzles hold), so the spill model computes the field of b while
+    the agents compute that step. In the world's own bag part, every deposits message stamped
+    b comes after the /clock of b - dt and before the /clock of b; sent at the boundary, it
+    came after the /clock of b. Each period's deposits once, and the run still equals the
+    reference (the tests above)."""
+    from rosbags.rosbag2 import Reader
+    from swarm_tools.bag_types import typestore
+    store = typestore()
+    clock, deposits = {}, []
+    with Reader(paper_run.a / 'bag') as r:
+        conns = [c for c in r.connections if c.topic in ('/clock', '/world/deposits')]
+        for c, t, d in r.messages(conns):
+            m = store.deserialize_cdr(d, c.msgtype)
+            if c.topic == '/clock':
+                clock[m.clock.sec * 10**9 + m.clock.nanosec] = t
+            else:
+                deposits.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, t))
+    stamps = [b for b, _ in deposits]
+    assert stamps == [10**9 * s for s in range(1, 5)], stamps  # every period once, in order
+    dt = 20_000_000  # 50 Hz
+    for b, logged in deposits:
+        assert clock[b - dt] < logged < clock[b], b
+
+
 def test_report_on_a_bag_that_ended_early_writes_the_page_marked_incomplete(paper_run,
                                                                             tmp_path):
     """The first 2 s of the 4 s run's bag (a copy cut at the /clock of 2 s, as a killed

@@ -84,6 +84,7 @@ class WorldNode(Node):
         self.fields: FieldBook[Field] = FieldBook(period_ns(m.density_period), keep=2)
         self.field_period_ns = period_ns(m.density_period)
         self.ticked = -1  # the field boundary of the last /world/clock [ns]
+        self.deposits_sent = -1  # the boundary whose period's deposits went out early [ns]
         self.late_field = -1  # the last field boundary named as late [ns]
         self.proto = WorldProtocol(self.core.alive, self.divider)
         self.again = SendAgainDelay(SEND_AGAIN_S)  # the wait before sending odometry again
@@ -276,7 +277,8 @@ class WorldNode(Node):
         self.clock_pub.publish(Clock(clock=stamp))
         b = boundary_ns(t_ns, self.field_period_ns)
         if b != self.ticked or last:
-            if b != self.ticked and self.deposits_pub is not None:
+            if b != self.ticked and self.deposits_pub is not None and \
+                    self.deposits_sent != b:
                 self.publish_deposits(max(self.ticked, 0), b)
             self.ticked = b
             self.tick_pub.publish(AuthClock(clock=Clock(clock=stamp)))
@@ -429,6 +431,26 @@ class WorldNode(Node):
         self.core.apply(commands)
         self.unobserved = (at, oil, spraying)
 
+    def send_deposits_early(self, radio: bool) -> bool:
+        """Lockstep, removal on, the last step of a density period and not a radio step:
+        observe the step now and send the period's deposits, not at the boundary. Nothing the
+        agents send at this step changes them (between radio steps the nozzles hold), and the
+        spill model then computes the next boundary's field while the agents compute this
+        step: at the boundary the world and every agent waited for it (about 20 ms a period on
+        the paper mission, a tenth of the stepping). True when it did."""
+        core = self.core
+        if self.deposits_pub is None or radio:
+            return False
+        b_next = boundary_ns(core.t_ns + core.dt_ns, self.field_period_ns)
+        if b_next == boundary_ns(core.t_ns, self.field_period_ns):
+            return False
+        row = core.observe(core.truth(), self.field_now(), None)
+        if row is not None:
+            self.publish_metrics(row)
+        self.publish_deposits(max(self.ticked, 0), b_next)
+        self.deposits_sent = b_next
+        return True
+
     def observe_late(self) -> None:
         """The step integrated last, observed (WorldCore.observe), if it is not yet."""
         if self.unobserved is None:
@@ -527,6 +549,7 @@ class WorldNode(Node):
             self.observe_late()  # while the agents compute t_k's commands
 
             radio = self.proto.is_radio(core.k)
+            observed = self.send_deposits_early(radio)
 
             def due() -> list:  # the readers the step still waits on
                 return [sub for i in self.proto.unanswered(t_ns, radio)
@@ -541,7 +564,12 @@ class WorldNode(Node):
                 self.declare_lost(set(self.proto.unanswered(t_ns, radio)),
                                   f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
                                   f'{self.config.step_timeout} s')
-            self.integrate_first(*self.proto.step_inputs(t_ns, radio))
+            commands, spraying = self.proto.step_inputs(t_ns, radio)
+            if observed:
+                core.apply(commands)
+                self.observed(None)  # the dose map, when due
+            else:
+                self.integrate_first(commands, spraying)
 
     def run_realtime(self) -> None:
         core = self.core
