@@ -94,6 +94,27 @@ def test_mass_balance_and_the_dispersed_oil_at_every_update():
     assert c.other_fates > 0.01 * c.released and c.dispersed > 0.01 * c.released
 
 
+def test_preparing_the_next_rendering_ahead_changes_no_bit():
+    """The spill model places the next boundary's slicks while it waits for the deposits
+    (SurfaceOil.prepare). Through 12 periods of random deposits on two overlapping slicks the
+    fields, the budgets and the oil removed equal a surface that never prepares, to the bit;
+    a prepared time that is not the one rendered is dropped, not used (wrong if the placement
+    removal acts through were the prepared one, or a reused array were still in use)."""
+    plain, ahead = SurfaceOil(two_slicks(), 128), SurfaceOil(two_slicks(), 128)
+    rng = np.random.default_rng(11)
+    np.testing.assert_array_equal(plain.render(0.0).data, ahead.render(0.0).data)
+    for k in range(12):
+        ahead.prepare(float(k + 1) * 10.0 if k != 5 else 999.0)  # once, the wrong time
+        cells = np.unique(rng.integers(0, plain.grid.size, 300))
+        volumes = rng.uniform(0.0, 4e-4, cells.size)
+        assert plain.apply(cells, volumes, 10.0, float(k) * 10.0) == \
+            ahead.apply(cells, volumes, 10.0, float(k) * 10.0)
+        a, b = plain.render(float(k + 1) * 10.0), ahead.render(float(k + 1) * 10.0)
+        np.testing.assert_array_equal(a.data, b.data)
+        assert plain.totals() == ahead.totals()
+    assert plain.dispersed > 0.0 and ahead._prepared is None
+
+
 def test_a_treated_patch_moves_and_spreads_with_the_slick_and_is_not_refilled():
     m = model(source_x=[6.0], source_y=[5.0])
     treated, clean = SurfaceOil(m, 256), SurfaceOil(m, 256)

@@ -199,6 +199,11 @@ class SpillModelNode(Node):
         self.sent['spill/density'] += 1
         self.sent['spill/state'] += 1
         self.last_boundary = b_ns
+        prepare = getattr(self.surface, 'prepare', None)  # the analytic surface's
+        if prepare is not None:
+            # The next boundary's placement now, while the run steps: the world and every
+            # agent wait at each boundary for what is left (the deposits' removal, the sum).
+            prepare((b_ns + self.period_ns) / NS)
 
     def destroy_node(self) -> None:
         self.get_logger().info('spill_model: published ' + ', '.join(

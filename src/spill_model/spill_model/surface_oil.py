@@ -109,6 +109,10 @@ class SurfaceOil:
         self.placed_at: float | None = None
         self._placements: list[_Placement] = []
         self._spare: list[tuple[np.ndarray, np.ndarray]] = []  # arrays to reuse (_place)
+        self._retired: list[_Placement] = []  # the rendering before the last's, free for reuse
+        # prepare(t)'s work for render(t): (t, slicks, placements, tails)
+        self._prepared: tuple[float, list[Slick], list[_Placement], list[np.ndarray]] | None = \
+            None
         self._oil = np.zeros(self.grid.size)  # [m^3] per cell at the last rendering
         self._left_grid = 0.0
 
@@ -143,13 +147,31 @@ class SurfaceOil:
         m = self.masses(k) / (s * s)
         return np.repeat(np.repeat(m, s, axis=0), s, axis=1).ravel()
 
+    def prepare(self, t: float) -> None:
+        """The part of render(t) that depends on t alone, done ahead: where the slicks of
+        sim time t [s] put their points, and their tails. What dispersant removes changes
+        neither, so the spill model does it while it waits for a period's deposits; the last
+        rendering's placements stay as they are, for apply."""
+        slicks = self.model.slicks_at(t)
+        self._spare = [(pl.cells, pl.weights) for pl in reversed(self._retired)]
+        self._retired = []
+        placements = [self._place(sl) for sl in slicks]
+        self._spare = []
+        self._prepared = (t, slicks, placements, [self._tail(sl) for sl in slicks])
+
     def render(self, t: float) -> Field:
         """The remaining surface oil at sim time t [s] on the grid, thickness [m]."""
-        slicks = self.model.slicks_at(t)
-        # The last rendering's arrays are this one's (slick k's to slick k where they fit).
-        self._spare = [(pl.cells, pl.weights) for pl in reversed(self._placements)]
-        self._placements = [self._place(sl) for sl in slicks]
-        self._spare = []
+        prepared, self._prepared = self._prepared, None
+        if prepared is not None and prepared[0] == t:
+            _, slicks, placements, tails = prepared
+            self._retired, self._placements = self._placements, placements
+        else:
+            slicks = self.model.slicks_at(t)
+            # The last rendering's arrays are this one's (slick k's to slick k where they fit).
+            self._spare = [(pl.cells, pl.weights) for pl in reversed(self._placements)]
+            self._placements = [self._place(sl) for sl in slicks]
+            self._spare = []
+            tails = None
         oil = np.zeros(self.grid.size)
         left = 0.0
         for k, pl in enumerate(self._placements):
@@ -159,8 +181,8 @@ class SurfaceOil:
             left += off
         self._oil, self._left_grid, self.placed_at = oil, left, t
         data = (oil / self.grid.cell_area).reshape(self.grid.height, self.grid.width)
-        for sl in slicks:
-            data = data + self._tail(sl)
+        for k, sl in enumerate(slicks):
+            data = data + (self._tail(sl) if tails is None else tails[k])
         return Field(self.grid, data, t, 'oil_thickness', 'm')
 
     def _tail(self, slick: Slick) -> np.ndarray:
