@@ -8,8 +8,9 @@
 # --realtime-only (that, and realtime quality: stale commands and step lateness, N = 10, 50
 #   and 100)
 # --core-only (the coverage core: ours beside CoverageControl's C++ core on one field)
-# --floor-only (where a step's CPU goes: ready queue, wait set, null agents, reference; and the
-#   CPU per agent-step at N = 10 and 100 in lehr1984_realistic, radio 60 m; ~3 min;
+# --floor-only (where a step's CPU goes: ready queue, wait set, null agents; the defaults three
+#   times, each beside a reference run of its own; and the CPU per agent-step at N = 10 and
+#   100 in lehr1984_realistic, radio 60 m; ~4 min;
 #   --floor-sizes 10,100,300 adds N = 300, ~3 min more)
 # --wake-only (one wake-up's CPU at K = 10, 50, 150 nodes, wait set against ready queue; and
 #   what a flood costs a sealed reader per message)

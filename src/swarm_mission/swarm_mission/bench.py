@@ -437,7 +437,8 @@ def main(argv: list[str] | None = None) -> None:
                          '(N = 10 at 50 Hz, N = 50 at 10 Hz)')
     ap.add_argument('--floor-only', action='store_true',
                     help='only the floor table: where a step\'s CPU goes, by wake mode, against '
-                         'null agents and the reference (paper mission, 30 s, 5 runs)')
+                         'null agents and the reference (paper mission, 30 s, 7 runs: the defaults three '
+                         'times, each beside a reference run)')
     ap.add_argument('--wake-only', action='store_true',
                     help='only the wake-up table: idle and busy wake-ups of K = 10, 50, 150 '
                          'nodes, wait set against ready queue')

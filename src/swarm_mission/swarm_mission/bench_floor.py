@@ -3,9 +3,9 @@
 The paper mission as a user runs it (`mission.sh`: recorder on, authentication, default
 packing), for a few tens of seconds of sim time, several times in one invocation: with the
 ready queue (the default) and with the wait set (SPILL_WAKE=waitset), with null agents (the
-protocol alone: no cell, no law), each with cpu_ledger on; once more with the ledger off, for
-the wall-clock ratios; and the in-process reference simulator on the same scenario (the compute
-alone, one core). Each category is CPU per agent-step [us] (the agent processes' sum over N
+protocol alone: no cell, no law), each with cpu_ledger on; three times more with the ledger
+off, each right after a run of the in-process reference simulator on the same scenario (the
+compute alone, one core), for the wall-clock ratios. Each category is CPU per agent-step [us] (the agent processes' sum over N
 agents and the steps) and per world step [ms].
 """
 from __future__ import annotations
@@ -114,6 +114,9 @@ def stepping_cpu(run: dict, name: str) -> float:
     return sum(b['process_cpu_s'] for b in run['books'] if b['name'].startswith(name))
 
 
+PAIRS = 3  # runs of the defaults, each beside a reference run of its own
+
+
 def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dict:
     """The floor table, printed; the figures as a dict."""
     sc = load_scenario('paper_table1', {'/**': {'agents': agents},
@@ -128,9 +131,17 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
         'waitset': mission_run('floor-waitset', work, domain, sim_s, agents, True, 'waitset'),
         'null': mission_run('floor-null', work, domain, sim_s, agents, True,
                             sets=('null_agent=true',)),
-        'plain': mission_run('floor-plain', work, domain, sim_s, agents, False),
         'live': mission_run('floor-live', work, domain, sim_s, agents, True, recorder='live'),
     }
+    # The defaults, each run right after a reference run of its own: the host's speed drifts
+    # by tens of percent over the minutes the other runs take, and a distributed run on two
+    # cores feels a neighbour's load more than the one-core reference does.
+    pairs = []
+    for i in range(PAIRS):
+        ref_i = float(run_reference(sc).wall_time)
+        r = mission_run(f'floor-plain-{i}', work, domain, sim_s, agents, False)
+        runs.setdefault('plain', r)
+        pairs.append((ref_i, r['stepping_s'], r['total_s']))
     cols = ('ready', 'waitset', 'null')
     head = {'ready': 'ready queue', 'waitset': 'wait set', 'null': 'null agents'}
     print(f'\nfloor table: paper mission, {agents} agents, {sim_s:g} s of sim time, recorder on, '
@@ -173,7 +184,15 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
                  'live': 'live recorder, ledger'}[c]
         print(f'| {label} | {r["stepping_s"]:.1f} | {r["total_s"]:.1f} | '
               f'{r["stepping_s"] / ref_wall:.2f} | {r["total_s"] / ref_wall:.2f} |', flush=True)
-    return {'reference_wall_s': ref_wall, 'reference_cpu_s': ref_cpu,
+    steps_x = sorted(st / rf for rf, st, _ in pairs)
+    whole_x = sorted(tot / rf for rf, _, tot in pairs)
+    print(f'| distributed, defaults, each beside its own reference run ({PAIRS} pairs) | '
+          f'{", ".join(f"{st:.1f}" for _, st, _ in pairs)} | '
+          f'{", ".join(f"{tot:.1f}" for _, _, tot in pairs)} | '
+          f'{", ".join(f"{x:.2f}" for x in steps_x)} (median {steps_x[len(steps_x) // 2]:.2f}) | '
+          f'{", ".join(f"{x:.2f}" for x in whole_x)} (median {whole_x[len(whole_x) // 2]:.2f}) '
+          f'|', flush=True)
+    return {'reference_wall_s': ref_wall, 'reference_cpu_s': ref_cpu, 'pairs': pairs,
             'runs': {k: {kk: vv for kk, vv in v.items() if kk != 'procs'}
                      for k, v in runs.items()}}
 
