@@ -182,12 +182,14 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
         label = {'plain': 'distributed, defaults (no ledger)', 'ready': 'ready queue, ledger',
                  'waitset': 'wait set, ledger', 'null': 'null agents, ledger',
                  'live': 'live recorder, ledger'}[c]
+        ref = pairs[0][0] if c == 'plain' else ref_wall  # the first pair's own reference
         print(f'| {label} | {r["stepping_s"]:.1f} | {r["total_s"]:.1f} | '
-              f'{r["stepping_s"] / ref_wall:.2f} | {r["total_s"] / ref_wall:.2f} |', flush=True)
+              f'{r["stepping_s"] / ref:.2f} | {r["total_s"] / ref:.2f} |', flush=True)
     steps_x = sorted(st / rf for rf, st, _ in pairs)
     whole_x = sorted(tot / rf for rf, _, tot in pairs)
     print(f'| distributed, defaults, each beside its own reference run ({PAIRS} pairs) | '
-          f'{", ".join(f"{st:.1f}" for _, st, _ in pairs)} | '
+          f'{", ".join(f"{st:.1f}" for _, st, _ in pairs)} (references '
+          f'{", ".join(f"{rf:.1f}" for rf, _, _ in pairs)}) | '
           f'{", ".join(f"{tot:.1f}" for _, _, tot in pairs)} | '
           f'{", ".join(f"{x:.2f}" for x in steps_x)} (median {steps_x[len(steps_x) // 2]:.2f}) | '
           f'{", ".join(f"{x:.2f}" for x in whole_x)} (median {whole_x[len(whole_x) // 2]:.2f}) '
