@@ -436,8 +436,8 @@ class WorldNode(Node):
         observe the step now and send the period's deposits, not at the boundary. Nothing the
         agents send at this step changes them (between radio steps the nozzles hold), and the
         spill model then computes the next boundary's field while the agents compute this
-        step: at the boundary the world and every agent waited for it (about 20 ms a period on
-        the paper mission, a tenth of the stepping). True when it did."""
+        step: at the boundary the world and every agent waited for it (25 ms a period on the
+        paper mission). True when it did."""
         core = self.core
         if self.deposits_pub is None or radio:
             return False
@@ -515,8 +515,8 @@ class WorldNode(Node):
             self.run_lockstep()
         else:
             self.run_realtime()
-        self.observe_late()  # the last step's, before the state at the end
         if rclpy.ok():
+            self.observe_late()  # the last step's, before the state at the end
             self.publish_state(last=True)
             self.publish_metrics(self.core.metrics(self.field_now()))
             self.publish_dose()
