@@ -103,9 +103,8 @@ class WorldCore:
     def done(self) -> bool:
         return self.k >= self.steps_total
 
-    def is_metrics_step(self, k: int | None = None) -> bool:
-        """Step k (default: now) writes a metrics row."""
-        k = self.k if k is None else k
+    def is_metrics_step(self, k: int) -> bool:
+        """Step k writes a metrics row."""
         return k % self.metrics_every == 0 or k == self.steps_total
 
     def truth(self) -> Truth:
@@ -128,12 +127,10 @@ class WorldCore:
         """Nozzle states from the agents' cmd_spray, held until the next change."""
         self.spraying = set(ids)
 
-    def deposit(self, oil: Field, at: Truth | None = None) -> None:
-        """Every live spraying agent sprays flow * dt over its circle at p(t_k) (default: now),
-        in id order."""
+    def deposit(self, oil: Field, at: Truth) -> None:
+        """Every live spraying agent sprays flow * dt over its circle at p(t_k), in id order."""
         if self.ledger is None:
             self.ledger = DoseLedger(oil.grid, self.oil_threshold, self.dor)
-        at = self.truth() if at is None else at
         volume = self.flow_rate * self.dt
         for i in sorted(self.spraying & at.alive):
             self.ledger.deposit(at.p[i], self.spray_radius, volume, oil)
@@ -163,9 +160,8 @@ class WorldCore:
                                                veh.max_speed, self.a, veh.actuator_tau)
         self.k += 1
 
-    def look_at_separation(self, at: Truth | None = None) -> None:
-        """Pair distances of the live agents at t_k (default: now), once per step."""
-        at = self.truth() if at is None else at
+    def look_at_separation(self, at: Truth) -> None:
+        """Pair distances of the live agents at t_k, once per step."""
         self.separation.look(at.k, at.p[sorted(at.alive)])
 
     def observe(self, at: Truth, oil: Field, spraying: set[int] | None = None

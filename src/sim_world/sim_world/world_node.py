@@ -542,7 +542,8 @@ class WorldNode(Node):
         core = self.core
         while not core.done and rclpy.ok():
             t_ns = core.t_ns
-            if boundary_ns(t_ns, self.field_period_ns) != self.ticked:
+            if self.deposits_pub is not None and \
+                    boundary_ns(t_ns, self.field_period_ns) != self.ticked:
                 self.observe_late()  # the period's deposits, sent now, hold the last step's
             self.check_rivals()
             self.publish_state()
