@@ -17,6 +17,8 @@ import subprocess
 import time
 from pathlib import Path
 
+from swarm_common.mission import radio_divider
+from swarm_common.timebase import NS
 from swarm_common.timing import read_timing
 from swarm_mission.launch import exe
 from swarm_mission.reference import run_reference
@@ -65,6 +67,19 @@ def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, le
             'startup_s': float(summary['startup_wall_s']), 'procs': procs, 'books': books,
             'agents': agents, 'merge_s': float(merged.group(1)) if merged else 0.0,
             'stepping_cpu': stepping_cpu}
+
+
+def print_phases(bag: Path, sc) -> dict:
+    """The first defaults run's steps by phase (swarm_tools/step_phases.py), printed."""
+    from dataclasses import asdict
+    from swarm_tools.step_phases import phases_table, step_phases
+    m = sc.mission
+    dt_ns = int(round(NS / m.control_rate))  # as the world steps (world_core.py)
+    phases = step_phases(bag, dt_ns, radio_divider(m.control_rate, m.radio_rate))
+    print('\nwhere the first defaults run\'s wall goes: medians per step from its bag\'s send '
+          'times [us] (docs/performance.md)')
+    print(phases_table(phases), flush=True)
+    return {k: asdict(v) for k, v in phases.items()}
 
 
 def agent_ids(process: str) -> range:
@@ -194,7 +209,8 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
           f'{", ".join(f"{x:.2f}" for x in steps_x)} (median {steps_x[len(steps_x) // 2]:.2f}) | '
           f'{", ".join(f"{x:.2f}" for x in whole_x)} (median {whole_x[len(whole_x) // 2]:.2f}) '
           f'|', flush=True)
-    return {'reference_wall_s': ref_wall, 'reference_cpu_s': ref_cpu, 'pairs': pairs,
+    phases = print_phases(work / 'floor-plain-0' / 'bag' / 'bag.mcap', sc)
+    return {'reference_wall_s': ref_wall, 'phases': phases, 'reference_cpu_s': ref_cpu, 'pairs': pairs,
             'runs': {k: {kk: vv for kk, vv in v.items() if kk != 'procs'}
                      for k, v in runs.items()}}
 
