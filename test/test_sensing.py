@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from sim_world.sensor import SensorModel, measure, observe
-from spill_model.drift_forecast import drift_gap, forecast_model
+from spill_model.drift_forecast import check_forecastable, drift_gap, forecast_model
 from spill_model.model import SpillModel
+from spill_model.source import spill_source
 from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, Grid
 from swarm_common.observation import (Observation, bonn_code, check_sensing, footprint_cells,
@@ -264,6 +265,21 @@ def test_a_footprint_wider_than_the_workspace_is_refused():
 def test_a_forecast_needs_a_source_that_can_be_run_again():
     with pytest.raises(ConfigError, match="knowledge"):
         load_scenario('openoil_huntington', {'/**': {'knowledge': 'forecast'}})
+
+
+@pytest.mark.parametrize('source', ['analytic', 'netcdf_grid', 'opendrift', 'openoil'])
+@pytest.mark.parametrize('outline', ['', 'slick.geojson'])
+def test_the_early_forecast_check_says_what_the_built_source_would(source, outline):
+    # The launcher's check from the parameters alone must agree with forecast_model's on the
+    # source spill_source builds: only the analytic point sources are a SpillModel.
+    p = {**load_scenario('paper_table1').spill, 'source': source, 'initial_slick': outline}
+    can = source == 'analytic' and not outline
+    if can:
+        check_forecastable(p)
+        forecast_model(spill_source(p), p)
+    else:
+        with pytest.raises(ConfigError, match="'knowledge' = 'forecast' needs"):
+            check_forecastable(p)
 
 
 def test_samples_move_the_forecast_to_where_the_oil_is():

@@ -22,15 +22,27 @@ from swarm_common.timebase import NS
 from swarm_common.grid import Field, Grid
 
 
+def _not_forecastable(p: Mapping[str, Any]) -> ConfigError:
+    return ConfigError(f"parameter 'knowledge' = 'forecast' needs the analytic point "
+                       f"sources (source: analytic, no initial_slick); source "
+                       f"{p['source']!r} cannot be run again with its forcing perturbed: "
+                       f'use knowledge oracle or none')
+
+
+def check_forecastable(p: Mapping[str, Any]) -> None:
+    """ConfigError unless p's spill is the analytic point sources, from its parameters alone:
+    a launcher refuses a forecast run before it builds the source (an OpenOil source's
+    landmask check alone takes 10 s)."""
+    if p['source'] != 'analytic' or p['initial_slick']:
+        raise _not_forecastable(p)
+
+
 def forecast_model(truth: Any, p: Mapping[str, Any], issued: float = 0.0) -> SpillModel:
     """The forecast run issued at sim time issued [s] of the analytic source truth under p's
     forecast errors; ConfigError for a source that cannot be run again perturbed (only the
     analytic point sources can)."""
     if not isinstance(truth, SpillModel):
-        raise ConfigError(f"parameter 'knowledge' = 'forecast' needs the analytic point "
-                          f"sources (source: analytic, no initial_slick); source "
-                          f"{p['source']!r} cannot be run again with its forcing perturbed: "
-                          f'use knowledge oracle or none')
+        raise _not_forecastable(p)
     f = replace(truth, drift_turn=math.radians(float(p['forecast_drift_angle'])),
                 drift_scale=1.0 + float(p['forecast_drift_error']),
                 spread_scale=1.0 + float(p['forecast_spread_error']))

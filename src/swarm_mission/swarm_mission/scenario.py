@@ -19,7 +19,7 @@ from spill_model.model import SPECS as SPILL_SPECS
 from spill_model.source import spill_source, surface_oil_of
 from swarm_common.errors import ConfigError
 from swarm_common.observation import check_sensing
-from spill_model.drift_forecast import forecast_model
+from spill_model.drift_forecast import check_forecastable, forecast_model
 from spill_model.model import scenario_grid
 from swarm_common.mission import MissionConfig, mission_config, spray_radius
 from swarm_common.paramspec import resolve
@@ -223,18 +223,9 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
     sc.spill['forcing_files'] = ','.join(input_path(f.strip(), path) for f in
                                          sc.spill['forcing_files'].split(',') if f.strip())
     try:
-        # The spill node's own checks, and its file's (OpenOil is checked, not run).
-        src = spill_source(sc.spill, check_only=True)
-        src.check_covers(sc.mission.workspace)
-        src.check_duration(sc.world.duration)
-        if sc.mission.removal:
-            surface_oil_of(src, sc.spill)  # refuses a source removal cannot follow
-        check_sensing(sc.mission, scenario_grid(sc.spill))
-        if sc.mission.knowledge == 'forecast':
-            forecast_model(src, sc.spill)  # refuses a source that cannot be run perturbed
+        check_sensing(sc.mission, scenario_grid(sc.spill))  # its footprint sizes the agents'
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
-    sc.geo_reference = src.geo.as_dict() if src.geo is not None else None
     if len(sc.world.initial_box) != 4:
         raise ConfigError(f"{path}: parameter 'initial_box' needs 4 values [xmin, ymin, xmax, ymax]")
     try:
@@ -266,6 +257,21 @@ def load_scenario(name_or_path: str, overrides: dict[str, dict[str, Any]] | None
         check_refill_base(sc)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
+    # The source's checks after the parameters' own: an OpenOil source's take seconds.
+    try:
+        if sc.mission.knowledge == 'forecast':
+            check_forecastable(sc.spill)  # before the source: its checks can take seconds
+        # The spill node's own checks, and its file's (OpenOil is checked, not run).
+        src = spill_source(sc.spill, check_only=True)
+        src.check_covers(sc.mission.workspace)
+        src.check_duration(sc.world.duration)
+        if sc.mission.removal:
+            surface_oil_of(src, sc.spill)  # refuses a source removal cannot follow
+        if sc.mission.knowledge == 'forecast':
+            forecast_model(src, sc.spill)  # refuses a source that cannot be run perturbed
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+    sc.geo_reference = src.geo.as_dict() if src.geo is not None else None
     return sc
 
 
