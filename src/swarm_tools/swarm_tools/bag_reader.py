@@ -1,5 +1,7 @@
-"""Read a run's bag back with rosbags alone: types come from the definitions embedded in the
-bag (an empty typestore), so neither rclpy nor the project's message packages are needed. Pure."""
+"""Read a run's bag back with rosbags: types come from the definitions embedded in the bag (an
+empty typestore), so neither rclpy nor the project's message packages are needed. The messages
+of a one-file indexed MCAP bag are found by its message indexes (mcap_select.py); any other bag
+is read by rosbags alone. Pure."""
 from __future__ import annotations
 
 import math
@@ -23,6 +25,7 @@ from swarm_common.grid import Field
 from swarm_common.timebase import NS
 from swarm_tools.bag_types import AGENT_TOPIC_RE
 from swarm_tools.libyaml import use_libyaml
+from swarm_tools.mcap_select import select
 
 
 def stamp_s(header: Any) -> float:
@@ -47,9 +50,9 @@ def iter_messages(bag: Path, topics: list[str] | None = None,
 
     wanted = set(topics) if topics is not None else None
     with open_bag(bag) as reader:
-        screen = Screen(run_extent(reader, auth, BagContent()))
+        screen = Screen(run_extent(reader, auth, BagContent(), bag))
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        for conn, ts, raw in reader.messages(connections=conns):
+        for conn, ts, raw in messages_of(reader, conns):
             topic = conn.topic
             if auth is not None:
                 if not auth.topic(topic).check(bytes(raw)):
@@ -113,6 +116,26 @@ def _parse_once() -> None:
 
 _parse_once()
 use_libyaml()  # rosbags' metadata.yaml read by libyaml, not ruamel's pure Python (0.5 s a bag)
+
+
+def messages_of(reader: AnyReader, connections: list) -> Iterator[tuple[Any, int, Any]]:
+    """(connection, log time [ns], raw bytes) of the connections given, in bag order; nothing
+    for none (rosbags reads an empty list as every connection: a bag without /world/clock
+    counted each /clock as a /world/clock that did not decode). A bag of one indexed MCAP
+    file is read by its message indexes (mcap_select.py), in the order rosbags reads it."""
+    if not connections:
+        return
+    by_topic = {c.topic: c for c in connections}
+    files = [f for p in reader.paths for f in sorted(Path(p).glob('*.mcap'))]
+    got = None
+    if len(files) == 1 and len(by_topic) == len(connections) and \
+            sum(c.topic in by_topic for c in reader.connections) == len(connections):
+        got = select(files[0], set(by_topic))
+    if got is None:
+        yield from reader.messages(connections=connections)
+        return
+    for topic, t, data in got:
+        yield by_topic[topic], t, data
 
 
 def open_bag(bag: Path) -> AnyReader:
@@ -242,7 +265,7 @@ def _run_end(reader: AnyReader, auth: RunAuth | None, out: BagContent) -> None:
     recorded after the end must not end the run early), else of /clock; a /clock that does not
     decode is skipped and counted, never fatal."""
     clock = [c for c in reader.connections if c.topic == '/clock']
-    for conn, ts, raw in reader.messages(connections=clock):
+    for conn, ts, raw in messages_of(reader, clock):
         out.first_clock_ns = ts if out.first_clock_ns is None else out.first_clock_ns
         out.last_clock_ns = ts
         t = _clock_s(raw)
@@ -253,7 +276,7 @@ def _run_end(reader: AnyReader, auth: RunAuth | None, out: BagContent) -> None:
     sealed = [c for c in reader.connections if c.topic == '/world/clock']
     seal = auth.topic('/world/clock') if auth is not None and sealed else None
     end = None
-    for conn, _, raw in reader.messages(connections=sealed):
+    for conn, _, raw in messages_of(reader, sealed):
         if seal is not None and not seal.check(bytes(raw)):
             _skip(out, '/world/clock', "it does not carry the run's code")
             continue
@@ -371,10 +394,39 @@ def _command(out: BagContent, topic: str, raw: Any, m: Any) -> None:
     out.commands.setdefault(int(m.group(1)), []).append((f[0] + f[1] / NS, f[2], f[3]))
 
 
-def run_extent(reader: AnyReader, auth: RunAuth | None, out: BagContent) -> float:
+# The clock scans of this process, by bag: a mission's report and its exports each read the
+# run's end, and each scan decompressed the whole bag (3.1 s of a 312 s mission's).
+_EXTENTS: dict[tuple, tuple[int | None, int | None, float, dict[str, int]]] = {}
+
+
+def _bag_key(bag: Path, auth: RunAuth | None) -> tuple | None:
+    """What a clock scan of bag depends on: its files as they are now, and the run key."""
+    try:
+        files = tuple(sorted((f.name, st.st_size, st.st_mtime_ns) for f in Path(bag).iterdir()
+                             if f.is_file() for st in [f.stat()]))
+    except OSError:
+        return None
+    return str(Path(bag).resolve()), files, auth.key if auth is not None else None
+
+
+def run_extent(reader: AnyReader, auth: RunAuth | None, out: BagContent,
+               bag: Path | None = None) -> float:
     """The run's last sim time [s] by its sealed clock (_run_end, booked into out); infinity
-    for a bag without one."""
-    _run_end(reader, auth, out)
+    for a bag without one. With bag given, a scan of the same files and key done before in
+    this process is reused (its skips counted into out again, not said again)."""
+    key = _bag_key(bag, auth) if bag is not None else None
+    got = _EXTENTS.get(key) if key is not None else None
+    if got is None:
+        before = dict(out.skipped)
+        _run_end(reader, auth, out)
+        if key is not None:
+            _EXTENTS[key] = (out.first_clock_ns, out.last_clock_ns, out.last_clock_s,
+                             {t: n - before.get(t, 0) for t, n in out.skipped.items()
+                              if n != before.get(t, 0)})
+    else:
+        out.first_clock_ns, out.last_clock_ns, out.last_clock_s, skipped = got
+        for t, n in skipped.items():
+            out.skipped[t] = out.skipped.get(t, 0) + n
     return out.last_clock_s if out.first_clock_ns is not None else float('inf')
 
 
@@ -385,7 +437,7 @@ class Screen:
 
     def __init__(self, last_clock_s: float) -> None:
         self.last_clock_s = last_clock_s
-        self.booked: set[tuple[str, float]] = set()
+        self.booked: set[tuple[str, int, float]] = set()
 
     def refusal(self, topic: str, msg: Any, agent_topic: Any) -> str | None:
         """Why msg is not booked, or None (and its stamp is booked now)."""
@@ -400,11 +452,14 @@ class Screen:
         return None
 
 
-def _stamp_key(topic: str, msg: Any) -> tuple[str, float] | None:
-    """What books a message once: its topic and stamp (a genuine message sent again books
-    nothing new)."""
+def _stamp_key(topic: str, msg: Any) -> tuple[str, int, float] | None:
+    """What books a message once: its topic, sender and stamp (a genuine message sent again
+    books nothing new). The sender is the message's agent_id where it has one (-1 where not):
+    every agent's beacon of a radio step shares /swarm/states (or a tile) and its stamp."""
     header = getattr(msg, 'header', None)
-    return (topic, stamp_s(header)) if header is not None else None
+    if header is None:
+        return None
+    return topic, int(getattr(msg, 'agent_id', -1)), stamp_s(header)
 
 
 def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
@@ -428,10 +483,10 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
     with open_bag(bag) as reader:
         for c in reader.connections:
             out.counts[c.topic] = out.counts.get(c.topic, 0) + c.msgcount
-        screen = Screen(run_extent(reader, auth, out))
+        screen = Screen(run_extent(reader, auth, out, bag))
         conns = [c for c in reader.connections if c.topic in wanted or (
             (a := AGENT_TOPIC_RE.match(c.topic)) and a.group(2) in kinds)]
-        for conn, _, raw in reader.messages(connections=conns):
+        for conn, _, raw in messages_of(reader, conns):
             topic = conn.topic
             if auth is not None:
                 if not auth.topic(topic).check(bytes(raw)):

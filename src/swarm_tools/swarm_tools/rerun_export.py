@@ -14,6 +14,7 @@ rerun_blueprint.mission_blueprint, sent with every recording.
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections import deque
@@ -27,6 +28,7 @@ import rerun as rr
 from swarm_tools.bag_reader import AGENT_TOPIC_RE, field_of, iter_messages, open_bag, stamp_s
 from swarm_tools.gis import Coordinates, circle, outline_rings, treat_dose
 from swarm_tools.rerun_blueprint import mission_blueprint
+from swarm_tools.rerun_columns import ColumnBuffer
 from swarm_tools.status_batch import StatusBatcher
 from swarm_common.convert import forecast_from_msg
 from swarm_common.errors import BadMessage
@@ -38,6 +40,7 @@ TABLE_PERIOD = 1.0  # sim time between two logs of the per-agent table [s]
 BEACON_TOPIC_RE = re.compile(r'^/swarm/(states|tile/x\w+)$')
 
 
+@functools.lru_cache(maxsize=None)  # matplotlib's colormap call cost 0.1 ms per UAV and stamp
 def _colour(i: int) -> tuple[int, int, int]:
     r, g, b, _ = matplotlib.colormaps['tab10'](i % 10)
     return int(255 * r), int(255 * g), int(255 * b)
@@ -73,6 +76,7 @@ class RerunLogger(StatusBatcher):
         self.agents = agents  # UAVs of the run, if known: the series each fleet plot names
         self.fleet_width = 0
         self.named: set[str] = set()
+        self.columns = ColumnBuffer()  # the status rows of an export (not live)
 
     def fleet_sample(self, path: str, t: float, ids: list[int], values: list[float]) -> None:
         """One value per UAV at t: a row of width max id + 1 (NaN where a UAV has none)."""
@@ -222,57 +226,64 @@ class RerunLogger(StatusBatcher):
                           ('other_fates', 'left_grid')):  # a bag of 0.20 and before: left_grid
             self.sample(f'plots/oil/{name}', t, getattr(msg, name, getattr(msg, old, 0.0)))
 
+    def _row(self, entity: str, archetype: Any, t: float, **components: Any) -> None:
+        """One stamp's log of entity: at once when live, else gathered into columns."""
+        if self.live:
+            self.rec.log(entity, archetype(**components))
+        else:
+            self.columns.add(entity, archetype, t, **components)
+
     def flush_statuses(self) -> None:
-        """One batched log per entity for all agents of one status stamp."""
+        """One batched row per entity for all agents of one status stamp."""
         got = self.batch()
         if got is None:
             return
         t, ids, msgs = got
-        rec = self.rec
+        rec, row = self.rec, self._row
         cols = [_colour(i) for i in ids]
         pos = [(m.position.x, m.position.y) for m in msgs]
         rec.set_time('sim_time', duration=t)
         # The label says what a UAV is doing: covering, transit, refilling, returning.
         phases = [int(getattr(m, 'phase', 0)) for m in msgs]
-        rec.log('map/agents', rr.Points2D(pos, radii=0.08, colors=cols, labels=[
+        row('map/agents', rr.Points2D, t, positions=pos, radii=[0.08], colors=cols, labels=[
             str(i) if ph == 0 else f'{i} {PHASES[ph] if ph < len(PHASES) else ph}'
-            for i, ph in zip(ids, phases)]))
+            for i, ph in zip(ids, phases)])
         if self.radio_range > 0.0:
             # The radio graph at this stamp: a segment between every two UAVs within range
             # (tiles.radio_links, the world's channel rule).
             links = radio_links(np.array(pos), range(len(pos)), self.radio_range)
-            rec.log('map/radio_links', rr.LineStrips2D(
-                [[pos[a], pos[b]] for a, near in links.items() for b in near if a < b],
-                radii=0.005, colors=[(120, 200, 255)]))
+            row('map/radio_links', rr.LineStrips2D, t, strips=[
+                [pos[a], pos[b]] for a, near in links.items() for b in near if a < b],
+                radii=[0.005], colors=[(120, 200, 255)])
         if self.body_radius > 0.0:
-            rec.log('map/bodies', rr.LineStrips2D([circle(p, self.body_radius) for p in pos],
-                                                  colors=cols, radii=0.01))
+            row('map/bodies', rr.LineStrips2D, t,
+                strips=[circle(p, self.body_radius) for p in pos], colors=cols, radii=[0.01])
         if all(hasattr(m, 'goal') for m in msgs):
-            rec.log('map/goals', rr.Points2D([(m.goal.x, m.goal.y) for m in msgs], radii=0.04,
-                                             colors=[(255, 0, 255)]))
+            row('map/goals', rr.Points2D, t, positions=[(m.goal.x, m.goal.y) for m in msgs],
+                radii=[0.04], colors=[(255, 0, 255)])
         strips = [[[q.x, q.y] for q in m.cell.points] for m in msgs]
-        rec.log('map/cells', rr.LineStrips2D([c + c[:1] for c in strips if c], radii=0.02,
-                                             colors=[c for c, st in zip(cols, strips) if st]))
-        rec.log('map/centroids', rr.Points2D([(m.centroid.x, m.centroid.y) for m in msgs],
-                                             radii=0.05, colors=[(0, 255, 0)]))
-        rec.log('map/centroids_filtered', rr.Points2D(
-            [(m.centroid_filtered.x, m.centroid_filtered.y) for m in msgs], radii=0.04,
-            colors=[(0, 160, 255)]))
-        rec.log('map/spray', rr.LineStrips2D(
-            [circle(p, self.radius) for p in pos],
+        row('map/cells', rr.LineStrips2D, t, strips=[c + c[:1] for c in strips if c],
+            radii=[0.02], colors=[c for c, st in zip(cols, strips) if st])
+        row('map/centroids', rr.Points2D, t,
+            positions=[(m.centroid.x, m.centroid.y) for m in msgs], radii=[0.05],
+            colors=[(0, 255, 0)])
+        row('map/centroids_filtered', rr.Points2D, t, positions=[
+            (m.centroid_filtered.x, m.centroid_filtered.y) for m in msgs], radii=[0.04],
+            colors=[(0, 160, 255)])
+        row('map/spray', rr.LineStrips2D, t, strips=[circle(p, self.radius) for p in pos],
             colors=[(255, 255, 255) if m.spraying else c for m, c in zip(msgs, cols)],
-            radii=0.01))
+            radii=[0.01])
         if self.coords is not None:
-            rec.log('geo/uavs', rr.GeoPoints(lat_lon=self.coords.lat_lon(np.array(pos)),
-                                             radii=rr.Radius.ui_points(6.0), colors=cols))
+            row('geo/uavs', rr.GeoPoints, t, lat_lon=self.coords.lat_lon(np.array(pos)),
+                radii=[rr.Radius.ui_points(6.0)], colors=cols)
         if t - self.table_t >= TABLE_PERIOD - 1e-9:
             self.table_t = t
             rec.log('fleet/table', rr.TextDocument(self.table(t, ids, msgs, phases),
                                                    media_type=rr.MediaType.MARKDOWN))
         for i, p in zip(ids, pos):
             self.trails.setdefault(i, deque(maxlen=TRAIL)).append(p)
-        rec.log('map/trails', rr.LineStrips2D([list(self.trails[i]) for i in ids], colors=cols,
-                                              radii=0.01))
+        row('map/trails', rr.LineStrips2D, t, strips=[list(self.trails[i]) for i in ids],
+            colors=cols, radii=[0.01])
         # One entity per quantity with a series per UAV (named by SeriesLines), not one
         # entity per UAV: the viewer's cost grows with entities, not with series.
         self.fleet_sample('plots/tracking_error', t, ids,
@@ -306,6 +317,7 @@ class RerunLogger(StatusBatcher):
 
     def finish(self) -> None:
         self.flush_all()
+        self.columns.send(self.rec)
         for entity, pending in self.batches.items():
             for t in sorted(pending):
                 self._log_batch(entity, t, pending[t])
