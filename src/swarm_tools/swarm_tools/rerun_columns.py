@@ -17,6 +17,10 @@ from rerun.components import LineStrip2DBatch
 from rerun.encodings import Vec2DBatch
 
 
+# Where an archetype's constructor and its columns name a component apart.
+_COLUMN_NAMES = {(rr.GeoPoints, 'lat_lon'): 'positions'}
+
+
 class ColumnBuffer:
     """Rows of entities by stamp [s], sent as columns on the sim_time timeline."""
 
@@ -25,7 +29,8 @@ class ColumnBuffer:
         self.entities: dict[str, tuple[Any, list[float], dict[str, tuple[list, list[int]]]]] = {}
 
     def add(self, entity: str, archetype: Any, t: float, **components: Sequence) -> None:
-        """One row of entity at t: what `rec.log(entity, archetype(**components))` logs."""
+        """One row of entity at t: what `rec.log(entity, archetype(**components))` logs
+        (components named as the archetype's constructor names them)."""
         arch, times, parts = self.entities.setdefault(entity, (archetype, [], {}))
         if arch is not archetype or (parts and set(parts) != set(components)):
             raise ValueError(f'{entity}: every row needs the archetype and components of its '
@@ -43,7 +48,8 @@ class ColumnBuffer:
             for name, (values, lengths) in parts.items():
                 if name == 'strips':
                     values = strips_array(values)
-                columns.extend(arch.columns(**{name: values}).partition(lengths))
+                column = _COLUMN_NAMES.get((arch, name), name)
+                columns.extend(arch.columns(**{column: values}).partition(lengths))
             rec.send_columns(entity, indexes=[rr.TimeColumn('sim_time', duration=times)],
                              columns=columns)
         self.entities.clear()
