@@ -96,3 +96,17 @@ def test_the_indexed_read_gives_what_rosbags_reads_in_its_order(tmp_path):
             got = [(c.topic, t, bytes(d)) for c, t, d in messages_of(reader, conns)]
             assert got == want and len(want) == 1000 * len(topics)
         assert list(messages_of(reader, [])) == []  # none asked: none, not every message
+
+
+@pytest.mark.parametrize('spraying', [False, True])
+def test_a_nozzle_state_read_from_its_bytes_is_what_rclpy_decodes(spraying):
+    from coverage_msgs.msg import SprayCommand
+    from rclpy.serialization import deserialize_message, serialize_message
+    m = SprayCommand(agent_id=7, spraying=spraying)
+    m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id = 12, 340_000_000, 'map'
+    raw = serialize_message(m)
+    got, want = bag_reader._spray(raw), deserialize_message(raw, SprayCommand)
+    assert (got.header.stamp.sec, got.header.stamp.nanosec, got.agent_id, got.spraying) == \
+        (want.header.stamp.sec, want.header.stamp.nanosec, want.agent_id, want.spraying)
+    assert bag_reader._spray(raw[:10]) is None  # cut: rosbags is asked, and refuses it
+    assert bag_reader._spray(b'\x00\x00' + raw[2:]) is None  # big-endian: rosbags decodes it

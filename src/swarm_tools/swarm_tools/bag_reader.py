@@ -9,6 +9,7 @@ import struct
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Iterator
 
 import numpy as np
@@ -409,6 +410,22 @@ def _bag_key(bag: Path, auth: RunAuth | None) -> tuple | None:
     return str(Path(bag).resolve()), files, auth.key if auth is not None else None
 
 
+def _spray(raw: Any) -> Any | None:
+    """A SprayCommand read straight from its little-endian CDR bytes (cdr.py, the world's fast
+    path) as rosbags decodes it, for what the report reads of it (header, agent_id,
+    spraying); None for other bytes, which rosbags decodes. A paper mission's 31 000 nozzle
+    states took 0.5 s through rosbags."""
+    try:
+        f = cdr.spray_command_fields(bytes(raw))
+    except struct.error:
+        return None
+    if f is None:
+        return None
+    sec, nanosec, agent_id, spraying = f
+    return SimpleNamespace(header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec)),
+                           agent_id=agent_id, spraying=bool(spraying))
+
+
 def run_extent(reader: AnyReader, auth: RunAuth | None, out: BagContent,
                bag: Path | None = None) -> float:
     """The run's last sim time [s] by its sealed clock (_run_end, booked into out); infinity
@@ -496,7 +513,8 @@ def read_bag(bag: Path, keep_fields: bool = True, odom: bool = False,
             if m and m.group(2) in ('cmd_accel', 'cmd_vel'):
                 _command(out, topic, raw, m)
                 continue
-            msg = _decode(reader, raw, conn.msgtype)
+            msg = _spray(raw) if m and m.group(2) == 'cmd_spray' else None
+            msg = msg if msg is not None else _decode(reader, raw, conn.msgtype)
             if msg is None:
                 _skip(out, topic, f'it does not decode as {conn.msgtype}')
                 continue
