@@ -27,7 +27,18 @@ def free_port() -> int:
 
 
 def rerun_binary() -> str:
-    """The rerun CLI of this Python's environment (the wheel's), else the one on PATH."""
+    """The rerun CLI of this Python's environment (the wheel's), else the one on PATH. The
+    wheel's program itself (rerun_cli/rerun), not the environment's `rerun` entry point: that
+    is a Python wrapper that runs the program as its child, so the death signal the launcher
+    asks for (PR_SET_PDEATHSIG) ended the wrapper alone, and a mission that failed after its
+    flight left the web viewer serving on its ports."""
+    try:
+        import rerun_cli
+        program = Path(rerun_cli.__file__).parent / 'rerun'
+        if program.is_file():
+            return str(program)
+    except ImportError:
+        pass
     here = Path(sys.executable).parent / 'rerun'
     if here.is_file():
         return str(here)
