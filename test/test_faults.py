@@ -302,7 +302,9 @@ def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path, record
     world's, which sends every odometry) stops, keeps what it holds and says so. Either way mission.sh stops at once, exits 1 naming the loss, and still writes
     the run folder, marked incomplete."""
     out = tmp_path / 'lost'
-    mission = start_mission(procs, out, '--agents', '2', '--duration', '30',
+    # A flight much longer than the budget lasts (about 10 s of sim time): the loss must stop
+    # it, not come in its last moments (a CI run lost the race with 30 s).
+    mission = start_mission(procs, out, '--agents', '2', '--duration', '120',
                             '--max-bag-bytes', '3000000', '--recorder', recorder)
     assert mission.wait_exit(300.0) == 1
     text = mission.output()
@@ -318,7 +320,7 @@ def test_a_lost_recording_fails_the_mission_and_says_why(procs, tmp_path, record
             (out / 'logs' / f'{m.group(1)}.log').read_text()
         assert 'ends without its footer' not in text  # stopped whole, not cut
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['sim_time_s'] < 30.0
+    assert summary['sim_time_s'] < 60.0
     if recorder == 'source':
         assert any('the recording was lost' in p for p in summary['incomplete']), summary
     assert read_bag(out / 'bag', keep_fields=False).counts.get('/clock', 0) > 0

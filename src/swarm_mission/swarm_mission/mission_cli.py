@@ -287,6 +287,9 @@ class Run:
                       f'run: the swarm goes on without it', flush=True)
         progress.spin(0.5, until=progress.at_end)  # the last metrics, if still on the way
         progress.show(final=True)
+        lost = self.recording_lost()
+        if lost:  # in the last half second of the flight: the loop above did not see it
+            raise RuntimeError(f'the recording was lost: {lost}')
         if self.interrupted:
             print('[mission] interrupted: stopping every process', flush=True)
             return False
