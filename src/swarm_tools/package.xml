@@ -15,6 +15,7 @@
   <exec_depend>spill_model</exec_depend>
   <exec_depend>uav_agent</exec_depend>
   <exec_depend>sim_world</exec_depend>
+  <exec_depend>swarm_wake</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -22,6 +22,9 @@ target_compile_options(_ready_queue PRIVATE -O2 -Wall -Wextra)
 # auth.py and lean_executor.py call it.
 pybind11_add_module(_fast_path MODULE src/fast_path.cpp)
 target_compile_options(_fast_path PRIVATE -O2 -Wall -Wextra)
+# The bag merge's per-message work (swarm_tools/bag_merge.py): pure C++, no rcl.
+pybind11_add_module(_bag_merge MODULE src/bag_merge.cpp)
+target_compile_options(_bag_merge PRIVATE -O2 -Wall -Wextra)
 # Not rcl::rcl: its interface drags in fastrtps's, which names the wheel build host's
 # /usr/lib64/libtinyxml2.so. The module calls rcl and rcutils alone, so it links those two and
 # takes the headers from the prefix's include/<package> roots (ament's layout).
@@ -36,5 +39,5 @@ target_include_directories(_fast_path SYSTEM PRIVATE ${_include_roots})
 target_link_libraries(_fast_path PRIVATE "${RCL_LIBRARY}" "${RCUTILS_LIBRARY}" "${RMW_LIBRARY}")
 
 ament_python_install_package(${PROJECT_NAME})
-install(TARGETS _ready_queue _fast_path DESTINATION "${PYTHON_INSTALL_DIR}/${PROJECT_NAME}")
+install(TARGETS _ready_queue _fast_path _bag_merge DESTINATION "${PYTHON_INSTALL_DIR}/${PROJECT_NAME}")
 ament_package()

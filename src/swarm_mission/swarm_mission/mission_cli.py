@@ -341,7 +341,7 @@ class Run:
             print('[mission] no bag was written: no part and no recorder file', file=sys.stderr)
             sys.exit(1)
         if opts.recorder == 'source':
-            print(f'[mission] bag: parts merged in {time.monotonic() - t:.1f} s', flush=True)
+            print(f'[mission] bag: parts merged in {time.monotonic() - t:.2f} s', flush=True)
         for p in problems:
             print(f'[mission] incomplete: {p}', file=sys.stderr, flush=True)
         data = build_report(out / 'bag', out, self.info, wall_time_s=wall, figures=opts.figures,

@@ -19,17 +19,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
+from collections import defaultdict
+from io import BytesIO
+
+import numpy as np
 from backports import zstd
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
+from rosbags.rosbag2.storage_mcap import PendingChunk
 
 from swarm_common.bag_part import CONFIG, LOST, PARTS
 from swarm_tools.bag_types import typestore
 from swarm_tools.libyaml import use_libyaml
-from swarm_tools.mcap_append import MessageAppender
+from swarm_tools.mcap_append import CHUNK_BYTES, SUPPORTED_ROSBAGS, MessageAppender
+
+try:  # the compiled merge (swarm_wake, built by scripts/setup.sh)
+    from swarm_wake._bag_merge import Merge as _BagMerge
+except ImportError:  # a checkout without its build: the Python merge
+    _BagMerge = None
 
 use_libyaml()  # rosbags' metadata and QoS text through libyaml: a third of a merge in ruamel
 _ZERO = QosTime(sec=0, nsec=0)
@@ -81,7 +91,9 @@ class _Out:
         if compression == 'zstd':
             self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
-        self.append = MessageAppender(self.writer).write
+        appender = MessageAppender(self.writer)
+        self.append = appender.write
+        self.fast = appender.fast  # rosbags' layout is the one the compiled merge writes
         self.store = typestore()
         self.conns: dict[str, object] = {}
         self.result = Merged()
@@ -170,6 +182,10 @@ _U16U16 = struct.Struct('<HH')
 _MSG = struct.Struct('<HIQQ')  # channel, sequence, log time, publish time
 _CHUNK = struct.Struct('<QQQI')  # start, end, uncompressed size, crc
 _MAGIC = b'\x89MCAP0\r\n'
+_U64 = struct.Struct('<Q')
+_U16U32 = struct.Struct('<HI')
+_U16U64 = struct.Struct('<HQ')
+_CHUNK_INDEX = struct.Struct('<QQQQI')  # start, end, chunk offset, chunk length, index bytes
 
 
 def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int, object, bytes]]:
@@ -224,22 +240,136 @@ def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int,
         out.result.cut.append(path.name)
 
 
-def merge_files(files: list[Path], bag: Path, compression: str = 'zstd') -> Merged:
+def merge_files(files: list[Path], bag: Path, compression: str = 'zstd',
+                compiled: bool | None = None) -> Merged:
     """Write the messages of files (parts, or one cut MCAP) into the new rosbag2 bag folder,
-    in receive-time order."""
+    in receive-time order: by the compiled merge where it can write rosbags' layout (compiled
+    None or True), else message by message in Python (compiled False, or no compiled path)."""
     out = _Out(bag, compression)
-    streams = [_messages(p, out, k) for k, p in enumerate(sorted(files))]
-    append = out.append
-    n = 0
+    files = sorted(files)
     try:
-        for t, _, _, conn, data in heapq.merge(*streams):
-            append(conn, t, data)
-            n += 1
+        if compiled is not False and _BagMerge is not None and out.fast:
+            n = _merge_compiled(files, out)
+        elif compiled:
+            raise RuntimeError('the compiled merge needs swarm_wake._bag_merge and rosbags '
+                               f'{SUPPORTED_ROSBAGS} writing MCAP')
+        else:
+            n = 0
+            for t, _, _, conn, data in heapq.merge(*[_messages(p, out, k)
+                                                     for k, p in enumerate(files)]):
+                out.append(conn, t, data)
+                n += 1
     finally:
         out.writer.close()
     out.result.messages = n
     out.result.parts = len(files)
     return out.result
+
+
+def _merge_compiled(files: list[Path], out: _Out) -> int:
+    """Every file's records scanned, then its messages merged and written as chunks by
+    swarm_wake._bag_merge: the same messages in the same order as the Python path, and its
+    result booked the same. The connections are all made first, so the first chunk holds
+    every schema and channel record (the Python path makes each where the merge meets it)."""
+    m = _BagMerge()
+    for path in files:
+        _scan_file(m, path, out)
+    st, w = out.writer.storage, out.writer
+    first = st.chunk.bio.getvalue()
+    chunks, counts = m.write(len(first), CHUNK_BYTES)
+    for k, (records, start, end, index) in enumerate(chunks):
+        _close_chunk(st, start, end, first + records if k == 0 else records, index)
+        st.message_start_time = min(st.message_start_time, start)
+        st.message_end_time = max(st.message_end_time, end)
+        w.min_timestamp = min(w.min_timestamp, start)
+        w.max_timestamp = max(w.max_timestamp, end)
+    if chunks:  # the pending chunk's schemas and channels went out with the first
+        st.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+    for cid, n in counts.items():
+        st.channel_stats[cid] += n
+        w.counts[cid] += n
+    return sum(counts.values())
+
+
+def _scan_file(m, path: Path, out: _Out) -> None:
+    """One file's messages into a stream of m, up to its first cut record; its channels made
+    in out as they come (a message before its channel's record is not kept, as in Python)."""
+    stream = m.add_stream()
+    data = path.read_bytes()
+    if data[:8] != _MAGIC:
+        out.result.cut.append(path.name)
+        return
+    lookup = np.full(65536, -1, np.int32)  # the part's channel id -> the bag's (-1: not kept)
+    schemas: dict[int, _Schema] = {}
+    footer = False
+
+    def walk(buf, off: int, end: int) -> None:
+        nonlocal footer
+        bid = m.add_buffer(buf)
+        rec = _Records(memoryview(buf))
+        while True:
+            off, op, b, e = m.scan(stream, bid, off, end, lookup)
+            if op == -1:
+                return
+            if op == -2:
+                raise _Cut
+            if op == 0x04:
+                ch = rec.channel(b, e)
+                conn = out.connection(ch, schemas)
+                lookup[ch.id] = -1 if conn is None else conn.id
+            elif op == 0x03:
+                name, _ = rec.string(b + 2)
+                (sid,) = struct.unpack_from('<H', rec.buf, b)
+                schemas[sid] = _Schema(name)
+            elif op == 0x06:  # a chunk (a live recorder's file): its records, uncompressed
+                _, _, size, _ = _CHUNK.unpack_from(rec.buf, b)
+                compression, off2 = rec.string(b + _CHUNK.size)
+                if compression not in ('', 'zstd'):
+                    raise _Cut
+                (n,) = struct.unpack_from('<Q', rec.buf, off2)
+                raw = rec.buf[off2 + 8:off2 + 8 + n]
+                inner = zstd.decompress(raw) if compression == 'zstd' else bytes(raw)
+                if len(inner) != size:
+                    raise _Cut
+                walk(inner, 0, len(inner))
+            elif op == 0x02:  # the footer: nothing after it is read
+                footer = True
+                return
+    try:
+        walk(data, 8, len(data))
+    except (_Cut, struct.error, UnicodeDecodeError, zstd.ZstdError):
+        pass  # a cut record: what came before it is merged, the file booked as cut below
+    if not footer:
+        out.result.cut.append(path.name)
+
+
+def _close_chunk(st, start: int, end: int, body: bytes, index: list[tuple[int, bytes]]) -> None:
+    """rosbags' McapWriter.close_chunk for a chunk whose records and message indexes (per
+    channel, its (log time, offset) pairs packed) the compiled merge made: the same bytes."""
+    compressed = st.compressor(body)
+    comp = st.compression.encode()
+    head = _CHUNK.pack(start, end, len(body), 0) + _U32.pack(len(comp)) + comp + \
+        _U64.pack(len(compressed))
+    bio = st.bio
+    chunk_start = bio.tell()
+    bio.write(_HEAD.pack(0x06, len(head) + len(compressed)))
+    bio.write(head)
+    bio.write(compressed)
+    chunk_end = bio.tell()
+    offsets = []
+    for cid, pairs in index:
+        offsets.append((cid, bio.tell()))
+        bio.write(_HEAD.pack(0x07, 6 + len(pairs)) + _U16U32.pack(cid, len(pairs)))
+        bio.write(pairs)
+    rec = BytesIO()
+    rec.write(_CHUNK_INDEX.pack(start, end, chunk_start, chunk_end - chunk_start,
+                                len(offsets) * 10))
+    for cid, off in offsets:
+        rec.write(_U16U64.pack(cid, off))
+    rec.write(_U64.pack(bio.tell() - chunk_end) + _U32.pack(len(comp)) + comp +
+              _U64.pack(len(compressed)) + _U64.pack(len(body)))
+    st.chunks.append(rec)
+    bio.flush()  # a SIGKILL then loses only what follows (as MessageAppender does)
 
 
 def merge_parts(parts: Path, bag: Path, compression: str = 'zstd', keep: bool = False
