@@ -310,3 +310,23 @@ def test_the_compiled_slick_cloud_places_points_as_the_frame_map_says():
     with pytest.raises(ValueError, match='not finite'):
         core.slick_cloud(cells, w, m, half, math.nan, cy, c, sn, smaj, smin, 0.0, 0.0, 0.25,
                          40, 30)
+
+
+def test_the_compiled_share_lost_per_point_is_numpys_gather_to_the_bit():
+    """Each point loses sum_k rho[cell_k] w_k, an off-grid cell (-1) nothing: the compiled sum
+    equals numpy's (append(rho, 0)[cells] * weights).sum(axis=1) bit for bit, over removal
+    ratios from none to all and cells off the grid; an index past rho is refused."""
+    import coverage_core as core
+    rng = np.random.default_rng(5)
+    size, points = 900, 20_000
+    rho = rng.random(size) * rng.choice([0.0, 1e-12, 0.3, 1.0], size)
+    cells = rng.integers(-1, size, (points, 4)).astype(np.int64)
+    cells[:10] = -1  # points wholly off the grid
+    weights = rng.random((points, 4))
+    weights /= weights.sum(axis=1, keepdims=True)
+    want = (np.append(rho, 0.0)[cells] * weights).sum(axis=1)
+    got = core.point_share_lost(rho, cells, weights)
+    assert got.shape == (points,) and np.array_equal(got, want)
+    assert got[:10].tolist() == [0.0] * 10 and (got[10:] > 0.0).any()
+    with pytest.raises(ValueError, match='beyond rho'):
+        core.point_share_lost(rho, np.full((1, 4), size, np.int64), weights[:1])

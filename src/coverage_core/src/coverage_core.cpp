@@ -604,6 +604,35 @@ py::tuple cloud_mass(const IdArray& cells, const Array& weights, const Array& po
   return py::make_tuple(oil, left);
 }
 
+// Each point's share of its mass that dispersant removes: sum_k rho[cells_k] w_k over its four
+// cells (an off-grid cell, -1, loses nothing), SurfaceOil.apply's
+// (append(rho, 0)[cells] * weights).sum(axis=1), added left to right as numpy adds a row.
+Array point_share_lost(const Array& rho, const IdArray& cells, const Array& weights) {
+  if (cells.ndim() != 2 || cells.shape(1) != 4 || weights.ndim() != 2 ||
+      weights.shape(0) != cells.shape(0) || weights.shape(1) != 4 || rho.ndim() != 1)
+    throw std::invalid_argument("point_share_lost: cells and weights (P, 4), rho (cells,)");
+  const py::ssize_t points = cells.shape(0), size = rho.shape(0);
+  Array out(std::vector<py::ssize_t>{points});
+  double* o = out.mutable_data();
+  const int64_t* c = cells.data();
+  const double *w = weights.data(), *r = rho.data();
+  for (py::ssize_t p = 0; p < points; ++p) {
+    double term[4];
+    for (int k = 0; k < 4; ++k) {
+      const int64_t cell = c[4 * p + k];
+      if (cell >= size || cell < -1)
+        throw std::invalid_argument("point_share_lost: a cell index beyond rho");
+      term[k] = (cell < 0 ? 0.0 : r[cell]) * w[4 * p + k];
+    }
+    double acc = term[0];
+    acc += term[1];
+    acc += term[2];
+    acc += term[3];
+    o[p] = acc;
+  }
+  return out;
+}
+
 // The point itself if inside the convex CCW polygon (V, 2), else the nearest boundary point:
 // voronoi.closest_point_in_polygon, the same operations in the same order.
 py::tuple closest_point_in_polygon(double px, double py, const Array& polygon) {
@@ -681,6 +710,8 @@ PYBIND11_MODULE(_coverage_core, mod) {
   mod.def("cloud_mass", &cloud_mass, py::arg("cells"), py::arg("weights"),
           py::arg("point_mass"), py::arg("size"),
           "(oil per cell, mass off the grid) of points with masses and cloud-in-cell weights.");
+  mod.def("point_share_lost", &point_share_lost, py::arg("rho"), py::arg("cells"),
+          py::arg("weights"), "Each point's share removed: sum_k rho[cell_k] w_k (off grid: 0).");
   mod.def("closest_point_in_polygon", &closest_point_in_polygon, py::arg("x"), py::arg("y"),
           py::arg("polygon"), "(x, y): the point if inside the convex CCW polygon, else the "
           "nearest point of its boundary [m].");

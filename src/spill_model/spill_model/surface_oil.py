@@ -210,11 +210,12 @@ class SurfaceOil:
         oil = self._oil
         taken = np.minimum(oil, ratio * landed)
         rho = np.divide(taken, oil, out=np.zeros_like(oil), where=oil > 0.0)
-        rho_ext = np.append(rho, 0.0)  # index -1: off the grid, nothing removed
         removed = 0.0
         for k, pl in enumerate(self._placements):
             s = pl.split
-            lost = (rho_ext[pl.cells] * pl.weights).sum(axis=1)  # share lost per point
+            # Share lost per point, compiled: numpy's gather of every point's four cells made
+            # two (P, 4) temporaries, most of a deposit period's CPU here.
+            lost = _core.point_share_lost(rho, pl.cells, pl.weights)
             lost = lost.reshape(self.n, s, self.n, s).mean(axis=(1, 3))
             before = self.masses(k)
             self.remaining[k] = self.remaining[k] * (1.0 - lost)
