@@ -14,6 +14,8 @@
 #   --floor-sizes 10,100,300 adds N = 300, ~3 min more)
 # --wake-only (one wake-up's CPU at K = 10, 50, 150 nodes, wait set against ready queue; and
 #   what a flood costs a sealed reader per message)
+# --fanout-only (a step's inputs to 10 agents in 2 containers, one message each against one
+#   batch all read: round time and the sender's CPU, four interleaved pairs; ~1 min)
 # --sensing-only (lehr1984_realistic N = 10 for 60 s on the truth and on a forecast with every
 #   UAV's sensor and belief: CPU per agent-step of each, their ratio; ~4 min)
 # --sweep-only (the study engine on Dask: a 64-run reference study's cores-busy fraction, the

@@ -442,6 +442,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--wake-only', action='store_true',
                     help='only the wake-up table: idle and busy wake-ups of K = 10, 50, 150 '
                          'nodes, wait set against ready queue')
+    ap.add_argument('--fanout-only', action='store_true',
+                    help="only the fan-out probe: a step's inputs to 10 agents as one message "
+                         'each against one batch (bench_fanout.py; ~1 min)')
     ap.add_argument('--sensing-only', action='store_true',
                     help='only the cost of sensing: lehr1984_realistic N = 10 on the truth '
                          'and on a forecast with sensors and beliefs, CPU per agent-step')
@@ -468,6 +471,10 @@ def main(argv: list[str] | None = None) -> None:
     if args.wake_only:
         wakeup_lines(args.domain)
         flood_line(args.domain)
+        return
+    if args.fanout_only:
+        from swarm_mission.bench_fanout import fanout_lines
+        fanout_lines(args.domain)
         return
     if args.floor_only:
         floor(work, args.domain)
