@@ -18,7 +18,8 @@ TOOL_LIBRARIES = {'rerun', 'matplotlib', 'rosbags', 'psutil'}
 # the bench (it measures the executors).
 RCLPY_MODULES = {'world_node', 'spill_model_node', 'agent_node', 'recorder', 'player',
                  'rerun_bridge', 'lean_executor', 'node_main', 'params', 'qos', 'wire',
-                 'mission_cli', 'bench', 'bench_wake', 'sealed', 'tile_radio', 'hello'}
+                 'mission_cli', 'bench', 'bench_wake', 'bench_fanout', 'sealed', 'tile_radio',
+                 'hello'}
 
 
 def modules(pkg: str) -> list[Path]:

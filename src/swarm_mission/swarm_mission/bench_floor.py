@@ -130,6 +130,7 @@ def stepping_cpu(run: dict, name: str) -> float:
 
 
 PAIRS = 3  # runs of the defaults, each beside a reference run of its own
+BASE_RUNS = 3  # runs of the scaling table's smallest swarm, its median the base
 
 
 def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dict:
@@ -222,17 +223,30 @@ def scaling(work: Path, domain: int, sizes: tuple[int, ...] = (10, 100), sim_s: 
     ratio to the first N, printed."""
     rows = []
     for n in sizes:
-        r = mission_run(f'scaling-n{n}', work, domain, sim_s, n, False,
-                        sets=(f'radio_range={radio_range:g}',), scenario='lehr1984_realistic')
-        per = 1e3 / (n * r['steps'])
-        all_cpu = sum(v['cpu_s'] for v in r['procs'].values()) * per
-        agents = sum(v['cpu_s'] for k, v in r['procs'].items() if k.startswith('uav_')) * per
-        sc = r['stepping_cpu']
-        rows.append({'agents': n, 'all_ms': all_cpu, 'agents_ms': agents,
-                     'stepping_agents_ms': None if sc['agents'] is None else sc['agents'] * per,
-                     'stepping_world_ms': None if sc['world'] is None else sc['world'] * per,
-                     'stepping_s': r['stepping_s'], 'steps': r['steps'], 'lost': r['lost'],
-                     'startup_s': r['startup_s']})
+        # The smallest swarm steps its sim_s in well under a second, so its CPU, every ratio's
+        # denominator, moved by a third from one invocation to the next: the median of
+        # BASE_RUNS runs (by the agents' stepping CPU) is the base.
+        runs = []
+        for rep in range(BASE_RUNS if n == sizes[0] else 1):
+            r = mission_run(f'scaling-n{n}' + (f'-{rep}' if rep else ''), work, domain, sim_s, n,
+                            False, sets=(f'radio_range={radio_range:g}',),
+                            scenario='lehr1984_realistic')
+            per = 1e3 / (n * r['steps'])
+            all_cpu = sum(v['cpu_s'] for v in r['procs'].values()) * per
+            agents = sum(v['cpu_s'] for k, v in r['procs'].items() if k.startswith('uav_')) * per
+            sc = r['stepping_cpu']
+            runs.append({'agents': n, 'all_ms': all_cpu, 'agents_ms': agents,
+                         'stepping_agents_ms': None if sc['agents'] is None
+                         else sc['agents'] * per,
+                         'stepping_world_ms': None if sc['world'] is None else sc['world'] * per,
+                         'stepping_s': r['stepping_s'], 'steps': r['steps'], 'lost': r['lost'],
+                         'startup_s': r['startup_s']})
+        if len(runs) > 1:
+            each = ', '.join(f"{x['stepping_agents_ms'] or 0.0:.2f}" for x in runs)
+            print(f'N = {n}, {len(runs)} runs: stepping agents {each} ms per agent-step (the '
+                  f'median is the base)', flush=True)
+        runs.sort(key=lambda x: x['stepping_agents_ms'] or 0.0)
+        rows.append(runs[len(runs) // 2])
     base = rows[0]
     b = str(base['agents'])
 
