@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import os
 import signal
 import sys
@@ -350,10 +349,9 @@ class Run:
             # Beside the report, in a process of its own: each reads the bag and is one
             # Python thread, and the run is over, so the two cores are theirs (the paper
             # mission's tail was the report's 8.3 s, then the export's 6.8).
-            export = multiprocessing.get_context('spawn').Process(
-                target=_export_rrd, name='rerun_export',
-                args=(out / 'bag', out / 'mission.rrd', self.info, opts.rerun == 'spawn'))
-            export.start()
+            from swarm_tools.rerun_export import finish_export, start_export
+            export = start_export(out / 'bag', out / 'mission.rrd', self.info,
+                                  opts.rerun == 'spawn')
         try:
             data = build_report(out / 'bag', out, self.info, wall_time_s=wall,
                                 figures=opts.figures, problems=problems)
@@ -362,11 +360,7 @@ class Run:
             (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
         finally:
             if export is not None:
-                export.join()
-        if export is not None and export.exitcode != 0:
-            raise RuntimeError(f'the Rerun export exited with code {export.exitcode}: '
-                               f'{out / "mission.rrd"} is missing or incomplete '
-                               f'(scripts/report.sh {out} --rrd writes it again)')
+                finish_export(export, out / 'mission.rrd', f'scripts/report.sh {out} --rrd')
         if opts.foxglove:
             from swarm_tools.foxglove_export import export_foxglove
             export_foxglove(out / 'bag', out / 'foxglove.mcap', self.info)
@@ -587,15 +581,6 @@ def fly(sc: Scenario, opts: MissionOptions, domain_lock: Any) -> bool:
                 time.sleep(0.2)
         run.stop_viewer()
     return ok
-
-
-def _export_rrd(bag: Path, out: Path, info: dict, spawn: bool) -> None:
-    """The Rerun export, in its own process beside the report (Run.report). It ignores
-    SIGINT, as the export did in the launcher (whose handler only notes it): a Ctrl-C after the
-    flight still leaves a whole mission.rrd."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from swarm_tools.rerun_export import export_rrd
-    export_rrd(bag, out, info, spawn=spawn)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -50,16 +50,21 @@ def main(argv: list[str] | None = None) -> None:
     # run folder keeps it (mission.sh --figures off, then report.sh to draw them).
     old = out / 'summary.json'
     kept = json.loads(old.read_text()) if old.is_file() else {}
-    data = build_report(bag, out, info, problems=problems if bag != p else None)
+    export = None
+    if args.rrd:  # beside the report (rerun_export.start_export)
+        from swarm_tools.rerun_export import finish_export, start_export
+        export = start_export(bag, out / 'mission.rrd', info)
+    try:
+        data = build_report(bag, out, info, problems=problems if bag != p else None)
+    finally:
+        if export is not None:
+            finish_export(export, out / 'mission.rrd', f'scripts/report.sh {args.path} --rrd')
     missing = {k: v for k, v in kept.items() if k in MISSION_ONLY and data.get(k) is None}
     if missing:
         data.update(missing)
         write_summary(data, old)
     for problem in data.get('incomplete') or []:
         print(f'report: incomplete: {problem}', file=sys.stderr)
-    if args.rrd:
-        from swarm_tools.rerun_export import export_rrd
-        export_rrd(bag, out / 'mission.rrd', info)
     if args.foxglove:
         from swarm_tools.foxglove_export import export_foxglove
         export_foxglove(bag, out / 'foxglove.mcap', info)

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import functools
 import math
+import multiprocessing
 import re
+import signal
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -348,6 +350,32 @@ def open_recording(out: Path | None, spawn: bool, recording_id: str, geo: bool =
         except Exception as exc:  # noqa: BLE001 - no viewer on a headless machine: keep the file
             print(f'[rerun] cannot spawn a viewer ({exc})')
     return rec
+
+
+def _export_quietly(bag: Path, out: Path, info: dict[str, Any], spawn: bool) -> None:
+    """export_rrd in a process of its own, SIGINT ignored: the launchers' handlers only note
+    a Ctrl-C after the flight, and the export they ran in their own process finished."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    export_rrd(bag, out, info, spawn=spawn)
+
+
+def start_export(bag: Path, out: Path, info: dict[str, Any] | None = None,
+                 spawn: bool = False) -> multiprocessing.Process:
+    """export_rrd started beside the caller's own work (the report), in a spawned process:
+    each is one Python thread reading the bag, and after a flight the cores are theirs."""
+    p = multiprocessing.get_context('spawn').Process(
+        target=_export_quietly, name='rerun_export', args=(bag, out, info or {}, spawn))
+    p.start()
+    return p
+
+
+def finish_export(p: multiprocessing.Process, out: Path, again: str) -> None:
+    """Wait for start_export's process; RuntimeError naming out and how to write it again
+    (again: the command) if it failed."""
+    p.join()
+    if p.exitcode != 0:
+        raise RuntimeError(f'the Rerun export exited with code {p.exitcode}: {out} is missing '
+                           f'or incomplete ({again} writes it again)')
 
 
 def export_rrd(bag: Path, out: Path, info: dict[str, Any] | None = None,
