@@ -360,7 +360,9 @@ class Run:
             (out / 'processes.json').write_text(json.dumps(cpu, indent=2) + '\n')
         finally:
             if export is not None:
-                finish_export(export, out / 'mission.rrd', f'scripts/report.sh {out} --rrd')
+                export.join()  # also when the report failed: its error is the one raised
+        if export is not None:
+            finish_export(export, out / 'mission.rrd', f'scripts/report.sh {out} --rrd')
         if opts.foxglove:
             from swarm_tools.foxglove_export import export_foxglove
             export_foxglove(out / 'bag', out / 'foxglove.mcap', self.info)

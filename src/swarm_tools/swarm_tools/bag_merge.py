@@ -162,6 +162,26 @@ class _Records:
             raise _Cut
         return _Channel(cid, schema, topic, meta)
 
+    def schema(self, off: int) -> tuple[int, '_Schema']:
+        """A Schema record's id and name (its body at off)."""
+        (sid,) = struct.unpack_from('<H', self.buf, off)
+        name, _ = self.string(off + 2)
+        return sid, _Schema(name)
+
+    def chunk(self, off: int) -> bytes:
+        """A Chunk record's records, uncompressed (its body at off); _Cut for a compression
+        other than none or zstd, or records of another size than the chunk says."""
+        _, _, size, _ = _CHUNK.unpack_from(self.buf, off)
+        compression, off = self.string(off + _CHUNK.size)
+        if compression not in ('', 'zstd'):
+            raise _Cut
+        (n,) = struct.unpack_from('<Q', self.buf, off)
+        raw = self.buf[off + 8:off + 8 + n]
+        inner = zstd.decompress(raw) if compression == 'zstd' else bytes(raw)
+        if len(inner) != size:
+            raise _Cut
+        return inner
+
     def walk(self, off: int, end: int):
         """(op, body start, body end) of each whole record in [off, end)."""
         buf = self.buf
@@ -211,19 +231,10 @@ def _messages(path: Path, out: _Out, rank: int) -> Iterator[tuple[int, int, int,
                 ch = rec.channel(b, e)
                 conns[ch.id] = out.connection(ch, schemas)
             elif op == 0x03:
-                name, _ = rec.string(b + 2)
-                (sid,) = struct.unpack_from('<H', rec.buf, b)
-                schemas[sid] = _Schema(name)
+                sid, schema = rec.schema(b)
+                schemas[sid] = schema
             elif op == 0x06:  # a chunk (a live recorder's file): its records, uncompressed
-                _, _, size, _ = _CHUNK.unpack_from(rec.buf, b)
-                compression, off2 = rec.string(b + _CHUNK.size)
-                if compression not in ('', 'zstd'):
-                    raise _Cut
-                (n,) = struct.unpack_from('<Q', rec.buf, off2)
-                raw = rec.buf[off2 + 8:off2 + 8 + n]
-                inner = zstd.decompress(raw) if compression == 'zstd' else bytes(raw)
-                if len(inner) != size:
-                    raise _Cut
+                inner = rec.chunk(b)
                 yield from records(_Records(inner), 0, len(inner))
             elif op == 0x02:  # the footer: nothing after it is read
                 footer = True
@@ -318,19 +329,10 @@ def _scan_file(m, path: Path, out: _Out) -> None:
                 conn = out.connection(ch, schemas)
                 lookup[ch.id] = -1 if conn is None else conn.id
             elif op == 0x03:
-                name, _ = rec.string(b + 2)
-                (sid,) = struct.unpack_from('<H', rec.buf, b)
-                schemas[sid] = _Schema(name)
+                sid, schema = rec.schema(b)
+                schemas[sid] = schema
             elif op == 0x06:  # a chunk (a live recorder's file): its records, uncompressed
-                _, _, size, _ = _CHUNK.unpack_from(rec.buf, b)
-                compression, off2 = rec.string(b + _CHUNK.size)
-                if compression not in ('', 'zstd'):
-                    raise _Cut
-                (n,) = struct.unpack_from('<Q', rec.buf, off2)
-                raw = rec.buf[off2 + 8:off2 + 8 + n]
-                inner = zstd.decompress(raw) if compression == 'zstd' else bytes(raw)
-                if len(inner) != size:
-                    raise _Cut
+                inner = rec.chunk(b)
                 walk(inner, 0, len(inner))
             elif op == 0x02:  # the footer: nothing after it is read
                 footer = True

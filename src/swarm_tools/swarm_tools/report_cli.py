@@ -58,7 +58,9 @@ def main(argv: list[str] | None = None) -> None:
         data = build_report(bag, out, info, problems=problems if bag != p else None)
     finally:
         if export is not None:
-            finish_export(export, out / 'mission.rrd', f'scripts/report.sh {args.path} --rrd')
+            export.join()  # also when the report failed: its error is the one raised
+    if export is not None:
+        finish_export(export, out / 'mission.rrd', f'scripts/report.sh {args.path} --rrd')
     missing = {k: v for k, v in kept.items() if k in MISSION_ONLY and data.get(k) is None}
     if missing:
         data.update(missing)
