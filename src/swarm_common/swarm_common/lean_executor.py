@@ -53,14 +53,18 @@ def _take(handle, sub):
     return handle.take_message(sub.msg_type, sub.raw)
 
 
-def _take_serialized(handle, bound: int) -> tuple[list[bytes], bool]:
+def _take_serialized(handle, bound: int, compiled=None) -> tuple[list[bytes], bool]:
     """Up to bound serialized messages of a raw subscription (its rcl handle) in one compiled
     call, and whether it stopped at the bound; none once destroyed (a seam for cpu_ledger's
     'take'). rclpy's take_message built a message-info dict per message and a drain ended in
-    a take that found nothing: 6.7 us per message against 3.4 (bench_wake's raw takes)."""
+    a take that found nothing: 6.7 us per message against 3.4 (bench_wake's raw takes).
+    compiled: the subscription's compiled consumer (swarm_wake.AgentPath), which handles what
+    it can itself and hands back the rest."""
     try:
         with handle:  # InvalidHandle once destroyed: the pointer is read only while it lives
-            return take_serialized(handle.pointer, bound)
+            if compiled is None:
+                return take_serialized(handle.pointer, bound)
+            return compiled.take(handle.pointer, bound)
     except _rclpy.InvalidHandle:
         return [], False
 
@@ -71,8 +75,10 @@ def take_all(sub, handle, fn, bound: int | None = None) -> bool:
     taken first and then delivered: a callback that destroys the subscription still gets
     what was taken."""
     if sub.raw:
+        compiled = getattr(sub, 'compiled_take', None)
         while True:
-            msgs, more = _take_serialized(handle, TAKE_BOUND if bound is None else bound)
+            msgs, more = _take_serialized(handle, TAKE_BOUND if bound is None else bound,
+                                          compiled)
             for m in msgs:
                 fn(m)
             if bound is not None or not more:

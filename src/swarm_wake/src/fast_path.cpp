@@ -12,12 +12,14 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
 #include <string>
 
 #include "rcl/error_handling.h"
+#include "rcl/publisher.h"
 #include "rcl/subscription.h"
 #include "rmw/serialized_message.h"
 
@@ -180,6 +182,10 @@ class Mac {
   bool check(py::buffer data) const {
     py::buffer_info b = data.request();
     auto [p, len] = span(b);
+    return check_bytes(p, len);
+  }
+
+  bool check_bytes(const uint8_t *p, size_t len) const {
     if (len < 4 + base_.out_len) {
       return false;
     }
@@ -196,11 +202,15 @@ class Mac {
   void seal(py::buffer data) const {
     py::buffer_info b = data.request(true);
     auto [p, len] = span(b);
+    seal_bytes(const_cast<uint8_t *>(p), len);
+  }
+
+  void seal_bytes(uint8_t *p, size_t len) const {
     if (len < 4 + base_.out_len) {
       throw std::invalid_argument(std::to_string(len) + " bytes cannot hold a message and its " +
                                   std::to_string(base_.out_len) + "-byte mac");
     }
-    code_of({p, len}, const_cast<uint8_t *>(p) + len - base_.out_len);
+    code_of({p, len}, p + len - base_.out_len);
   }
 
  private:
@@ -273,6 +283,200 @@ py::tuple take_serialized(uintptr_t pointer, size_t bound) {
   return py::make_tuple(out, true);
 }
 
+
+// --- an agent's control steps between radio steps ------------------------------------------
+// The agent node (uav_agent/agent_node.py, fast_steps) arms this after a step it ran in
+// Python when the next ones need nothing but their odometry: not a radio step, not a status
+// step, the same field, a cell, no safety filter, beacon or sensor input. Each odometry
+// message of the armed step is then taken, checked (code, CDR, finite, stamp), stepped
+// (`step`, the agent core's plain_step: the one implementation the reference simulator runs
+// too), patched into the node's command template, sealed, published and recorded here, never
+// seen by the executor's Python. The first message it does not take as the armed step (a
+// copy, a replay, a forgery, another encoding, a field boundary) disarms it and goes to the
+// node's Python callback with everything after it, in order; `sync` is called before that,
+// once per take, with what ran here, so the protocol's state is the one Python would hold.
+constexpr size_t kPoseSkip = 7 * 8 + 36 * 8;  // position, orientation, pose covariance [bytes]
+
+inline uint32_t load_u32(const uint8_t *p) {
+  uint32_t v;
+  std::memcpy(&v, p, 4);  // little-endian hosts (the wheels' x86_64 and aarch64)
+  return v;
+}
+
+inline double load_f64(const uint8_t *p) {
+  double v;
+  std::memcpy(&v, p, 8);
+  return v;
+}
+
+inline size_t align_to(size_t off, size_t n) { return (off + n - 1) / n * n; }
+
+class AgentPath {
+ public:
+  AgentPath(py::object odom_mac, py::object cmd_mac, py::bytearray cmd_buf, size_t linear_offset,
+            int64_t dt_ns, int64_t divider, int64_t status_every, uintptr_t publisher,
+            py::object step, py::object record, py::object sync)
+      : cmd_buf_(cmd_buf), linear_offset_(linear_offset), dt_ns_(dt_ns), divider_(divider),
+        status_every_(status_every), publisher_(reinterpret_cast<const rcl_publisher_t *>(publisher)),
+        step_(step), record_(record), sync_(sync) {
+    if (!odom_mac.is_none()) {
+      odom_mac_ = odom_mac.cast<const Mac *>();
+      odom_ref_ = odom_mac;
+    }
+    if (!cmd_mac.is_none()) {
+      cmd_mac_ = cmd_mac.cast<const Mac *>();
+      cmd_ref_ = cmd_mac;
+    }
+    if (dt_ns <= 0 || divider <= 0 || status_every <= 0) {
+      throw std::invalid_argument("dt_ns, divider and status_every must be positive");
+    }
+    if (publisher == 0) {
+      throw std::invalid_argument("publisher: a null rcl_publisher_t pointer");
+    }
+    if (linear_offset + 16 + (cmd_mac_ ? cmd_mac_->digest_size() : 0) >
+        static_cast<size_t>(PyByteArray_GET_SIZE(cmd_buf_.ptr()))) {
+      throw std::invalid_argument("linear_offset: the command template is too short for it");
+    }
+  }
+
+  // Take the armed step k (and those after it, while they stay plain) from odometry stamped
+  // before until_ns [ns].
+  void arm(int64_t k, int64_t until_ns) {
+    next_k_ = k;
+    until_ns_ = until_ns;
+    armed_ = true;
+  }
+
+  void disarm() { armed_ = false; }
+
+  bool armed() const { return armed_; }
+  uint64_t stepped() const { return stepped_; }
+
+  // Up to bound serialized messages of the odometry subscription (rcl_subscription_t *): the
+  // armed steps run here; the rest is handed back, in order, with whether more may wait.
+  py::tuple take(uintptr_t pointer, size_t bound) {
+    py::list out;
+    bool more = false;
+    if (pointer != 0) {
+      auto *sub = reinterpret_cast<const rcl_subscription_t *>(pointer);
+      rcl_serialized_message_t &msg = take_buffer();
+      more = true;
+      for (size_t i = 0; i < bound; ++i) {
+        rmw_message_info_t info = rmw_get_zero_initialized_message_info();
+        rcl_ret_t ret = rcl_take_serialized_message(sub, &msg, &info, nullptr);
+        if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
+          more = false;
+          break;
+        }
+        if (ret != RCL_RET_OK) {
+          throw std::runtime_error(rcl_failure("rcl_take_serialized_message"));
+        }
+        if (armed_ && run(msg.buffer, msg.buffer_length)) {
+          continue;
+        }
+        armed_ = false;  // Python holds the state from here until it arms again
+        out.append(py::bytes(reinterpret_cast<const char *>(msg.buffer), msg.buffer_length));
+      }
+    }
+    if (run_since_sync_ > 0) {
+      uint64_t n = run_since_sync_;
+      run_since_sync_ = 0;
+      sync_(n, last_k_, last_t_);
+    }
+    return py::make_tuple(out, more);
+  }
+
+ private:
+  // One odometry message as the armed step: false, with nothing changed, when it is not.
+  bool run(const uint8_t *p, size_t len) {
+    if (len < 4 + 12 || p[0] != 0 || p[1] != 1) {
+      return false;  // not little-endian CDR: Python's full deserialisation
+    }
+    if (odom_mac_ != nullptr && !odom_mac_->check_bytes(p, len)) {
+      return false;  // Python counts and logs it (sealed.Forgeries)
+    }
+    const uint8_t *body = p + 4;
+    size_t n = len - 4;
+    int32_t sec;
+    std::memcpy(&sec, body, 4);
+    uint32_t nanosec = load_u32(body + 4);
+    size_t off = 12 + static_cast<size_t>(load_u32(body + 8));  // past header.frame_id
+    if (off > n) {
+      return false;
+    }
+    off = align_to(off, 4);
+    if (off + 4 > n) {
+      return false;
+    }
+    off = align_to(off + 4 + static_cast<size_t>(load_u32(body + off)), 8);  // child_frame_id
+    if (off + kPoseSkip + 24 > n || off > n) {
+      return false;
+    }
+    double px = load_f64(body + off), py = load_f64(body + off + 8);
+    double vx = load_f64(body + off + kPoseSkip), vy = load_f64(body + off + kPoseSkip + 8);
+    if (!std::isfinite(px * 0.0 + py * 0.0 + vx * 0.0 + vy * 0.0)) {
+      return false;
+    }
+    int64_t t = static_cast<int64_t>(sec) * 1000000000LL + nanosec;
+    if (t < 0 || t % dt_ns_ != 0) {
+      return false;
+    }
+    int64_t k = t / dt_ns_;
+    if (k != next_k_ || t >= until_ns_ || k % divider_ == 0 || k % status_every_ == 0) {
+      return false;
+    }
+    double u[2] = {0.0, 0.0};
+    if (!step_.is_none()) {
+      try {
+        auto pair = step_(t, px, py, vx, vy).cast<std::pair<double, double>>();
+        u[0] = pair.first;
+        u[1] = pair.second;
+      } catch (py::error_already_set &) {
+        return false;  // the node's Python runs this step and logs what it raises
+      }
+    }
+    auto *buf = reinterpret_cast<uint8_t *>(PyByteArray_AS_STRING(cmd_buf_.ptr()));
+    size_t size = static_cast<size_t>(PyByteArray_GET_SIZE(cmd_buf_.ptr()));
+    int32_t out_sec = static_cast<int32_t>(t / 1000000000LL);
+    uint32_t out_nanosec = static_cast<uint32_t>(t % 1000000000LL);
+    std::memcpy(buf + 4, &out_sec, 4);
+    std::memcpy(buf + 8, &out_nanosec, 4);
+    std::memcpy(buf + linear_offset_, u, 16);
+    if (cmd_mac_ != nullptr) {
+      cmd_mac_->seal_bytes(buf, size);
+    }
+    rcl_serialized_message_t out = rmw_get_zero_initialized_serialized_message();
+    out.buffer = buf;
+    out.buffer_length = size;
+    out.buffer_capacity = size;
+    out.allocator = rcutils_get_default_allocator();
+    if (rcl_publish_serialized_message(publisher_, &out, nullptr) != RCL_RET_OK) {
+      throw std::runtime_error(rcl_failure("rcl_publish_serialized_message"));
+    }
+    if (!record_.is_none()) {
+      record_(py::bytes(reinterpret_cast<const char *>(buf), size));
+    }
+    next_k_ = k + 1;
+    last_k_ = k;
+    last_t_ = t;
+    ++run_since_sync_;
+    ++stepped_;
+    return true;
+  }
+
+  const Mac *odom_mac_ = nullptr;
+  const Mac *cmd_mac_ = nullptr;
+  py::object odom_ref_, cmd_ref_;  // keep the Macs alive
+  py::bytearray cmd_buf_;  // the node's command template (StampedLinearWriter.buf)
+  size_t linear_offset_;
+  int64_t dt_ns_, divider_, status_every_;
+  const rcl_publisher_t *publisher_;
+  py::object step_, record_, sync_;
+  bool armed_ = false;
+  int64_t next_k_ = -1, until_ns_ = 0, last_k_ = -1, last_t_ = 0;
+  uint64_t run_since_sync_ = 0, stepped_ = 0;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_fast_path, m) {
@@ -287,4 +491,18 @@ PYBIND11_MODULE(_fast_path, m) {
       .def("seal", &Mac::seal, py::arg("data"), "Write data's code into its mac field.");
   m.def("take_serialized", &take_serialized, py::arg("pointer"), py::arg("bound"),
         "Up to bound serialized messages of an rcl subscription, and whether more may wait.");
+  py::class_<AgentPath>(m, "AgentPath")
+      .def(py::init<py::object, py::object, py::bytearray, size_t, int64_t, int64_t, int64_t,
+                    uintptr_t, py::object, py::object, py::object>(),
+           py::arg("odom_mac"), py::arg("cmd_mac"), py::arg("cmd_buf"), py::arg("linear_offset"),
+           py::arg("dt_ns"), py::arg("divider"), py::arg("status_every"), py::arg("publisher"),
+           py::arg("step"), py::arg("record"), py::arg("sync"),
+           "An agent's plain control steps, odometry in to sealed command out (see the source).")
+      .def("arm", &AgentPath::arm, py::arg("k"), py::arg("until_ns"),
+           "Run step k and the plain ones after it, stamped before until_ns [ns], here.")
+      .def("disarm", &AgentPath::disarm, "Leave every message to Python.")
+      .def_property_readonly("armed", &AgentPath::armed, "Whether the next step runs here.")
+      .def_property_readonly("stepped", &AgentPath::stepped, "Steps run here so far [1].")
+      .def("take", &AgentPath::take, py::arg("pointer"), py::arg("bound"),
+           "Take up to bound odometry messages; the armed steps run, the rest come back.");
 }

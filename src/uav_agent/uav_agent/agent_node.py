@@ -6,6 +6,7 @@ it never reads another agent's odometry or the world's truth. The math is in Age
 from __future__ import annotations
 
 import math
+import os
 import secrets
 import time
 
@@ -39,6 +40,7 @@ from swarm_common.throttle import LogThrottle
 from swarm_common.timebase import NS, period_ns
 from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_agent_state, read_odometry
+from swarm_wake import AgentPath
 from uav_agent.config import AGENT_SPECS, AgentConfig
 from uav_agent.core import AgentCore, AgentStep, prior_of
 from uav_agent.link_loss import radio_loss_of, unit_hash
@@ -56,8 +58,12 @@ ANSWER_AGAIN_S = 0.5
 STARTUP_NOTE_S = 10.0  # a start that has not flown says why this often [s, wall]
 
 # The floor table's 'control' (cpu_ledger, bench.sh --floor-only): the agent's own math.
-for _method in ('step', 'hear', 'rebuild_cell', 'nozzle', 'beacon', 'set_field'):
+for _method in ('step', 'plain_step', 'hear', 'rebuild_cell', 'nozzle', 'beacon', 'set_field'):
     cpu_ledger.charge_method(AgentCore, _method, 'control')
+
+# SPILL_AGENT_PATH: 'compiled' (the default) runs the plain control steps between radio steps
+# in swarm_wake's AgentPath; 'python' runs every step here (bench.sh compares the two).
+AGENT_PATHS = ('compiled', 'python')
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -189,6 +195,7 @@ class AgentNode(Node):
                                             step_inputs(self.proto.lockstep), auth,
                                             self.forgeries)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
+        self.agent_path: AgentPath | None = None  # the compiled plain steps (make_agent_path)
         # Who else commands my id is told by sealed commands of this run on my topic, not by
         # the graph's count of its writers: an idle or foreign endpoint there changes nothing
         # (a squatter). Read until I fly.
@@ -298,6 +305,7 @@ class AgentNode(Node):
             self.ready_timer.cancel()
         self.cmd_pub = SealedPublisher(self, self.cmd_type, self.cmd_name, STREAM_OUT, self.auth)
         self.destroy_subscription(self.own_cmd_sub)
+        self.agent_path = self.make_agent_path()
         start_ns = self.proto.radio.now_ns or 0  # my newest odometry: my first step's t_k
         self.flight = (start_ns, secrets.token_hex(8))
         hello = AgentHello(agent_id=self.id)
@@ -308,6 +316,58 @@ class AgentNode(Node):
             f'agent {self.id} ready ({self.config.controller}, {"lockstep" if self.lockstep else "realtime"}); '
             + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
                if self.tiles is None else f'tiled radio, {self.mission.radio_tile:g} m tiles'))
+
+    def make_agent_path(self) -> AgentPath | None:
+        """The compiled path of the plain steps (swarm_wake.AgentPath), on the odometry
+        subscription; None where every step needs Python: realtime (steps run on the newest
+        inputs, not by stamp), the tiled radio (each odometry moves the tile readers),
+        sensing, withheld commands, or SPILL_AGENT_PATH=python."""
+        mode = os.environ.get('SPILL_AGENT_PATH', 'compiled')
+        if mode not in AGENT_PATHS:
+            raise ConfigError(f"SPILL_AGENT_PATH = {mode!r}: expected one of "
+                              f"{', '.join(AGENT_PATHS)}")
+        if mode == 'python' or not self.lockstep or self.tiles is not None or \
+                self.sensing or self.config.command_drop_fraction > 0.0:
+            return None
+        path = AgentPath(self.auth.topic(self.odom_sub.topic_name).mac, self.cmd_pub.seal.mac,
+                         self.cmd_writer.buf, self.cmd_writer.lin_off, self.proto.dt_ns,
+                         self.divider, self.status_every, self.cmd_pub.pub.handle.pointer,
+                         None if self.config.null_agent else self.plain_step,
+                         self.cmd_pub.record, self.compiled_steps)
+        self.odom_sub.compiled_take = path  # lean_executor's take hands it the odometry
+        return path
+
+    def plain_step(self, t_ns: int, px: float, py: float, vx: float, vy: float
+                   ) -> tuple[float, float]:
+        """One step of the compiled path: the core's plain_step, timed as run_step times."""
+        started = time.thread_time()
+        u = self.core.plain_step(t_ns, px, py, vx, vy)
+        self.compute_s += time.thread_time() - started
+        self.steps += 1
+        return u
+
+    def compiled_steps(self, n: int, k: int, t_ns: int) -> None:
+        """The compiled path ran n steps, the last step k at t_ns [ns]: the protocol's state
+        as if they had run here (before any message after them is filed)."""
+        self.proto.done(k)
+        radio = self.proto.radio
+        if radio.now_ns is None or t_ns > radio.now_ns:
+            radio.now_ns = t_ns
+        self.sent[self.cmd_name] += n
+
+    def arm_agent_path(self, k: int) -> None:
+        """Step k ran here: hand the next one to the compiled path if it is plain (not a
+        radio or status step, the field of step k still valid, a plain core)."""
+        nxt = k + 1
+        if nxt % self.divider == 0 or nxt % self.status_every == 0:
+            return
+        if not self.config.null_agent and not self.core.plain:
+            return
+        fields = self.proto.book.fields
+        t_ns = k * self.proto.dt_ns
+        if fields.at(t_ns) is None:  # a timed-out step on the newest field: Python's
+            return
+        self.agent_path.arm(nxt, fields.boundary(t_ns) + fields.period)
 
     def log_waiting(self, gate_open: bool, heard_all: bool) -> None:
         """Every STARTUP_NOTE_S of a start that has not flown: what it waits for (a user whose
@@ -511,6 +571,8 @@ class AgentNode(Node):
         if self.config.null_agent:
             self.publish_cmd(s.t_ns, 0.0, 0.0, s.k)
             self.proto.done(s.k)
+            if self.agent_path is not None:
+                self.arm_agent_path(s.k)
             return
         self.core.take(s.t_ns, s.field, s.radio, s.observation)
         step = self.core.step(s.t_ns / NS, s.position, s.velocity)
@@ -531,6 +593,8 @@ class AgentNode(Node):
                 Field(b.grid, b.mean, s.t_ns / NS, 'oil_thickness_belief', 'm'), s.t_ns))
             self.sent['belief'] += 1
         self.proto.done(s.k)
+        if self.agent_path is not None:
+            self.arm_agent_path(s.k)
 
     def answer_again(self) -> None:
         """Send the command (and at a radio step the nozzle state) of the step last computed
@@ -600,6 +664,9 @@ class AgentNode(Node):
     def destroy_node(self) -> None:
         self.get_logger().info(f'agent {self.id}: published ' + ', '.join(
             f'{t} {n}' for t, n in self.sent.items()))
+        if self.agent_path is not None:
+            self.get_logger().info(f'agent {self.id}: {self.agent_path.stepped} steps run by '
+                                   f'the compiled path')
         if self.answered_again:
             self.get_logger().info(f'agent {self.id}: sent {self.answered_again} commands '
                                    f'again, the world asking by sending their odometry again')

@@ -431,13 +431,39 @@ class AgentCore:
             elif self.safety is None:  # the barrier filter supersedes the stopping cut
                 u = stopping_filter(p, v, u, cell, self.accel, self.period)
         u, active = self.filtered(t, p, v, u)
+        self.settle(t, error, tvd_b)
+        return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, error, sigma, u,
+                         mom.cost(p), self.converged, self.spraying, tvd_b, goal,
+                         self.payload.phase, self.payload.level, self.payload.refills, active)
+
+    def settle(self, t: float, error: np.ndarray, tvd_b: np.ndarray) -> None:
+        """After a step at t [s]: the tracking error |e| [m] for the next beacon and the
+        convergence flag, and the TVD-D1 b_i sent with it."""
         self.last_tvd_b = tvd_b
         err = float(np.hypot(error[0], error[1]))
         self.last_error_norm = err
         self.converged = self.monitor.update(t, err)
-        return AgentStep(t, p, v, self.cell, mom, c, cf, dcf, ddcf, error, sigma, u,
-                         mom.cost(p), self.converged, self.spraying, tvd_b, goal,
-                         self.payload.phase, self.payload.level, self.payload.refills, active)
+
+    @property
+    def plain(self) -> bool:
+        """Whether a step between radio steps and field updates is the centroid, the law and
+        nothing else (plain_step): covering, a cell, no body radius, TVD-D1, sensing or
+        barrier filter. The agent node then runs such steps in the compiled path."""
+        return self.cell is not None and not self.cell.empty and self.field is not None and \
+            self.body_radius <= 0.0 and self.tvd_kappa is None and not self.sensing and \
+            self.safety is None and self.payload.goal() is None
+
+    def plain_step(self, t_ns: int, px: float, py: float, vx: float, vy: float
+                   ) -> tuple[float, float]:
+        """step's command where the agent is plain, without its record: the goal is the cell's
+        centroid and the eq. 17 filter and law run on it (the same calls as step) [m/s^2 or
+        m/s]. t_ns [ns] is the step's stamp."""
+        c = self.moments().centroid()
+        rows = self.law.step(px, py, vx, vy, c[0], c[1])
+        u = rows[5]
+        self.track_applied(u)
+        self.settle(t_ns / NS, rows[3], ZERO2)
+        return float(u[0]), float(u[1])
 
     def track_applied(self, u: np.ndarray) -> None:
         """Advance the model of the applied acceleration by one held step of command u (the
