@@ -90,6 +90,22 @@ def test_agents_packed_in_containers_fly_the_same_trajectories(paper_run):
     assert 'agent 2: published' in log and 'agent 3: published' in log
 
 
+def test_every_step_between_radio_steps_ran_in_the_compiled_path(paper_run):
+    """The lockstep runs above are bit-equal to the reference with the compiled path on (the
+    default): here, it took every step it should. Radio steps (a fifth at 50 Hz control, 10 Hz
+    radio; status and field boundaries fall on them) run in Python, every other one in the
+    compiled path, counted by each agent's closing log line."""
+    import re
+    for run in (paper_run.a, paper_run.b):
+        logs = ''.join(p.read_text() for p in (run / 'logs').glob('uav_*.log'))
+        ran = {int(i): int(n) for i, n in
+               re.findall(r'agent (\d+): (\d+) steps run by the compiled path', logs)}
+        assert sorted(ran) == [0, 1, 2, 3], logs[-2000:]
+        for i, n in ran.items():
+            steps = json.loads((run / 'timing' / f'uav_{i}.json').read_text())['steps']
+            assert steps > 150 and n == sum(1 for k in range(steps) if k % 5 != 0), (i, n, steps)
+
+
 def test_metrics_equal_the_reference_at_every_metrics_step(paper_run):
     m = read_bag(paper_run.a / 'bag', keep_fields=False).metrics
     assert len(m) == len(paper_run.rec.metrics)

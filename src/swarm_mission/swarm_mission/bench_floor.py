@@ -2,7 +2,8 @@
 
 The paper mission as a user runs it (`mission.sh`: recorder on, authentication, default
 packing), for a few tens of seconds of sim time, several times in one invocation: with the
-ready queue (the default) and with the wait set (SPILL_WAKE=waitset), with null agents (the
+ready queue (the default) and with the wait set (SPILL_WAKE=waitset), with every agent step in
+Python (SPILL_AGENT_PATH=python: no compiled plain steps), with null agents (the
 protocol alone: no cell, no law), each with cpu_ledger on; three times more with the ledger
 off, each right after a run of the in-process reference simulator on the same scenario (the
 compute alone, one core), for the wall-clock ratios. Each category is CPU per agent-step [us] (the agent processes' sum over N
@@ -26,7 +27,8 @@ from swarm_mission.scenario import load_scenario
 
 CATEGORIES = ('control', 'take', 'send', 'auth', 'wake', 'record', 'other', 'dds_threads')
 LABELS = {'control': 'control / compute (the node\'s own math)',
-          'take': 'DDS receive (rcl take)', 'send': 'DDS send (publish)',
+          'take': 'DDS receive (rcl take; and the compiled plain steps\' check, seal and '
+                  'publish)', 'send': 'DDS send (publish)',
           'auth': 'authentication (codes made and checked)',
           'wake': 'executor wake-ups (wait set or ready queue)',
           'record': 'recording at the source (appending to the bag part)',
@@ -36,12 +38,14 @@ LABELS = {'control': 'control / compute (the node\'s own math)',
 
 def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, ledger_on: bool,
                 wake: str = 'ready', sets: tuple[str, ...] = (),
-                scenario: str = 'paper_table1', recorder: str = 'source') -> dict:
+                scenario: str = 'paper_table1', recorder: str = 'source',
+                agent_path: str = 'compiled') -> dict:
     """One mission.sh run (the paper scenario unless named), with cpu_ledger on or off and the
-    wake mode given; its ledgers, timing, processes."""
+    wake mode and agent path given; its ledgers, timing, processes."""
     out = work / tag
     ledger = out / 'ledger'
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), SPILL_WAKE=wake)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), SPILL_WAKE=wake,
+               SPILL_AGENT_PATH=agent_path)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.pop('SPILL_CPU_LEDGER', None)
     if ledger_on:
@@ -145,6 +149,8 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
     runs = {
         'ready': mission_run('floor-ready', work, domain, sim_s, agents, True),
         'waitset': mission_run('floor-waitset', work, domain, sim_s, agents, True, 'waitset'),
+        'python': mission_run('floor-python', work, domain, sim_s, agents, True,
+                              agent_path='python'),
         'null': mission_run('floor-null', work, domain, sim_s, agents, True,
                             sets=('null_agent=true',)),
         'live': mission_run('floor-live', work, domain, sim_s, agents, True, recorder='live'),
@@ -153,13 +159,18 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
     # by tens of percent over the minutes the other runs take, and a distributed run on two
     # cores feels a neighbour's load more than the one-core reference does.
     pairs = []
+    python_x = []  # stepping with every agent step in Python / its reference
     for i in range(PAIRS):
         ref_i = float(run_reference(sc).wall_time)
         r = mission_run(f'floor-plain-{i}', work, domain, sim_s, agents, False)
         runs.setdefault('plain', r)
         pairs.append((ref_i, r['stepping_s'], r['total_s']))
-    cols = ('ready', 'waitset', 'null')
-    head = {'ready': 'ready queue', 'waitset': 'wait set', 'null': 'null agents'}
+        py = mission_run(f'floor-python-{i}', work, domain, sim_s, agents, False,
+                         agent_path='python')
+        python_x.append(py['stepping_s'] / ref_i)
+    cols = ('ready', 'python', 'waitset', 'null')
+    head = {'ready': 'ready queue', 'python': 'agent steps all in Python', 'waitset': 'wait set',
+            'null': 'null agents'}
     print(f'\nfloor table: paper mission, {agents} agents, {sim_s:g} s of sim time, recorder on, '
           f'authenticated, default packing; CPU per agent-step [us] | per world step [ms]')
     print('| line | ' + ' | '.join(f'{head[c]}: agent [us] | {head[c]}: world [ms]'
@@ -179,8 +190,9 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
            for c in cols}
     print('| recording at the source: appends in every process + the merge at the end | ' +
           ' | '.join(f'{per(runs[c], rec[c] + runs[c]["merge_s"])} | -' for c in cols) + ' |')
+    dashes = ' | -' * (2 * len(cols) - 1)
     print(f'| live recorder instead (its whole process; --recorder live, ready queue) | '
-          f'{per(runs["live"], process_cpu(runs["live"], "recorder"))} | - | - | - | - | - |')
+          f'{per(runs["live"], process_cpu(runs["live"], "recorder"))}{dashes} |')
     print('| spill model, stepping (from its first deposits on) | ' +
           ' | '.join(f'{per(runs[c], stepping_cpu(runs[c], "spill_model"))} | -' for c in cols)
           + ' |')
@@ -188,14 +200,15 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
           ' | '.join(f'{per(runs[c], process_cpu(runs[c], "spill_model"))} | -' for c in cols)
           + ' |')
     print(f'| reference simulator, the compute alone (one process, one core) | '
-          f'{ref_cpu * 1e6 / (agents * ref_steps):.0f} | - | - | - | - | - |')
+          f'{ref_cpu * 1e6 / (agents * ref_steps):.0f}{dashes} |')
     print('\n| run | stepping wall [s] | whole run wall [s] | stepping / reference | '
           'whole run / reference |')
     print('|---|---|---|---|---|')
     print(f'| reference simulator | {ref_wall:.1f} | {ref_wall:.1f} | 1.00 | 1.00 |')
-    for c in ('plain', 'ready', 'waitset', 'null', 'live'):
+    for c in ('plain', 'ready', 'python', 'waitset', 'null', 'live'):
         r = runs[c]
         label = {'plain': 'distributed, defaults (no ledger)', 'ready': 'ready queue, ledger',
+                 'python': 'agent steps all in Python, ledger',
                  'waitset': 'wait set, ledger', 'null': 'null agents, ledger',
                  'live': 'live recorder, ledger'}[c]
         ref = pairs[0][0] if c == 'plain' else ref_wall  # the first pair's own reference
@@ -210,8 +223,13 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
           f'{", ".join(f"{x:.2f}" for x in steps_x)} (median {steps_x[len(steps_x) // 2]:.2f}) | '
           f'{", ".join(f"{x:.2f}" for x in whole_x)} (median {whole_x[len(whole_x) // 2]:.2f}) '
           f'|', flush=True)
+    python_x.sort()
+    print(f'| agent steps all in Python (SPILL_AGENT_PATH=python), each right after a pair | - | '
+          f'- | {", ".join(f"{x:.2f}" for x in python_x)} (median '
+          f'{python_x[len(python_x) // 2]:.2f}) | - |', flush=True)
     phases = print_phases(work / 'floor-plain-0' / 'bag' / 'bag.mcap', sc)
-    return {'reference_wall_s': ref_wall, 'phases': phases, 'reference_cpu_s': ref_cpu, 'pairs': pairs,
+    return {'reference_wall_s': ref_wall, 'phases': phases, 'reference_cpu_s': ref_cpu,
+            'pairs': pairs, 'python_stepping_x': python_x,
             'runs': {k: {kk: vv for kk, vv in v.items() if kk != 'procs'}
                      for k, v in runs.items()}}
 

@@ -9,6 +9,7 @@
 // (four Python calls); here it is one. Both run with the GIL held: the executors that call
 // them are single-threaded, and releasing the GIL costs more than a take.
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include <algorithm>
 #include <array>
@@ -344,7 +345,21 @@ class AgentPath {
   void arm(int64_t k, int64_t until_ns) {
     next_k_ = k;
     until_ns_ = until_ns;
+    tiled_ = false;
     armed_ = true;
+  }
+
+  // The same, on the tiled radio: only while the tiles within half[0] and half[1] [m] of the
+  // position are those of the step armed at (each box (x0, y0, x1, y1) as tiles.tiles_near
+  // computes its corners), so that the node's listen_near would change no reader.
+  void arm_tiled(int64_t k, int64_t until_ns, double side, double half_want, double half_keep,
+                 std::array<int64_t, 8> boxes) {
+    arm(k, until_ns);
+    side_ = side;
+    half_[0] = half_want;
+    half_[1] = half_keep;
+    boxes_ = boxes;
+    tiled_ = true;
   }
 
   void disarm() { armed_ = false; }
@@ -425,6 +440,9 @@ class AgentPath {
     if (k != next_k_ || t >= until_ns_ || k % divider_ == 0 || k % status_every_ == 0) {
       return false;
     }
+    if (tiled_ && !same_tiles(px, py)) {
+      return false;  // the node's Python moves its tile readers
+    }
     double u[2] = {0.0, 0.0};
     if (!step_.is_none()) {
       try {
@@ -464,6 +482,24 @@ class AgentPath {
     return true;
   }
 
+  // tiles.tile_of of the corners of the squares of half-width half_ about (x, y), as
+  // tiles_near computes them (the same double operations, so the same floors).
+  bool same_tiles(double x, double y) const {
+    for (int i = 0; i < 2; ++i) {
+      double h = half_[i];
+      int64_t got[4] = {static_cast<int64_t>(std::floor((x - h) / side_)),
+                        static_cast<int64_t>(std::floor((y - h) / side_)),
+                        static_cast<int64_t>(std::floor((x + h) / side_)),
+                        static_cast<int64_t>(std::floor((y + h) / side_))};
+      for (int j = 0; j < 4; ++j) {
+        if (got[j] != boxes_[4 * i + j]) {
+          return false;
+        }
+      }
+    }
+    return true;
+  }
+
   const Mac *odom_mac_ = nullptr;
   const Mac *cmd_mac_ = nullptr;
   py::object odom_ref_, cmd_ref_;  // keep the Macs alive
@@ -473,6 +509,9 @@ class AgentPath {
   const rcl_publisher_t *publisher_;
   py::object step_, record_, sync_;
   bool armed_ = false;
+  bool tiled_ = false;
+  double side_ = 0.0, half_[2] = {0.0, 0.0};
+  std::array<int64_t, 8> boxes_{};
   int64_t next_k_ = -1, until_ns_ = 0, last_k_ = -1, last_t_ = 0;
   uint64_t run_since_sync_ = 0, stepped_ = 0;
 };
@@ -500,6 +539,9 @@ PYBIND11_MODULE(_fast_path, m) {
            "An agent's plain control steps, odometry in to sealed command out (see the source).")
       .def("arm", &AgentPath::arm, py::arg("k"), py::arg("until_ns"),
            "Run step k and the plain ones after it, stamped before until_ns [ns], here.")
+      .def("arm_tiled", &AgentPath::arm_tiled, py::arg("k"), py::arg("until_ns"),
+           py::arg("side"), py::arg("half_want"), py::arg("half_keep"), py::arg("boxes"),
+           "arm, while the tiles near the position stay those of boxes (tiled radio).")
       .def("disarm", &AgentPath::disarm, "Leave every message to Python.")
       .def_property_readonly("armed", &AgentPath::armed, "Whether the next step runs here.")
       .def_property_readonly("stepped", &AgentPath::stepped, "Steps run here so far [1].")

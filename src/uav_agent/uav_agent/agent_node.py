@@ -37,6 +37,7 @@ from swarm_common.qos import (LATCHED, LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RAD
 from swarm_common.recent import Recent
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.throttle import LogThrottle
+from swarm_common.tiles import tile_of
 from swarm_common.timebase import NS, period_ns
 from swarm_common.timing import TIMING_SPEC, write_timing
 from swarm_common.wire import read_agent_state, read_odometry
@@ -49,7 +50,7 @@ from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryF
                                 StepInputs, twin_that_flew_first)
 from uav_agent.radio import BeaconBounds, BeaconFields, HeardBeacon
 from uav_agent.status_wire import status_cdr
-from uav_agent.tile_radio import TileRadio
+from uav_agent.tile_radio import KEEP_READERS, TileRadio
 
 # A step's command is sent again at most this often [s, wall]: twice as often as the world
 # asks (SEND_AGAIN_S), so each request is answered, while a replay of the odometry at any rate
@@ -64,6 +65,14 @@ for _method in ('step', 'plain_step', 'hear', 'rebuild_cell', 'nozzle', 'beacon'
 # SPILL_AGENT_PATH: 'compiled' (the default) runs the plain control steps between radio steps
 # in swarm_wake's AgentPath; 'python' runs every step here (bench.sh compares the two).
 AGENT_PATHS = ('compiled', 'python')
+
+
+def agent_path_mode() -> str:
+    """SPILL_AGENT_PATH, checked: ConfigError names a value that is neither."""
+    mode = os.environ.get('SPILL_AGENT_PATH', 'compiled')
+    if mode not in AGENT_PATHS:
+        raise ConfigError(f"SPILL_AGENT_PATH = {mode!r}: expected one of {', '.join(AGENT_PATHS)}")
+    return mode
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -110,6 +119,7 @@ class AgentNode(Node):
         if self.id >= self.n:
             raise ConfigError(f"parameter 'agent_id' = {self.id} is outside [0, {self.n - 1}] "
                               f"for 'agents' = {self.n}")
+        agent_path_mode()  # a bad SPILL_AGENT_PATH is refused before anything starts
         self.auth = RunAuth.from_params(p)
         warn_if_unauthenticated(self, self.auth, 'steer this agent')
         check_sensing(m)
@@ -320,14 +330,9 @@ class AgentNode(Node):
     def make_agent_path(self) -> AgentPath | None:
         """The compiled path of the plain steps (swarm_wake.AgentPath), on the odometry
         subscription; None where every step needs Python: realtime (steps run on the newest
-        inputs, not by stamp), the tiled radio (each odometry moves the tile readers),
-        sensing, withheld commands, or SPILL_AGENT_PATH=python."""
-        mode = os.environ.get('SPILL_AGENT_PATH', 'compiled')
-        if mode not in AGENT_PATHS:
-            raise ConfigError(f"SPILL_AGENT_PATH = {mode!r}: expected one of "
-                              f"{', '.join(AGENT_PATHS)}")
-        if mode == 'python' or not self.lockstep or self.tiles is not None or \
-                self.sensing or self.config.command_drop_fraction > 0.0:
+        inputs, not by stamp), sensing, withheld commands, or SPILL_AGENT_PATH=python."""
+        if agent_path_mode() == 'python' or not self.lockstep or self.sensing or \
+                self.config.command_drop_fraction > 0.0:
             return None
         path = AgentPath(self.auth.topic(self.odom_sub.topic_name).mac, self.cmd_pub.seal.mac,
                          self.cmd_writer.buf, self.cmd_writer.lin_off, self.proto.dt_ns,
@@ -355,9 +360,10 @@ class AgentNode(Node):
             radio.now_ns = t_ns
         self.sent[self.cmd_name] += n
 
-    def arm_agent_path(self, k: int) -> None:
-        """Step k ran here: hand the next one to the compiled path if it is plain (not a
-        radio or status step, the field of step k still valid, a plain core)."""
+    def arm_agent_path(self, k: int, position) -> None:
+        """Step k ran here at position [m]: hand the next one to the compiled path if it is
+        plain (not a radio or status step, the field of step k still valid, a plain core; on
+        the tiled radio, the tiles near it those near position)."""
         nxt = k + 1
         if nxt % self.divider == 0 or nxt % self.status_every == 0:
             return
@@ -367,7 +373,16 @@ class AgentNode(Node):
         t_ns = k * self.proto.dt_ns
         if fields.at(t_ns) is None:  # a timed-out step on the newest field: Python's
             return
-        self.agent_path.arm(nxt, fields.boundary(t_ns) + fields.period)
+        until = fields.boundary(t_ns) + fields.period
+        if self.tiles is None:
+            self.agent_path.arm(nxt, until)
+            return
+        t = self.tiles
+        x, y = float(position[0]), float(position[1])
+        halves = (t.reach, t.reach + KEEP_READERS * t.side)  # listen_near's want and keep
+        boxes = [i for h in halves for i in (*tile_of(x - h, y - h, t.side),
+                                              *tile_of(x + h, y + h, t.side))]
+        self.agent_path.arm_tiled(nxt, until, t.side, halves[0], halves[1], boxes)
 
     def log_waiting(self, gate_open: bool, heard_all: bool) -> None:
         """Every STARTUP_NOTE_S of a start that has not flown: what it waits for (a user whose
@@ -572,7 +587,7 @@ class AgentNode(Node):
             self.publish_cmd(s.t_ns, 0.0, 0.0, s.k)
             self.proto.done(s.k)
             if self.agent_path is not None:
-                self.arm_agent_path(s.k)
+                self.arm_agent_path(s.k, s.position)
             return
         self.core.take(s.t_ns, s.field, s.radio, s.observation)
         step = self.core.step(s.t_ns / NS, s.position, s.velocity)
@@ -594,7 +609,7 @@ class AgentNode(Node):
             self.sent['belief'] += 1
         self.proto.done(s.k)
         if self.agent_path is not None:
-            self.arm_agent_path(s.k)
+            self.arm_agent_path(s.k, s.position)
 
     def answer_again(self) -> None:
         """Send the command (and at a radio step the nozzle state) of the step last computed
