@@ -353,9 +353,14 @@ class AgentNode(Node):
 
     def compiled_steps(self, n: int, k: int, t_ns: int) -> None:
         """The compiled path ran n steps, the last step k at t_ns [ns]: the protocol's state
-        as if they had run here (before any message after them is filed)."""
-        self.proto.done(k)
-        radio = self.proto.radio
+        as if they had run here (before any message after them is filed). What proto.done
+        forgets (stamps before the step) is forgotten at the next step run here: it is
+        what a step reads from the book at its own stamp, and a later done forgets more."""
+        p = self.proto
+        p.done_k = max(p.done_k, k)
+        p.pending = None
+        p.waiting_since = None
+        radio = p.radio
         if radio.now_ns is None or t_ns > radio.now_ns:
             radio.now_ns = t_ns
         self.sent[self.cmd_name] += n
