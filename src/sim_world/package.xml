@@ -14,6 +14,7 @@
   <exec_depend>coverage_msgs</exec_depend>
   <exec_depend>swarm_common</exec_depend>
   <exec_depend>coverage_core</exec_depend>
+  <exec_depend>swarm_wake</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -47,6 +47,7 @@ from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS, WorldConfig
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, Truth, WorldCore
 from sim_world.world_protocol import DROPPED, REJOINED, SendAgainDelay, WorldProtocol
+from swarm_wake import OdometryFanout
 
 # The floor table's 'compute' (cpu_ledger, bench.sh --floor-only): dynamics, metrics, deposition.
 for _name in ('step', 'apply', 'observe', 'metrics'):
@@ -119,6 +120,13 @@ class WorldNode(Node):
         # Raw both ways: odom bytes are patched templates, commands are read in place.
         self.odom_writers = [OdometryWriter(serialize_message(
             AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
+        # A step's odometries patched, sealed, sent and recorded in one compiled call: the
+        # same bytes as publish_odom's, without its five Python calls per agent.
+        self.odom_fanout = OdometryFanout(
+            [w.buf for w in self.odom_writers], [w.pos_off for w in self.odom_writers],
+            [w.vel_off for w in self.odom_writers], [p.seal.mac for p in self.odom_pubs],
+            [p.pub.handle.pointer for p in self.odom_pubs], [p.record for p in self.odom_pubs])
+        self.every_id = list(range(self.n))
         # The command's type says what it means: an acceleration or a velocity.
         kind = AuthTwistStamped if self.core.vehicle.first_order else AuthAccelStamped
         self.cmd_name = command_topic(m.dynamics)
@@ -289,8 +297,12 @@ class WorldNode(Node):
             self.publish_links(stamp)
         if self.obs_pubs and self.core.k % self.divider == 0 and not last:
             self.publish_observations()
-        for i in range(self.n):
-            self.publish_odom(i, sec, nanosec)
+        self.send_odometry(sec, nanosec)
+
+    def send_odometry(self, sec: int, nanosec: int) -> None:
+        """Every agent's odometry of (sec, nanosec) [s, ns], in id order (the floor table's
+        'send': the compiled fanout seals and sends)."""
+        self.odom_fanout.publish(sec, nanosec, self.core.p, self.core.v, self.every_id)
 
     def publish_odom(self, i: int, sec: int, nanosec: int) -> None:
         p, v = self.core.p, self.core.v
@@ -606,6 +618,9 @@ class WorldNode(Node):
             self.get_logger().info('sim_world: dropped, sent again: ' + ', '.join(
                 f'{n} {k}s' for k, n in self.proto.dropped.items()))
         super().destroy_node()
+
+
+cpu_ledger.charge_method(WorldNode, 'send_odometry', 'send')
 
 
 def main(args=None) -> None:

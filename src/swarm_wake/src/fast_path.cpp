@@ -9,6 +9,7 @@
 // (four Python calls); here it is one. Both run with the GIL held: the executors that call
 // them are single-threaded, and releasing the GIL costs more than a take.
 #include <pybind11/pybind11.h>
+#include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
 #include <algorithm>
@@ -516,6 +517,88 @@ class AgentPath {
   uint64_t run_since_sync_ = 0, stepped_ = 0;
 };
 
+// --- the world's odometry of a step ----------------------------------------------------------
+// The world sends every agent its odometry of t_k (world_node.publish_state): per agent, its
+// template (cdr.OdometryWriter's bytes) patched with the stamp, position and velocity, sealed
+// for its topic, published through rcl and appended to the bag part. In Python each was a
+// patch, a seal, a copy, a publish and an append: five calls around one send.
+class OdometryFanout {
+ public:
+  OdometryFanout(py::list buffers, std::vector<size_t> pos_offsets,
+                 std::vector<size_t> vel_offsets, py::list macs,
+                 std::vector<uintptr_t> publishers, py::list records)
+      : pos_(std::move(pos_offsets)), vel_(std::move(vel_offsets)),
+        publishers_(std::move(publishers)) {
+    size_t n = py::len(buffers);
+    if (pos_.size() != n || vel_.size() != n || py::len(macs) != n ||
+        publishers_.size() != n || py::len(records) != n) {
+      throw std::invalid_argument("one buffer, offset pair, mac, publisher and record per agent");
+    }
+    for (size_t i = 0; i < n; ++i) {
+      py::bytearray buf = buffers[i].cast<py::bytearray>();
+      size_t size = static_cast<size_t>(PyByteArray_GET_SIZE(buf.ptr()));
+      const Mac *mac = macs[i].is_none() ? nullptr : macs[i].cast<const Mac *>();
+      if (pos_[i] + 16 > size || vel_[i] + 16 > size ||
+          (mac != nullptr && size < 4 + mac->digest_size())) {
+        throw std::invalid_argument("agent " + std::to_string(i) + ": offsets past its template");
+      }
+      if (publishers_[i] == 0) {
+        throw std::invalid_argument("agent " + std::to_string(i) + ": a null publisher");
+      }
+      buffers_.push_back(buf);
+      macs_.push_back(mac);
+      refs_.push_back(macs[i]);
+      records_.push_back(records[i]);
+    }
+  }
+
+  // Agent i's odometry of (sec, nanosec) [s, ns] from row i of p [m] and v [m/s] (N x 2),
+  // for every agent i in ids (ascending, as the world sends them).
+  void publish(int32_t sec, uint32_t nanosec,
+               py::array_t<double, py::array::c_style | py::array::forcecast> p,
+               py::array_t<double, py::array::c_style | py::array::forcecast> v,
+               const std::vector<size_t> &ids) {
+    auto P = p.unchecked<2>();
+    auto V = v.unchecked<2>();
+    for (size_t i : ids) {
+      if (i >= buffers_.size() || static_cast<py::ssize_t>(i) >= P.shape(0) ||
+          static_cast<py::ssize_t>(i) >= V.shape(0) || P.shape(1) < 2 || V.shape(1) < 2) {
+        throw std::invalid_argument("agent " + std::to_string(i) + ": no such row or template");
+      }
+      auto *buf = reinterpret_cast<uint8_t *>(PyByteArray_AS_STRING(buffers_[i].ptr()));
+      size_t size = static_cast<size_t>(PyByteArray_GET_SIZE(buffers_[i].ptr()));
+      double pos[2] = {P(i, 0), P(i, 1)}, vel[2] = {V(i, 0), V(i, 1)};
+      std::memcpy(buf + 4, &sec, 4);
+      std::memcpy(buf + 8, &nanosec, 4);
+      std::memcpy(buf + pos_[i], pos, 16);
+      std::memcpy(buf + vel_[i], vel, 16);
+      if (macs_[i] != nullptr) {
+        macs_[i]->seal_bytes(buf, size);
+      }
+      rcl_serialized_message_t out = rmw_get_zero_initialized_serialized_message();
+      out.buffer = buf;
+      out.buffer_length = size;
+      out.buffer_capacity = size;
+      out.allocator = rcutils_get_default_allocator();
+      if (rcl_publish_serialized_message(reinterpret_cast<const rcl_publisher_t *>(publishers_[i]),
+                                         &out, nullptr) != RCL_RET_OK) {
+        throw std::runtime_error(rcl_failure("rcl_publish_serialized_message"));
+      }
+      if (!records_[i].is_none()) {
+        records_[i](py::bytes(reinterpret_cast<const char *>(buf), size));
+      }
+    }
+  }
+
+ private:
+  std::vector<py::bytearray> buffers_;
+  std::vector<size_t> pos_, vel_;
+  std::vector<const Mac *> macs_;
+  std::vector<py::object> refs_;  // keep the Macs alive
+  std::vector<uintptr_t> publishers_;
+  std::vector<py::object> records_;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_fast_path, m) {
@@ -547,4 +630,13 @@ PYBIND11_MODULE(_fast_path, m) {
       .def_property_readonly("stepped", &AgentPath::stepped, "Steps run here so far [1].")
       .def("take", &AgentPath::take, py::arg("pointer"), py::arg("bound"),
            "Take up to bound odometry messages; the armed steps run, the rest come back.");
+  py::class_<OdometryFanout>(m, "OdometryFanout")
+      .def(py::init<py::list, std::vector<size_t>, std::vector<size_t>, py::list,
+                    std::vector<uintptr_t>, py::list>(),
+           py::arg("buffers"), py::arg("pos_offsets"), py::arg("vel_offsets"), py::arg("macs"),
+           py::arg("publishers"), py::arg("records"),
+           "The world's odometry templates, one per agent, patched, sealed and sent per step.")
+      .def("publish", &OdometryFanout::publish, py::arg("sec"), py::arg("nanosec"),
+           py::arg("p"), py::arg("v"), py::arg("ids"),
+           "Send agents ids their odometry of (sec, nanosec) from rows of p and v.");
 }
