@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from swarm_common.errors import ConfigError
 from swarm_common.grid import Field, Grid
 from swarm_common.mission import MissionConfig
+from swarm_common.step_path import step_path
 from swarm_common.timebase import NS
 from uav_agent.config import AgentConfig
 from uav_agent.core import AgentCore
@@ -64,3 +66,13 @@ def test_a_core_that_needs_more_than_the_law_is_not_plain():
     assert not core_of({'controller': 'tvd'}).plain  # neighbour terms
     assert not core_of({'safety_filter': 'cbf'}, {'body_radius': 0.5}).plain
     assert not AgentCore(0, AgentConfig.resolve({}), MissionConfig.resolve({})).plain  # no cell
+
+
+def test_spill_step_path_is_compiled_by_default_and_a_bad_value_is_named(monkeypatch):
+    monkeypatch.delenv('SPILL_STEP_PATH', raising=False)
+    assert step_path() == 'compiled'
+    monkeypatch.setenv('SPILL_STEP_PATH', 'python')
+    assert step_path() == 'python'
+    monkeypatch.setenv('SPILL_STEP_PATH', 'fast')
+    with pytest.raises(ConfigError, match="SPILL_STEP_PATH = 'fast': expected one of compiled"):
+        step_path()

@@ -302,6 +302,23 @@ def test_rclpys_own_executor_flies_the_same_lockstep_mission(procs, tmp_path):
         np.testing.assert_array_equal(got[i][:100, 1:], ref[:, i, :])
 
 
+def test_every_step_in_python_flies_the_same_lockstep_mission(procs, tmp_path):
+    """SPILL_STEP_PATH=python (no compiled plain steps, the world's commands and odometries in
+    Python) changes nothing but speed: the run equals the reference to the last bit, and no
+    agent says it ran a step compiled. A bad value is refused at start, naming it."""
+    out = tmp_path / 'python'
+    run_mission(procs, out, '--agents', '3', '--duration', '2.0', '--seed', '2', '--rerun', 'off',
+                env={'SPILL_STEP_PATH': 'python'})
+    sc = load_scenario('paper_table1', {'/**': {'agents': 3},
+                                        'sim_world': {'duration': 2.0, 'seed': 2}})
+    ref, _ = reference_positions(sc)
+    got = odom_trajectories(out / 'bag')
+    for i in range(3):
+        np.testing.assert_array_equal(got[i][:100, 1:], ref[:, i, :])
+    logs = ''.join(p.read_text() for p in (out / 'logs').glob('*.log'))
+    assert 'mission complete' in logs and 'run by the compiled path' not in logs
+
+
 @pytest.mark.serial  # a 0.5 s peer_timeout
 def test_cells_come_from_heard_beacons_a_muted_agent_disappears_from_its_peers(procs, ros,
                                                                             tmp_path):

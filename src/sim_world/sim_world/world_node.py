@@ -38,6 +38,7 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, LATCHED_IN, STREAM_OUT, step_inputs
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
+from swarm_common.step_path import step_path
 from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import radio_links
 from swarm_common.timebase import NS, FieldBook, boundary_ns, period_ns
@@ -47,7 +48,7 @@ from sim_world.config import NO_AGENT_FLEW, WORLD_SPECS, WorldConfig
 from sim_world.realtime_quality import RealtimeQuality
 from sim_world.world_core import MetricsRow, Truth, WorldCore
 from sim_world.world_protocol import DROPPED, REJOINED, SendAgainDelay, WorldProtocol
-from swarm_wake import OdometryFanout
+from swarm_wake import CommandIntake, OdometryFanout
 
 # The floor table's 'compute' (cpu_ledger, bench.sh --floor-only): dynamics, metrics, deposition.
 for _name in ('step', 'apply', 'observe', 'metrics'):
@@ -122,10 +123,12 @@ class WorldNode(Node):
             AuthOdometry(odometry=self.odom_template(i)))) for i in range(self.n)]
         # A step's odometries patched, sealed, sent and recorded in one compiled call: the
         # same bytes as publish_odom's, without its five Python calls per agent.
+        self.compiled = step_path() == 'compiled'
         self.odom_fanout = OdometryFanout(
             [w.buf for w in self.odom_writers], [w.pos_off for w in self.odom_writers],
             [w.vel_off for w in self.odom_writers], [p.seal.mac for p in self.odom_pubs],
-            [p.pub.handle.pointer for p in self.odom_pubs], [p.record for p in self.odom_pubs])
+            [p.pub.handle.pointer for p in self.odom_pubs], [p.record for p in self.odom_pubs]) \
+            if self.compiled else None
         self.every_id = list(range(self.n))
         # The command's type says what it means: an acceleration or a velocity.
         kind = AuthTwistStamped if self.core.vehicle.first_order else AuthAccelStamped
@@ -137,6 +140,11 @@ class WorldNode(Node):
         self.cmd_subs = [sealed_subscription(self, kind, f'/uav_{i}/{self.cmd_name}',
                                              partial(self.on_cmd, i), qos, auth,
                                              self.forgeries) for i in range(self.n)]
+        # The commands that pass are read and booked in compiled code (CommandIntake), the
+        # rest go to on_cmd as before: the lean executor hands each subscription's take to it.
+        for i, sub in enumerate(self.cmd_subs if self.compiled else ()):
+            sub.compiled_take = CommandIntake(auth.topic(sub.topic_name).mac,
+                                              partial(self.book_command, i))
         self.spray_subs = [sealed_subscription(self, SprayCommand, f'/uav_{i}/cmd_spray',
                                                partial(self.on_spray, i), qos, auth,
                                                self.forgeries) for i in range(self.n)]
@@ -183,7 +191,11 @@ class WorldNode(Node):
             self.get_logger().error(f'/uav_{i}/{self.cmd_name}: dropped a command with non-finite '
                                     f'{part}.linear ({ux}, {uy})')
             return
-        stamp = sec * NS + nanosec
+        self.book_command(i, sec * NS + nanosec, ux, uy)
+
+    def book_command(self, i: int, stamp: int, ux: float, uy: float) -> None:
+        """Book agent i's finite command (ux, uy) of stamp [ns] (from on_cmd, or from the
+        compiled intake after the same checks)."""
         booked = self.proto.command(i, stamp, np.array([ux, uy]), time.monotonic())
         if booked == REJOINED:
             self.get_logger().info(f'agent {i} is back at t = {self.core.t_ns / NS:.3f} s: '
@@ -302,6 +314,10 @@ class WorldNode(Node):
     def send_odometry(self, sec: int, nanosec: int) -> None:
         """Every agent's odometry of (sec, nanosec) [s, ns], in id order (the floor table's
         'send': the compiled fanout seals and sends)."""
+        if self.odom_fanout is None:
+            for i in self.every_id:
+                self.publish_odom(i, sec, nanosec)
+            return
         self.odom_fanout.publish(sec, nanosec, self.core.p, self.core.v, self.every_id)
 
     def publish_odom(self, i: int, sec: int, nanosec: int) -> None:

@@ -3,7 +3,8 @@
 The paper mission as a user runs it (`mission.sh`: recorder on, authentication, default
 packing), for a few tens of seconds of sim time, several times in one invocation: with the
 ready queue (the default) and with the wait set (SPILL_WAKE=waitset), with every agent step in
-Python (SPILL_AGENT_PATH=python: no compiled plain steps), with null agents (the
+Python (SPILL_STEP_PATH=python: no compiled plain steps, the world's intake and odometry
+in Python), with null agents (the
 protocol alone: no cell, no law), each with cpu_ledger on; three times more with the ledger
 off, each right after a run of the in-process reference simulator on the same scenario (the
 compute alone, one core), for the wall-clock ratios. Each category is CPU per agent-step [us] (the agent processes' sum over N
@@ -45,7 +46,7 @@ def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, le
     out = work / tag
     ledger = out / 'ledger'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), SPILL_WAKE=wake,
-               SPILL_AGENT_PATH=agent_path)
+               SPILL_STEP_PATH=agent_path)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.pop('SPILL_CPU_LEDGER', None)
     if ledger_on:
@@ -169,7 +170,7 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
                          agent_path='python')
         python_x.append(py['stepping_s'] / ref_i)
     cols = ('ready', 'python', 'waitset', 'null')
-    head = {'ready': 'ready queue', 'python': 'agent steps all in Python', 'waitset': 'wait set',
+    head = {'ready': 'ready queue', 'python': 'every step in Python', 'waitset': 'wait set',
             'null': 'null agents'}
     print(f'\nfloor table: paper mission, {agents} agents, {sim_s:g} s of sim time, recorder on, '
           f'authenticated, default packing; CPU per agent-step [us] | per world step [ms]')
@@ -208,7 +209,7 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
     for c in ('plain', 'ready', 'python', 'waitset', 'null', 'live'):
         r = runs[c]
         label = {'plain': 'distributed, defaults (no ledger)', 'ready': 'ready queue, ledger',
-                 'python': 'agent steps all in Python, ledger',
+                 'python': 'every step in Python, ledger',
                  'waitset': 'wait set, ledger', 'null': 'null agents, ledger',
                  'live': 'live recorder, ledger'}[c]
         ref = pairs[0][0] if c == 'plain' else ref_wall  # the first pair's own reference
@@ -224,7 +225,7 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
           f'{", ".join(f"{x:.2f}" for x in whole_x)} (median {whole_x[len(whole_x) // 2]:.2f}) '
           f'|', flush=True)
     python_x.sort()
-    print(f'| agent steps all in Python (SPILL_AGENT_PATH=python), each right after a pair | - | '
+    print(f'| every step in Python (SPILL_STEP_PATH=python), each right after a pair | - | '
           f'- | {", ".join(f"{x:.2f}" for x in python_x)} (median '
           f'{python_x[len(python_x) // 2]:.2f}) | - |', flush=True)
     phases = print_phases(work / 'floor-plain-0' / 'bag' / 'bag.mcap', sc)

@@ -599,6 +599,92 @@ class OdometryFanout {
   std::vector<py::object> records_;
 };
 
+// --- the world's intake of one agent's commands ----------------------------------------------
+// A command (coverage_msgs AuthAccelStamped or AuthTwistStamped: a header, then the linear
+// Vector3) taken, its code checked and its stamp and linear x, y read here; one that passes,
+// finite, goes to `book` (world_node.book_command, the one the Python callback calls after
+// the same checks) without the executor's Python around it. The first that does not (a
+// forgery, another encoding, a cut or non-finite one) is handed back with every message after
+// it, in order, to the subscription's Python callback, which logs and counts it.
+class CommandIntake {
+ public:
+  CommandIntake(py::object mac, py::object book) : book_(book) {
+    if (!mac.is_none()) {
+      mac_ = mac.cast<const Mac *>();
+      mac_ref_ = mac;
+    }
+  }
+
+  uint64_t booked() const { return booked_; }
+
+  py::tuple take(uintptr_t pointer, size_t bound) {
+    py::list out;
+    bool more = false;
+    if (pointer != 0) {
+      auto *sub = reinterpret_cast<const rcl_subscription_t *>(pointer);
+      rcl_serialized_message_t &msg = take_buffer();
+      more = true;
+      bool python = false;  // a message was handed back: the rest follow it
+      for (size_t i = 0; i < bound; ++i) {
+        rmw_message_info_t info = rmw_get_zero_initialized_message_info();
+        rcl_ret_t ret = rcl_take_serialized_message(sub, &msg, &info, nullptr);
+        if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
+          more = false;
+          break;
+        }
+        if (ret != RCL_RET_OK) {
+          throw std::runtime_error(rcl_failure("rcl_take_serialized_message"));
+        }
+        if (!python && run(msg.buffer, msg.buffer_length)) {
+          continue;
+        }
+        python = true;
+        out.append(py::bytes(reinterpret_cast<const char *>(msg.buffer), msg.buffer_length));
+      }
+    }
+    return py::make_tuple(out, more);
+  }
+
+ private:
+  bool run(const uint8_t *p, size_t len) {
+    if (len < 4 + 12 || p[0] != 0 || p[1] != 1) {
+      return false;
+    }
+    if (mac_ != nullptr && !mac_->check_bytes(p, len)) {
+      return false;
+    }
+    const uint8_t *body = p + 4;
+    size_t n = len - 4;
+    int32_t sec;
+    std::memcpy(&sec, body, 4);
+    uint32_t nanosec = load_u32(body + 4);
+    size_t off = 12 + static_cast<size_t>(load_u32(body + 8));  // past header.frame_id
+    if (off > n) {
+      return false;
+    }
+    off = align_to(off, 8);
+    if (off + 24 > n) {
+      return false;
+    }
+    double ux = load_f64(body + off), uy = load_f64(body + off + 8);
+    if (!std::isfinite(ux) || !std::isfinite(uy)) {
+      return false;
+    }
+    try {
+      book_(static_cast<int64_t>(sec) * 1000000000LL + nanosec, ux, uy);
+    } catch (py::error_already_set &) {
+      return false;  // the Python callback books it, and logs what it raises
+    }
+    ++booked_;
+    return true;
+  }
+
+  const Mac *mac_ = nullptr;
+  py::object mac_ref_;
+  py::object book_;
+  uint64_t booked_ = 0;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_fast_path, m) {
@@ -630,6 +716,12 @@ PYBIND11_MODULE(_fast_path, m) {
       .def_property_readonly("stepped", &AgentPath::stepped, "Steps run here so far [1].")
       .def("take", &AgentPath::take, py::arg("pointer"), py::arg("bound"),
            "Take up to bound odometry messages; the armed steps run, the rest come back.");
+  py::class_<CommandIntake>(m, "CommandIntake")
+      .def(py::init<py::object, py::object>(), py::arg("mac"), py::arg("book"),
+           "One agent's command intake: checked, read and booked by book(t_ns, x, y).")
+      .def_property_readonly("booked", &CommandIntake::booked, "Commands booked here [1].")
+      .def("take", &CommandIntake::take, py::arg("pointer"), py::arg("bound"),
+           "Take up to bound commands; those that pass are booked, the rest come back.");
   py::class_<OdometryFanout>(m, "OdometryFanout")
       .def(py::init<py::list, std::vector<size_t>, std::vector<size_t>, py::list,
                     std::vector<uintptr_t>, py::list>(),

@@ -36,6 +36,7 @@ from swarm_common.qos import (LATCHED, LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RAD
                               STREAM_OUT, step_inputs)
 from swarm_common.recent import Recent
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
+from swarm_common.step_path import step_path
 from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import tile_of
 from swarm_common.timebase import NS, period_ns
@@ -61,18 +62,6 @@ STARTUP_NOTE_S = 10.0  # a start that has not flown says why this often [s, wall
 # The floor table's 'control' (cpu_ledger, bench.sh --floor-only): the agent's own math.
 for _method in ('step', 'plain_step', 'hear', 'rebuild_cell', 'nozzle', 'beacon', 'set_field'):
     cpu_ledger.charge_method(AgentCore, _method, 'control')
-
-# SPILL_AGENT_PATH: 'compiled' (the default) runs the plain control steps between radio steps
-# in swarm_wake's AgentPath; 'python' runs every step here (bench.sh compares the two).
-AGENT_PATHS = ('compiled', 'python')
-
-
-def agent_path_mode() -> str:
-    """SPILL_AGENT_PATH, checked: ConfigError names a value that is neither."""
-    mode = os.environ.get('SPILL_AGENT_PATH', 'compiled')
-    if mode not in AGENT_PATHS:
-        raise ConfigError(f"SPILL_AGENT_PATH = {mode!r}: expected one of {', '.join(AGENT_PATHS)}")
-    return mode
 
 RUNTIME_SPECS = [
     Param('mode', 'lockstep', 'lockstep: wait for beacons and field by stamp; realtime: latest',
@@ -119,7 +108,7 @@ class AgentNode(Node):
         if self.id >= self.n:
             raise ConfigError(f"parameter 'agent_id' = {self.id} is outside [0, {self.n - 1}] "
                               f"for 'agents' = {self.n}")
-        agent_path_mode()  # a bad SPILL_AGENT_PATH is refused before anything starts
+        step_path()  # a bad SPILL_STEP_PATH is refused before anything starts
         self.auth = RunAuth.from_params(p)
         warn_if_unauthenticated(self, self.auth, 'steer this agent')
         check_sensing(m)
@@ -330,8 +319,8 @@ class AgentNode(Node):
     def make_agent_path(self) -> AgentPath | None:
         """The compiled path of the plain steps (swarm_wake.AgentPath), on the odometry
         subscription; None where every step needs Python: realtime (steps run on the newest
-        inputs, not by stamp), sensing, withheld commands, or SPILL_AGENT_PATH=python."""
-        if agent_path_mode() == 'python' or not self.lockstep or self.sensing or \
+        inputs, not by stamp), sensing, withheld commands, or SPILL_STEP_PATH=python."""
+        if step_path() == 'python' or not self.lockstep or self.sensing or \
                 self.config.command_drop_fraction > 0.0:
             return None
         path = AgentPath(self.auth.topic(self.odom_sub.topic_name).mac, self.cmd_pub.seal.mac,
