@@ -317,10 +317,10 @@ class AgentPath {
  public:
   AgentPath(py::object odom_mac, py::object cmd_mac, py::bytearray cmd_buf, size_t linear_offset,
             int64_t dt_ns, int64_t divider, int64_t status_every, uintptr_t publisher,
-            py::object step, py::object record, py::object sync)
+            py::object step, py::object record, py::object sync, py::object status)
       : cmd_buf_(cmd_buf), linear_offset_(linear_offset), dt_ns_(dt_ns), divider_(divider),
         status_every_(status_every), publisher_(reinterpret_cast<const rcl_publisher_t *>(publisher)),
-        step_(step), record_(record), sync_(sync) {
+        step_(step), record_(record), sync_(sync), status_(status) {
     if (!odom_mac.is_none()) {
       odom_mac_ = odom_mac.cast<const Mac *>();
       odom_ref_ = odom_mac;
@@ -438,16 +438,19 @@ class AgentPath {
       return false;
     }
     int64_t k = t / dt_ns_;
-    if (k != next_k_ || t >= until_ns_ || k % divider_ == 0 || k % status_every_ == 0) {
+    if (k != next_k_ || t >= until_ns_ || k % divider_ == 0) {
       return false;
     }
+    // A status step: step(..., True) keeps what the status reports, and status(t) sends it
+    // once the command is out (the order of the node's run_step).
+    bool status = k % status_every_ == 0 && !status_.is_none();
     if (tiled_ && !same_tiles(px, py)) {
       return false;  // the node's Python moves its tile readers
     }
     double u[2] = {0.0, 0.0};
     if (!step_.is_none()) {
       try {
-        auto pair = step_(t, px, py, vx, vy).cast<std::pair<double, double>>();
+        auto pair = step_(t, px, py, vx, vy, status).cast<std::pair<double, double>>();
         u[0] = pair.first;
         u[1] = pair.second;
       } catch (py::error_already_set &) {
@@ -474,6 +477,9 @@ class AgentPath {
     }
     if (!record_.is_none()) {
       record_(py::bytes(reinterpret_cast<const char *>(buf), size));
+    }
+    if (status) {
+      status_(t);
     }
     next_k_ = k + 1;
     last_k_ = k;
@@ -508,7 +514,7 @@ class AgentPath {
   size_t linear_offset_;
   int64_t dt_ns_, divider_, status_every_;
   const rcl_publisher_t *publisher_;
-  py::object step_, record_, sync_;
+  py::object step_, record_, sync_, status_;
   bool armed_ = false;
   bool tiled_ = false;
   double side_ = 0.0, half_[2] = {0.0, 0.0};
@@ -701,10 +707,10 @@ PYBIND11_MODULE(_fast_path, m) {
         "Up to bound serialized messages of an rcl subscription, and whether more may wait.");
   py::class_<AgentPath>(m, "AgentPath")
       .def(py::init<py::object, py::object, py::bytearray, size_t, int64_t, int64_t, int64_t,
-                    uintptr_t, py::object, py::object, py::object>(),
+                    uintptr_t, py::object, py::object, py::object, py::object>(),
            py::arg("odom_mac"), py::arg("cmd_mac"), py::arg("cmd_buf"), py::arg("linear_offset"),
            py::arg("dt_ns"), py::arg("divider"), py::arg("status_every"), py::arg("publisher"),
-           py::arg("step"), py::arg("record"), py::arg("sync"),
+           py::arg("step"), py::arg("record"), py::arg("sync"), py::arg("status"),
            "An agent's plain control steps, odometry in to sealed command out (see the source).")
       .def("arm", &AgentPath::arm, py::arg("k"), py::arg("until_ns"),
            "Run step k and the plain ones after it, stamped before until_ns [ns], here.")

@@ -10,6 +10,8 @@ import os
 import secrets
 import time
 
+import numpy as np
+
 from coverage_msgs.msg import (AgentHello, AgentState, AgentStatus, AuthAccelStamped,
                                AuthOdometry, AuthTwistStamped, DensityField, OilForecast,
                                OilObservation, RadioLinks, SprayCommand)
@@ -195,6 +197,7 @@ class AgentNode(Node):
                                             self.forgeries)
         self.cmd_pub = None  # created last, once ready: the world waits for it (readiness)
         self.agent_path: AgentPath | None = None  # the compiled plain steps (make_agent_path)
+        self.status_step: AgentStep | None = None  # the compiled path's last status step
         # Who else commands my id is told by sealed commands of this run on my topic, not by
         # the graph's count of its writers: an idle or foreign endpoint there changes nothing
         # (a squatter). Read until I fly.
@@ -326,19 +329,37 @@ class AgentNode(Node):
         path = AgentPath(self.auth.topic(self.odom_sub.topic_name).mac, self.cmd_pub.seal.mac,
                          self.cmd_writer.buf, self.cmd_writer.lin_off, self.proto.dt_ns,
                          self.divider, self.status_every, self.cmd_pub.pub.handle.pointer,
-                         None if self.config.null_agent else self.plain_step,
-                         self.cmd_pub.record, self.compiled_steps)
+                         None if self.config.null_agent else self.compiled_step,
+                         self.cmd_pub.record, self.compiled_steps,
+                         None if self.config.null_agent else self.publish_status)
         self.odom_sub.compiled_take = path  # lean_executor's take hands it the odometry
         return path
 
-    def plain_step(self, t_ns: int, px: float, py: float, vx: float, vy: float
-                   ) -> tuple[float, float]:
-        """One step of the compiled path: the core's plain_step, timed as run_step times."""
+    def compiled_step(self, t_ns: int, px: float, py: float, vx: float, vy: float,
+                      status: bool) -> tuple[float, float]:
+        """The math of one step of the compiled path, as run_step does it between radio steps
+        (timed, counted, the safety filter's notes logged): the core's plain_step where it is
+        plain, else its step, whose record publish_status sends at a status step."""
         started = time.thread_time()
-        u = self.core.plain_step(t_ns, px, py, vx, vy)
+        core = self.core
+        if status or not core.plain:
+            step = core.step(t_ns / NS, np.array([px, py]), np.array([vx, vy]))
+            self.status_step = step
+            u = float(step.u[0]), float(step.u[1])
+        else:
+            u = core.plain_step(t_ns, px, py, vx, vy)
         self.compute_s += time.thread_time() - started
+        if core.safety_notes:
+            for note in core.safety_notes:
+                self.get_logger().warning(f'agent {self.id}: {note}')
+            core.safety_notes.clear()
         self.steps += 1
         return u
+
+    def publish_status(self, t_ns: int) -> None:
+        """The status of the compiled path's status step t_ns [ns], after its command."""
+        self.status_pub.publish_buffer(self.status_bytes(self.status_step, t_ns))
+        self.sent['status'] += 1
 
     def compiled_steps(self, n: int, k: int, t_ns: int) -> None:
         """The compiled path ran n steps, the last step k at t_ns [ns]: the protocol's state
@@ -355,13 +376,13 @@ class AgentNode(Node):
         self.sent[self.cmd_name] += n
 
     def arm_agent_path(self, k: int, position) -> None:
-        """Step k ran here at position [m]: hand the next one to the compiled path if it is
-        plain (not a radio or status step, the field of step k still valid, a plain core; on
-        the tiled radio, the tiles near it those near position)."""
+        """Step k ran here at position [m]: hand the next one to the compiled path if it
+        needs nothing but its odometry (not a radio step, the field of step k still valid, a
+        cell; on the tiled radio, the tiles near it those near position)."""
         nxt = k + 1
-        if nxt % self.divider == 0 or nxt % self.status_every == 0:
+        if nxt % self.divider == 0:
             return
-        if not self.config.null_agent and not self.core.plain:
+        if not self.config.null_agent and self.core.cell is None:
             return
         fields = self.proto.book.fields
         t_ns = k * self.proto.dt_ns

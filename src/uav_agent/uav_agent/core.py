@@ -448,7 +448,7 @@ class AgentCore:
     def plain(self) -> bool:
         """Whether a step between radio steps and field updates is the centroid, the law and
         nothing else (plain_step): covering, a cell, no body radius, TVD-D1, sensing or
-        barrier filter. The agent node then runs such steps in the compiled path."""
+        barrier filter. The agent node's compiled path then calls plain_step, else step."""
         return self.cell is not None and not self.cell.empty and self.field is not None and \
             self.body_radius <= 0.0 and self.tvd_kappa is None and not self.sensing and \
             self.safety is None and self.payload.goal() is None
