@@ -263,14 +263,18 @@ rcl_serialized_message_t &take_buffer() {
 }
 
 // Up to bound serialized messages of a subscription (its rcl_subscription_t *, rclpy's
-// handle.pointer; 0, a destroyed one, has none), and whether it stopped at the bound.
-py::tuple take_serialized(uintptr_t pointer, size_t bound) {
+// handle.pointer; 0, a destroyed one, has none), each offered to consume(bytes, length) until
+// it declines one: that one and every one after it come back, in order, with whether the take
+// stopped at the bound.
+template <typename Consume>
+py::tuple take_offering(uintptr_t pointer, size_t bound, Consume consume) {
   py::list out;
   if (pointer == 0) {
     return py::make_tuple(out, false);
   }
   auto *sub = reinterpret_cast<const rcl_subscription_t *>(pointer);
   rcl_serialized_message_t &msg = take_buffer();
+  bool declined = false;
   for (size_t i = 0; i < bound; ++i) {
     rmw_message_info_t info = rmw_get_zero_initialized_message_info();
     rcl_ret_t ret = rcl_take_serialized_message(sub, &msg, &info, nullptr);
@@ -280,19 +284,27 @@ py::tuple take_serialized(uintptr_t pointer, size_t bound) {
     if (ret != RCL_RET_OK) {
       throw std::runtime_error(rcl_failure("rcl_take_serialized_message"));
     }
+    if (!declined && consume(msg.buffer, msg.buffer_length)) {
+      continue;
+    }
+    declined = true;
     out.append(py::bytes(reinterpret_cast<const char *>(msg.buffer), msg.buffer_length));
   }
   return py::make_tuple(out, true);
 }
 
+// Up to bound serialized messages of a subscription, and whether it stopped at the bound.
+py::tuple take_serialized(uintptr_t pointer, size_t bound) {
+  return take_offering(pointer, bound, [](const uint8_t *, size_t) { return false; });
+}
 
 // --- an agent's control steps between radio steps ------------------------------------------
-// The agent node (uav_agent/agent_node.py, fast_steps) arms this after a step it ran in
-// Python when the next ones need nothing but their odometry: not a radio step, not a status
-// step, the same field, a cell, no safety filter, beacon or sensor input. Each odometry
-// message of the armed step is then taken, checked (code, CDR, finite, stamp), stepped
-// (`step`, the agent core's plain_step: the one implementation the reference simulator runs
-// too), patched into the node's command template, sealed, published and recorded here, never
+// The agent node (uav_agent/agent_node.py, make_agent_path) arms this after a step it ran in
+// Python when the next ones need nothing but their odometry: not a radio step, the same
+// field, a cell, no beacon or sensor input. Each odometry message of the armed step is then
+// taken, checked (code, CDR, finite, stamp), stepped (`step`, the node's compiled_step: the
+// core's plain_step or step, the functions the reference simulator runs; at a status step
+// `status` sends the status after the command), patched into the node's command template, sealed, published and recorded here, never
 // seen by the executor's Python. The first message it does not take as the armed step (a
 // copy, a replay, a forgery, another encoding, a field boundary) disarms it and goes to the
 // node's Python callback with everything after it, in order; `sync` is called before that,
@@ -371,35 +383,19 @@ class AgentPath {
   // Up to bound serialized messages of the odometry subscription (rcl_subscription_t *): the
   // armed steps run here; the rest is handed back, in order, with whether more may wait.
   py::tuple take(uintptr_t pointer, size_t bound) {
-    py::list out;
-    bool more = false;
-    if (pointer != 0) {
-      auto *sub = reinterpret_cast<const rcl_subscription_t *>(pointer);
-      rcl_serialized_message_t &msg = take_buffer();
-      more = true;
-      for (size_t i = 0; i < bound; ++i) {
-        rmw_message_info_t info = rmw_get_zero_initialized_message_info();
-        rcl_ret_t ret = rcl_take_serialized_message(sub, &msg, &info, nullptr);
-        if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
-          more = false;
-          break;
-        }
-        if (ret != RCL_RET_OK) {
-          throw std::runtime_error(rcl_failure("rcl_take_serialized_message"));
-        }
-        if (armed_ && run(msg.buffer, msg.buffer_length)) {
-          continue;
-        }
-        armed_ = false;  // Python holds the state from here until it arms again
-        out.append(py::bytes(reinterpret_cast<const char *>(msg.buffer), msg.buffer_length));
+    py::tuple got = take_offering(pointer, bound, [this](const uint8_t *p, size_t len) {
+      if (armed_ && run(p, len)) {
+        return true;
       }
-    }
+      armed_ = false;  // Python holds the state from here until it arms again
+      return false;
+    });
     if (run_since_sync_ > 0) {
       uint64_t n = run_since_sync_;
       run_since_sync_ = 0;
       sync_(n, last_k_, last_t_);
     }
-    return py::make_tuple(out, more);
+    return got;
   }
 
  private:
@@ -624,31 +620,8 @@ class CommandIntake {
   uint64_t booked() const { return booked_; }
 
   py::tuple take(uintptr_t pointer, size_t bound) {
-    py::list out;
-    bool more = false;
-    if (pointer != 0) {
-      auto *sub = reinterpret_cast<const rcl_subscription_t *>(pointer);
-      rcl_serialized_message_t &msg = take_buffer();
-      more = true;
-      bool python = false;  // a message was handed back: the rest follow it
-      for (size_t i = 0; i < bound; ++i) {
-        rmw_message_info_t info = rmw_get_zero_initialized_message_info();
-        rcl_ret_t ret = rcl_take_serialized_message(sub, &msg, &info, nullptr);
-        if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
-          more = false;
-          break;
-        }
-        if (ret != RCL_RET_OK) {
-          throw std::runtime_error(rcl_failure("rcl_take_serialized_message"));
-        }
-        if (!python && run(msg.buffer, msg.buffer_length)) {
-          continue;
-        }
-        python = true;
-        out.append(py::bytes(reinterpret_cast<const char *>(msg.buffer), msg.buffer_length));
-      }
-    }
-    return py::make_tuple(out, more);
+    return take_offering(pointer, bound,
+                         [this](const uint8_t *p, size_t len) { return run(p, len); });
   }
 
  private:
