@@ -328,10 +328,11 @@ inline size_t align_to(size_t off, size_t n) { return (off + n - 1) / n * n; }
 class AgentPath {
  public:
   AgentPath(py::object odom_mac, py::object cmd_mac, py::bytearray cmd_buf, size_t linear_offset,
-            int64_t dt_ns, int64_t divider, int64_t status_every, uintptr_t publisher,
-            py::object step, py::object record, py::object sync, py::object status)
+            int64_t dt_ns, int64_t divider, int64_t status_every, int64_t belief_every,
+            uintptr_t publisher, py::object step, py::object record, py::object sync,
+            py::object status)
       : cmd_buf_(cmd_buf), linear_offset_(linear_offset), dt_ns_(dt_ns), divider_(divider),
-        status_every_(status_every), publisher_(reinterpret_cast<const rcl_publisher_t *>(publisher)),
+        status_every_(status_every), belief_every_(belief_every), publisher_(reinterpret_cast<const rcl_publisher_t *>(publisher)),
         step_(step), record_(record), sync_(sync), status_(status) {
     if (!odom_mac.is_none()) {
       odom_mac_ = odom_mac.cast<const Mac *>();
@@ -341,8 +342,9 @@ class AgentPath {
       cmd_mac_ = cmd_mac.cast<const Mac *>();
       cmd_ref_ = cmd_mac;
     }
-    if (dt_ns <= 0 || divider <= 0 || status_every <= 0) {
-      throw std::invalid_argument("dt_ns, divider and status_every must be positive");
+    if (dt_ns <= 0 || divider <= 0 || status_every <= 0 || belief_every < 0) {
+      throw std::invalid_argument("dt_ns, divider and status_every must be positive, "
+                                  "belief_every at least 0");
     }
     if (publisher == 0) {
       throw std::invalid_argument("publisher: a null rcl_publisher_t pointer");
@@ -437,9 +439,10 @@ class AgentPath {
     if (k != next_k_ || t >= until_ns_ || k % divider_ == 0) {
       return false;
     }
-    // A status step: step(..., True) keeps what the status reports, and status(t) sends it
-    // once the command is out (the order of the node's run_step).
+    // A status step: step(..., True) keeps what the status reports; status(t) sends it, and
+    // at a belief step the belief, once the command is out (the order of the node's run_step).
     bool status = k % status_every_ == 0 && !status_.is_none();
+    bool report = status || (belief_every_ > 0 && k % belief_every_ == 0 && !status_.is_none());
     if (tiled_ && !same_tiles(px, py)) {
       return false;  // the node's Python moves its tile readers
     }
@@ -474,7 +477,7 @@ class AgentPath {
     if (!record_.is_none()) {
       record_(py::bytes(reinterpret_cast<const char *>(buf), size));
     }
-    if (status) {
+    if (report) {
       status_(t);
     }
     next_k_ = k + 1;
@@ -508,7 +511,7 @@ class AgentPath {
   py::object odom_ref_, cmd_ref_;  // keep the Macs alive
   py::bytearray cmd_buf_;  // the node's command template (StampedLinearWriter.buf)
   size_t linear_offset_;
-  int64_t dt_ns_, divider_, status_every_;
+  int64_t dt_ns_, divider_, status_every_, belief_every_;
   const rcl_publisher_t *publisher_;
   py::object step_, record_, sync_, status_;
   bool armed_ = false;
@@ -680,9 +683,10 @@ PYBIND11_MODULE(_fast_path, m) {
         "Up to bound serialized messages of an rcl subscription, and whether more may wait.");
   py::class_<AgentPath>(m, "AgentPath")
       .def(py::init<py::object, py::object, py::bytearray, size_t, int64_t, int64_t, int64_t,
-                    uintptr_t, py::object, py::object, py::object, py::object>(),
+                    int64_t, uintptr_t, py::object, py::object, py::object, py::object>(),
            py::arg("odom_mac"), py::arg("cmd_mac"), py::arg("cmd_buf"), py::arg("linear_offset"),
-           py::arg("dt_ns"), py::arg("divider"), py::arg("status_every"), py::arg("publisher"),
+           py::arg("dt_ns"), py::arg("divider"), py::arg("status_every"),
+           py::arg("belief_every"), py::arg("publisher"),
            py::arg("step"), py::arg("record"), py::arg("sync"), py::arg("status"),
            "An agent's plain control steps, odometry in to sealed command out (see the source).")
       .def("arm", &AgentPath::arm, py::arg("k"), py::arg("until_ns"),

@@ -322,16 +322,19 @@ class AgentNode(Node):
     def make_agent_path(self) -> AgentPath | None:
         """The compiled path of the plain steps (swarm_wake.AgentPath), on the odometry
         subscription; None where every step needs Python: realtime (steps run on the newest
-        inputs, not by stamp), sensing, withheld commands, or SPILL_STEP_PATH=python."""
-        if step_path() == 'python' or not self.lockstep or self.sensing or \
+        inputs, not by stamp), withheld commands, or SPILL_STEP_PATH=python. (A sensing run's
+        steps between radio steps neither fuse nor wait for a sample: they run compiled.)"""
+        if step_path() == 'python' or not self.lockstep or \
                 self.config.command_drop_fraction > 0.0:
             return None
         path = AgentPath(self.auth.topic(self.odom_sub.topic_name).mac, self.cmd_pub.seal.mac,
                          self.cmd_writer.buf, self.cmd_writer.lin_off, self.proto.dt_ns,
-                         self.divider, self.status_every, self.cmd_pub.pub.handle.pointer,
+                         self.divider, self.status_every,
+                         self.belief_every if self.belief_pub is not None else 0,
+                         self.cmd_pub.pub.handle.pointer,
                          None if self.config.null_agent else self.compiled_step,
                          self.cmd_pub.record, self.compiled_steps,
-                         None if self.config.null_agent else self.publish_status)
+                         None if self.config.null_agent else self.publish_reports)
         self.odom_sub.compiled_take = path  # lean_executor's take hands it the odometry
         return path
 
@@ -356,10 +359,23 @@ class AgentNode(Node):
         self.steps += 1
         return u
 
-    def publish_status(self, t_ns: int) -> None:
-        """The status of the compiled path's status step t_ns [ns], after its command."""
-        self.status_pub.publish_buffer(self.status_bytes(self.status_step, t_ns))
-        self.sent['status'] += 1
+    def publish_reports(self, t_ns: int) -> None:
+        """After the command of the compiled path's step t_ns [ns]: its status at a status
+        step, the belief at a belief step (run_step's reports, in its order)."""
+        k = t_ns // self.proto.dt_ns
+        if k % self.status_every == 0:
+            self.status_pub.publish_buffer(self.status_bytes(self.status_step, t_ns))
+            self.sent['status'] += 1
+        self.publish_belief(k, t_ns)
+
+    def publish_belief(self, k: int, t_ns: int) -> None:
+        """A sensing run's belief mean at every belief step k of stamp t_ns [ns]."""
+        if self.belief_pub is not None and k % self.belief_every == 0 and \
+                self.core.belief is not None:
+            b = self.core.belief
+            self.belief_pub.publish(field_to_msg(
+                Field(b.grid, b.mean, t_ns / NS, 'oil_thickness_belief', 'm'), t_ns))
+            self.sent['belief'] += 1
 
     def compiled_steps(self, n: int, k: int, t_ns: int) -> None:
         """The compiled path ran n steps, the last step k at t_ns [ns]: the protocol's state
@@ -616,12 +632,7 @@ class AgentNode(Node):
         if s.k % self.status_every == 0:
             self.status_pub.publish_buffer(self.status_bytes(step, s.t_ns))
             self.sent['status'] += 1
-        if self.belief_pub is not None and s.k % self.belief_every == 0 and \
-                self.core.belief is not None:
-            b = self.core.belief
-            self.belief_pub.publish(field_to_msg(
-                Field(b.grid, b.mean, s.t_ns / NS, 'oil_thickness_belief', 'm'), s.t_ns))
-            self.sent['belief'] += 1
+        self.publish_belief(s.k, s.t_ns)
         self.proto.done(s.k)
         if self.agent_path is not None:
             self.arm_agent_path(s.k, s.position)
