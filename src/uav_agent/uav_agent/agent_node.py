@@ -6,7 +6,6 @@ it never reads another agent's odometry or the world's truth. The math is in Age
 from __future__ import annotations
 
 import math
-import os
 import secrets
 import time
 
@@ -320,8 +319,8 @@ class AgentNode(Node):
                if self.tiles is None else f'tiled radio, {self.mission.radio_tile:g} m tiles'))
 
     def make_agent_path(self) -> AgentPath | None:
-        """The compiled path of the plain steps (swarm_wake.AgentPath), on the odometry
-        subscription; None where every step needs Python: realtime (steps run on the newest
+        """The compiled path of the steps between radio steps (swarm_wake.AgentPath), on the
+        odometry subscription; None where every step needs Python: realtime (steps run on the newest
         inputs, not by stamp), withheld commands, or SPILL_STEP_PATH=python. (A sensing run's
         steps between radio steps neither fuse nor wait for a sample: they run compiled.)"""
         if step_path() == 'python' or not self.lockstep or \
@@ -342,7 +341,7 @@ class AgentNode(Node):
                       status: bool) -> tuple[float, float]:
         """The math of one step of the compiled path, as run_step does it between radio steps
         (timed, counted, the safety filter's notes logged): the core's plain_step where it is
-        plain, else its step, whose record publish_status sends at a status step."""
+        plain, else its step, whose record publish_reports sends at a status step."""
         started = time.thread_time()
         core = self.core
         if status or not core.plain:
@@ -456,7 +455,16 @@ class AgentNode(Node):
         if problem is not None:
             self.log_error(problem)
             return
+        self.field_filed(stamp)
         self.want_step()
+
+    def field_filed(self, stamp: int) -> None:
+        """A field (or prior) of stamp [ns] is in the book: if it replaces the one the steps
+        now in flight use (it came after a timed-out step used the newest), the next step is
+        Python's, which takes the field valid at its stamp; one of a later period changes
+        nothing the compiled path runs on."""
+        if self.agent_path is not None and stamp <= self.proto.done_k * self.proto.dt_ns:
+            self.agent_path.disarm()
 
     def on_forecast(self, data: bytes) -> None:
         """A sensing run's forecast frame: the prior valid from its stamp (core.prior_of)."""
@@ -475,6 +483,7 @@ class AgentNode(Node):
         if problem is not None:
             self.log_error(problem.replace('/spill/density', '/spill/forecast'))
             return
+        self.field_filed(stamp)
         self.want_step()
 
     def on_obs(self, data: bytes) -> None:
