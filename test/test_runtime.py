@@ -288,33 +288,31 @@ def test_baseline_controllers_run_in_the_same_nodes_equal_to_the_reference(procs
     assert json.loads((out / 'summary.json').read_text())['controller'] == controller
 
 
-def test_rclpys_own_executor_flies_the_same_lockstep_mission(procs, tmp_path):
-    """SPILL_EXECUTOR=single (rclpy's SingleThreadedExecutor in every node) changes nothing
-    but speed: the run equals the reference to the last bit."""
-    out = tmp_path / 'single'
+def fly_equal_to_the_reference(procs, out: Path, env: dict[str, str]) -> None:
+    """The paper mission with 3 agents for 2 s under env: its odometry equals the reference's
+    to the last bit."""
     run_mission(procs, out, '--agents', '3', '--duration', '2.0', '--seed', '2', '--rerun', 'off',
-                env={'SPILL_EXECUTOR': 'single'})
+                env=env)
     sc = load_scenario('paper_table1', {'/**': {'agents': 3},
                                         'sim_world': {'duration': 2.0, 'seed': 2}})
     ref, _ = reference_positions(sc)
     got = odom_trajectories(out / 'bag')
     for i in range(3):
         np.testing.assert_array_equal(got[i][:100, 1:], ref[:, i, :])
+
+
+def test_rclpys_own_executor_flies_the_same_lockstep_mission(procs, tmp_path):
+    """SPILL_EXECUTOR=single (rclpy's SingleThreadedExecutor in every node) changes nothing
+    but speed: the run equals the reference to the last bit."""
+    fly_equal_to_the_reference(procs, tmp_path / 'single', {'SPILL_EXECUTOR': 'single'})
 
 
 def test_every_step_in_python_flies_the_same_lockstep_mission(procs, tmp_path):
     """SPILL_STEP_PATH=python (no compiled plain steps, the world's commands and odometries in
     Python) changes nothing but speed: the run equals the reference to the last bit, and no
-    agent says it ran a step compiled. A bad value is refused at start, naming it."""
+    agent says it ran a step compiled (test_agent_path checks that a bad value is named)."""
     out = tmp_path / 'python'
-    run_mission(procs, out, '--agents', '3', '--duration', '2.0', '--seed', '2', '--rerun', 'off',
-                env={'SPILL_STEP_PATH': 'python'})
-    sc = load_scenario('paper_table1', {'/**': {'agents': 3},
-                                        'sim_world': {'duration': 2.0, 'seed': 2}})
-    ref, _ = reference_positions(sc)
-    got = odom_trajectories(out / 'bag')
-    for i in range(3):
-        np.testing.assert_array_equal(got[i][:100, 1:], ref[:, i, :])
+    fly_equal_to_the_reference(procs, out, {'SPILL_STEP_PATH': 'python'})
     logs = ''.join(p.read_text() for p in (out / 'logs').glob('*.log'))
     assert 'mission complete' in logs and 'run by the compiled path' not in logs
 

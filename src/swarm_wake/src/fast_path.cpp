@@ -325,6 +325,50 @@ inline double load_f64(const uint8_t *p) {
 
 inline size_t align_to(size_t off, size_t n) { return (off + n - 1) / n * n; }
 
+// A message of little-endian CDR that starts with a std_msgs/Header: its stamp [ns], its body
+// (past the 4-byte encapsulation) and the body offset just past header.frame_id.
+struct Stamped {
+  int64_t t_ns;
+  const uint8_t *body;
+  size_t size;  // [bytes] of the body
+  size_t off;
+};
+
+// false for another encoding, a code that is not the topic's (mac given) or a cut header:
+// the message is then the Python callback's (which deserialises, counts or logs it).
+bool read_stamped(const uint8_t *p, size_t len, const Mac *mac, Stamped &out) {
+  if (len < 4 + 12 || p[0] != 0 || p[1] != 1) {
+    return false;
+  }
+  if (mac != nullptr && !mac->check_bytes(p, len)) {
+    return false;
+  }
+  out.body = p + 4;
+  out.size = len - 4;
+  int32_t sec;
+  std::memcpy(&sec, out.body, 4);
+  out.t_ns = static_cast<int64_t>(sec) * 1000000000LL + load_u32(out.body + 4);
+  out.off = 12 + static_cast<size_t>(load_u32(out.body + 8));
+  return out.off <= out.size;
+}
+
+// Serialized bytes (a patched, sealed template) to rcl, then to the bag part (record, unless
+// None), as SealedPublisher.publish_buffer sends and records them.
+void send_bytes(const rcl_publisher_t *publisher, uint8_t *buf, size_t size,
+                const py::object &record) {
+  rcl_serialized_message_t out = rmw_get_zero_initialized_serialized_message();
+  out.buffer = buf;
+  out.buffer_length = size;
+  out.buffer_capacity = size;
+  out.allocator = rcutils_get_default_allocator();
+  if (rcl_publish_serialized_message(publisher, &out, nullptr) != RCL_RET_OK) {
+    throw std::runtime_error(rcl_failure("rcl_publish_serialized_message"));
+  }
+  if (!record.is_none()) {
+    record(py::bytes(reinterpret_cast<const char *>(buf), size));
+  }
+}
+
 class AgentPath {
  public:
   AgentPath(py::object odom_mac, py::object cmd_mac, py::bytearray cmd_buf, size_t linear_offset,
@@ -379,7 +423,6 @@ class AgentPath {
 
   void disarm() { armed_ = false; }
 
-  bool armed() const { return armed_; }
   uint64_t stepped() const { return stepped_; }
 
   // Up to bound serialized messages of the odometry subscription (rcl_subscription_t *): the
@@ -403,22 +446,13 @@ class AgentPath {
  private:
   // One odometry message as the armed step: false, with nothing changed, when it is not.
   bool run(const uint8_t *p, size_t len) {
-    if (len < 4 + 12 || p[0] != 0 || p[1] != 1) {
-      return false;  // not little-endian CDR: Python's full deserialisation
-    }
-    if (odom_mac_ != nullptr && !odom_mac_->check_bytes(p, len)) {
-      return false;  // Python counts and logs it (sealed.Forgeries)
-    }
-    const uint8_t *body = p + 4;
-    size_t n = len - 4;
-    int32_t sec;
-    std::memcpy(&sec, body, 4);
-    uint32_t nanosec = load_u32(body + 4);
-    size_t off = 12 + static_cast<size_t>(load_u32(body + 8));  // past header.frame_id
-    if (off > n) {
+    Stamped m;
+    if (!read_stamped(p, len, odom_mac_, m)) {
       return false;
     }
-    off = align_to(off, 4);
+    const uint8_t *body = m.body;
+    size_t n = m.size;
+    size_t off = align_to(m.off, 4);
     if (off + 4 > n) {
       return false;
     }
@@ -431,7 +465,7 @@ class AgentPath {
     if (!std::isfinite(px * 0.0 + py * 0.0 + vx * 0.0 + vy * 0.0)) {
       return false;
     }
-    int64_t t = static_cast<int64_t>(sec) * 1000000000LL + nanosec;
+    int64_t t = m.t_ns;
     if (t < 0 || t % dt_ns_ != 0) {
       return false;
     }
@@ -466,17 +500,7 @@ class AgentPath {
     if (cmd_mac_ != nullptr) {
       cmd_mac_->seal_bytes(buf, size);
     }
-    rcl_serialized_message_t out = rmw_get_zero_initialized_serialized_message();
-    out.buffer = buf;
-    out.buffer_length = size;
-    out.buffer_capacity = size;
-    out.allocator = rcutils_get_default_allocator();
-    if (rcl_publish_serialized_message(publisher_, &out, nullptr) != RCL_RET_OK) {
-      throw std::runtime_error(rcl_failure("rcl_publish_serialized_message"));
-    }
-    if (!record_.is_none()) {
-      record_(py::bytes(reinterpret_cast<const char *>(buf), size));
-    }
+    send_bytes(publisher_, buf, size, record_);
     if (report) {
       status_(t);
     }
@@ -580,18 +604,8 @@ class OdometryFanout {
       if (macs_[i] != nullptr) {
         macs_[i]->seal_bytes(buf, size);
       }
-      rcl_serialized_message_t out = rmw_get_zero_initialized_serialized_message();
-      out.buffer = buf;
-      out.buffer_length = size;
-      out.buffer_capacity = size;
-      out.allocator = rcutils_get_default_allocator();
-      if (rcl_publish_serialized_message(reinterpret_cast<const rcl_publisher_t *>(publishers_[i]),
-                                         &out, nullptr) != RCL_RET_OK) {
-        throw std::runtime_error(rcl_failure("rcl_publish_serialized_message"));
-      }
-      if (!records_[i].is_none()) {
-        records_[i](py::bytes(reinterpret_cast<const char *>(buf), size));
-      }
+      send_bytes(reinterpret_cast<const rcl_publisher_t *>(publishers_[i]), buf, size,
+                 records_[i]);
     }
   }
 
@@ -620,8 +634,6 @@ class CommandIntake {
     }
   }
 
-  uint64_t booked() const { return booked_; }
-
   py::tuple take(uintptr_t pointer, size_t bound) {
     return take_offering(pointer, bound,
                          [this](const uint8_t *p, size_t len) { return run(p, len); });
@@ -629,42 +641,29 @@ class CommandIntake {
 
  private:
   bool run(const uint8_t *p, size_t len) {
-    if (len < 4 + 12 || p[0] != 0 || p[1] != 1) {
+    Stamped m;
+    if (!read_stamped(p, len, mac_, m)) {
       return false;
     }
-    if (mac_ != nullptr && !mac_->check_bytes(p, len)) {
+    size_t off = align_to(m.off, 8);  // the linear Vector3
+    if (off + 24 > m.size) {
       return false;
     }
-    const uint8_t *body = p + 4;
-    size_t n = len - 4;
-    int32_t sec;
-    std::memcpy(&sec, body, 4);
-    uint32_t nanosec = load_u32(body + 4);
-    size_t off = 12 + static_cast<size_t>(load_u32(body + 8));  // past header.frame_id
-    if (off > n) {
-      return false;
-    }
-    off = align_to(off, 8);
-    if (off + 24 > n) {
-      return false;
-    }
-    double ux = load_f64(body + off), uy = load_f64(body + off + 8);
+    double ux = load_f64(m.body + off), uy = load_f64(m.body + off + 8);
     if (!std::isfinite(ux) || !std::isfinite(uy)) {
       return false;
     }
     try {
-      book_(static_cast<int64_t>(sec) * 1000000000LL + nanosec, ux, uy);
+      book_(m.t_ns, ux, uy);
     } catch (py::error_already_set &) {
       return false;  // the Python callback books it, and logs what it raises
     }
-    ++booked_;
     return true;
   }
 
   const Mac *mac_ = nullptr;
   py::object mac_ref_;
   py::object book_;
-  uint64_t booked_ = 0;
 };
 
 }  // namespace
@@ -695,14 +694,12 @@ PYBIND11_MODULE(_fast_path, m) {
            py::arg("side"), py::arg("half_want"), py::arg("half_keep"), py::arg("boxes"),
            "arm, while the tiles near the position stay those of boxes (tiled radio).")
       .def("disarm", &AgentPath::disarm, "Leave every message to Python.")
-      .def_property_readonly("armed", &AgentPath::armed, "Whether the next step runs here.")
       .def_property_readonly("stepped", &AgentPath::stepped, "Steps run here so far [1].")
       .def("take", &AgentPath::take, py::arg("pointer"), py::arg("bound"),
            "Take up to bound odometry messages; the armed steps run, the rest come back.");
   py::class_<CommandIntake>(m, "CommandIntake")
       .def(py::init<py::object, py::object>(), py::arg("mac"), py::arg("book"),
            "One agent's command intake: checked, read and booked by book(t_ns, x, y).")
-      .def_property_readonly("booked", &CommandIntake::booked, "Commands booked here [1].")
       .def("take", &CommandIntake::take, py::arg("pointer"), py::arg("bound"),
            "Take up to bound commands; those that pass are booked, the rest come back.");
   py::class_<OdometryFanout>(m, "OdometryFanout")
