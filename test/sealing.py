@@ -17,10 +17,13 @@ def run_auth(out: Path) -> RunAuth:
 
 
 def key_args(folder: Path) -> tuple[list[str], RunAuth]:
-    """--ros-args -p pairs giving a hand-started node a new run key in folder, and that key."""
+    """--ros-args -p pairs giving a hand-started node a new run key in folder, and that key.
+    The values are single-quoted: rcl types a -p value as YAML, so a run id of hex digits alone
+    (6352618242485658, in a CI run) or of digits and an e arrived as a number and the node
+    refused it."""
     folder.mkdir(parents=True, exist_ok=True)
     p = run_auth_params(folder)
-    return (['-p', f"auth_key_file:={p['auth_key_file']}", '-p', f"run_id:={p['run_id']}"],
+    return (['-p', f"auth_key_file:='{p['auth_key_file']}'", '-p', f"run_id:='{p['run_id']}'"],
             RunAuth.from_params(p))
 
 
