@@ -193,6 +193,8 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
         np.testing.assert_array_equal(rows[:len(ref), 1:], ref[:, i, :])
     for i in range(n):
         assert f'agent {i}: published' in (logs / f'uav_{i}.log').read_text()
+        # Nobody else wrote on its command topic at its start: the quiet listen alone.
+        assert 's the twin listen (quiet)' in (logs / f'uav_{i}.log').read_text()
     # The recorder, holding the run's key, wrote none of the forgeries: it named each topic
     # once and counted them in its closing line.
     rec_log = (logs / 'recorder.log').read_text()
@@ -440,7 +442,10 @@ def test_idle_endpoints_on_a_uavs_topics_before_take_off_change_nothing(procs, r
     assert 'std_msgs/msg/Empty' not in readers('/recorder/ready')
     assert squat[1].get_subscription_count() == 0 and squat[2].get_subscription_count() == 0
     finish_like_the_reference(ros, mission, out, n, duration, seed, {})
-    assert 'listening' not in (out / 'logs' / 'uav_3.log').read_text()  # no twin wait
+    log3 = (out / 'logs' / 'uav_3.log').read_text()
+    assert 'listening' not in log3  # no twin wait
+    assert 's the twin listen (full)' in log3  # a writer on its topic: join_listen in full
+    assert 's the twin listen (quiet)' in (out / 'logs' / 'uav_2.log').read_text()
     # The recorder started on the agents' sealed hellos and names the writer none vouches for.
     rec = (out / 'logs' / 'recorder.log').read_text()
     assert "/uav_3/cmd_accel: 2 writers where the run has 1; the others are not the run's" \

@@ -17,8 +17,8 @@ from uav_agent.config import AgentConfig
 from uav_agent.core import UNKNOWN_ERROR, AgentCore
 from uav_agent.lockstep import Beacon
 from uav_agent.link_loss import RadioLoss
-from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryFields,
-                                twin_that_flew_first)
+from uav_agent.protocol import (ANSWER_AGAIN, JOIN_QUIET_S, AgentProtocol, JoinGate,
+                                OdometryFields, twin_that_flew_first)
 from uav_agent.radio import BeaconBounds, BeaconFields
 
 DT = 20_000_000  # 50 Hz [ns]
@@ -327,6 +327,50 @@ def test_joining_a_running_swarm_listens_until_it_has_stepped_two_radio_periods(
     g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
     assert not g.may_fly(0.0, True, True, 0, 0, newest_ns=-1, radio_period_ns=r)
     assert g.may_fly(1.0, True, True, 0, 0, newest_ns=-1, radio_period_ns=r)
+
+
+def test_with_no_writer_on_its_command_topic_an_agent_listens_the_quiet_listen_alone():
+    """No writer on my command topic (the graph, untiled) and no sealed command: no process
+    that passed its gate flies my id, so JOIN_QUIET_S (0.1 s) of listening replaces
+    join_listen (1 s here) and a running swarm's two radio periods; a writer there (a twin's,
+    or an idle one), a sealed command, or no count at all (tiled) keeps the full wait."""
+    r = 100_000_000
+    assert JOIN_QUIET_S == pytest.approx(0.1)
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, -1, r, cmd_writers=0)
+    assert not g.may_fly(0.09, True, True, 0, 0, -1, r, cmd_writers=0)
+    assert g.may_fly(0.1, True, True, 0, 0, -1, r, cmd_writers=0)
+    assert g.listened == (pytest.approx(0.1), pytest.approx(0.1), 'quiet')
+    # A running swarm that has not moved on: quiet, it flies all the same.
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, 40 * r, r, cmd_writers=0)
+    assert g.may_fly(0.2, True, True, 0, 0, 40 * r, r, cmd_writers=0)
+    # A writer on my topic: join_listen, then the swarm must move on two radio periods.
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, 40 * r, r, cmd_writers=1)
+    assert not g.may_fly(0.5, True, True, 0, 0, 41 * r, r, cmd_writers=1)
+    assert not g.may_fly(1.5, True, True, 0, 0, 41 * r, r, cmd_writers=1)
+    assert g.may_fly(1.6, True, True, 0, 0, 42 * r, r, cmd_writers=1)
+    assert g.listened[2] == 'full'
+    # One discovered during the quiet listen brings the full one back.
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, -1, r, cmd_writers=0)
+    assert not g.may_fly(0.2, True, True, 0, 0, -1, r, cmd_writers=1)
+    assert not g.may_fly(0.9, True, True, 0, 0, -1, r, cmd_writers=0)  # listening since 0.0
+    assert g.may_fly(1.0, True, True, 0, 0, -1, r, cmd_writers=0)
+    # Tiled (no count) or sealed commands on my topic: the full waits.
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 0, None, r, cmd_writers=None)
+    assert not g.may_fly(0.5, True, True, 0, 0, None, r, cmd_writers=None)
+    assert g.may_fly(1.0, True, True, 0, 0, None, r, cmd_writers=None)
+    g = JoinGate(3, 0.0, 30.0, 1.0, 5.0)
+    assert not g.may_fly(0.0, True, True, 0, 1, -1, r, cmd_writers=0)
+    assert not g.may_fly(5.5, True, True, 0, 1, -1, r, cmd_writers=0)  # peer_timeout from 1.0
+    # A twin's beacons refuse it whatever the graph says.
+    with pytest.raises(ConfigError, match='already in use'):
+        JoinGate(3, 0.0, 30.0, 1.0, 5.0).may_fly(0.2, True, True, 1, 0, -1, r, cmd_writers=0)
+    # join_listen below the quiet listen stays what it is.
+    assert JoinGate(3, 0.0, 30.0, 0.0, 5.0).may_fly(0.0, True, True, 0, 0, -1, r, cmd_writers=0)
 
 
 # --- what agents broadcast and what the world does with their commands ------------------------

@@ -17,6 +17,7 @@ from coverage_msgs.msg import (AgentHello, AuthAccelStamped, AuthClock, AuthOdom
                                AuthTwistStamped, CoverageMetrics, DensityField,
                                OilObservation, RadioLinks, SprayCommand, SprayDeposits)
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -33,7 +34,7 @@ from swarm_common.lean_executor import LeanExecutor
 from swarm_common.mission import (MISSION_SPECS, command_topic, mission_config, radio_divider,
                                   sensing)
 from swarm_common.observation import check_sensing
-from swarm_common.node_main import exit_with, make_executor, run_node
+from swarm_common.node_main import exit_now, make_executor, run_node
 from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import LATCHED, LATCHED_IN, STREAM_OUT, step_inputs
@@ -58,6 +59,9 @@ for _name in ('step', 'apply', 'observe', 'metrics'):
 # that have not answered [s, wall]: far above a step's normal latency (milliseconds), far below
 # step_timeout and peer_timeout. Longer when the steps themselves are slow (SendAgainDelay).
 SEND_AGAIN_S = 1.0
+# At the end, how long the world waits for its readers to acknowledge the last messages
+# [s, wall]: the fixed wait it replaced (a stalled or dead reader never acknowledges).
+LAST_DELIVERY_S = 0.3
 
 RUNTIME_SPECS = [
     Param('exit_when_done', True, 'exit once the mission duration is reached'),
@@ -560,11 +564,25 @@ class WorldNode(Node):
                 f'{sorted(set(range(self.n)) - self.core.alive)}')
             self.get_logger().info('world: published ' + ', '.join(
                 f'{t} {n}' for t, n in self.sent.items()))
-            # Let subscribers take the last messages before the process exits.
-            self.spin_until(lambda: False, 0.3)
+            self.wait_delivered(LAST_DELIVERY_S)
         if not self.exit_when_done:
             while rclpy.ok():
                 self.executor_.spin_once(timeout_sec=0.1)
+
+    def wait_delivered(self, timeout_s: float) -> bool:
+        """Until every reliable reader has acknowledged what the world sent (its last state,
+        metrics and dose map, before the process exits), at most timeout_s [s, wall]; True
+        if all did. Readers acknowledge the writer's periodic heartbeat (100 ms, the project's
+        Fast DDS profile), so this takes up to one period, not a fixed wait."""
+        deadline = time.monotonic() + timeout_s
+        pubs = [self.clock_pub, self.tick_pub, self.deposits_pub, self.metrics_pub,
+                self.dose_pub, *self.odom_pubs, *self.links_pubs, *self.obs_pubs]
+        for p in pubs:
+            left = deadline - time.monotonic()
+            if p is not None and (left <= 0.0 or not p.pub.wait_for_all_acked(
+                    Duration(nanoseconds=int(left * 1e9)))):
+                return False
+        return True
 
     def run_lockstep(self) -> None:
         core = self.core
@@ -640,4 +658,4 @@ cpu_ledger.charge_method(WorldNode, 'send_odometry', 'send')
 
 
 def main(args=None) -> None:
-    exit_with(run_node('sim_world', WorldNode, args))
+    exit_now(run_node('sim_world', WorldNode, args))

@@ -294,10 +294,14 @@ class AgentNode(Node):
         # saw a twin fly when it did not wait), so listen peer_timeout first.
         rivals = self.twin_commands
         others = [b.stamp_ns for i, b in self.proto.radio.last.items() if i != self.id]
+        # Untiled, heard_all is the graph's: a writer on my command topic that it shows
+        # (a twin's, made at its gate, or an idle one) keeps the full join_listen.
+        writers = self.count_publishers(self.own_cmd_sub.topic_name) \
+            if self.tiles is None else None
         go = self.gate.may_fly(self.now_s(), heard_all, bool(self.proto.book.fields),
                                self.proto.radio.impostors, rivals,
                                max(others, default=-1) if self.tiles is None else None,
-                               self.radio_ns)
+                               self.radio_ns, writers)
         self.log_notes(self.gate.notes)
         if not go or not self.world_matched():
             self.log_waiting(go, heard_all)
@@ -316,7 +320,9 @@ class AgentNode(Node):
         self.get_logger().info(
             f'agent {self.id} ready ({self.config.controller}, {"lockstep" if self.lockstep else "realtime"}); '
             + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
-               if self.tiles is None else f'tiled radio, {self.mission.radio_tile:g} m tiles'))
+               if self.tiles is None else f'tiled radio, {self.mission.radio_tile:g} m tiles')
+            + '; after {:.2f} s, of which {:.2f} s the twin listen ({})'.format(
+                *self.gate.listened))
 
     def make_agent_path(self) -> AgentPath | None:
         """The compiled path of the steps between radio steps (swarm_wake.AgentPath), on the

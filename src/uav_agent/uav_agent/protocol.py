@@ -337,6 +337,13 @@ class AgentProtocol:
         return True
 
 
+# How long a starting agent listens once every peer is heard when no other writer is on its
+# command topic [s, wall]: the endpoints of a remote participant arrive in one discovery
+# exchange (its SEDP announcements), so one already flying my id shows its command writer
+# with the beacon writer that completed heard_all; this covers their spread on a loaded host.
+JOIN_QUIET_S = 0.1
+
+
 class JoinGate:
     """When a starting agent may fly: it has a field, has heard every peer (or waited
     ready_timeout), has listened join_listen more (a twin shows itself by its beacons), and,
@@ -358,11 +365,21 @@ class JoinGate:
         self.listen_stamp: int | None = None  # the same when join_listen began [ns]
         self.notes: list[tuple[str, str]] = []
         self.waiting = 'not asked yet'  # what the last may_fly waited for (the start-up log)
+        # A writer on my command topic was seen (or none can be counted): the full listen.
+        self.writer_seen = False
+        # Once open: (since the start, since every peer was heard [s, wall], which listen).
+        self.listened: tuple[float, float, str] | None = None
 
     def may_fly(self, now: float, heard_all: bool, have_field: bool, impostors: int,
                 cmd_publishers: int, newest_ns: int | None = None,
-                radio_period_ns: int = 0) -> bool:
-        """True once the agent may create its command publisher; ConfigError for a twin."""
+                radio_period_ns: int = 0, cmd_writers: int | None = None) -> bool:
+        """True once the agent may create its command publisher; ConfigError for a twin.
+        cmd_writers: the graph's count of writers on my command topic (None: not judged, the
+        tiled radio, whose every-peer-heard is not the graph's). A twin that flies made its
+        writer there when it passed its own gate, so while none is known and no sealed command
+        came, JOIN_QUIET_S of listening replaces join_listen and the wait for a running
+        swarm to move on: the graph has already shown every peer's endpoints (heard_all),
+        and a writer seen meanwhile brings both back for good."""
         if impostors:
             raise ConfigError(f'agent_id {self.agent_id} is already in use: {impostors} '
                               f'beacon(s) on /swarm/states carry agent_id {self.agent_id}; '
@@ -374,9 +391,17 @@ class JoinGate:
         if self.heard_all_since is None:
             self.heard_all_since = now
             self.listen_stamp = newest_ns
-        if now - self.heard_all_since < self.join_listen:
-            self.waiting = f'join_listen {self.join_listen:g} s of listening for a twin'
+        if cmd_writers is None or cmd_writers > 0:
+            self.writer_seen = True  # for good: one that leaves again may be a twin's restart
+        quiet = not self.writer_seen and cmd_publishers == 0
+        listen = min(self.join_listen, JOIN_QUIET_S) if quiet else self.join_listen
+        if now - self.heard_all_since < listen:
+            self.waiting = f'join_listen {listen:g} s of listening for a twin'
             return False
+        if quiet:
+            self.waiting = 'nothing'
+            self.listened = (now - self.started, now - self.heard_all_since, 'quiet')
+            return True
         if cmd_publishers > 0:
             # Another process commands my id, sealed: a live twin (its beacons carry my id and
             # refuse me above) or a predecessor's last commands (silent since: go on).
@@ -410,6 +435,7 @@ class JoinGate:
             self.waiting = self._moving_note(newest_ns, self.listen_stamp)
             return False
         self.waiting = 'nothing'
+        self.listened = (now - self.started, now - self.heard_all_since, 'full')
         return True
 
     @staticmethod
