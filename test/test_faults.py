@@ -167,7 +167,9 @@ def test_a_stalled_agent_gets_its_odometry_again_and_the_run_equals_the_referenc
     """SIGSTOP agent 2 for a moment mid-run: the world, hearing nothing from it for a second,
     sends it that step's odometry again (what a reader matched after the first sample would
     otherwise never get); the copies change nothing, and the run flies the reference to the
-    bit."""
+    bit. The copy may go to the others too: stopped inside a shared-memory send to the world,
+    agent 2 holds that port's lock, and nothing reaches the world until it goes on (one CI
+    run in six: the world heard no one, and sent every agent its odometry again)."""
     n, duration, seed = 4, 4.0, 3
     out = tmp_path / 'stall'
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
@@ -178,7 +180,7 @@ def test_a_stalled_agent_gets_its_odometry_again_and_the_run_equals_the_referenc
     os.kill(pids['uav_2'], signal.SIGSTOP)
     try:
         log_line(out / 'logs' / 'sim_world.log',
-                 r'sent the odometry of t = [\d.]+ s again to agent\(s\) \[2\]', 30.0)
+                 r'sent the odometry of t = [\d.]+ s again to agent\(s\) \[[\d, ]*\b2\b', 30.0)
     finally:
         os.kill(pids['uav_2'], signal.SIGCONT)
     ros.wait(lambda: not mission.running, 300.0, 'the mission to end')

@@ -1,6 +1,7 @@
 """The distributed runtime: real node processes over DDS, against the in-process reference."""
 import json
 import os
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -419,6 +420,15 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
         agent = json.loads((out / 'timing' / f'uav_{i}.json').read_text())
         assert agent['steps'] > 900 and agent['compute_ms_per_step'] > 0.0
         assert agent['process_cpu_at_first_step_s'] > 0.0  # the start-up's CPU, at least
+    # Realtime steps between radio steps run compiled too (4 of 5, less each density
+    # boundary and each step after a new field: the newest is the one a step takes).
+    logs = ''.join(f.read_text() for f in (out / 'logs').glob('uav_*.log'))
+    compiled = {int(i): int(n) for i, n in
+                re.findall(r'agent (\d+): (\d+) steps run by the compiled path', logs)}
+    assert sorted(compiled) == [0, 1, 2, 3], logs[-2000:]
+    for i, n in compiled.items():
+        steps = json.loads((out / 'timing' / f'uav_{i}.json').read_text())['steps']
+        assert 0.4 * steps < n <= 0.8 * steps, (i, n, steps)
     # The stepping's CPU without the start-up (bench.sh's scaling lines): the world's within
     # what the cores can give in its stepping wall time, the agents' less than their whole.
     assert 0.0 < world['stepping_cpu_s'] <= os.cpu_count() * world['stepping_wall_s'] + 0.5

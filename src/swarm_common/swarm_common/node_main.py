@@ -6,7 +6,13 @@ import signal
 import sys
 from typing import Callable
 
-import rclpy
+# rosidl_generator_py, which every message's type support is loaded through, imports its
+# code generator too (rosidl_parser and lark: 60-90 ms of CPU in each node process, at a
+# start that is CPU-bound on two cores). A node generates no code; the package skips that
+# part on an ImportError by design, and None in sys.modules raises one.
+sys.modules.setdefault('rosidl_generator_py.generate_py_impl', None)
+
+import rclpy  # noqa: E402 - after the line above, which must precede any type support
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 

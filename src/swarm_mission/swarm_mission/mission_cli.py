@@ -29,7 +29,7 @@ from swarm_common.bag_part import (CONFIG as PART_CONFIG, ENV as PARTS_ENV, LOST
                                     PARTS)
 from swarm_tools.bag_merge import ensure_bag
 from swarm_tools.recorder import RECORDING_LOST
-from swarm_mission.rerun_serve import READY_LINE, WebViewer
+from swarm_mission.rerun_serve import BRIDGE_READY, READY_LINE, WebViewer
 from swarm_mission.scenario import Scenario, write_params
 from swarm_mission.swarm_profile import (LARGE_SWARM_HEARTBEAT_S, SMALL_SWARM_UP_TO,
                                          large_swarm, with_heartbeat)
@@ -239,7 +239,7 @@ class Run:
                 or not server.running:
             raise RuntimeError(f'the Rerun web viewer did not start:\n{server.tail()}')
         geo = self.info.get('geo_reference')
-        self.procs.append(self._spawn('rerun_bridge', [
+        bridge = self._spawn('rerun_bridge', [
             exe('swarm_tools', 'rerun_bridge'), '--ros-args', *pf,
             '-p', ros_param('connect', v.grpc_url), '-p', f'agents:={self.sc.mission.agents}',
             '-p', f'spray_radius:={self.info["spray_radius"]!r}',
@@ -249,7 +249,14 @@ class Run:
             '-p', f'geo_lat:={float(geo["lat"]) if geo else 0.0!r}',
             '-p', f'geo_lon:={float(geo["lon"]) if geo else 0.0!r}',
             '-p', f'oil_threshold:={float(self.info["oil_threshold"])!r}',
-            '-p', f'dor:={float(self.info["dor"])!r}']))
+            '-p', f'dor:={float(self.info["dor"])!r}'])
+        self.procs.append(bridge)
+        # Subscribed before the run's nodes start: the world does not wait for it, and its
+        # Rerun import and connection take seconds on a loaded host, so a short run ended
+        # with the bridge still starting (a CI run's 4 s mission; the viewer got nothing).
+        if not wait_for(lambda: bridge.has_line(BRIDGE_READY) or not bridge.running, 60.0) \
+                or not bridge.running:
+            raise RuntimeError(f'the Rerun bridge did not start:\n{bridge.tail()}')
         print(f'[mission] live web viewer: {v.page_url}', flush=True)
 
     def watch(self, progress: Progress) -> bool:

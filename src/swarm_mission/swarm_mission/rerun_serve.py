@@ -16,6 +16,7 @@ from pathlib import Path
 from urllib.parse import quote
 
 READY_LINE = 'Hosting a web-viewer'  # what the server logs once both ports listen
+BRIDGE_READY = 'rerun_bridge ready'  # what rerun_bridge logs once it has subscribed
 MEMORY_LIMIT = '2GiB'  # the proxy's buffer for viewers that connect late: a 100-UAV run fits
 
 

@@ -326,11 +326,11 @@ class AgentNode(Node):
 
     def make_agent_path(self) -> AgentPath | None:
         """The compiled path of the steps between radio steps (swarm_wake.AgentPath), on the
-        odometry subscription; None where every step needs Python: realtime (steps run on the newest
-        inputs, not by stamp), withheld commands, or SPILL_STEP_PATH=python. (A sensing run's
-        steps between radio steps neither fuse nor wait for a sample: they run compiled.)"""
-        if step_path() == 'python' or not self.lockstep or \
-                self.config.command_drop_fraction > 0.0:
+        odometry subscription; None where every step needs Python: withheld commands, or
+        SPILL_STEP_PATH=python. (A sensing run's steps between radio steps neither fuse nor
+        wait for a sample, and a realtime run's take the field in use, the newest, which
+        field_filed disarms on: they run compiled.)"""
+        if step_path() == 'python' or self.config.command_drop_fraction > 0.0:
             return None
         path = AgentPath(self.auth.topic(self.odom_sub.topic_name).mac, self.cmd_pub.seal.mac,
                          self.cmd_writer.buf, self.cmd_writer.lin_off, self.proto.dt_ns,
@@ -407,7 +407,9 @@ class AgentNode(Node):
             return
         fields = self.proto.book.fields
         t_ns = k * self.proto.dt_ns
-        if fields.at(t_ns) is None:  # a timed-out step on the newest field: Python's
+        # Lockstep: the field valid at t_k (none: a timed-out step flew on the newest, so
+        # the next is Python's); realtime: the newest, which step k took.
+        if (fields.at(t_ns) if self.lockstep else fields.newest()) is None:
             return
         until = fields.boundary(t_ns) + fields.period
         if self.tiles is None:
@@ -466,10 +468,12 @@ class AgentNode(Node):
 
     def field_filed(self, stamp: int) -> None:
         """A field (or prior) of stamp [ns] is in the book: if it replaces the one the steps
-        now in flight use (it came after a timed-out step used the newest), the next step is
-        Python's, which takes the field valid at its stamp; one of a later period changes
-        nothing the compiled path runs on."""
-        if self.agent_path is not None and stamp <= self.proto.done_k * self.proto.dt_ns:
+        now in flight use (lockstep: it came after a timed-out step used the newest;
+        realtime: any, the newest being the one a step takes), the next step is Python's,
+        which takes the field due; in lockstep one of a later period changes nothing the
+        compiled path runs on."""
+        if self.agent_path is not None and (
+                not self.lockstep or stamp <= self.proto.done_k * self.proto.dt_ns):
             self.agent_path.disarm()
 
     def on_forecast(self, data: bytes) -> None:
