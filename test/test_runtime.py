@@ -91,19 +91,25 @@ def test_agents_packed_in_containers_fly_the_same_trajectories(paper_run):
     assert 'agent 2: published' in log and 'agent 3: published' in log
 
 
+def compiled_and_all_steps(run: Path, n: int) -> dict[int, tuple[int, int]]:
+    """Each agent's (steps run by the compiled path, steps in all) of a run folder: its closing
+    log line and its timing file; asserts that all n agents said it."""
+    logs = ''.join(p.read_text() for p in (run / 'logs').glob('uav_*.log'))
+    ran = {int(i): int(k) for i, k in
+           re.findall(r'agent (\d+): (\d+) steps run by the compiled path', logs)}
+    assert sorted(ran) == list(range(n)), logs[-2000:]
+    return {i: (k, json.loads((run / 'timing' / f'uav_{i}.json').read_text())['steps'])
+            for i, k in ran.items()}
+
+
 def test_every_step_between_radio_steps_ran_in_the_compiled_path(paper_run):
     """The lockstep runs above are bit-equal to the reference with the compiled path on (the
     default): here, it took every step it should. Radio steps (a fifth at 50 Hz control, 10 Hz
     radio; status and field boundaries fall on them) run in Python, every other one in the
     compiled path, counted by each agent's closing log line."""
-    import re
     for run in (paper_run.a, paper_run.b):
-        logs = ''.join(p.read_text() for p in (run / 'logs').glob('uav_*.log'))
-        ran = {int(i): int(n) for i, n in
-               re.findall(r'agent (\d+): (\d+) steps run by the compiled path', logs)}
-        assert sorted(ran) == [0, 1, 2, 3], logs[-2000:]
-        for i, n in ran.items():
-            steps = json.loads((run / 'timing' / f'uav_{i}.json').read_text())['steps']
+        ran = compiled_and_all_steps(run, 4)
+        for i, (n, steps) in ran.items():
             assert steps > 150 and n == sum(1 for k in range(steps) if k % 5 != 0), (i, n, steps)
 
 
@@ -422,12 +428,7 @@ def test_realtime_holds_the_control_rate_and_converges(procs, tmp_path):
         assert agent['process_cpu_at_first_step_s'] > 0.0  # the start-up's CPU, at least
     # Realtime steps between radio steps run compiled too (4 of 5, less each density
     # boundary and each step after a new field: the newest is the one a step takes).
-    logs = ''.join(f.read_text() for f in (out / 'logs').glob('uav_*.log'))
-    compiled = {int(i): int(n) for i, n in
-                re.findall(r'agent (\d+): (\d+) steps run by the compiled path', logs)}
-    assert sorted(compiled) == [0, 1, 2, 3], logs[-2000:]
-    for i, n in compiled.items():
-        steps = json.loads((out / 'timing' / f'uav_{i}.json').read_text())['steps']
+    for i, (n, steps) in compiled_and_all_steps(out, 4).items():
         assert 0.4 * steps < n <= 0.8 * steps, (i, n, steps)
     # The stepping's CPU without the start-up (bench.sh's scaling lines): the world's within
     # what the cores can give in its stepping wall time, the agents' less than their whole.
