@@ -95,9 +95,13 @@ def test_an_out_path_with_yaml_special_characters_is_kept_whole(procs, tmp_path)
 
 def test_a_mission_in_which_no_agent_flew_fails_and_says_why(procs, tmp_path):
     out = tmp_path / 'none'
+    # Agents that cannot be ready in the world's 0.1 s: on the tiled radio (a range) each
+    # listens join_listen in full, 30 s here (untiled, the quiet listen of 0.1 s can let an
+    # agent fly within the world's wait: a CI run of 0.27.0 flew).
     proc = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
                         '--agents', '2', '--duration', '1.0', '--rerun', 'off', '--set',
-                        'start_timeout=0.1'], name='mission-none')
+                        'start_timeout=0.1', '--set', 'radio_range=4.0', '--set',
+                        'join_listen=30.0'], name='mission-none')
     assert proc.wait_exit(120.0) == 1, proc.output()
     assert 'no agent flew: none was ready within start_timeout = 0.1 s' in proc.output()
 
