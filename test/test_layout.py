@@ -19,7 +19,7 @@ TOOL_LIBRARIES = {'rerun', 'matplotlib', 'rosbags', 'psutil'}
 RCLPY_MODULES = {'world_node', 'spill_model_node', 'agent_node', 'recorder', 'player',
                  'rerun_bridge', 'lean_executor', 'node_main', 'params', 'qos', 'wire',
                  'mission_cli', 'bench', 'bench_wake', 'bench_fanout', 'sealed', 'tile_radio',
-                 'hello'}
+                 'hello', 'shared_readers'}
 
 
 def modules(pkg: str) -> list[Path]:

@@ -58,6 +58,19 @@ def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, needle
     assert not out.exists()  # nothing was started or written
 
 
+@pytest.mark.parametrize('env, needle', [
+    ({'SPILL_RADIO_READERS': 'shared'}, "SPILL_RADIO_READERS = 'shared': expected one of"),
+    ({'SPILL_STEP_PATH': 'fast'}, "SPILL_STEP_PATH = 'fast': expected one of"),
+])
+def test_a_bad_node_environment_is_refused_before_anything_starts(tmp_path, env, needle):
+    out = tmp_path / 'run'
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out)],
+                       capture_output=True, text=True, timeout=120, env={**os.environ, **env})
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert needle in r.stderr
+    assert not out.exists()  # no container waited out start_timeout with a refused value
+
+
 def test_malformed_scenario_file_is_refused_naming_the_parameter(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text((ROOT / 'src/swarm_mission/scenarios/paper_table1.yaml').read_text()

@@ -9,7 +9,7 @@ import sys
 # big container takes seconds). Every node must still be destroyed and say so, and the process
 # must reach its closing usage line and exit 0.
 SCRIPT = '''
-import os, signal
+import signal
 from rclpy.node import Node
 from swarm_common.node_main import run_nodes
 
@@ -20,11 +20,14 @@ class Agentlike(Node):
         self.create_publisher(__import__("std_msgs.msg", fromlist=["String"]).String, "x", 10)
 
     def run(self):
-        os.kill(os.getpid(), signal.SIGINT)  # the first Ctrl-C
-        signal.pause()  # the KeyboardInterrupt of that SIGINT ends it
+        # The first Ctrl-C, to this thread: os.kill may hand it to a Fast DDS thread, whose
+        # handler can run after this one is already in pause(), which then waits forever
+        # (a loaded CI host hung so).
+        signal.raise_signal(signal.SIGINT)
+        signal.pause()  # not reached: the KeyboardInterrupt of that SIGINT ends it
 
     def destroy_node(self):
-        os.kill(os.getpid(), signal.SIGINT)  # the second, mid-destroy
+        signal.raise_signal(signal.SIGINT)  # the second, mid-destroy
         super().destroy_node()
         print(f"destroyed {self.i}", flush=True)
 

@@ -4,7 +4,8 @@ The paper mission as a user runs it (`mission.sh`: recorder on, authentication, 
 packing), for a few tens of seconds of sim time, several times in one invocation: with the
 ready queue (the default) and with the wait set (SPILL_WAKE=waitset), with every agent step in
 Python (SPILL_STEP_PATH=python: no compiled plain steps, the world's intake and odometry
-in Python), with null agents (the
+in Python), with a reader per agent of the topics a container's agents share
+(SPILL_RADIO_READERS=node), with null agents (the
 protocol alone: no cell, no law), each with cpu_ledger on; three times more with the ledger
 off, each right after a run of the in-process reference simulator on the same scenario (the
 compute alone, one core), for the wall-clock ratios. Each category is CPU per agent-step [us] (the agent processes' sum over N
@@ -40,13 +41,13 @@ LABELS = {'control': 'control / compute (the node\'s own math)',
 def mission_run(tag: str, work: Path, domain: int, sim_s: float, agents: int, ledger_on: bool,
                 wake: str = 'ready', sets: tuple[str, ...] = (),
                 scenario: str = 'paper_table1', recorder: str = 'source',
-                agent_path: str = 'compiled') -> dict:
+                agent_path: str = 'compiled', radio_readers: str = 'process') -> dict:
     """One mission.sh run (the paper scenario unless named), with cpu_ledger on or off and the
-    wake mode and agent path given; its ledgers, timing, processes."""
+    wake mode, agent path and radio readers given; its ledgers, timing, processes."""
     out = work / tag
     ledger = out / 'ledger'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), SPILL_WAKE=wake,
-               SPILL_STEP_PATH=agent_path)
+               SPILL_STEP_PATH=agent_path, SPILL_RADIO_READERS=radio_readers)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.pop('SPILL_CPU_LEDGER', None)
     if ledger_on:
@@ -152,6 +153,8 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
         'waitset': mission_run('floor-waitset', work, domain, sim_s, agents, True, 'waitset'),
         'python': mission_run('floor-python', work, domain, sim_s, agents, True,
                               agent_path='python'),
+        'node': mission_run('floor-node', work, domain, sim_s, agents, True,
+                            radio_readers='node'),
         'null': mission_run('floor-null', work, domain, sim_s, agents, True,
                             sets=('null_agent=true',)),
         'live': mission_run('floor-live', work, domain, sim_s, agents, True, recorder='live'),
@@ -161,6 +164,7 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
     # cores feels a neighbour's load more than the one-core reference does.
     pairs = []
     python_x = []  # stepping with every agent step in Python / its reference
+    node_x = []  # stepping with a reader per agent (SPILL_RADIO_READERS=node) / its reference
     for i in range(PAIRS):
         ref_i = float(run_reference(sc).wall_time)
         r = mission_run(f'floor-plain-{i}', work, domain, sim_s, agents, False)
@@ -169,9 +173,12 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
         py = mission_run(f'floor-python-{i}', work, domain, sim_s, agents, False,
                          agent_path='python')
         python_x.append(py['stepping_s'] / ref_i)
-    cols = ('ready', 'python', 'waitset', 'null')
+        nd = mission_run(f'floor-node-{i}', work, domain, sim_s, agents, False,
+                         radio_readers='node')
+        node_x.append(nd['stepping_s'] / ref_i)
+    cols = ('ready', 'python', 'node', 'waitset', 'null')
     head = {'ready': 'ready queue', 'python': 'every step in Python', 'waitset': 'wait set',
-            'null': 'null agents'}
+            'null': 'null agents', 'node': 'a reader per agent'}
     print(f'\nfloor table: paper mission, {agents} agents, {sim_s:g} s of sim time, recorder on, '
           f'authenticated, default packing; CPU per agent-step [us] | per world step [ms]')
     print('| line | ' + ' | '.join(f'{head[c]}: agent [us] | {head[c]}: world [ms]'
@@ -206,10 +213,11 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
           'whole run / reference |')
     print('|---|---|---|---|---|')
     print(f'| reference simulator | {ref_wall:.1f} | {ref_wall:.1f} | 1.00 | 1.00 |')
-    for c in ('plain', 'ready', 'python', 'waitset', 'null', 'live'):
+    for c in ('plain', 'ready', 'python', 'node', 'waitset', 'null', 'live'):
         r = runs[c]
         label = {'plain': 'distributed, defaults (no ledger)', 'ready': 'ready queue, ledger',
                  'python': 'every step in Python, ledger',
+                 'node': 'a reader per agent, ledger',
                  'waitset': 'wait set, ledger', 'null': 'null agents, ledger',
                  'live': 'live recorder, ledger'}[c]
         ref = pairs[0][0] if c == 'plain' else ref_wall  # the first pair's own reference
@@ -228,9 +236,13 @@ def floor(work: Path, domain: int, sim_s: float = 30.0, agents: int = 10) -> dic
     print(f'| every step in Python (SPILL_STEP_PATH=python), each right after a pair | - | '
           f'- | {", ".join(f"{x:.2f}" for x in python_x)} (median '
           f'{python_x[len(python_x) // 2]:.2f}) | - |', flush=True)
+    node_x.sort()
+    print(f'| a reader per agent (SPILL_RADIO_READERS=node), each right after a pair | - | '
+          f'- | {", ".join(f"{x:.2f}" for x in node_x)} (median '
+          f'{node_x[len(node_x) // 2]:.2f}) | - |', flush=True)
     phases = print_phases(work / 'floor-plain-0' / 'bag' / 'bag.mcap', sc)
     return {'reference_wall_s': ref_wall, 'phases': phases, 'reference_cpu_s': ref_cpu,
-            'pairs': pairs, 'python_stepping_x': python_x,
+            'pairs': pairs, 'python_stepping_x': python_x, 'node_stepping_x': node_x,
             'runs': {k: {kk: vv for kk, vv in v.items() if kk != 'procs'}
                      for k, v in runs.items()}}
 

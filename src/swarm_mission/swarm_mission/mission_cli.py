@@ -20,6 +20,8 @@ from sim_world.config import NO_AGENT_FLEW
 from swarm_mission.cli_args import parse_mission_args, run_dir
 from swarm_common.auth import RunAuth, read_key_file, run_auth_params
 from swarm_common.errors import ConfigError
+from swarm_common.shared_readers import radio_readers
+from swarm_common.step_path import step_path
 from swarm_common.node_main import LAUNCHER_ENV
 from swarm_common.timing import read_timing
 from swarm_mission.discovery import client_env, parse_server, server_argv, server_env
@@ -507,6 +509,8 @@ def mission_options(args, sc: Scenario, root: Path) -> MissionOptions:
                           f'0: one agent process per core)')
     if args.max_bag_bytes < 0:
         raise ConfigError(f'--max-bag-bytes {args.max_bag_bytes}: must be >= 0')
+    step_path()  # the nodes' environment, checked before any node starts
+    radio_readers()
     if args.key_file is not None:
         try:
             read_key_file(args.key_file)

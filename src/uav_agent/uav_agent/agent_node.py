@@ -37,6 +37,7 @@ from swarm_common.qos import (LATCHED, LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RAD
                               STREAM_OUT, step_inputs)
 from swarm_common.recent import Recent
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
+from swarm_common.shared_readers import SharedReaders, radio_readers
 from swarm_common.step_path import step_path
 from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import tile_of
@@ -78,12 +79,13 @@ _PARSED = Recent(VOUCHED_KEPT)
 
 class AgentNode(Node):
     def __init__(self, agent_id: int | None = None, timers: bool = True,
-                 services: bool = True) -> None:
+                 services: bool = True, shared: SharedReaders | None = None) -> None:
         """One agent; agent_id given: in namespace /uav_<agent_id> with that agent_id (a
         container's node), else both from the command line. timers False: the
         start-up and timeout checks are left to the caller (a container calls poll() of all
         its nodes from one timer). services False: no parameter or type description services
-        (container.py says why)."""
+        (container.py says why). shared: the process's readers of the topics all its agents
+        read alike (a container's; shared_readers.py), else this node's own."""
         # Time is the odometry's stamp: an agent no longer hears /clock, one
         # delivery per agent per step fewer, and its timers are wall-clock waits anyway.
         over = [Parameter('use_sim_time', value=False)]
@@ -109,7 +111,8 @@ class AgentNode(Node):
         if self.id >= self.n:
             raise ConfigError(f"parameter 'agent_id' = {self.id} is outside [0, {self.n - 1}] "
                               f"for 'agents' = {self.n}")
-        step_path()  # a bad SPILL_STEP_PATH is refused before anything starts
+        step_path()  # a bad SPILL_STEP_PATH or SPILL_RADIO_READERS is refused before anything
+        radio_readers()  # starts
         self.auth = RunAuth.from_params(p)
         warn_if_unauthenticated(self, self.auth, 'steer this agent')
         check_sensing(m)
@@ -152,6 +155,7 @@ class AgentNode(Node):
         self.answered_at = -math.inf  # wall time of the last [s, monotonic]
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.throttle = LogThrottle(1.0)
+        self.shared = shared if shared is not None else SharedReaders()
 
         # A beacon reader and writer: the lossy radio is best effort and volatile both ways.
         radio, radio_out = (RADIO, RADIO_OUT) if cfg.radio_reliability == 'reliable' \
@@ -172,8 +176,8 @@ class AgentNode(Node):
         self.spray_pub = SealedPublisher(self, SprayCommand, 'cmd_spray', STREAM_OUT, auth)
         self.links_sub = None
         if self.tiles is None:
-            sealed_subscription(self, AgentState, '/swarm/states', self.on_beacon, radio, auth,
-                                self.forgeries)
+            self.shared.subscribe(self, AgentState, '/swarm/states', self.on_beacon, radio, auth,
+                                  self.forgeries)
         else:
             self.links_sub = sealed_subscription(self, RadioLinks, 'radio_links', self.on_links,
                                                  step_inputs(self.proto.lockstep), auth,
@@ -181,15 +185,15 @@ class AgentNode(Node):
         self.obs_sub = None
         self.belief_pub = None
         if self.sensing:  # never the truth: the forecast and this UAV's own sensor
-            sealed_subscription(self, OilForecast, '/spill/forecast', self.on_forecast,
-                                LATCHED_IN, auth, self.forgeries)
+            self.shared.subscribe(self, OilForecast, '/spill/forecast', self.on_forecast,
+                                  LATCHED_IN, auth, self.forgeries)
             self.obs_sub = sealed_subscription(self, OilObservation, 'oil_obs', self.on_obs,
                                                step_inputs(self.proto.lockstep), auth,
                                                self.forgeries)
             self.belief_pub = SealedPublisher(self, DensityField, 'belief', STREAM_OUT, auth)
         else:
-            sealed_subscription(self, DensityField, '/spill/density', self.on_density,
-                                LATCHED_IN, auth, self.forgeries)
+            self.shared.subscribe(self, DensityField, '/spill/density', self.on_density,
+                                  LATCHED_IN, auth, self.forgeries)
         # Raw: only stamp, position and velocity are read, straight from the CDR bytes.
         self.odom_sub = sealed_subscription(self, AuthOdometry, 'odom', self.on_odom,
                                             step_inputs(self.proto.lockstep), auth,
@@ -286,9 +290,7 @@ class AgentNode(Node):
     def check_ready(self) -> None:
         # Tiled, the first beacons wait in their writers' history for a late reader, and no
         # agent can know who publishes near it before its first odometry.
-        heard_all = self.tiles is not None or (
-            self.beacon_pub.get_subscription_count() >= self.n and
-            self.count_publishers('/swarm/states') >= self.n)
+        heard_all = self.tiles is not None or self.radio_processes() is not None
         # A publisher on my command topic: even authenticated it may be a twin holding the key,
         # and its beacons, which tell, can take longer than join_listen to arrive (a CI run
         # saw a twin fly when it did not wait), so listen peer_timeout first.
@@ -320,9 +322,21 @@ class AgentNode(Node):
         self.get_logger().info(
             f'agent {self.id} ready ({self.config.controller}, {"lockstep" if self.lockstep else "realtime"}); '
             + (f'{self.count_publishers("/swarm/states")} of {self.n} beacon publishers heard'
+               + f' in {self.radio_processes()} processes'
                if self.tiles is None else f'tiled radio, {self.mission.radio_tile:g} m tiles')
             + '; after {:.2f} s, of which {:.2f} s the twin listen ({})'.format(
                 *self.gate.listened))
+
+    def radio_processes(self) -> int | None:
+        """Untiled: the number of processes flying agents once every agent's beacon writer is
+        on the graph and my beacon writer has matched the radio reader of each of their
+        processes (a container's agents share one: shared_readers.py), else None. A volatile
+        reader matched after my first beacon would miss it, and its agents would wait
+        peer_timeout for it."""
+        if self.count_publishers('/swarm/states') < self.n:
+            return None
+        p = self.shared.radio_processes(self, '/swarm/states', self.now_s())
+        return p if p is not None and self.beacon_pub.get_subscription_count() >= p else None
 
     def make_agent_path(self) -> AgentPath | None:
         """The compiled path of the steps between radio steps (swarm_wake.AgentPath), on the
@@ -433,9 +447,12 @@ class AgentNode(Node):
         if not gate_open:
             parts.append(f'the join gate waits for {self.gate.waiting}')
         if not heard_all:
-            parts.append(f'{self.beacon_pub.get_subscription_count()} readers and '
-                         f'{self.count_publishers("/swarm/states")} writers of /swarm/states '
-                         f'matched of {self.n}')
+            p = self.shared.radio_processes(self, '/swarm/states', self.now_s())
+            parts.append(f'{self.count_publishers("/swarm/states")} of {self.n} writers of '
+                         f'/swarm/states on the graph, my beacons matched by '
+                         f'{self.beacon_pub.get_subscription_count()} readers, of '
+                         + ('processes not all showing their reader' if p is None else
+                            f'{p} processes'))
         if not self.world_matched():
             parts.append("the world's odom" + ('' if self.links_sub is None else
                                                  ', radio_links') +

@@ -2,10 +2,13 @@
 
 Each node is the same AgentNode as a one-agent process: its own namespace /uav_<i>, parameters
 (the params file's /**/uav_agent section with its own agent_id), state and DDS endpoints.
-They share nothing in Python but the executor and one wall timer that polls each node's
-start-up and timeout checks: every beacon, field and command still crosses DDS (inside one
-participant, Fast DDS delivers between them in-process). One executor spins them all, so they
-run one callback at a time, as K processes on one core would.
+They share the executor, one wall timer that polls each node's start-up and timeout checks,
+and one reader of each topic they all read alike (the beacons of /swarm/states, the field:
+swarm_common/shared_readers.py), whose every sealed sample each node files in its own state:
+Fast DDS delivers a beacon once into the process, not K times. Every beacon, field and command
+still crosses DDS (inside one participant, Fast DDS delivers between them in-process); each
+node has its own writers and its own readers of its own topics. One executor spins them all,
+so they run one callback at a time, as K processes on one core would.
 
     uav_agent_container --agent-ids 0,1,2 [--parameter-services off] --ros-args --params-file p.yaml
 
@@ -79,8 +82,12 @@ def main(args: list[str] | None = None) -> None:
 def make_nodes(ids: list[int], services: bool = True) -> list:
     """The container's agent nodes and the one timer that polls them all (start-up and
     timeout checks), so that the process wakes 20 times a second for them, not 20 K."""
+    from swarm_common.shared_readers import SharedReaders, radio_readers
     from uav_agent.agent_node import AgentNode
-    nodes = [AgentNode(i, timers=False, services=services) for i in ids]
+    # One reader of the beacons and of the field for all of them (SPILL_RADIO_READERS=node:
+    # each its own).
+    shared = SharedReaders() if radio_readers() == 'process' else None
+    nodes = [AgentNode(i, timers=False, services=services, shared=shared) for i in ids]
 
     def poll() -> None:
         for n in nodes:
