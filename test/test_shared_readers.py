@@ -126,3 +126,66 @@ def test_radio_processes_reads_the_graph_of_agent_writers_and_readers(context):
     finally:
         for n in agents:
             n.destroy_node()
+
+
+def test_a_node_joining_a_shared_tile_reader_gets_each_writers_last_samples_then_the_live_ones(
+        context):
+    """What a new transient-local reader of KEEP_LAST writers would get, from the shared
+    reader's own history; the reader goes with the last node that reads it."""
+    from swarm_common.qos import TILE_IN, TILE_OUT
+    from uav_agent.tile_radio import beacon_sender
+    auth = RunAuth(MASTER, 'run-t')
+    a, b = (rclpy.create_node('uav_agent', namespace=f'/uav_{i}', context=context)
+            for i in range(2))
+    sender = rclpy.create_node('tile_probe', context=context)
+    topic = '/swarm/tile/x0y0'
+    shared, private = SharedReaders(), SharedReaders(private=True)
+    got_a: list[bytes] = []
+    got_b: list[bytes] = []
+    lean = LeanExecutor(a, b, sender)
+    spin = lambda dt: lean.spin_once(dt)  # noqa: E731
+    try:
+        shared.subscribe(a, AgentState, topic, got_a.append, TILE_IN, auth, Forgeries(a), 2,
+                         beacon_sender)
+        pub = sender.create_publisher(AgentState, topic, TILE_OUT)
+        wait_until(lambda: pub.get_subscription_count() >= 1, 20.0, 'the tile reader',
+                   poll=spin)
+        seal = auth.topic(topic)
+
+        def beacon(agent: int, sec: int) -> bytes:
+            m = AgentState(agent_id=agent)
+            m.header.stamp.sec = sec
+            return seal.seal(serialize_message(m))
+        early = [beacon(1, 1), beacon(1, 2), beacon(2, 2), beacon(1, 3)]
+        for data in early:
+            pub.publish(data)
+        wait_until(lambda: len(got_a) == 4, 20.0, 'the early beacons', poll=spin)
+        # b joins: agent 1's last two and agent 2's one, in the order they came.
+        shared.subscribe(b, AgentState, topic, got_b.append, TILE_IN, auth, Forgeries(b), 2,
+                         beacon_sender)
+        assert got_b == [early[1], early[2], early[3]]
+        late = beacon(2, 3)
+        pub.publish(late)
+        wait_until(lambda: len(got_a) == 5 and len(got_b) == 4, 20.0, 'the live beacon',
+                   poll=spin)
+        assert got_a == early + [late] and got_b[-1] == late
+        # a leaves; b still reads; with b gone the reader is destroyed.
+        shared.unsubscribe(topic, got_a.append)
+        pub.publish(beacon(1, 4))
+        wait_until(lambda: len(got_b) == 5, 20.0, 'a beacon for b alone', poll=spin)
+        assert len(got_a) == 5 and sender.count_subscribers(topic) == 1
+        shared.unsubscribe(topic, got_b.append)
+        wait_until(lambda: sender.count_subscribers(topic) == 0, 20.0, 'the reader gone',
+                   poll=spin)
+        # A node's private readers keep no history: nobody else joins them.
+        seen: list[bytes] = []
+        private.subscribe(a, AgentState, topic, seen.append, TILE_IN, auth, Forgeries(a), 2,
+                          beacon_sender)
+        wait_until(lambda: len(seen) >= 1, 20.0, "the writer's own history", poll=spin)
+        again: list[bytes] = []
+        private.subscribe(a, AgentState, topic, again.append, TILE_IN, auth, Forgeries(a), 2,
+                          beacon_sender)
+        assert again == []
+    finally:
+        for n in (a, b, sender):
+            n.destroy_node()

@@ -9,6 +9,13 @@ code to every node's callback, in the order they subscribed; a sample without it
 every node's Forgeries, so each node's closing line still counts what it refused. What the
 nodes do with a sample is unchanged: each files it in its own protocol state.
 
+The tiled radio's readers are shared too: the agents of a container that are near one another
+read the same tiles. A tile reader is transient local, so that an agent entering a tile gets
+the beacons its peers sent there just before (tile_radio.py); an agent that joins a reader
+another agent of its process made earlier gets them from the reader's own history instead:
+the last `depth` samples of each writer (by the beacon's agent_id), what a new DDS reader of
+a KEEP_LAST writer of that depth would get. A reader no agent reads any more is destroyed.
+
 The process's radio is then one DDS reader, not K. A node in a process of its own (a
 one-agent process, `--agents-per-process 1`) has one of its own, as before.
 SPILL_RADIO_READERS=node gives each node of a container its own readers again (as before
@@ -17,9 +24,11 @@ SPILL_RADIO_READERS=node gives each node of a container its own readers again (a
 """
 from __future__ import annotations
 
+import itertools
 import os
+from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable, Iterable
+from typing import Callable, Hashable, Iterable
 
 from rclpy.node import Node
 
@@ -39,34 +48,58 @@ GRAPH_REUSE_S = 0.05
 @dataclass
 class _Shared:
     sub: object
+    node: Node  # the node the reader was made on
     qos: object
     key: object  # the run key's identity: every node of a reader must hold the same
     callbacks: list[Callable[[bytes], None]] = field(default_factory=list)
     forgeries: list[Forgeries] = field(default_factory=list)
+    depth: int = 0  # samples kept per writer for a node that joins later [1]
+    writer_of: Callable[[bytes], Hashable] | None = None
+    kept: dict = field(default_factory=dict)  # writer -> deque of (arrival, sealed bytes)
 
 
 class SharedReaders:
-    """The shared readers of one process, by absolute topic name."""
+    """The shared readers of one process, by absolute topic name. private: the readers of a
+    node alone (a one-agent process, SPILL_RADIO_READERS=node), which keep no history, since
+    no other node joins them."""
 
-    def __init__(self) -> None:
+    def __init__(self, private: bool = False) -> None:
+        self.private = private
+        self._arrival = itertools.count()
         self._by_topic: dict[str, _Shared] = {}
         self._graph: dict[str, tuple[float, int | None]] = {}  # topic -> (read at, processes)
 
     def subscribe(self, node: Node, msg_type, topic: str, callback: Callable[[bytes], None],
-                  qos, auth: RunAuth, forgeries: Forgeries) -> object:
+                  qos, auth: RunAuth, forgeries: Forgeries, depth: int = 0,
+                  writer_of: Callable[[bytes], Hashable] | None = None) -> object:
         """callback gets every sealed sample of topic (absolute); the reader is made on the
-        first node that subscribes. ConfigError if a later node asks with another QoS or
-        another run key: one reader cannot serve both."""
+        first node that subscribes. depth > 0 (a transient-local reader): the reader keeps
+        the last depth samples of each writer (writer_of(sample) names it), and a node that
+        joins later gets them first, in the order they came. ConfigError if a later node asks
+        with another QoS or another run key: one reader cannot serve both."""
         if not topic.startswith('/'):
             raise ValueError(f'shared reader of {topic!r}: only an absolute topic name means '
                              f'the same topic to every node')
         s = self._by_topic.get(topic)
         if s is None:
-            s = self._by_topic[topic] = _Shared(None, qos, auth.key)
+            keep = 0 if self.private else depth
+            s = self._by_topic[topic] = _Shared(None, node, qos, auth.key, depth=keep,
+                                                writer_of=writer_of)
             shared = s
+            arrival = self._arrival
 
             def fan_out(data: bytes) -> None:
-                for cb in shared.callbacks:
+                if shared.depth:
+                    try:
+                        w = shared.writer_of(data)
+                    except Exception:  # noqa: BLE001 - its callbacks name a bad sample
+                        w = None
+                    got = shared.kept.get(w)
+                    if got is None:
+                        got = shared.kept[w] = deque(maxlen=shared.depth)
+                    got.append((next(arrival), data))
+                # A copy: a callback may make or drop another node's readers.
+                for cb in tuple(shared.callbacks):
                     cb(data)
 
             def refused(name: str, data: bytes) -> None:
@@ -79,7 +112,20 @@ class SharedReaders:
                               f'the nodes before it in this process (one shared reader)')
         s.callbacks.append(callback)
         s.forgeries.append(forgeries)
+        if len(s.callbacks) > 1 and s.kept:
+            for _, data in sorted(x for got in s.kept.values() for x in got):
+                callback(data)
         return s.sub
+
+    def unsubscribe(self, topic: str, callback: Callable[[bytes], None]) -> None:
+        """callback no longer gets topic's samples; the reader goes with its last node."""
+        s = self._by_topic[topic]
+        i = s.callbacks.index(callback)
+        del s.callbacks[i]
+        del s.forgeries[i]
+        if not s.callbacks:
+            s.node.destroy_subscription(s.sub)
+            del self._by_topic[topic]
 
     def readers(self) -> int:
         """The shared readers made (one per topic)."""

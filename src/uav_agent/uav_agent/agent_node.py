@@ -155,7 +155,7 @@ class AgentNode(Node):
         self.answered_at = -math.inf  # wall time of the last [s, monotonic]
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.throttle = LogThrottle(1.0)
-        self.shared = shared if shared is not None else SharedReaders()
+        self.shared = shared if shared is not None else SharedReaders(private=True)
 
         # A beacon reader and writer: the lossy radio is best effort and volatile both ways.
         radio, radio_out = (RADIO, RADIO_OUT) if cfg.radio_reliability == 'reliable' \
@@ -164,7 +164,7 @@ class AgentNode(Node):
         self.forgeries = Forgeries(self)
         # One topic every agent hears, or the tiles near each agent.
         self.tiles = TileRadio(self, m.radio_tile, m.radio_range, auth, self.forgeries,
-                               self.on_beacon) \
+                               self.on_beacon, self.shared) \
             if m.radio_tile > 0.0 else None
         hints = cfg.start_hints
         if self.tiles is not None and len(hints) == 2 * self.n:

@@ -17,19 +17,31 @@ from rclpy.node import Node
 
 from swarm_common.auth import RunAuth
 from swarm_common.qos import TILE_IN, TILE_OUT
-from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
+from swarm_common.sealed import Forgeries, SealedPublisher
+from swarm_common.shared_readers import SharedReaders
 from swarm_common.tiles import Tile, tile_of, tile_topic, tiles_near
+from swarm_common.wire import read_agent_state
 
 KEEP_READERS = 0.5  # a reader stays until its tile is this many sides beyond reach [1]
 KEEP_WRITER_STEPS = 8  # radio steps a writer outlives its last beacon (late readers) [1]
+
+
+def beacon_sender(data: bytes) -> int:
+    """A tile sample's writer, for a shared reader's history: the beacon's agent_id (an
+    agent has one writer per tile)."""
+    return read_agent_state(data)[2]
 
 
 class TileRadio:
     """The tile writers and readers of one agent node."""
 
     def __init__(self, node: Node, side: float, reach: float, auth: RunAuth,
-                 forgeries: Forgeries, on_beacon: Callable[[bytes], None]) -> None:
+                 forgeries: Forgeries, on_beacon: Callable[[bytes], None],
+                 shared: SharedReaders) -> None:
+        """shared: the process's readers (a container's agents near one another read a tile
+        through one reader, shared_readers.py)."""
         self.node = node
+        self.shared = shared
         self.side = side  # [m]
         self.reach = reach  # the radio range [m]
         self.auth = auth
@@ -46,12 +58,13 @@ class TileRadio:
         want = tiles_near(x, y, self.side, self.reach)
         keep = tiles_near(x, y, self.side, self.reach + KEEP_READERS * self.side)
         for tile in sorted(want - set(self.readers)):
-            self.readers[tile] = sealed_subscription(
+            self.readers[tile] = self.shared.subscribe(
                 self.node, AgentState, tile_topic(tile), self.on_beacon, TILE_IN, self.auth,
-                self.forgeries)
+                self.forgeries, TILE_OUT.depth, beacon_sender)
             self.subscribed += 1
         for tile in [t for t in self.readers if t not in keep]:
-            self.node.destroy_subscription(self.readers.pop(tile))
+            del self.readers[tile]
+            self.shared.unsubscribe(tile_topic(tile), self.on_beacon)
 
     def prepare(self, x: float, y: float) -> None:
         """Make the readers near (x, y) [m] and the writer of its tile now: where the agent
