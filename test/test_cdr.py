@@ -287,3 +287,15 @@ def test_spray_command_fields_read_what_rclpy_reads_and_a_cut_one_raises(frame):
         with pytest.raises(st.error):
             spray_command_fields(data[:4 + 12 + len(frame) + 1 + 3])
     assert spray_command_fields(b'\x00\x00' + bytes(30)) is None  # big-endian: rclpy reads it
+
+
+@pytest.mark.parametrize('sec, nanosec', [(0, 0), (1, 20_000_000), (312, 999_999_999),
+                                          (2**31 - 1, 1)])
+def test_the_clock_writer_sends_the_bytes_rclpy_serialises(sec, nanosec):
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from swarm_common.cdr import ClockWriter
+    w = ClockWriter()
+    w.patch(7, 7)  # a step before: every byte is patched again
+    assert bytes(w.patch(sec, nanosec)) == \
+        serialize_message(Clock(clock=Time(sec=sec, nanosec=nanosec)))

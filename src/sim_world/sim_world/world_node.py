@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 
 from swarm_common import cpu_ledger
 from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
-from swarm_common.cdr import OdometryWriter
+from swarm_common.cdr import ClockWriter, OdometryWriter
 from swarm_common.convert import (density_from_cdr, deposits_to_msg, field_cdr,
                                    observation_to_msg, time_msg)
 from swarm_common.errors import BadMessage
@@ -103,6 +103,7 @@ class WorldNode(Node):
         # at the first step of each density period, and at the end (one message a period, not
         # one a step: an extra delivery per step cost about 5 % of the lockstep step).
         self.clock_pub = SealedPublisher(self, Clock, '/clock', STREAM_OUT, None)  # plain
+        self.clock_writer = ClockWriter()
         self.tick_pub = SealedPublisher(self, AuthClock, '/world/clock', STREAM_OUT, auth)
         # Removal on: what landed in each density period, sent just before the
         # clock of the next; the spill model acts on it instead of the clock.
@@ -298,7 +299,7 @@ class WorldNode(Node):
     def publish_state(self, last: bool = False) -> None:
         t_ns = self.core.t_ns
         stamp = time_msg(t_ns)
-        self.clock_pub.publish(Clock(clock=stamp))
+        self.clock_pub.publish_buffer(self.clock_writer.patch(stamp.sec, stamp.nanosec))
         b = boundary_ns(t_ns, self.field_period_ns)
         if b != self.ticked or last:
             if b != self.ticked and self.deposits_pub is not None and \

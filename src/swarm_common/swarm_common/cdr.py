@@ -281,6 +281,19 @@ def spray_command_fields(data: bytes) -> tuple[int, int, int, bool] | None:
     return sec, nanosec, agent_id, spraying
 
 
+class ClockWriter:
+    """Serialised rosgraph_msgs/Clock: the world's /clock of every step, patched. Building a
+    Clock and a Time and serialising them in rclpy cost about a tenth of the world's turn
+    between a step's last command and the next step's first odometry."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray(_CDR_LE + b'\x00\x00' + bytes(_STAMP.size))
+
+    def patch(self, sec: int, nanosec: int) -> bytearray:
+        _STAMP.pack_into(self.buf, 4, sec, nanosec)
+        return self.buf
+
+
 class SprayWriter:
     """Serialised nozzle command for one agent: a coverage_msgs/SprayCommand template (its frame
     id and agent id set), patched per radio step with the stamp and the nozzle flag. Building
