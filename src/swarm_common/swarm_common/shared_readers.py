@@ -25,7 +25,6 @@ SPILL_RADIO_READERS=node gives each node of a container its own readers again (a
 from __future__ import annotations
 
 import itertools
-import os
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable, Hashable, Iterable
@@ -34,6 +33,7 @@ from rclpy.node import Node
 
 from swarm_common.auth import RunAuth
 from swarm_common.errors import ConfigError
+from swarm_common.node_env import env_choice
 from swarm_common.sealed import Forgeries, sealed_subscription
 
 ENV = 'SPILL_RADIO_READERS'
@@ -158,7 +158,4 @@ def participants_of_agents(writers: Iterable[tuple[str, bytes]], readers: Iterab
 def radio_readers() -> str:
     """SPILL_RADIO_READERS, checked ('process', the default: a container's nodes share their
     readers; 'node': each its own); ConfigError names another value."""
-    mode = os.environ.get(ENV, 'process')
-    if mode not in RADIO_READERS:
-        raise ConfigError(f"{ENV} = {mode!r}: expected one of {', '.join(RADIO_READERS)}")
-    return mode
+    return env_choice(ENV, RADIO_READERS)

@@ -8,9 +8,7 @@ compiled code. 'python': every step and message goes through the nodes' Python, 
 """
 from __future__ import annotations
 
-import os
-
-from swarm_common.errors import ConfigError
+from swarm_common.node_env import env_choice
 
 ENV = 'SPILL_STEP_PATH'
 STEP_PATHS = ('compiled', 'python')
@@ -18,7 +16,4 @@ STEP_PATHS = ('compiled', 'python')
 
 def step_path() -> str:
     """SPILL_STEP_PATH, checked: ConfigError names a value that is neither."""
-    mode = os.environ.get(ENV, 'compiled')
-    if mode not in STEP_PATHS:
-        raise ConfigError(f"{ENV} = {mode!r}: expected one of {', '.join(STEP_PATHS)}")
-    return mode
+    return env_choice(ENV, STEP_PATHS)

@@ -21,7 +21,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.type_description_service import START_TYPE_DESCRIPTION_SERVICE_PARAM
 
 from swarm_common import cpu_ledger
-from swarm_common.auth import AUTH_SPECS, VOUCHED_KEPT, RunAuth, warn_if_unauthenticated
+from swarm_common.auth import AUTH_SPECS, RunAuth, warn_if_unauthenticated
 from swarm_common.cdr import AgentStateWriter, SprayWriter, StampedLinearWriter
 from swarm_common.convert import (density_from_cdr, field_to_msg, forecast_from_msg,
                                    observation_from_msg, stamp_ns)
@@ -35,7 +35,6 @@ from swarm_common.params import declare_parameters
 from swarm_common.paramspec import Param
 from swarm_common.qos import (LATCHED, LATCHED_IN, RADIO, RADIO_BEST_EFFORT, RADIO_OUT,
                               STREAM_OUT, step_inputs)
-from swarm_common.recent import Recent
 from swarm_common.sealed import Forgeries, SealedPublisher, sealed_subscription
 from swarm_common.shared_readers import SharedReaders, radio_readers
 from swarm_common.step_path import step_path
@@ -43,15 +42,16 @@ from swarm_common.throttle import LogThrottle
 from swarm_common.tiles import tile_of
 from swarm_common.timebase import NS, period_ns
 from swarm_common.timing import TIMING_SPEC, write_timing
-from swarm_common.wire import read_agent_state, read_odometry
+from swarm_common.wire import read_odometry
 from swarm_wake import AgentPath
 from uav_agent.config import AGENT_SPECS, AgentConfig
 from uav_agent.core import AgentCore, AgentStep, prior_of
+from uav_agent.heard import heard_beacon
 from uav_agent.link_loss import radio_loss_of, unit_hash
 from uav_agent.lockstep import Beacon
 from uav_agent.protocol import (ANSWER_AGAIN, AgentProtocol, JoinGate, OdometryFields,
                                 StepInputs, twin_that_flew_first)
-from uav_agent.radio import BeaconBounds, BeaconFields, HeardBeacon
+from uav_agent.radio import BeaconBounds
 from uav_agent.status_wire import status_cdr
 from uav_agent.tile_radio import KEEP_READERS, TileRadio
 
@@ -70,11 +70,6 @@ RUNTIME_SPECS = [
           choices=('lockstep', 'realtime')),
     TIMING_SPEC,
 ]
-
-
-# The beacons this process parsed, for its other agents (the same sealed bytes: recent.py):
-# their fields, the checks that depend only on the run, and the Beacon (radio.HeardBeacon).
-_PARSED = Recent(VOUCHED_KEPT)
 
 
 class AgentNode(Node):
@@ -531,14 +526,11 @@ class AgentNode(Node):
         self.want_step()
 
     def on_beacon(self, data: bytes) -> None:
-        heard = _PARSED.get(data)
-        if heard is None:
-            try:
-                heard = HeardBeacon(BeaconFields(*read_agent_state(data)))
-            except Exception as exc:  # noqa: BLE001 - a corrupt beacon must not stop the agent
-                self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
-                return
-            _PARSED.put(data, heard)
+        try:
+            heard = heard_beacon(data)  # parsed once for the process's agents (heard.py)
+        except Exception as exc:  # noqa: BLE001 - a corrupt beacon must not stop the agent
+            self.get_logger().error(f'/swarm/states: dropped an undecodable beacon ({exc})')
+            return
         got = self.proto.beacon(heard)
         if got.problem is not None:
             self.log_error(got.problem)

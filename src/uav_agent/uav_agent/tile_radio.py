@@ -20,7 +20,7 @@ from swarm_common.qos import TILE_IN, TILE_OUT
 from swarm_common.sealed import Forgeries, SealedPublisher
 from swarm_common.shared_readers import SharedReaders
 from swarm_common.tiles import Tile, tile_of, tile_topic, tiles_near
-from swarm_common.wire import read_agent_state
+from uav_agent.heard import heard_beacon
 
 KEEP_READERS = 0.5  # a reader stays until its tile is this many sides beyond reach [1]
 KEEP_WRITER_STEPS = 8  # radio steps a writer outlives its last beacon (late readers) [1]
@@ -28,8 +28,8 @@ KEEP_WRITER_STEPS = 8  # radio steps a writer outlives its last beacon (late rea
 
 def beacon_sender(data: bytes) -> int:
     """A tile sample's writer, for a shared reader's history: the beacon's agent_id (an
-    agent has one writer per tile)."""
-    return read_agent_state(data)[2]
+    agent has one writer per tile), from the parse its receivers made (heard.py)."""
+    return heard_beacon(data).fields.agent_id
 
 
 class TileRadio:
