@@ -32,9 +32,24 @@ class TestNode:
         """Spin until condition() is truthy; AssertionError naming what after timeout [s]."""
         return wait_until(condition, timeout, what, poll=self.spin_for)
 
-    def wait_for_node(self, name: str, namespace: str = '/', timeout: float = 20.0) -> None:
-        self.wait(lambda: (name, namespace) in self.node.get_node_names_and_namespaces(),
-                  timeout, f'node {namespace.rstrip("/")}/{name} on the graph')
+    def wait_for_node(self, name: str, namespace: str = '/', timeout: float = 20.0,
+                      proc: Any = None) -> None:
+        """Spin until the node is on the graph. With proc (its rosproc.Proc), a process that
+        exits first ends the wait at once, and a timeout says what it printed and what the
+        graph held."""
+        def on_graph() -> bool:
+            return (name, namespace) in self.node.get_node_names_and_namespaces()
+        what = f'node {namespace.rstrip("/")}/{name} on the graph'
+        if proc is None:
+            self.wait(on_graph, timeout, what)
+            return
+        try:
+            self.wait(lambda: on_graph() or proc.poll() is not None, timeout, what)
+        except AssertionError as exc:
+            raise AssertionError(f'{exc}; the graph held {self.node.get_node_names_and_namespaces()}'
+                                 f'; {proc.name} printed:\n{proc.output()[-3000:]}') from None
+        assert on_graph(), f'{proc.name} exited with code {proc.poll()} before {what}:\n' \
+            f'{proc.output()[-3000:]}'
 
     def wait_for_topic(self, topic: str, timeout: float = 20.0) -> list[str]:
         """Types of topic once some participant has it on the graph."""

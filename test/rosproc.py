@@ -77,12 +77,14 @@ class Proc(Process):
                              f'(exit code {self.popen.poll()}); output:\n{self.output()[-3000:]}')
 
     def wait_exit(self, timeout: float) -> int:
-        """Exit code, waiting up to timeout [s]."""
+        """Exit code, waiting up to timeout [s]; then output() holds all the process printed."""
         try:
-            return self.popen.wait(timeout=timeout)
+            code = self.popen.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             raise AssertionError(f'{self.name} did not exit within {timeout} s; output:\n'
                                  f'{self.output()[-3000:]}') from None
+        self._reader.join(timeout=10.0)  # it ends once it has read what the child wrote
+        return code
 
     def group_alive(self) -> bool:
         """True while any process of the group exists."""
@@ -97,8 +99,11 @@ class Proc(Process):
     def signal_group(self, sig: int) -> None:
         self.signal(sig)
 
-    def stop(self, grace: float = 10.0) -> tuple[bool, bool]:
-        """SIGINT the group, then SIGKILL after grace [s]; return (stopped_by_sigint, gone)."""
+    def stop(self, grace: float = 30.0) -> tuple[bool, bool]:
+        """SIGINT the group, then SIGKILL after grace [s]; return (stopped_by_sigint, gone).
+        The grace is a mission.sh's own stop: it gives each node up to 10 s in turn, then
+        merges the bag and writes the run folder (on CI a mission SIGINTed mid-flight once
+        took more than 10 s)."""
         clean = True
         if self.popen.poll() is None or self.group_alive():
             self.signal_group(signal.SIGINT)

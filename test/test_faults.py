@@ -100,7 +100,10 @@ def test_realtime_killed_agent_is_dropped_and_a_restarted_one_rejoins(procs, ros
         replayed[0] += 1
     ros.node.create_timer(0.004, replay)
     noticed = sim.wait_alive(3)
-    assert noticed - killed_at < step_timeout + 2.0
+    # step_timeout of silence, then the world's next metrics; on top, a publish to the dead
+    # agent's shared-memory port may block a writer of the world's (and of this test's) up to
+    # the port health check, 1 s, more than once on a loaded machine (CI: 4.01 s once).
+    assert noticed - killed_at < step_timeout + 4.0
     for i in (0, 2, 3):  # peers stop hearing it after stale_timeout of sim time
         # [1], or [1, 2] when a transport stall after the SIGKILL held a live peer too.
         log_line(out / 'logs' / f'uav_{i}.log', r'no beacon from agent\(s\) \[[\d, ]*\b1\b')

@@ -27,7 +27,7 @@ MSG_TYPES = ['DensityField', 'SpillSlick', 'SpillState', 'AgentState', 'AgentSta
 def test_node_starts_on_graph_and_stops_on_sigint(procs, ros, package, executable, namespace,
                                                   args):
     proc = procs.node(package, executable, *args)
-    ros.wait_for_node(executable, namespace, timeout=30.0)
+    ros.wait_for_node(executable, namespace, timeout=30.0, proc=proc)
     # Its parameters can be read while it waits for the rest of the swarm (lean executor).
     name, value, (lo, hi) = PARAMETERS[package]
     node = f'{namespace.rstrip("/")}/{executable}'

@@ -75,6 +75,44 @@ def _sigterm_when_parent_dies(parent: int):
     return preexec
 
 
+class Child(subprocess.Popen):
+    """A Popen that is its child's only reaper, with wait4, so the kernel's account of the
+    child (CPU time, peak RSS) is kept as usage. Popen's own poll and wait reap with waitpid
+    under a lock of their own: a second thread reaping with wait4 beside them made one of the
+    two read ECHILD, which Popen takes for exit code 0 (a node that refused its parameters
+    with exit code 2 was once read as 0)."""
+
+    WAIT_POLL_S = 0.02  # how often wait() looks again [s]
+
+    def __init__(self, *args, **kwargs) -> None:
+        self.usage: dict[str, float] | None = None
+        self._reap_lock = threading.Lock()
+        super().__init__(*args, **kwargs)
+
+    def poll(self) -> int | None:
+        """The exit code once the child has exited, else None (reaping it then)."""
+        with self._reap_lock:
+            if self.returncode is None:
+                try:
+                    pid, status, ru = os.wait4(self.pid, os.WNOHANG)
+                except ChildProcessError:  # reaped outside this class: the code is unknown
+                    self.returncode = 0
+                    return 0
+                if pid:
+                    self.usage = {'cpu_s': round(ru.ru_utime + ru.ru_stime, 2),
+                                  'rss_mb': round(ru.ru_maxrss / 1e3, 1)}  # ru_maxrss [KiB]
+                    self.returncode = os.waitstatus_to_exitcode(status)
+            return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        """The exit code, waiting up to timeout [s] (None: for ever); TimeoutExpired after it,
+        as Popen.wait."""
+        if not wait_for(lambda: self.poll() is not None,
+                        float('inf') if timeout is None else timeout, poll=self.WAIT_POLL_S):
+            raise subprocess.TimeoutExpired(self.args, timeout)
+        return self.returncode
+
+
 class Process:
     """One child in its own process group. It writes its output to its log file itself, so a
     launcher that dies (SIGKILL) loses none of its nodes' last lines; a thread follows the file
@@ -91,31 +129,23 @@ class Process:
         self.lines: list[str] = []
         self._cond = threading.Condition()
         with open(self.log_path, 'w') as log:  # the child holds its own copy
-            self.popen = subprocess.Popen(
+            self.popen = Child(
                 list(argv), env=env, stdin=subprocess.DEVNULL, stdout=log,
                 stderr=subprocess.STDOUT, start_new_session=True, pass_fds=tuple(keep_fds),
                 preexec_fn=_sigterm_when_parent_dies(os.getpid()) if die_with_parent else None)
-        self.usage: dict[str, float] | None = None  # the kernel's account once reaped
-        self._reap_lock = threading.Lock()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
     def poll(self) -> int | None:
-        """The exit code once the child has exited, else None. This launcher reaps its
-        children with wait4 so that the kernel's rusage of each (CPU time, peak RSS) is data
-        the run folder keeps, not a line parsed from its log."""
-        with self._reap_lock:
-            if self.popen.returncode is None:
-                try:
-                    pid, status, ru = os.wait4(self.popen.pid, os.WNOHANG)
-                except ChildProcessError:  # reaped elsewhere: no account, the code unknown
-                    self.popen.returncode = 0
-                    return 0
-                if pid:
-                    self.usage = {'cpu_s': round(ru.ru_utime + ru.ru_stime, 2),
-                                  'rss_mb': round(ru.ru_maxrss / 1e3, 1)}  # ru_maxrss [KiB]
-                    self.popen.returncode = os.waitstatus_to_exitcode(status)
-            return self.popen.returncode
+        """The exit code once the child has exited, else None. The child is reaped with wait4
+        (Child), so the kernel's rusage of each (CPU time, peak RSS) is data the run folder
+        keeps, not a line parsed from its log."""
+        return self.popen.poll()
+
+    @property
+    def usage(self) -> dict[str, float] | None:
+        """The kernel's account of the child once reaped: cpu_s [s], rss_mb [MB]."""
+        return self.popen.usage
 
     def wait(self, timeout: float) -> int | None:
         """The exit code, waiting up to timeout [s] (None if still running)."""
@@ -150,6 +180,9 @@ class Process:
             return any(text in line for line in self.lines)
 
     def tail(self, n: int = 15) -> str:
+        """The last n lines; of an exited child, once all it wrote is read."""
+        if self.poll() is not None and self._reader is not threading.current_thread():
+            self._reader.join(timeout=5.0)
         with self._cond:
             return '\n'.join(self.lines[-n:])
 
