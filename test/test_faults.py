@@ -156,7 +156,12 @@ def test_realtime_swarm_converges_with_a_fifth_of_the_beacons_lost(procs, tmp_pa
     assert mission.wait_exit(300.0) == 0, mission.output()[-4000:]
     assert 'matched every contract publisher: run may start' in (out / 'logs' / 'recorder.log').read_text()
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['converged_at_s'] is not None
+    # None once on CI, not seen since: say what the bag held, whether it was the swarm or the
+    # recording (the first status time at which every agent's flag is set, of the times all
+    # four reported at).
+    assert summary['converged_at_s'] is not None, (
+        summary['final_max_tracking_error_m'], summary.get('messages'), summary.get('bag_skipped'),
+        [(out / 'logs' / f'uav_{i}.log').read_text()[-1500:] for i in range(4)])
     assert summary['final_max_tracking_error_m'] < 0.1
     for i in range(4):
         _, m = log_line(out / 'logs' / f'uav_{i}.log', r'dropped (\d+) of (\d+) beacons heard')
