@@ -304,3 +304,34 @@ def test_a_heartbeat_is_set_in_a_profile_that_has_exactly_one():
     for bad in ('<a/>', one + one):
         with pytest.raises(ConfigError, match='heartbeatPeriod'):
             with_heartbeat(bad, 1.0)
+
+
+def test_a_mission_stopped_with_ctrl_c_reports_what_was_flown(procs, ros, tmp_path):
+    """SIGINT to mission.sh mid-flight (a user's Ctrl-C reaches it alone: its nodes run in
+    sessions of their own): it stops every process, exits 1, and the run folder reports the
+    start-up and the steps flown up to then, with the world's own timing of them."""
+    import signal
+    from faultkit import SimWatch
+    out = tmp_path / 'stopped'
+    mission = procs.spawn(['bash', str(ROOT / 'scripts' / 'mission.sh'), '--out', str(out),
+                           '--agents', '4', '--duration', '600', '--rerun', 'off',
+                           '--figures', 'off'], name='mission-stopped')
+    sim = SimWatch(ros)
+    sim.wait_t(3.0, timeout=120.0)
+    mission.signal_group(signal.SIGINT)
+    assert mission.wait_exit(120.0) == 1, mission.output()[-3000:]
+    assert '[mission] interrupted: stopping every process' in mission.output()
+    summary = json.loads((out / 'summary.json').read_text())
+    timing = json.loads((out / 'timing' / 'sim_world.json').read_text())
+    assert 3.0 <= summary['sim_time_s'] < 600.0
+    # The run ends where the world's sealed clock says it stopped, not at the last field
+    # boundary before (whose end refused the steps after it as outside the run).
+    assert timing['sim_s'] == pytest.approx(summary['sim_time_s'], abs=1e-9)
+    assert timing['steps'] == round(50 * timing['sim_s'])  # 50 Hz control
+    assert summary['bag_skipped'] == {}
+    assert summary['steps'] == pytest.approx(timing['steps'], abs=5)  # the last metrics'
+    assert 'stopped at sim' in (out / 'logs' / 'sim_world.log').read_text()
+    assert 0.0 < summary['startup_wall_s'] < summary['wall_time_s']
+    assert summary['stepping_real_time_factor'] == pytest.approx(
+        timing['sim_s'] / timing['stepping_wall_s'])
+    assert summary['agents_lost'] == []

@@ -8,6 +8,7 @@ The world never computes a control input; the math is in WorldCore.
 from __future__ import annotations
 
 import math
+import signal
 import time
 from functools import partial
 
@@ -90,6 +91,15 @@ class WorldNode(Node):
         self.fields: FieldBook[Field] = FieldBook(period_ns(m.density_period), keep=2)
         self.field_period_ns = period_ns(m.density_period)
         self.ticked = -1  # the field boundary of the last /world/clock [ns]
+        self.tick_ns = -1  # the stamp of the last /world/clock [ns]
+        self.state_ns = -1  # the stamp of the last state sent [ns]
+        # SIGINT and SIGTERM end the run at the step it is in, not the context at once:
+        # the world then seals the end of what was flown (/world/clock of its last
+        # state), so a stopped run's report keeps the steps after the last field
+        # boundary (they were refused as after the run's end).
+        self.stop_requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self.request_stop)
         self.deposits_sent = -1  # the boundary whose period's deposits went out early [ns]
         self.late_field = -1  # the last field boundary named as late [ns]
         self.proto = WorldProtocol(self.core.alive, self.divider)
@@ -274,6 +284,21 @@ class WorldNode(Node):
                 self.get_logger().error(f'{t} has {len(who)} publishers ({", ".join(who)}): '
                                         f'another process publishes what only this world should')
 
+    def request_stop(self, signum: int, frame) -> None:  # noqa: ARG002 - a signal handler
+        """SIGINT, SIGTERM: end the run at the step it is in (flying() turns False)."""
+        self.stop_requested = True
+
+    def flying(self) -> bool:
+        """The run goes on: no stop asked for, the context up."""
+        return not self.stop_requested and rclpy.ok()
+
+    def seal_end(self) -> None:
+        """A run stopped before its end: /world/clock of the last state sent, unless that was
+        sealed already (a boundary), so the bag says where the run ended."""
+        if 0 <= self.state_ns != self.tick_ns:
+            self.tick_pub.publish(AuthClock(clock=Clock(clock=time_msg(self.state_ns))))
+            self.tick_ns = self.state_ns
+
     def spin_until(self, cond, timeout: float, waiting_on=None, every=None) -> bool:
         """Spin until cond() or timeout [s]; waiting_on() names the subscriptions cond waits
         for, which the lean executor then waits on alone between its full spins; every =
@@ -285,7 +310,7 @@ class WorldNode(Node):
         again = time.monotonic() + every[0] if every is not None else math.inf
         while not cond():
             left = deadline - time.monotonic()
-            if left <= 0 or not rclpy.ok():
+            if left <= 0 or not self.flying():
                 return cond()
             if every is not None and time.monotonic() >= again:
                 every[1]()
@@ -307,6 +332,8 @@ class WorldNode(Node):
                 self.publish_deposits(max(self.ticked, 0), b)
             self.ticked = b
             self.tick_pub.publish(AuthClock(clock=Clock(clock=stamp)))
+            self.tick_ns = t_ns
+        self.state_ns = t_ns
         self.sent['clock'] += 1
         self.sent['odom'] += self.n
         sec, nanosec = stamp.sec, stamp.nanosec
@@ -507,7 +534,7 @@ class WorldNode(Node):
                     (not self.obs_pubs or self.obs_pubs[i].get_subscription_count() > 0)}
         deadline = time.monotonic() + self.config.start_timeout
         next_note = time.monotonic() + 5.0
-        while rclpy.ok():
+        while self.flying():
             have = ready()
             recorder_ok = not self.wait_for_recorder or self.recorder_ready
             # The deposits are volatile: the spill model must hear the first one.
@@ -532,33 +559,46 @@ class WorldNode(Node):
             self.executor_.spin_once(timeout_sec=0.05)
         self.get_logger().info(f'world: {len(self.core.alive)} agents ready, starting '
                                f'{self.config.mode} run of {self.core.steps_total} steps')
-        return rclpy.ok()
+        return self.flying()
 
     # --- the run -----------------------------------------------------------------------------
     def run(self) -> None:
         if not self.wait_for_agents():
-            if rclpy.ok():
+            if self.flying():
                 self.exit_code = NO_AGENT_FLEW
             return
         self.wall_start = time.monotonic()
         cpu_ledger.mark()
         ready_unix_s = time.time()  # epoch, as the launcher's clock
         cpu_start = time.process_time()  # this process's CPU [s], all threads
-        if self.config.mode == 'lockstep':
-            self.run_lockstep()
-        else:
-            self.run_realtime()
-        if rclpy.ok():
+        try:
+            if self.config.mode == 'lockstep':
+                self.run_lockstep()
+            else:
+                self.run_realtime()
+        finally:
+            # Also when the run was stopped (SIGINT, SIGTERM): the run folder then reports
+            # the start-up and the stepping of what was flown.
+            wall = time.monotonic() - self.wall_start
+            # A stopped run flew up to the last state it sent (it may have integrated one
+            # step more).
+            end_ns = self.state_ns if self.stop_requested and self.state_ns >= 0 else \
+                self.core.t_ns
+            steps, sim = end_ns // self.core.dt_ns, end_ns / NS
+            write_timing(self.timing_dir, 'sim_world', {
+                'ready_unix_s': ready_unix_s, 'steps': steps, 'sim_s': sim,
+                'stepping_wall_s': wall, 'lost': sorted(set(range(self.n)) - self.core.alive),
+                'stepping_cpu_s': time.process_time() - cpu_start})
+        if self.stop_requested and rclpy.ok():
+            self.seal_end()
+            self.get_logger().info(f'stopped at sim {sim:.3f} s of '
+                                   f'{self.core.steps_total * self.core.dt:.3f} s (a signal)')
+            self.wait_delivered(LAST_DELIVERY_S)
+        elif rclpy.ok():
             self.observe_late()  # the last step's, before the state at the end
             self.publish_state(last=True)
             self.publish_metrics(self.core.metrics(self.field_now()))
             self.publish_dose()
-            wall = time.monotonic() - self.wall_start
-            sim = self.core.t_ns / NS
-            write_timing(self.timing_dir, 'sim_world', {
-                'ready_unix_s': ready_unix_s, 'steps': self.core.k, 'sim_s': sim,
-                'stepping_wall_s': wall, 'lost': sorted(set(range(self.n)) - self.core.alive),
-                'stepping_cpu_s': time.process_time() - cpu_start})
             self.get_logger().info(
                 f'mission complete: {self.core.k} steps, sim {sim:.1f} s in {wall:.3f} s wall '
                 f'(real-time factor {sim / max(wall, 1e-9):.2f}), lost '
@@ -567,7 +607,7 @@ class WorldNode(Node):
                 f'{t} {n}' for t, n in self.sent.items()))
             self.wait_delivered(LAST_DELIVERY_S)
         if not self.exit_when_done:
-            while rclpy.ok():
+            while self.flying():
                 self.executor_.spin_once(timeout_sec=0.1)
 
     def wait_delivered(self, timeout_s: float) -> bool:
@@ -587,7 +627,7 @@ class WorldNode(Node):
 
     def run_lockstep(self) -> None:
         core = self.core
-        while not core.done and rclpy.ok():
+        while not core.done and self.flying():
             t_ns = core.t_ns
             if self.deposits_pub is not None and \
                     boundary_ns(t_ns, self.field_period_ns) != self.ticked:
@@ -608,7 +648,7 @@ class WorldNode(Node):
                                self.config.step_timeout, due,
                                (self.again.delay(), lambda: self.send_again(radio))):
                 self.again.step_took(time.monotonic() - began)
-            elif rclpy.ok():
+            elif self.flying():
                 self.declare_lost(set(self.proto.unanswered(t_ns, radio)),
                                   f'no {self.cmd_name}{"/cmd_spray" if radio else ""} within '
                                   f'{self.config.step_timeout} s')
@@ -624,7 +664,7 @@ class WorldNode(Node):
         period = core.dt
         self.quality = RealtimeQuality(self.n, core.dt_ns)
         next_tick = time.monotonic()
-        while not core.done and rclpy.ok():
+        while not core.done and self.flying():
             self.check_rivals()
             self.publish_state()
             sent = time.monotonic()
