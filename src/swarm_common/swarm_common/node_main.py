@@ -169,11 +169,12 @@ def exit_with(code: int) -> None:
 def exit_now(code: int) -> None:
     """Exit with code at once, without the interpreter's teardown: for a node process whose
     run_nodes has closed its part, destroyed its nodes and shut rclpy down (its endpoints are
-    gone from the graph, its logging finished). That teardown (every module's objects, then
-    the C++ libraries' static destructors) took 0.24-0.38 s of wall per process here, and a
-    mission stops its other nodes only once the world has exited: the world's exit is on the
-    run's path, the others' overlap (they exit normally). Not for a process that leaves work
-    to atexit (the Rerun bridge's stream flushes there)."""
+    gone from the graph, its logging finished), and for mission.sh once its run folder is
+    written. That teardown (every module's objects, then the C++ libraries' static
+    destructors) took 0.24-0.38 s of wall per process here, and a mission stops its other
+    nodes only once the world has exited: the world's exit is on the run's path, the others'
+    overlap (they exit normally). Not for a process that leaves work to atexit (the Rerun
+    bridge's stream flushes there)."""
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

@@ -22,7 +22,7 @@ from swarm_common.auth import RunAuth, read_key_file, run_auth_params
 from swarm_common.errors import ConfigError
 from swarm_common.shared_readers import radio_readers
 from swarm_common.step_path import step_path
-from swarm_common.node_main import LAUNCHER_ENV
+from swarm_common.node_main import LAUNCHER_ENV, exit_now
 from swarm_common.timing import read_timing
 from swarm_mission.discovery import client_env, parse_server, server_argv, server_env
 from swarm_mission.launch import (Process, checkout_root, claim_free_domain, cpu_report, exe,
@@ -607,4 +607,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     ok = fly(sc, opts, domain_lock)
     del domain_lock
-    sys.exit(0 if ok else 1)
+    # Without the interpreter's teardown: the run folder is written, every child reaped, the
+    # progress node's context shut down and the export joined; what is left is freeing
+    # rclpy's, numpy's and rosbags' modules, 0.2 s of every run's end.
+    exit_now(0 if ok else 1)
