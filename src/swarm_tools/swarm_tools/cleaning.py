@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 from spill_model.surface_oil import BUDGET_KEYS, CleaningTotals
+from swarm_tools.series import latest_at
 
 BUDGET_COLUMNS = tuple(f'budget_{k}_kg' for k in BUDGET_KEYS)
 CLEANING_COLUMNS = ('surface_m3', 'dispersed_m3', 'other_fates_m3') + BUDGET_COLUMNS
@@ -53,9 +54,5 @@ def cleaning_summary(series: Sequence[tuple[float, CleaningTotals]], dispersant_
 def cleaning_at(series: Sequence[tuple[float, CleaningTotals]], t: float
                 ) -> CleaningTotals | None:
     """The budget valid at sim time t [s]: the last one stamped at or before t."""
-    found = None
-    for s, c in series:
-        if s > t + 1e-9:
-            break
-        found = c
-    return found
+    found = latest_at(series, t)
+    return found[1] if found is not None else None

@@ -178,9 +178,12 @@ def radio_series(content: BagContent, ids: list[int]) -> list[tuple[float, int, 
                                                             content.agents[i].beacons))
     latest: dict[int, tuple[int, int, int]] = {}
     out: list[tuple[float, int, int, int]] = []
+    total = (0, 0, 0)
     for t, i, c in events:
+        # A running sum (summing every agent's latest at each event was quadratic in N).
+        was = latest.get(i, (0, 0, 0))
         latest[i] = c
-        total = tuple(int(sum(v[k] for v in latest.values())) for k in range(3))
+        total = tuple(int(total[k] + c[k] - was[k]) for k in range(3))
         if out and out[-1][0] == t:
             out[-1] = (t, *total)
         else:

@@ -18,6 +18,7 @@ from swarm_common.grid import Field
 from spill_model.surface_oil import CleaningTotals
 from swarm_tools.chattering import chattering
 from swarm_tools.cleaning import CLEANING_COLUMNS, cleaning_at, cleaning_row, cleaning_summary
+from swarm_tools.series import latest_at
 from sim_world.config import WORLD_SPECS
 from sim_world.dispersant import DoseTotals, aircraft_pass
 from sim_world.world_core import MetricsRow
@@ -102,12 +103,8 @@ METRICS_COLUMNS = [f.name for f in fields(MetricsRow)] + list(CLEANING_COLUMNS) 
 
 def radio_at(series: list[tuple[float, int, int, int]], t: float) -> tuple[int, int, int] | None:
     """The swarm's radio counters at t [s]: the last entry of series at or before t."""
-    best = None
-    for row in series:
-        if row[0] > t + 1e-9:
-            break
-        best = row[1:]
-    return best
+    found = latest_at(series, t)
+    return found[1:] if found is not None else None
 
 
 def radio_summary(series: list[tuple[float, int, int, int]], info: dict[str, Any],
@@ -164,9 +161,9 @@ def write_metrics_csv(rows: Iterable[MetricsRow], path: Path,
             b = radio_at(radio or [], r.t)
             if b is not None:
                 row.update(zip(RADIO_COLUMNS, b))
-            held = [x for x in beliefs or [] if x[0] <= r.t + 1e-9]
-            if held:
-                row.update(zip(SENSING_COLUMNS, held[-1][1:]))
+            held = latest_at(beliefs or [], r.t)
+            if held is not None:
+                row.update(zip(SENSING_COLUMNS, held[1:]))
             w.writerow(row)
 
 
