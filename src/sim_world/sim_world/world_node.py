@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import signal
+import threading
 import time
 from functools import partial
 
@@ -98,8 +99,9 @@ class WorldNode(Node):
         # state), so a stopped run's report keeps the steps after the last field
         # boundary (they were refused as after the run's end).
         self.stop_requested = False
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self.request_stop)
+        if threading.current_thread() is threading.main_thread():  # where Python allows it
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self.request_stop)
         self.deposits_sent = -1  # the boundary whose period's deposits went out early [ns]
         self.late_field = -1  # the last field boundary named as late [ns]
         self.proto = WorldProtocol(self.core.alive, self.divider)
