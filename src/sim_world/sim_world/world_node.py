@@ -550,6 +550,13 @@ class WorldNode(Node):
                     self.get_logger().error(f'no agent ready within {self.config.start_timeout} s '
                                             f'(expected ids 0..{self.n - 1}); giving up')
                     return False
+                if not self.fields:  # nothing to integrate the spray against: no run
+                    self.get_logger().error(
+                        f'no spill field on /spill/density within {self.config.start_timeout} s '
+                        f'({self.count_publishers("/spill/density")} publisher(s) on the graph, '
+                        f'{len(have)} agent(s) ready); giving up')
+                    self.exit_code = 1
+                    return False
                 self.declare_lost(missing, f'not ready within {self.config.start_timeout} s')
                 break
             if time.monotonic() > next_note:
@@ -566,7 +573,7 @@ class WorldNode(Node):
     # --- the run -----------------------------------------------------------------------------
     def run(self) -> None:
         if not self.wait_for_agents():
-            if self.flying():
+            if self.flying() and self.exit_code == 0:
                 self.exit_code = NO_AGENT_FLEW
             return
         self.wall_start = time.monotonic()
