@@ -32,7 +32,7 @@ def test_a_child_waited_on_from_two_threads_reads_its_own_exit_code_and_keeps_it
 
 
 def test_a_childs_wait_times_out_as_popens_does():
-    child = Child([sys.executable, '-c', 'import time; time.sleep(30)'])
+    child = Child([sys.executable, '-c', 'import signal; signal.pause()'])  # until killed
     try:
         with pytest.raises(subprocess.TimeoutExpired):
             child.wait(0.2)

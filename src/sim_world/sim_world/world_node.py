@@ -297,7 +297,7 @@ class WorldNode(Node):
     def seal_end(self) -> None:
         """A run stopped before its end: /world/clock of the last state sent, unless that was
         sealed already (a boundary), so the bag says where the run ended."""
-        if 0 <= self.state_ns != self.tick_ns:
+        if self.state_ns >= 0 and self.state_ns != self.tick_ns:
             self.tick_pub.publish(AuthClock(clock=Clock(clock=time_msg(self.state_ns))))
             self.tick_ns = self.state_ns
 

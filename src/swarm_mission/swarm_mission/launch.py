@@ -149,8 +149,10 @@ class Process:
 
     def wait(self, timeout: float) -> int | None:
         """The exit code, waiting up to timeout [s] (None if still running)."""
-        wait_for(lambda: self.poll() is not None, timeout, poll=0.02)
-        return self.poll()
+        try:
+            return self.popen.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
 
     def _read(self) -> None:
         """Follow the log until the child has exited and all it wrote is read."""
