@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 import rclpy
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64
 
 from rosproc import wait_until
@@ -190,3 +190,39 @@ def test_a_node_with_after_wake_gets_its_deferred_call_once_after_the_drains(con
     wait_until(lambda: 'step' in log, 20.0, 'the deferred call', poll=lambda dt: ex.spin_once(dt))
     assert log == [0, 1, 2, 3, 'step']  # every message filed first, then one call
     assert node.after_wake == []
+
+
+class _AnnouncesNothingAtTheWatch:
+    """A ReadyQueue that loses what the middleware tells when a callback is set: the window in
+    rmw_fastrtps's set_on_new_message_callback (the unread count read before the callback is
+    stored, outside the listener's lock), where a sample that arrives is announced to
+    nobody."""
+
+    def __init__(self) -> None:
+        self.queue = ReadyQueue()
+
+    def watch_subscription(self, pointer: int) -> int:
+        token = self.queue.watch_subscription(pointer)
+        self.queue.wait(0)  # the announcement of what was already there, lost
+        return token
+
+    def __getattr__(self, name: str):
+        return getattr(self.queue, name)
+
+
+def test_a_latched_sample_nobody_announced_is_taken_once_its_subscription_is_watched(context):
+    node = rclpy.create_node('rq_unannounced', context=context)
+    latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    got: list[int] = []
+    node.create_subscription(UInt64, '/rq/field', lambda m: got.append(m.data), latched)
+    pub = node.create_publisher(UInt64, '/rq/field', latched)
+    wait_until(lambda: pub.get_subscription_count() == 1, 20.0, 'the match')
+    pub.publish(value(7))  # the one field: in the reader now, and never sent again
+    ex = LeanExecutor(node, wake='ready')
+    ex.queue = _AnnouncesNothingAtTheWatch()
+    wait_until(lambda: got == [7], 5.0, 'the unannounced sample',
+               poll=lambda dt: ex.spin_once(dt))
+    ex.spin_once(0.05)
+    assert got == [7] and ex.errors == 0  # taken once, not again
