@@ -56,11 +56,12 @@ def _shm_names() -> set[str]:
     return {p.name for p in SHM.glob('*fastrtps_*')} if SHM.is_dir() else set()
 
 
-def _shm_in_use() -> set[str]:
-    """Names under /dev/shm that some running process maps or holds open."""
+def _shm_in_use(but: int | None = None) -> set[str]:
+    """Names under /dev/shm that some running process (other than the pid but) maps or holds
+    open."""
     used: set[str] = set()
     for proc in Path('/proc').iterdir():
-        if not proc.name.isdigit():
+        if not proc.name.isdigit() or proc.name == str(but):
             continue
         try:
             for line in (proc / 'maps').read_text().splitlines():
@@ -75,16 +76,28 @@ def _shm_in_use() -> set[str]:
     return used
 
 
-def remove_orphan_shm(before: set[str]) -> list[str]:
-    """Fast DDS segments that appeared during a test and no live process uses any more (what a
-    SIGKILLed participant leaves behind); other runs' segments are kept."""
-    orphans = sorted((_shm_names() - before) - _shm_in_use())
+def remove_orphan_shm(before: set[str], but: int | None = None) -> list[str]:
+    """Fast DDS segments that appeared during a test and no live process (other than the pid
+    but) uses any more (what a SIGKILLed participant leaves behind); other runs' segments are
+    kept."""
+    orphans = sorted((_shm_names() - before) - _shm_in_use(but))
     for name in orphans:
         try:
             (SHM / name).unlink()
         except OSError:
             pass
     return orphans
+
+
+@pytest.fixture(scope='session', autouse=True)
+def orphan_shm_at_the_end():
+    """What the per-test sweeps left, once the session's processes are gone: a SIGKILLed
+    node's segment that this process still maps (its test node read from the dead writer), and
+    the port files its own participants leave (each run of test_source_recording left two,
+    test_ready_queue three). Another process's, a pytest-xdist worker's included, are kept."""
+    before = _shm_names()
+    yield
+    remove_orphan_shm(before, but=os.getpid())
 
 
 @pytest.fixture

@@ -199,16 +199,41 @@ def test_the_source_bag_holds_what_a_live_recorder_of_the_same_run_holds(procs, 
     assert all(s.encoding == 'ros2msg' and s.data for s in summary.schemas.values())
 
 
+def flushed_clocks(part: Path) -> int:
+    """The /clock messages a part being written holds on disk now (MCAP records: an opcode, a
+    u64 length, the body; a Channel's id u16, schema u16, topic u32-prefixed; a Message's
+    channel u16 first), up to the first record not whole yet."""
+    data = part.read_bytes()
+    off, clock, n = 8, None, 0
+    while off + 9 <= len(data):
+        op, length = data[off], int.from_bytes(data[off + 1:off + 9], 'little')
+        body = data[off + 9:off + 9 + length]
+        if len(body) < length:
+            break
+        if op == 0x04 and body[8:8 + int.from_bytes(body[4:8], 'little')] == b'/clock':
+            clock = int.from_bytes(body[0:2], 'little')
+        elif op == 0x05 and clock is not None and int.from_bytes(body[0:2], 'little') == clock:
+            n += 1
+        off += 9 + length
+    return n
+
+
 def test_a_killed_world_still_leaves_a_run_folder_that_says_what_was_lost(procs, ros,
                                                                          tmp_path):
     """The world SIGKILLed mid-run: the mission ends at once (exit 1), the other parts close,
     and the run folder reports what was flown from the world's part up to its last flush,
     naming the cut part."""
     out = tmp_path / 'noworld'
-    mission = start_mission(procs, out, '--agents', '2', '--duration', '60')
+    mission = start_mission(procs, out, '--agents', '2', '--duration', '120')
     pids = pids_of(out, mission)
     sim = SimWatch(ros)
-    sim.wait_t(10.0)  # over a second of wall time: the part has been flushed since the start
+    sim.wait_t(10.0)
+    # A part is flushed once a second of wall time, which at this pace can be 20 s of sim: at
+    # t = 10 s the disk may hold only the first flush, about 2 s of steps (a CI run read 102
+    # clocks and 95 steps). The kill comes once the disk holds 150 steps, which must survive.
+    part = next((out / 'bag_parts').glob('sim_world-*.mcap'))
+    on_disk = wait_until(lambda: flushed_clocks(part) >= 150 and flushed_clocks(part), 60.0,
+                         "150 steps of the world's part on disk")
     os.kill(pids['sim_world'], signal.SIGKILL)
     assert mission.wait_exit(120.0) == 1
     assert 'sim_world exited with code -9' in mission.output()
@@ -216,10 +241,10 @@ def test_a_killed_world_still_leaves_a_run_folder_that_says_what_was_lost(procs,
     cut = [p for p in summary['incomplete'] if 'ends without its footer' in p]
     assert len(cut) == 1 and re.search(r'sim_world-\d+\.mcap', cut[0]), summary['incomplete']
     assert any('bag is short' in p for p in summary['incomplete'])
-    # What the world flushed before its death is there: at least its first 2 s of clock (the
-    # part loses at most its last second of wall time, about 3 s of sim time here, or MiB).
+    # What the world flushed before its death is there (the part loses at most what it wrote
+    # in its last second of wall time, or MiB).
     c = read_bag(out / 'bag', keep_fields=False)
-    assert c.counts['/clock'] >= 100 and summary['steps'] >= 100
+    assert c.counts['/clock'] >= on_disk and summary['steps'] >= 100
     assert (out / 'report.html').is_file()
 
 
