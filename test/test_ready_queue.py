@@ -192,37 +192,19 @@ def test_a_node_with_after_wake_gets_its_deferred_call_once_after_the_drains(con
     assert node.after_wake == []
 
 
-class _AnnouncesNothingAtTheWatch:
-    """A ReadyQueue that loses what the middleware tells when a callback is set: the window in
-    rmw_fastrtps's set_on_new_message_callback (the unread count read before the callback is
-    stored, outside the listener's lock), where a sample that arrives is announced to
-    nobody."""
 
-    def __init__(self) -> None:
-        self.queue = ReadyQueue()
-
-    def watch_subscription(self, pointer: int) -> int:
-        token = self.queue.watch_subscription(pointer)
-        self.queue.wait(0)  # the announcement of what was already there, lost
-        return token
-
-    def __getattr__(self, name: str):
-        return getattr(self.queue, name)
-
-
-def test_a_latched_sample_nobody_announced_is_taken_once_its_subscription_is_watched(context):
+def test_a_watched_subscription_is_reported_once_even_when_nothing_told_of_it(context):
+    """rmw_fastrtps reads the unread count before it stores the callback, outside its
+    listener's lock, so a sample arriving in between is announced to nobody (a latched one
+    would sit in the reader for good): the queue reports every entity once at its watch, told
+    or not, and the executor takes from it (a take that may find nothing)."""
     node = rclpy.create_node('rq_unannounced', context=context)
     latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    got: list[int] = []
-    node.create_subscription(UInt64, '/rq/field', lambda m: got.append(m.data), latched)
-    pub = node.create_publisher(UInt64, '/rq/field', latched)
-    wait_until(lambda: pub.get_subscription_count() == 1, 20.0, 'the match')
-    pub.publish(value(7))  # the one field: in the reader now, and never sent again
-    ex = LeanExecutor(node, wake='ready')
-    ex.queue = _AnnouncesNothingAtTheWatch()
-    wait_until(lambda: got == [7], 5.0, 'the unannounced sample',
-               poll=lambda dt: ex.spin_once(dt))
-    ex.spin_once(0.05)
-    assert got == [7] and ex.errors == 0  # taken once, not again
+    sub = node.create_subscription(UInt64, '/rq/field', lambda m: None, latched)
+    q = ReadyQueue()
+    token = q.watch_subscription(sub.handle.pointer)
+    assert q.wait(0) == [token] and q.events() == 0  # reported, though nothing was told
+    assert q.wait(0) == []  # once
+    q.forget(token)

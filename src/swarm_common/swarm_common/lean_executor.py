@@ -246,16 +246,9 @@ class LeanExecutor:
             self._watch()
 
     def _watch(self) -> None:
-        """Give each new subscription and service its event callback, and take from it once
-        at the next spin whether or not it is told of anything; forget the gone ones (their
-        rcl entity may be destroyed already, so no rcl call for them).
-
-        The take closes a window in rmw_fastrtps (Jazzy, SubListener::
-        set_on_new_message_callback): it reads the unread count before it stores the
-        callback, outside the lock the listener takes, so a sample that arrives in between is
-        announced to nobody. A stream's next sample would announce it; a latched one that
-        nobody announces is never taken (a world waiting for the spill model's one field at
-        start-up). One take that finds nothing costs a few microseconds per new entity."""
+        """Give each new subscription and service its event callback (the queue reports it
+        once at the watch, so it is taken from once whatever the middleware told); forget the
+        gone ones (their rcl entity may be destroyed already, so no rcl call for them)."""
         now = {id(e[0]): ('sub', *e) for e in self._subs}
         now.update({id(e[0]): ('service', *e) for e in self._services})
         for key in [k for k in self._tokens if k not in now]:
@@ -269,8 +262,6 @@ class LeanExecutor:
                      else self.queue.watch_service(ptr))
             self._tokens[key] = (token, entity)
             self._by_token[token] = (kind, entity, handle, n)
-            if token not in self._carry:
-                self._carry.append(token)
 
     def spin_once(self, timeout_sec: float | None = None, only: list | None = None) -> bool:
         """Wait up to timeout_sec [s] for work and do all of it; False once shut down. With
@@ -341,7 +332,7 @@ class LeanExecutor:
             if handle.is_timer_ready():
                 handle.call_timer()
                 self._guarded(t.callback, (), 'a timer', n)
-        for token in (*carry, *(t for t in tokens if t not in carry)) if carry else tokens:
+        for token in (*carry, *tokens) if carry else tokens:
             entry = self._by_token.get(token)
             if entry is None:  # forgotten: its entity is gone
                 continue

@@ -165,6 +165,12 @@ class ReadyQueue {
   template <typename Entity>
   using Setter = rcl_ret_t (*)(const Entity *, rcl_event_callback_t, const void *);
 
+  // The entity is reported once at the watch, told or not. rmw_fastrtps (Jazzy,
+  // SubListener::set_on_new_message_callback) reads the unread count before it stores the
+  // callback, outside the lock its listener takes, so a sample arriving in between is
+  // announced to nobody: a stream's next sample would announce it too, a latched one sent
+  // once (the spill model's field before a run starts) would sit in the reader for good. The
+  // waiter then takes from the entity once, which costs a take that may find nothing.
   template <typename Entity>
   int64_t watch(uintptr_t pointer, Setter<Entity> set, const char *what) {
     Slot *slot = new_slot();
@@ -172,6 +178,14 @@ class ReadyQueue {
       forget(slot->token);
       throw std::runtime_error(rcl_failure(what));
     }
+    {
+      std::lock_guard<std::mutex> lock(s_->mutex);
+      if (!slot->queued) {
+        slot->queued = true;
+        s_->ready.push_back(slot->token);
+      }
+    }
+    s_->cv.notify_one();
     return slot->token;
   }
 
