@@ -21,7 +21,7 @@ from missions import run_mission
 from rosproc import ROOT, wait_until
 from sealing import run_auth
 from swarm_common.bag_part import LOST, PartWriter, kept, qos_text
-from swarm_tools.bag_merge import ensure_bag, merge_files, merge_parts
+from swarm_tools.bag_merge import _Cut, _Records, ensure_bag, merge_files, merge_parts
 from swarm_tools.bag_reader import read_bag
 from swarm_tools.bag_types import typestore
 
@@ -200,21 +200,18 @@ def test_the_source_bag_holds_what_a_live_recorder_of_the_same_run_holds(procs, 
 
 
 def flushed_clocks(part: Path) -> int:
-    """The /clock messages a part being written holds on disk now (MCAP records: an opcode, a
-    u64 length, the body; a Channel's id u16, schema u16, topic u32-prefixed; a Message's
-    channel u16 first), up to the first record not whole yet."""
-    data = part.read_bytes()
-    off, clock, n = 8, None, 0
-    while off + 9 <= len(data):
-        op, length = data[off], int.from_bytes(data[off + 1:off + 9], 'little')
-        body = data[off + 9:off + 9 + length]
-        if len(body) < length:
-            break
-        if op == 0x04 and body[8:8 + int.from_bytes(body[4:8], 'little')] == b'/clock':
-            clock = int.from_bytes(body[0:2], 'little')
-        elif op == 0x05 and clock is not None and int.from_bytes(body[0:2], 'little') == clock:
-            n += 1
-        off += 9 + length
+    """The /clock messages a part being written holds on disk now: its whole records, walked
+    as the merge walks a cut part."""
+    rec = _Records(memoryview(part.read_bytes()))
+    clock, n = None, 0
+    try:
+        for op, b, e in rec.walk(8, len(rec.buf)):
+            if op == 0x04 and rec.channel(b, e).topic == '/clock':
+                clock = rec.channel(b, e).id
+            elif op == 0x05 and struct.unpack_from('<H', rec.buf, b)[0] == clock:
+                n += 1
+    except _Cut:
+        pass  # the record being written: not on disk whole yet
     return n
 
 
