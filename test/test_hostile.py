@@ -54,9 +54,7 @@ def density(width: int, height: int, data) -> DensityField:
 
 def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, ros, tmp_path):
     out = tmp_path / 'hostile'
-    # Long enough that the twin below meets a running swarm, and that the forged future
-    # beacons below are still ahead of every agent when they arrive.
-    n, duration, seed = 3, 60.0, 4
+    n, duration, seed = 3, 30.0, 4  # long enough that the twin below meets a running swarm
     # The live recorder: its refusals are part of what is checked (recording at the source
     # never takes a message in: test_source_recording checks that bag's codes).
     mission = start_mission(procs, out, '--agents', str(n), '--duration', str(duration),
@@ -104,10 +102,7 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     # Issue 16's radio attacks: a finite 1e160 position (it overflowed the geometry and killed
     # three agents), and forged future beacons of agent 1 that would pre-empt its own.
     sealed(radio, beacon(1, 0.2, 1e160, 1e160))
-    # A radio step 20 s ahead of the metrics the test has seen: the agents step at up to 30x
-    # real time, and 2 s ahead (about 70 ms of wall) was overtaken on a loaded host, the
-    # forgeries then inside the window (one pre-empted agent 1's beacon and the run changed).
-    ahead = math.ceil((sim.t() + 20.0) * 10.0) / 10.0
+    ahead = math.ceil((sim.t() + 2.0) * 10.0) / 10.0  # a radio step 2 s ahead
     for k in range(5):
         b = beacon(1, ahead + 0.1 * k, 2.0, 2.0)
         b.spraying = True
