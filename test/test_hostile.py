@@ -102,7 +102,11 @@ def test_every_bad_message_is_named_and_dropped_and_the_run_is_unchanged(procs, 
     # Issue 16's radio attacks: a finite 1e160 position (it overflowed the geometry and killed
     # three agents), and forged future beacons of agent 1 that would pre-empt its own.
     sealed(radio, beacon(1, 0.2, 1e160, 1e160))
-    ahead = math.ceil((sim.t() + 2.0) * 10.0) / 10.0  # a radio step 2 s ahead
+    # A radio step 20 s ahead of the metrics the test has seen: the agents step at up to 30x
+    # real time, and 2 s ahead (about 70 ms of wall) was overtaken on a loaded CI host, the
+    # forgeries then inside the window and one filed (past the run's end they are refused the
+    # same way).
+    ahead = math.ceil((sim.t() + 20.0) * 10.0) / 10.0
     for k in range(5):
         b = beacon(1, ahead + 0.1 * k, 2.0, 2.0)
         b.spraying = True
